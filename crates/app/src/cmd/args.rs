@@ -1,0 +1,42 @@
+//! Argument value parsers shared by several subcommands.
+
+use anyhow::{anyhow, Result};
+
+/// `X,Y,Z` → three finite numbers.
+pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("'{p}' is not a finite number"))?;
+    }
+    Ok(v)
+}
+
+/// `auto` or a positive time step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DtArg {
+    Auto,
+    Fixed(f64),
+}
+
+pub fn parse_dt(s: &str) -> Result<DtArg, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(DtArg::Auto);
+    }
+    match s.parse::<f64>() {
+        Ok(dt) if dt.is_finite() && dt > 0.0 => Ok(DtArg::Fixed(dt)),
+        _ => Err(format!("'{s}' is neither 'auto' nor a positive number")),
+    }
+}
+
+/// Makes sure a directory exists, with a one-line error naming it.
+pub fn ensure_dir(dir: &std::path::Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow!("{}: cannot create directory: {e}", dir.display()))
+}

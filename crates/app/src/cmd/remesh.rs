@@ -1,0 +1,102 @@
+//! `bubble remesh IN OUT`: isotropic remeshing of a mesh file.
+
+use anyhow::{anyhow, Context, Result};
+use bubble_sim::mesh::{BuildOptions, HalfedgeMesh, VertexAttributes};
+use bubble_sim::remesh::{remesh, MeshQuality, RemeshParams};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct RemeshArgs {
+    /// Input mesh (.glb/.gltf/.dae/.obj) or built-in shape.
+    pub input: String,
+    /// Output mesh (.obj or .glb, by extension).
+    pub output: PathBuf,
+    /// Outer iterations of split / collapse / flip / smooth.
+    #[arg(long, default_value_t = 5)]
+    pub iterations: usize,
+    /// Target edge length (default: the input's mean edge length).
+    #[arg(long = "target-edge")]
+    pub target_edge: Option<f64>,
+    /// Tangential smoothing passes per iteration.
+    #[arg(long = "smoothing-passes", default_value_t = 5)]
+    pub smoothing_passes: usize,
+    /// Curvature-adaptive edge lengths.
+    #[arg(long)]
+    pub adaptive: bool,
+    /// Write a JSON object with the result's quality figures to FILE (`-` for stdout).
+    #[arg(long)]
+    pub stats: Option<String>,
+}
+
+pub fn run(args: &RemeshArgs) -> Result<()> {
+    let ext = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext != "obj" && ext != "glb" {
+        return Err(anyhow!("{}: output must be .obj or .glb", args.output.display()));
+    }
+    if let Some(t) = args.target_edge {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(anyhow!("--target-edge must be a positive number, got {t}"));
+        }
+    }
+    let soup = crate::world::load_soup(&args.input)?;
+    // Open films are fine here (their boundary is kept); only manifoldness is required.
+    let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::default())
+        .map_err(|e| anyhow!("{}: {e}", args.input))?;
+    let mut mesh = built.mesh;
+    let volume_before = total_volume(&mesh);
+    let mut attrs = VertexAttributes::new();
+    let params = RemeshParams {
+        iterations: args.iterations,
+        target_edge: args.target_edge,
+        smoothing_passes: args.smoothing_passes,
+        adaptive: args.adaptive,
+        ..RemeshParams::default()
+    };
+    let report = remesh(&mut mesh, &mut attrs, &params).map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
+    let (out, _) = mesh.to_compact();
+    let q = MeshQuality::compute(&out.positions, &out.triangles);
+    bubble_sim::io::save_mesh(&args.output, &out, None)?;
+    let volume_after = total_volume(&mesh);
+    let volume_change = if volume_before.abs() > 0.0 {
+        (volume_after - volume_before) / volume_before
+    } else {
+        0.0
+    };
+    if let Some(spec) = &args.stats {
+        let json = serde_json::json!({
+            "vertices": out.positions.len(),
+            "faces": out.triangles.len(),
+            "edge_length_mean": q.edge_length_mean,
+            "edge_length_cv": q.edge_length_cv,
+            "valence6_fraction": q.valence6_fraction,
+            "min_angle_deg": q.min_angle_deg,
+            "max_angle_deg": q.max_angle_deg,
+            "volume_change": volume_change,
+            "target_edge": report.target_edge,
+            "splits": report.splits,
+            "collapses": report.collapses,
+            "flips": report.flips,
+            "ms": report.ms,
+        });
+        if spec == "-" {
+            println!("{json}");
+        } else {
+            let dest = PathBuf::from(spec);
+            let tmp = super::simulate::tmp_path(&dest);
+            std::fs::write(&tmp, format!("{json}\n"))
+                .and_then(|_| std::fs::rename(&tmp, &dest))
+                .with_context(|| format!("{}: cannot write stats", dest.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Enclosed volume summed over components (meaningful for closed ones).
+fn total_volume(mesh: &HalfedgeMesh) -> f64 {
+    (0..mesh.n_components()).map(|c| mesh.signed_volume(c)).sum()
+}

@@ -1,0 +1,209 @@
+//! `bubble simulate`: run the soap-film dynamics, with per-step stats and mesh exports.
+
+use super::args::{parse_dt, parse_vec3, DtArg};
+use crate::scene::{DtValue, Scene};
+use crate::sim_setup::{self, SimRun};
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct SimulateArgs {
+    /// Scene file (.toml), mesh file (.glb/.gltf/.dae/.obj) or built-in shape
+    /// (icosphere:N, cube:N); default: the built-in scene.
+    pub scene: Option<String>,
+    /// Number of steps (default: the scene's, else 200).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Time step in seconds, or `auto` for a stable step from the shortest edge.
+    #[arg(long, value_parser = parse_dt)]
+    pub dt: Option<DtArg>,
+    #[arg(long, value_parser = ["semi-implicit", "implicit"])]
+    pub integrator: Option<String>,
+    #[arg(long = "volume-correction", value_parser = ["scale", "normal"])]
+    pub volume_correction: Option<String>,
+    /// Surface tension σ.
+    #[arg(long = "surface-tension")]
+    pub surface_tension: Option<f64>,
+    /// Velocity damping rate in 1/s.
+    #[arg(long)]
+    pub damping: Option<f64>,
+    /// Gravity as X,Y,Z.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub gravity: Option<[f64; 3]>,
+    /// Remesh every K steps (0 turns remeshing off).
+    #[arg(long = "remesh-every")]
+    pub remesh_every: Option<usize>,
+    /// Outer iterations per remeshing.
+    #[arg(long = "remesh-iterations")]
+    pub remesh_iterations: Option<usize>,
+    /// Target edge length for remeshing (default: the initial mean edge length).
+    #[arg(long = "target-edge")]
+    pub target_edge: Option<f64>,
+    /// Directory for mesh exports (`frame_NNNNN.obj` or `.glb`).
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+    /// Export every K steps (the final state is always exported).
+    #[arg(long = "export-every", default_value_t = 10)]
+    pub export_every: usize,
+    #[arg(long = "export-format", value_parser = ["obj", "glb"], default_value = "obj")]
+    pub export_format: String,
+    /// Write one JSON object per step to FILE (`-` for stdout).
+    #[arg(long)]
+    pub stats: Option<String>,
+}
+
+impl SimulateArgs {
+    /// Command-line options override the scene file's [simulation] table.
+    pub fn apply_to(&self, scene: &mut Scene) {
+        let s = &mut scene.file.simulation;
+        if let Some(dt) = self.dt {
+            s.dt = match dt {
+                DtArg::Auto => DtValue::Named(crate::scene::DtName::Auto),
+                DtArg::Fixed(v) => DtValue::Fixed(v),
+            };
+        }
+        if let Some(v) = &self.integrator {
+            s.integrator = v.clone();
+        }
+        if let Some(v) = &self.volume_correction {
+            s.volume_correction = v.clone();
+        }
+        if let Some(v) = self.surface_tension {
+            s.surface_tension = v;
+        }
+        if let Some(v) = self.damping {
+            s.damping = v;
+        }
+        if let Some(v) = self.gravity {
+            s.gravity = v;
+        }
+        if let Some(v) = self.remesh_every {
+            s.remesh_every = v;
+        }
+        if let Some(v) = self.remesh_iterations {
+            s.remesh_iterations = v;
+        }
+        if let Some(v) = self.target_edge {
+            s.target_edge = Some(v);
+        }
+        if let Some(v) = self.steps {
+            s.steps = Some(v);
+        }
+    }
+}
+
+/// Stats go to a temporary file that is renamed when the run ends, so a reader never
+/// sees a half-written file from a run that is still going or was killed.
+enum StatsSink {
+    Stdout,
+    File { tmp: PathBuf, dest: PathBuf, out: std::io::BufWriter<std::fs::File> },
+}
+
+impl StatsSink {
+    fn open(spec: &str) -> Result<Self> {
+        if spec == "-" {
+            return Ok(Self::Stdout);
+        }
+        let dest = PathBuf::from(spec);
+        let tmp = tmp_path(&dest);
+        let f = std::fs::File::create(&tmp)
+            .with_context(|| format!("{}: cannot create stats file", dest.display()))?;
+        Ok(Self::File { tmp, dest, out: std::io::BufWriter::new(f) })
+    }
+
+    fn line(&mut self, v: &serde_json::Value) -> Result<()> {
+        match self {
+            Self::Stdout => {
+                let mut o = std::io::stdout().lock();
+                writeln!(o, "{v}")?;
+            }
+            Self::File { out, dest, .. } => writeln!(out, "{v}")
+                .with_context(|| format!("{}: cannot write stats", dest.display()))?,
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<()> {
+        if let Self::File { tmp, dest, mut out } = self {
+            out.flush().with_context(|| format!("{}: cannot write stats", dest.display()))?;
+            drop(out);
+            std::fs::rename(&tmp, &dest)
+                .with_context(|| format!("{}: cannot write stats", dest.display()))?;
+        }
+        Ok(())
+    }
+
+    /// Removes the temporary file of a run that produced nothing worth keeping.
+    fn abandon(self) {
+        if let Self::File { tmp, .. } = self {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+pub fn tmp_path(dest: &Path) -> PathBuf {
+    let mut name = dest.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".tmp{}", std::process::id()));
+    dest.with_file_name(name)
+}
+
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let mut scene = Scene::from_arg(args.scene.as_deref())?;
+    args.apply_to(&mut scene);
+    let steps = scene.file.simulation.steps.unwrap_or(200);
+    // Everything that can fail on input is checked before any output exists.
+    let mut run = SimRun::from_scene(&scene)?;
+    if let Some(dir) = &args.export {
+        super::args::ensure_dir(dir)?;
+    }
+    let mut stats = match &args.stats {
+        Some(s) => Some(StatsSink::open(s)?),
+        None => None,
+    };
+    let progress = sim_setup::progress_bar(steps as u64, "simulating", args.stats.as_deref() == Some("-"));
+    let export_every = args.export_every.max(1);
+    let mut failure = None;
+    for i in 0..steps {
+        match run.step() {
+            Ok(record) => {
+                if let Some(s) = stats.as_mut() {
+                    s.line(&record.to_json())?;
+                }
+                if let Some(dir) = &args.export {
+                    if (i + 1) % export_every == 0 && i + 1 != steps {
+                        run.export(dir, &args.export_format)?;
+                    }
+                }
+            }
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    // The final (or last good) state is always exported.
+    if let Some(dir) = &args.export {
+        run.export(dir, &args.export_format)?;
+    }
+    match (failure, stats) {
+        (Some(e), Some(s)) if run.steps_done() == 0 => {
+            s.abandon();
+            Err(e)
+        }
+        (Some(e), s) => {
+            if let Some(s) = s {
+                s.finish()?;
+            }
+            Err(e)
+        }
+        (None, s) => {
+            if let Some(s) = s {
+                s.finish()?;
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! The TOML scene format shared by `bubble simulate`, `bubble render` and the window.
+//!
+//! Every table and field is optional; what is missing takes the default documented in
+//! README.md. Relative paths are resolved against the scene file's directory, so a scene
+//! and its meshes can be moved together. Unknown fields are errors: a misspelt option
+//! silently ignored would waste a render.
+
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The built-in default scene (a bubble relaxing in front of a studio HDR).
+pub const DEFAULT_SCENE: &str = include_str!("../../../assets/scenes/default.toml");
+
+/// Where shipped data lives: `BUBBLE_ASSETS` if set, else the checkout's `assets/`.
+pub fn assets_dir() -> PathBuf {
+    std::env::var_os("BUBBLE_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets")))
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default)]
+    pub simulation: SimulationSection,
+    #[serde(default, rename = "bubble")]
+    pub bubbles: Vec<BubbleSection>,
+    #[serde(default, rename = "prop")]
+    pub props: Vec<PropSection>,
+    pub ground: Option<GroundSection>,
+    #[serde(default)]
+    pub camera: CameraSection,
+    #[serde(default)]
+    pub environment: EnvironmentSection,
+    #[serde(default)]
+    pub render: RenderSection,
+}
+
+/// `dt = "auto"` or `dt = 0.001`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum DtValue {
+    Fixed(f64),
+    Named(DtName),
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(rename_all = "lowercase")]
+pub enum DtName {
+    Auto,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSection {
+    pub steps: Option<usize>,
+    pub dt: DtValue,
+    pub integrator: String,
+    pub volume_correction: String,
+    pub surface_tension: f64,
+    pub damping: f64,
+    pub gravity: [f64; 3],
+    pub remesh_every: usize,
+    pub remesh_iterations: usize,
+    pub target_edge: Option<f64>,
+}
+
+impl Default for SimulationSection {
+    fn default() -> Self {
+        Self {
+            steps: None,
+            dt: DtValue::Named(DtName::Auto),
+            integrator: "semi-implicit".into(),
+            volume_correction: "normal".into(),
+            surface_tension: 1.0,
+            damping: 1.0,
+            gravity: [0.0; 3],
+            remesh_every: 10,
+            remesh_iterations: 5,
+            target_edge: None,
+        }
+    }
+}
+
+/// A scale given as one number or per axis.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Scale {
+    Uniform(f64),
+    Axes([f64; 3]),
+}
+
+impl Scale {
+    pub fn axes(self) -> [f64; 3] {
+        match self {
+            Scale::Uniform(s) => [s; 3],
+            Scale::Axes(a) => a,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BubbleSection {
+    /// A mesh file (.glb/.gltf/.dae/.obj) or a built-in shape (`icosphere:N`, `cube:N`).
+    pub mesh: String,
+    #[serde(default = "one_scale")]
+    pub scale: Scale,
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default = "default_thickness")]
+    pub thickness_nm: f64,
+    #[serde(default)]
+    pub thickness_variation_nm: f64,
+    /// Film refractive index.
+    #[serde(default = "default_ior")]
+    pub ior: f64,
+}
+
+fn one_scale() -> Scale {
+    Scale::Uniform(1.0)
+}
+fn default_thickness() -> f64 {
+    500.0
+}
+fn default_ior() -> f64 {
+    1.33
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropSection {
+    pub mesh: String,
+    #[serde(default = "one_scale")]
+    pub scale: Scale,
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default)]
+    pub material: MaterialSection,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialSection {
+    /// `diffuse` or `ggx`.
+    pub kind: String,
+    pub albedo: [f32; 3],
+    pub roughness: f32,
+    pub metallic: f32,
+}
+
+impl Default for MaterialSection {
+    fn default() -> Self {
+        Self {
+            kind: "diffuse".into(),
+            albedo: [0.7, 0.7, 0.7],
+            roughness: 0.5,
+            metallic: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundSection {
+    #[serde(default = "default_ground_height")]
+    pub height: f64,
+    #[serde(default)]
+    pub material: MaterialSection,
+}
+
+fn default_ground_height() -> f64 {
+    -1.2
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraSection {
+    pub position: [f64; 3],
+    pub target: [f64; 3],
+    pub up: [f64; 3],
+    pub fov_deg: f64,
+    /// Thin-lens aperture radius in scene units; 0 is a pinhole.
+    pub aperture: f64,
+    /// Distance to the plane in focus; defaults to the distance to `target`.
+    pub focus_distance: Option<f64>,
+}
+
+impl Default for CameraSection {
+    fn default() -> Self {
+        Self {
+            position: [0.0, 0.0, 4.0],
+            target: [0.0; 3],
+            up: [0.0, 1.0, 0.0],
+            fov_deg: 40.0,
+            aperture: 0.0,
+            focus_distance: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvironmentSection {
+    /// An .exr/.hdr equirect path, `skybox:DIR`, `uniform:R,G,B` or `sky`.
+    pub source: String,
+    pub rotation_deg: f32,
+    pub intensity: f32,
+}
+
+impl Default for EnvironmentSection {
+    fn default() -> Self {
+        Self {
+            source: "sky".into(),
+            rotation_deg: 0.0,
+            intensity: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderSection {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub max_depth: u32,
+    pub film_model: String,
+    pub frames: usize,
+    pub steps_per_frame: usize,
+    pub exposure: f32,
+    pub seed: u64,
+    /// Bounces that follow both reflection and transmission instead of choosing one.
+    pub split_bounces: u32,
+}
+
+impl Default for RenderSection {
+    fn default() -> Self {
+        Self {
+            width: 480,
+            height: 360,
+            spp: 32,
+            max_depth: 12,
+            film_model: "lut".into(),
+            frames: 24,
+            steps_per_frame: 4,
+            exposure: 0.0,
+            seed: 0,
+            split_bounces: 2,
+        }
+    }
+}
+
+/// A parsed scene and the directory its relative paths refer to.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub file: SceneFile,
+    pub base_dir: PathBuf,
+    /// What to call the scene in messages (its path, or "built-in default scene").
+    pub name: String,
+}
+
+impl Scene {
+    pub fn builtin_default() -> Self {
+        let file = parse_scene_text(DEFAULT_SCENE, "built-in default scene")
+            .expect("the built-in scene parses");
+        Self {
+            file,
+            base_dir: assets_dir().join("scenes"),
+            name: "built-in default scene".into(),
+        }
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read scene file", path.display()))?;
+        let name = path.display().to_string();
+        let file = parse_scene_text(&text, &name)?;
+        let base_dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        Ok(Self {
+            file,
+            base_dir,
+            name,
+        })
+    }
+
+    /// A scene made of one bubble from a mesh file or built-in shape, everything else default.
+    pub fn from_mesh(mesh: &str) -> Self {
+        let file = SceneFile {
+            bubbles: vec![BubbleSection {
+                mesh: mesh.to_string(),
+                scale: one_scale(),
+                translate: [0.0; 3],
+                thickness_nm: default_thickness(),
+                thickness_variation_nm: 0.0,
+                ior: default_ior(),
+            }],
+            ..Default::default()
+        };
+        Self {
+            file,
+            base_dir: PathBuf::from("."),
+            name: mesh.to_string(),
+        }
+    }
+
+    /// Resolves a SCENE argument: `None` → built-in default, `.toml` → scene file,
+    /// anything else → a single bubble from a mesh file or built-in shape.
+    pub fn from_arg(arg: Option<&str>) -> Result<Self> {
+        match arg {
+            None => Ok(Self::builtin_default()),
+            Some(a) if a.to_ascii_lowercase().ends_with(".toml") => Self::load(Path::new(a)),
+            Some(a) => Ok(Self::from_mesh(a)),
+        }
+    }
+
+    /// Resolves a path or built-in name from the scene against its directory.
+    pub fn resolve(&self, s: &str) -> String {
+        if s.contains(':') && !Path::new(s).exists() {
+            return s.to_string(); // built-in shape or env spec such as `uniform:1,1,1`
+        }
+        let p = Path::new(s);
+        if p.is_absolute() {
+            s.to_string()
+        } else {
+            self.base_dir.join(p).display().to_string()
+        }
+    }
+}
+
+/// Parses scene text; errors become one line naming the scene and the TOML position.
+pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
+    let file: SceneFile = toml::from_str(text).map_err(|e| {
+        let msg = e.message().replace('\n', " ");
+        match e.span() {
+            Some(span) => {
+                let line = text[..span.start.min(text.len())].lines().count().max(1);
+                anyhow::anyhow!("{name}: malformed scene at line {line}: {msg}")
+            }
+            None => anyhow::anyhow!("{name}: malformed scene: {msg}"),
+        }
+    })?;
+    validate(&file, name)?;
+    Ok(file)
+}
+
+fn validate(f: &SceneFile, name: &str) -> Result<()> {
+    let s = &f.simulation;
+    if let DtValue::Fixed(dt) = s.dt {
+        if !(dt.is_finite() && dt > 0.0) {
+            bail!("{name}: simulation.dt must be a positive number or \"auto\", got {dt}");
+        }
+    }
+    if !(s.surface_tension.is_finite() && s.surface_tension > 0.0) {
+        bail!("{name}: simulation.surface_tension must be positive");
+    }
+    if !(s.damping.is_finite() && s.damping >= 0.0) {
+        bail!("{name}: simulation.damping must be >= 0");
+    }
+    if s.gravity.iter().any(|g| !g.is_finite()) {
+        bail!("{name}: simulation.gravity must be finite");
+    }
+    for (i, b) in f.bubbles.iter().enumerate() {
+        if b.scale.axes().iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            bail!("{name}: bubble {i}: scale must be positive");
+        }
+        if !(b.thickness_nm.is_finite() && b.thickness_nm >= 0.0) {
+            bail!("{name}: bubble {i}: thickness_nm must be >= 0");
+        }
+    }
+    let r = &f.render;
+    if r.width == 0 || r.height == 0 || r.spp == 0 {
+        bail!("{name}: render.width, render.height and render.spp must be positive");
+    }
+    if !(f.camera.fov_deg > 0.0 && f.camera.fov_deg < 180.0) {
+        bail!("{name}: camera.fov_deg must be between 0 and 180");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_parses() {
+        let s = Scene::builtin_default();
+        assert_eq!(s.file.bubbles.len(), 1);
+        assert_eq!(s.file.render.width, 480);
+        assert!(Path::new(&s.resolve(&s.file.environment.source)).exists());
+    }
+
+    #[test]
+    fn errors_are_one_line_with_position() {
+        let e = parse_scene_text("[render]\nwidth = \"wide\"\n", "x.toml").unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(msg.starts_with("x.toml: malformed scene at line 2"), "{msg}");
+        assert!(!msg.contains('\n'));
+        let e = parse_scene_text("[rendr]\n", "y.toml").unwrap_err();
+        assert!(format!("{e}").contains("y.toml"));
+        assert!(parse_scene_text("[simulation]\ndt = -1.0\n", "z.toml").is_err());
+        assert!(parse_scene_text("[simulation]\ndt = \"auto\"\n", "z.toml").is_ok());
+    }
+}

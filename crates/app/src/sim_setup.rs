@@ -1,0 +1,175 @@
+//! One driver for the dynamics that `simulate`, `render` and the window share: the scene's
+//! [simulation] table becomes `SimParams`, bubbles become a `Simulation`, and remeshing runs
+//! every K steps with velocity and film thickness carried across.
+
+use crate::scene::{DtValue, Scene};
+use crate::world;
+use anyhow::{anyhow, bail, Result};
+use bubble_sim::dynamics::{Dt, Integrator, SimParams, Simulation, StepReport, VolumeCorrection};
+use bubble_sim::geometry::quality::MeshQuality;
+use bubble_sim::TriangleSoup;
+use glam::DVec3;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::Path;
+use std::time::Instant;
+
+/// Parameters from a scene's [simulation] table.
+pub fn sim_params(scene: &Scene) -> Result<SimParams> {
+    let s = &scene.file.simulation;
+    let integrator = match s.integrator.as_str() {
+        "semi-implicit" => Integrator::SemiImplicit,
+        "implicit" => Integrator::Implicit,
+        other => bail!("{}: unknown integrator '{other}' (semi-implicit or implicit)", scene.name),
+    };
+    let volume_correction = match s.volume_correction.as_str() {
+        "scale" => VolumeCorrection::Scale,
+        "normal" => VolumeCorrection::Normal,
+        other => bail!("{}: unknown volume correction '{other}' (scale or normal)", scene.name),
+    };
+    let params = SimParams {
+        dt: match s.dt {
+            DtValue::Fixed(v) => Dt::Fixed(v),
+            DtValue::Named(_) => Dt::Auto,
+        },
+        surface_tension: s.surface_tension,
+        damping: s.damping,
+        gravity: DVec3::from(s.gravity),
+        integrator,
+        volume_correction,
+        ..SimParams::default()
+    };
+    params
+        .validate()
+        .map_err(|e| anyhow!("{}: {e}", scene.name))?;
+    Ok(params)
+}
+
+/// Everything one step of `bubble simulate` reports.
+pub struct StepRecord {
+    pub report: StepReport,
+    pub vertices: usize,
+    pub faces: usize,
+    pub quality: MeshQuality,
+    pub remesh_ms: f64,
+    pub topology_changed: bool,
+}
+
+impl StepRecord {
+    pub fn to_json(&self) -> serde_json::Value {
+        let r = &self.report;
+        serde_json::json!({
+            "step": r.step,
+            "time": r.time,
+            "dt": r.dt,
+            "vertices": self.vertices,
+            "faces": self.faces,
+            "volume": r.volume,
+            "area": r.area,
+            "volume_error": r.volume_error,
+            "edge_length_mean": self.quality.edge_length_mean,
+            "edge_length_cv": self.quality.edge_length_cv,
+            "valence6_fraction": self.quality.valence6_fraction,
+            "min_angle_deg": self.quality.min_angle_deg,
+            "step_ms": r.step_ms,
+            "remesh_ms": self.remesh_ms,
+            "topology_changed": self.topology_changed,
+        })
+    }
+}
+
+/// A running simulation of a scene's bubbles.
+pub struct SimRun {
+    pub sim: Simulation,
+    /// Per-vertex film thickness in nm, carried through remeshing.
+    pub thickness_nm: Vec<f64>,
+    /// Film index per bubble component.
+    pub ior: Vec<f64>,
+    remesh_every: usize,
+    remesh: crate::remeshing::Remesher,
+    /// Bumped whenever the triangle list changed, so renderers know to rebuild.
+    pub topology_version: u64,
+}
+
+impl SimRun {
+    pub fn from_scene(scene: &Scene) -> Result<Self> {
+        let params = sim_params(scene)?;
+        let bubbles = world::load_bubbles(scene)?;
+        let remesh = crate::remeshing::Remesher::new(scene, &bubbles.soup)?;
+        let sim = Simulation::with_params(bubbles.soup, bubbles.component, params)
+            .map_err(|e| anyhow!("{}: {e}", scene.name))?;
+        Ok(Self {
+            sim,
+            thickness_nm: bubbles.thickness_nm,
+            ior: bubbles.ior,
+            remesh_every: scene.file.simulation.remesh_every,
+            remesh,
+            topology_version: 0,
+        })
+    }
+
+    pub fn steps_done(&self) -> u64 {
+        self.sim.step_count()
+    }
+
+    /// One dynamics step, then remeshing when it is due.
+    pub fn step(&mut self) -> Result<StepRecord> {
+        let report = self.sim.step()?;
+        let mut remesh_ms = 0.0;
+        let mut topology_changed = false;
+        if self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0 {
+            let t = Instant::now();
+            topology_changed = self.remesh.run(&mut self.sim, &mut self.thickness_nm)?;
+            remesh_ms = t.elapsed().as_secs_f64() * 1e3;
+            if topology_changed {
+                self.topology_version += 1;
+            }
+        }
+        Ok(StepRecord {
+            report,
+            vertices: self.sim.positions().len(),
+            faces: self.sim.triangles().len(),
+            quality: MeshQuality::measure(self.sim.positions(), self.sim.triangles()),
+            remesh_ms,
+            topology_changed,
+        })
+    }
+
+    pub fn soup(&self) -> TriangleSoup {
+        self.sim.to_soup()
+    }
+
+    /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
+    /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute.
+    pub fn export(&self, dir: &Path, format: &str) -> Result<()> {
+        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        let normals = bubble_sim::geometry::vertex_normals(
+            self.sim.positions(),
+            self.sim.triangles(),
+            self.sim.topology(),
+        );
+        let soup = self.soup();
+        if format == "glb" {
+            let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
+            bubble_sim::io::save_glb(&path, &soup, Some(&normals), &[("thickness", &h)])?;
+        } else {
+            bubble_sim::io::save_mesh(&path, &soup, Some(&normals))?;
+        }
+        Ok(())
+    }
+}
+
+/// A progress bar on stderr (hidden when stats go to stdout, or stderr is not a terminal).
+pub fn progress_bar(len: u64, what: &str, hidden: bool) -> ProgressBar {
+    let pb = if hidden {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(len)
+    };
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({eta} left)")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}

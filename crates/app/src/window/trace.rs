@@ -1,0 +1,246 @@
+//! The path tracer on its own thread and its own device: it accumulates samples while
+//! nothing changes and restarts when the camera, the scene or the settings do, sending the
+//! running mean back after every batch. The UI thread never waits on the GPU for it.
+
+use bubble_render::env::{Environment, EnvironmentGpu, ENVIRONMENT_WGSL};
+use bubble_render::gpu::GpuContext;
+use bubble_render::tracer::{
+    Camera, EnvBinding, FilmBinding, HdrImage, RenderSettings, Renderer, SceneGeometry,
+};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+pub enum TraceCmd {
+    /// New geometry; `topology` false means same triangles, moved vertices (a refit).
+    Geometry {
+        scene: Arc<SceneGeometry>,
+        topology: bool,
+    },
+    View {
+        camera: Camera,
+        settings: RenderSettings,
+    },
+    Environment(Arc<Environment>),
+}
+
+pub struct TraceFrame {
+    pub image: HdrImage,
+    pub spp: u32,
+    pub error: Option<String>,
+}
+
+pub struct TraceWorker {
+    tx: Sender<TraceCmd>,
+    rx: Receiver<TraceFrame>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl TraceWorker {
+    pub fn spawn(wake: impl Fn() + Send + 'static) -> Self {
+        let (tx, cmd_rx) = mpsc::channel();
+        let (out, rx) = mpsc::sync_channel(1);
+        let handle = std::thread::Builder::new()
+            .name("bubble-trace".into())
+            .spawn(move || run(cmd_rx, out, Box::new(wake)))
+            .ok();
+        Self { tx, rx, handle }
+    }
+
+    pub fn send(&self, c: TraceCmd) {
+        let _ = self.tx.send(c);
+    }
+
+    pub fn latest(&self) -> Option<TraceFrame> {
+        let mut last = None;
+        while let Ok(f) = self.rx.try_recv() {
+            last = Some(f);
+        }
+        last
+    }
+}
+
+impl Drop for TraceWorker {
+    fn drop(&mut self) {
+        self.tx = mpsc::channel().0;
+        // Unblock a pending send so the thread sees the closed command channel.
+        while self.rx.try_recv().is_ok() {}
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+struct State {
+    ctx: Option<GpuContext>,
+    renderer: Option<Renderer>,
+    env: Option<Arc<Environment>>,
+    scene: Option<Arc<SceneGeometry>>,
+    geometry_loaded: bool,
+    view: Option<(Camera, RenderSettings)>,
+    error: Option<String>,
+}
+
+fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn() + Send>) {
+    let mut st = State {
+        ctx: None,
+        renderer: None,
+        env: None,
+        scene: None,
+        geometry_loaded: false,
+        view: None,
+        error: None,
+    };
+    let mut batch = 1u32;
+    let mut unsent: Option<TraceFrame> = None;
+    loop {
+        let done = st.renderer.as_ref().is_none_or(|r| {
+            st.view
+                .as_ref()
+                .is_none_or(|(_, s)| r.spp_so_far() >= s.spp)
+        }) || !st.geometry_loaded
+            || st.error.is_some();
+        let first = if done && unsent.is_none() {
+            match cmds.recv() {
+                Ok(c) => Some(c),
+                Err(_) => return,
+            }
+        } else {
+            match cmds.try_recv() {
+                Ok(c) => Some(c),
+                Err(TryRecvError::Empty) => None,
+                Err(TryRecvError::Disconnected) => return,
+            }
+        };
+        if let Some(c) = first {
+            apply(&mut st, c);
+            // Fold every queued command in before tracing again.
+            while let Ok(c) = cmds.try_recv() {
+                apply(&mut st, c);
+            }
+            batch = 1;
+        }
+        if let Some(f) = unsent.take() {
+            if let Err(mpsc::TrySendError::Full(f)) = out.try_send(f) {
+                unsent = Some(f);
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
+            wake();
+        }
+        if let Some(e) = st.error.take() {
+            unsent = Some(TraceFrame {
+                image: HdrImage {
+                    width: 0,
+                    height: 0,
+                    pixels: vec![],
+                },
+                spp: 0,
+                error: Some(e.clone()),
+            });
+            st.error = Some(e);
+            continue;
+        }
+        let (Some(r), Some((camera, settings))) = (st.renderer.as_mut(), st.view.as_ref())
+        else {
+            continue;
+        };
+        if !st.geometry_loaded || r.spp_so_far() >= settings.spp {
+            continue;
+        }
+        let n = batch.min(settings.spp - r.spp_so_far());
+        let start = Instant::now();
+        let result = r.accumulate(camera, settings, n).and_then(|spp| Ok((spp, r.read_image()?)));
+        match result {
+            Ok((spp, image)) => {
+                // Aim for about a tenth of a second per batch: responsive, little overhead.
+                let secs = start.elapsed().as_secs_f64().max(1e-4);
+                let scale = (0.1 / secs).clamp(0.5, 2.0);
+                batch = ((n as f64 * scale).round() as u32).clamp(1, 64);
+                unsent = Some(TraceFrame {
+                    image,
+                    spp,
+                    error: None,
+                });
+            }
+            Err(e) => st.error = Some(e.to_string()),
+        }
+    }
+}
+
+fn apply(st: &mut State, c: TraceCmd) {
+    match c {
+        TraceCmd::Geometry { scene, topology } => {
+            st.scene = Some(scene);
+            if topology {
+                st.geometry_loaded = false;
+            }
+            load_geometry(st, topology);
+        }
+        TraceCmd::View { camera, settings } => {
+            if let Some(r) = st.renderer.as_mut() {
+                if st.view.map(|(c, s)| (c, RenderSettings { spp: 0, ..s }))
+                    != Some((camera, RenderSettings { spp: 0, ..settings }))
+                {
+                    r.reset();
+                }
+            }
+            st.view = Some((camera, settings));
+        }
+        TraceCmd::Environment(env) => {
+            st.env = Some(env);
+            st.renderer = None;
+            st.geometry_loaded = false;
+            st.error = None;
+            load_geometry(st, true);
+        }
+    }
+}
+
+fn ensure_renderer(st: &mut State) -> Result<(), String> {
+    if st.renderer.is_some() {
+        return Ok(());
+    }
+    if st.ctx.is_none() {
+        st.ctx = Some(GpuContext::new().map_err(|e| e.to_string())?);
+    }
+    let ctx = st.ctx.as_ref().expect("just set");
+    let env = match &st.env {
+        Some(env) => {
+            let gpu = EnvironmentGpu::upload(ctx, env);
+            EnvBinding {
+                wgsl: ENVIRONMENT_WGSL.to_string(),
+                layout: gpu.bind_group_layout.clone(),
+                group: gpu.bind_group.clone(),
+            }
+        }
+        None => EnvBinding::uniform(ctx, glam::Vec3::splat(0.5)),
+    };
+    // The film module has no GPU binding of its own yet: grey film (R 0.04, T 0.96).
+    let film = FilmBinding::grey(ctx);
+    st.renderer = Some(Renderer::new(ctx, env, film).map_err(|e| e.to_string())?);
+    Ok(())
+}
+
+fn load_geometry(st: &mut State, topology: bool) {
+    let Some(scene) = st.scene.clone() else { return };
+    if let Err(e) = ensure_renderer(st) {
+        st.error = Some(e);
+        return;
+    }
+    let r = st.renderer.as_mut().expect("ensured");
+    let res = if topology || !st.geometry_loaded {
+        r.set_geometry(&scene).map_err(|e| e.to_string())
+    } else {
+        match r.update_positions(&scene) {
+            Ok(_) => Ok(()),
+            Err(_) => r.set_geometry(&scene).map_err(|e| e.to_string()),
+        }
+    };
+    r.reset();
+    match res {
+        Ok(()) => st.geometry_loaded = true,
+        Err(e) => st.error = Some(e),
+    }
+}

@@ -1,0 +1,136 @@
+//! From R(λ), T(λ) to the RGB a renderer multiplies by: the seed's three-wavelength shortcut
+//! and the full spectral integral it approximates.
+
+use std::fmt;
+use std::str::FromStr;
+
+use super::cie::{observer, CIE_COUNT};
+use super::optics::{FilmResponse, FilmStack};
+use super::FilmError;
+
+/// The seed's `rgb3` wavelengths (red, green, blue), nm. They are the usual laser-line-like
+/// picks near the peaks of the sRGB primaries' spectral sensitivities; any such trio
+/// aliases once the film is thicker than a few hundred nm.
+pub const RGB3_WAVELENGTHS_NM: [f64; 3] = [650.0, 550.0, 450.0];
+
+/// How a film's spectral response becomes colour. Every place that renders a film takes one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ColourModel {
+    /// R and T at [`RGB3_WAVELENGTHS_NM`] used directly as RGB (the seed write-up).
+    Rgb3,
+    /// R and T integrated over 380–780 nm against CIE 1931 2° under D65, from a table.
+    #[default]
+    Lut,
+    /// Per-wavelength evaluation, for a hero-wavelength spectral path tracer.
+    Spectral,
+}
+
+impl ColourModel {
+    pub const ALL: [ColourModel; 3] = [ColourModel::Rgb3, ColourModel::Lut, ColourModel::Spectral];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ColourModel::Rgb3 => "rgb3",
+            ColourModel::Lut => "lut",
+            ColourModel::Spectral => "spectral",
+        }
+    }
+}
+
+impl fmt::Display for ColourModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ColourModel {
+    type Err = FilmError;
+    fn from_str(s: &str) -> Result<Self, FilmError> {
+        ColourModel::ALL
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| FilmError::UnknownModel(s.to_string()))
+    }
+}
+
+/// Linear-sRGB reflectance and transmittance of a film: the factors a path tracer applies
+/// to reflected and transmitted radiance.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilmRgb {
+    pub r: [f64; 3],
+    pub t: [f64; 3],
+}
+
+/// R(λ) and T(λ) on the 5 nm CIE grid: the spectrum the colour integrals use.
+pub fn film_spectrum(
+    stack: &FilmStack,
+    thickness_nm: f64,
+    cos_theta: f64,
+) -> [FilmResponse; CIE_COUNT] {
+    let obs = observer();
+    obs.wavelength_nm
+        .map(|lambda| stack.evaluate(thickness_nm, cos_theta, lambda))
+}
+
+/// The colour of reflected and transmitted D65 light, exactly as `shared/README.md` defines
+/// it: 5 nm sums from 380 to 780 nm, perfect reflector at Y = 1, XYZ → linear sRGB.
+pub fn film_rgb_integrated(stack: &FilmStack, thickness_nm: f64, cos_theta: f64) -> FilmRgb {
+    let obs = observer();
+    let mut out = FilmRgb::default();
+    for k in 0..CIE_COUNT {
+        let res = stack.evaluate(thickness_nm, cos_theta, obs.wavelength_nm[k]);
+        let (r, t) = (res.r(), res.t());
+        for c in 0..3 {
+            out.r[c] += r * obs.rgb_weight[k][c];
+            out.t[c] += t * obs.rgb_weight[k][c];
+        }
+    }
+    out
+}
+
+/// The seed's model: R and T at three wavelengths taken as the three channels.
+pub fn film_rgb_rgb3(stack: &FilmStack, thickness_nm: f64, cos_theta: f64) -> FilmRgb {
+    let mut out = FilmRgb::default();
+    for (c, lambda) in RGB3_WAVELENGTHS_NM.into_iter().enumerate() {
+        let res = stack.evaluate(thickness_nm, cos_theta, lambda);
+        out.r[c] = res.r();
+        out.t[c] = res.t();
+    }
+    out
+}
+
+/// A film's colour under a chosen model, holding the table when the model needs one.
+pub struct FilmColourer {
+    model: ColourModel,
+    stack: FilmStack,
+    lut: Option<super::lut::FilmLut>,
+}
+
+impl FilmColourer {
+    pub fn new(model: ColourModel, stack: FilmStack) -> Result<Self, FilmError> {
+        let stack = FilmStack::new(stack.outer_ior, stack.film_ior, stack.inner_ior)?;
+        let lut = match model {
+            ColourModel::Lut => Some(super::lut::FilmLut::build_stack(
+                stack,
+                super::lut::LUT_COS_COUNT,
+                super::lut::LUT_PATH_COUNT,
+            )?),
+            _ => None,
+        };
+        Ok(Self { model, stack, lut })
+    }
+
+    pub fn model(&self) -> ColourModel {
+        self.model
+    }
+
+    /// Linear-sRGB R and T. `spectral` gives what a converged spectral render gives: the
+    /// full integral.
+    pub fn rgb(&self, thickness_nm: f64, cos_theta: f64) -> FilmRgb {
+        match (&self.lut, self.model) {
+            (Some(lut), _) => lut.lookup(cos_theta, thickness_nm),
+            (None, ColourModel::Rgb3) => film_rgb_rgb3(&self.stack, thickness_nm, cos_theta),
+            (None, _) => film_rgb_integrated(&self.stack, thickness_nm, cos_theta),
+        }
+    }
+}

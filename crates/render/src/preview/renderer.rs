@@ -1,0 +1,672 @@
+//! The raster preview on the GPU: three pipelines (environment, film, wireframe) drawing into
+//! any colour target the caller owns, so the window can show it as an egui texture and the
+//! tests can read it back.
+
+use super::half::f32_to_f16;
+use super::mesh::{interleave, unique_edges, vertex_normals};
+use super::PreviewError;
+use crate::env::Environment;
+use crate::film::{FilmLut, LUT_MAX_THICKNESS_NM};
+use crate::tracer::Camera;
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat4, Vec3, Vec4};
+use wgpu::util::DeviceExt;
+
+/// The WGSL source of the three pipelines.
+pub const PREVIEW_WGSL: &str = include_str!("../../../../shaders/preview.wgsl");
+
+/// What the preview draws besides the film itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreviewSettings {
+    /// Draw every mesh edge over the film (the seed's `m` key).
+    pub wireframe: bool,
+    /// Exposure in photographic stops: colours are scaled by 2^exposure.
+    pub exposure: f32,
+}
+
+impl Default for PreviewSettings {
+    fn default() -> Self {
+        Self {
+            wireframe: false,
+            exposure: 0.0,
+        }
+    }
+}
+
+/// Matches `struct Globals` in preview.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Globals {
+    view_proj: [[f32; 4]; 4],
+    sky_inv_view_proj: [[f32; 4]; 4],
+    cam_pos: [f32; 4],
+    env: [f32; 4],
+    wire: [f32; 4],
+    lut: [f32; 4],
+}
+
+/// Buffers for one topology. `vertices` (position + normal) is rewritten in place when only
+/// the vertices move; everything is reallocated when the topology changes.
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    thickness: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    edges: wgpu::Buffer,
+    index_count: u32,
+    edge_index_count: u32,
+    triangles: Vec<[u32; 3]>,
+    vertex_count: usize,
+}
+
+pub struct PreviewRenderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    globals: wgpu::Buffer,
+    layout: wgpu::BindGroupLayout,
+    group: wgpu::BindGroup,
+    env_view: wgpu::TextureView,
+    lut_r_view: wgpu::TextureView,
+    lut_t_view: wgpu::TextureView,
+    env_sampler: wgpu::Sampler,
+    lut_sampler: wgpu::Sampler,
+    /// cos, sin of the rotation and the intensity.
+    env_params: [f32; 3],
+    /// Columns, rows, and outer/film IOR of the current LUT.
+    lut_params: [f32; 3],
+    sky: wgpu::RenderPipeline,
+    film: wgpu::RenderPipeline,
+    wire: wgpu::RenderPipeline,
+    mesh: Option<GpuMesh>,
+    /// How many full rebuilds and in-place position updates happened (for tests and stats).
+    counters: UploadCounters,
+}
+
+/// How the mesh reached the GPU so far: the seed's topology/vertex flags, counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct UploadCounters {
+    pub rebuilds: u64,
+    pub position_updates: u64,
+}
+
+fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        count: None,
+    }
+}
+
+/// An `Rgba16Float` texture from linear RGBA texels, row-major.
+fn hdr_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+    width: usize,
+    height: usize,
+    texels: impl Iterator<Item = [f32; 4]>,
+) -> wgpu::TextureView {
+    let data: Vec<u16> = texels.flat_map(|t| t.map(f32_to_f16)).collect();
+    let tex = device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: width as u32,
+                height: height as u32,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(&data),
+    );
+    tex.create_view(&Default::default())
+}
+
+impl PreviewRenderer {
+    /// Pipelines for colour targets of `target_format`. Starts with a uniform grey
+    /// environment and a grey film (R = 0.04, T = 0.96) until `set_environment` / `set_film`.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        target_format: wgpu::TextureFormat,
+    ) -> Result<Self, PreviewError> {
+        validate_shader()?;
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("preview"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                texture_entry(1),
+                sampler_entry(2),
+                texture_entry(3),
+                texture_entry(4),
+                sampler_entry(5),
+            ],
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("preview globals"),
+            size: std::mem::size_of::<Globals>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // Equirect: wraps around in longitude, clamps at the poles (as Environment::radiance).
+        let env_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("preview env"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let lut_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("preview film lut"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let grey = |v: f32| std::iter::repeat_n([v, v, v, v], 4);
+        let env_view = hdr_texture(device, queue, "preview env", 2, 2, grey(0.5));
+        let lut_r_view = hdr_texture(device, queue, "preview lut r", 2, 2, grey(0.04));
+        let lut_t_view = hdr_texture(device, queue, "preview lut t", 2, 2, grey(0.96));
+        let group = Self::make_group(
+            device,
+            &layout,
+            &globals,
+            [&env_view, &lut_r_view, &lut_t_view],
+            &env_sampler,
+            &lut_sampler,
+        );
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("preview.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(PREVIEW_WGSL.into()),
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("preview"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pos_normal = wgpu::VertexBufferLayout {
+            array_stride: 24,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+        };
+        let pos_only = wgpu::VertexBufferLayout {
+            array_stride: 24,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3],
+        };
+        let thickness = wgpu::VertexBufferLayout {
+            array_stride: 4,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![2 => Float32],
+        };
+        let make = |label: &str,
+                    vs: &str,
+                    fs: &str,
+                    buffers: &[Option<wgpu::VertexBufferLayout>],
+                    topology: wgpu::PrimitiveTopology,
+                    blend: Option<wgpu::BlendState>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: target_format,
+                        blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        // Alpha is left at the background's 1 so the image stays opaque.
+        let keep_alpha = wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::Zero,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        };
+        let film_blend = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::One,
+                dst_factor: wgpu::BlendFactor::SrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: keep_alpha,
+        };
+        let wire_blend = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::SrcAlpha,
+                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: keep_alpha,
+        };
+        let sky = make(
+            "preview sky",
+            "vs_sky",
+            "fs_sky",
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+        );
+        let film = make(
+            "preview film",
+            "vs_film",
+            "fs_film",
+            &[Some(pos_normal), Some(thickness)],
+            wgpu::PrimitiveTopology::TriangleList,
+            Some(film_blend),
+        );
+        let wire = make(
+            "preview wire",
+            "vs_wire",
+            "fs_wire",
+            &[Some(pos_only)],
+            wgpu::PrimitiveTopology::LineList,
+            Some(wire_blend),
+        );
+        Ok(Self {
+            device: device.clone(),
+            queue: queue.clone(),
+            globals,
+            layout,
+            group,
+            env_view,
+            lut_r_view,
+            lut_t_view,
+            env_sampler,
+            lut_sampler,
+            env_params: [1.0, 0.0, 1.0],
+            lut_params: [2.0, 2.0, 1.0 / 1.33],
+            sky,
+            film,
+            wire,
+            mesh: None,
+            counters: UploadCounters::default(),
+        })
+    }
+
+    fn make_group(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        globals: &wgpu::Buffer,
+        views: [&wgpu::TextureView; 3],
+        env_sampler: &wgpu::Sampler,
+        lut_sampler: &wgpu::Sampler,
+    ) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("preview"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: globals.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(views[0]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(env_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(views[1]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(views[2]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::Sampler(lut_sampler),
+                },
+            ],
+        })
+    }
+
+    fn rebuild_group(&mut self) {
+        self.group = Self::make_group(
+            &self.device,
+            &self.layout,
+            &self.globals,
+            [&self.env_view, &self.lut_r_view, &self.lut_t_view],
+            &self.env_sampler,
+            &self.lut_sampler,
+        );
+    }
+
+    /// Uploads the environment's equirect image (background and reflections).
+    pub fn set_environment(&mut self, env: &Environment) {
+        self.env_view = hdr_texture(
+            &self.device,
+            &self.queue,
+            "preview env",
+            env.width(),
+            env.height(),
+            env.texels().iter().map(|t| [t.x, t.y, t.z, 1.0]),
+        );
+        let (s, c) = env.rotation_deg().to_radians().sin_cos();
+        self.env_params = [c, s, env.intensity()];
+        self.rebuild_group();
+    }
+
+    /// Uploads the film colour table (reflected and transmitted colour per cos θ and path
+    /// thickness); its IOR is the film's.
+    pub fn set_film(&mut self, lut: &FilmLut) {
+        let (w, h) = lut.dims();
+        self.lut_r_view = hdr_texture(
+            &self.device,
+            &self.queue,
+            "preview lut r",
+            w,
+            h,
+            lut.reflect_texels().iter().copied(),
+        );
+        self.lut_t_view = hdr_texture(
+            &self.device,
+            &self.queue,
+            "preview lut t",
+            w,
+            h,
+            lut.transmit_texels().iter().copied(),
+        );
+        let stack = lut.stack();
+        self.lut_params = [w as f32, h as f32, (stack.outer_ior / stack.film_ior) as f32];
+        self.rebuild_group();
+    }
+
+    /// A new topology: all buffers are rebuilt. `thickness_nm` has one value per vertex, or
+    /// a single value for the whole film.
+    pub fn set_mesh(
+        &mut self,
+        positions: &[Vec3],
+        triangles: &[[u32; 3]],
+        thickness_nm: &[f32],
+    ) -> Result<(), PreviewError> {
+        check_positions(positions)?;
+        let n = positions.len();
+        if let Some((k, t)) = triangles
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+        {
+            return Err(PreviewError::BadIndex {
+                triangle: k,
+                index: t.iter().copied().max().unwrap_or(0),
+                vertices: n,
+            });
+        }
+        let thickness = expand_thickness(thickness_nm, n)?;
+        let normals = vertex_normals(positions, triangles);
+        let verts = interleave(positions, &normals);
+        let edges = unique_edges(triangles);
+        // wgpu rejects zero-sized vertex/index buffers; an empty mesh draws nothing anyway.
+        let dummy_v = [[0f32; 6]];
+        let dummy_i = [0u32; 3];
+        let make = |label, bytes: &[u8], usage| {
+            self.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytes,
+                    usage,
+                })
+        };
+        let vb = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST;
+        let ib = wgpu::BufferUsages::INDEX;
+        let vertices = if verts.is_empty() {
+            make("preview vertices", bytemuck::cast_slice(&dummy_v), vb)
+        } else {
+            make("preview vertices", bytemuck::cast_slice(&verts), vb)
+        };
+        let thickness = if thickness.is_empty() {
+            make("preview thickness", bytemuck::cast_slice(&[0f32]), vb)
+        } else {
+            make("preview thickness", bytemuck::cast_slice(&thickness), vb)
+        };
+        let indices = if triangles.is_empty() {
+            make("preview indices", bytemuck::cast_slice(&dummy_i), ib)
+        } else {
+            make("preview indices", bytemuck::cast_slice(triangles), ib)
+        };
+        let edge_buf = if edges.is_empty() {
+            make("preview edges", bytemuck::cast_slice(&dummy_i[..2]), ib)
+        } else {
+            make("preview edges", bytemuck::cast_slice(&edges), ib)
+        };
+        self.mesh = Some(GpuMesh {
+            vertices,
+            thickness,
+            indices,
+            edges: edge_buf,
+            index_count: (triangles.len() * 3) as u32,
+            edge_index_count: (edges.len() * 2) as u32,
+            triangles: triangles.to_vec(),
+            vertex_count: n,
+        });
+        self.counters.rebuilds += 1;
+        Ok(())
+    }
+
+    /// Same topology, moved vertices: rewrites positions and normals in place.
+    pub fn update_positions(&mut self, positions: &[Vec3]) -> Result<(), PreviewError> {
+        check_positions(positions)?;
+        let mesh = self.mesh.as_ref().ok_or(PreviewError::NoMesh)?;
+        if positions.len() != mesh.vertex_count {
+            return Err(PreviewError::VertexCount {
+                expected: mesh.vertex_count,
+                got: positions.len(),
+            });
+        }
+        if positions.is_empty() {
+            return Ok(());
+        }
+        let normals = vertex_normals(positions, &mesh.triangles);
+        let verts = interleave(positions, &normals);
+        self.queue
+            .write_buffer(&mesh.vertices, 0, bytemuck::cast_slice(&verts));
+        self.counters.position_updates += 1;
+        Ok(())
+    }
+
+    /// New film thickness (per vertex, or one value) on the current topology.
+    pub fn update_thickness(&mut self, thickness_nm: &[f32]) -> Result<(), PreviewError> {
+        let mesh = self.mesh.as_ref().ok_or(PreviewError::NoMesh)?;
+        let t = expand_thickness(thickness_nm, mesh.vertex_count)?;
+        if !t.is_empty() {
+            self.queue
+                .write_buffer(&mesh.thickness, 0, bytemuck::cast_slice(&t));
+        }
+        Ok(())
+    }
+
+    /// Vertices and triangles currently on the GPU.
+    pub fn mesh_size(&self) -> (usize, usize) {
+        self.mesh
+            .as_ref()
+            .map_or((0, 0), |m| (m.vertex_count, m.triangles.len()))
+    }
+
+    pub fn counters(&self) -> UploadCounters {
+        self.counters
+    }
+
+    /// Records the frame into `encoder`: the environment, then the film, then the optional
+    /// wireframe, into `target` (of the format given to `new`, `width`×`height`).
+    pub fn render(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        (width, height): (u32, u32),
+        camera: &Camera,
+        settings: &PreviewSettings,
+    ) -> Result<(), PreviewError> {
+        let globals = self.globals_for(camera, (width, height), settings)?;
+        self.queue
+            .write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("preview"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &self.group, &[]);
+        pass.set_pipeline(&self.sky);
+        pass.draw(0..3, 0..1);
+        if let Some(m) = &self.mesh {
+            if m.index_count > 0 {
+                pass.set_pipeline(&self.film);
+                pass.set_vertex_buffer(0, m.vertices.slice(..));
+                pass.set_vertex_buffer(1, m.thickness.slice(..));
+                pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..m.index_count, 0, 0..1);
+            }
+            if settings.wireframe && m.edge_index_count > 0 {
+                pass.set_pipeline(&self.wire);
+                pass.set_vertex_buffer(0, m.vertices.slice(..));
+                pass.set_index_buffer(m.edges.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..m.edge_index_count, 0, 0..1);
+            }
+        }
+        Ok(())
+    }
+
+    fn globals_for(
+        &self,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        settings: &PreviewSettings,
+    ) -> Result<Globals, PreviewError> {
+        if width == 0 || height == 0 {
+            return Err(PreviewError::EmptyTarget);
+        }
+        camera
+            .frame(width, height)
+            .map_err(|e| PreviewError::BadCamera(e.to_string()))?;
+        let (view_proj, sky_inv) = view_matrices(camera, width as f32 / height as f32);
+        let scale = 2f32.powf(settings.exposure);
+        Ok(Globals {
+            view_proj: view_proj.to_cols_array_2d(),
+            sky_inv_view_proj: sky_inv.to_cols_array_2d(),
+            cam_pos: camera.position.extend(scale).into(),
+            env: [
+                self.env_params[0],
+                self.env_params[1],
+                self.env_params[2],
+                self.lut_params[2],
+            ],
+            wire: Vec4::new(0.85, 0.9, 1.0, 0.55).into(),
+            lut: [
+                self.lut_params[0],
+                self.lut_params[1],
+                LUT_MAX_THICKNESS_NM as f32,
+                0.0,
+            ],
+        })
+    }
+}
+
+/// Projection × view for the film, and the inverse of projection × (view without its
+/// translation) for the background: with `v(0..3, 3) = 0` the environment stays put as the
+/// camera moves, the seed's skybox trick.
+pub fn view_matrices(camera: &Camera, aspect: f32) -> (Mat4, Mat4) {
+    let view = glam::camera::rh::view::look_at_mat4(camera.position, camera.target, camera.up);
+    let dist = (camera.target - camera.position).length().max(1e-6);
+    // wgpu's clip space is DirectX's: z in [0, 1], y up.
+    let proj = glam::camera::rh::proj::directx::perspective(
+        camera.fov_y_deg.to_radians(),
+        aspect,
+        dist * 1e-3,
+        dist * 1e3,
+    );
+    let mut rot = view;
+    rot.w_axis = Vec4::W;
+    (proj * view, (proj * rot).inverse())
+}
+
+fn check_positions(positions: &[Vec3]) -> Result<(), PreviewError> {
+    match positions.iter().position(|p| !p.is_finite()) {
+        Some(i) => Err(PreviewError::NonFinite { vertex: i }),
+        None => Ok(()),
+    }
+}
+
+fn expand_thickness(t: &[f32], n: usize) -> Result<Vec<f32>, PreviewError> {
+    match t.len() {
+        1 => Ok(vec![t[0]; n]),
+        len if len == n => Ok(t.to_vec()),
+        len => Err(PreviewError::ThicknessCount {
+            expected: n,
+            got: len,
+        }),
+    }
+}
+
+fn validate_shader() -> Result<(), PreviewError> {
+    let err = |m: String| PreviewError::Shader(m.replace('\n', " "));
+    let module =
+        naga::front::wgsl::parse_str(PREVIEW_WGSL).map_err(|e| err(e.emit_to_string(PREVIEW_WGSL)))?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .map_err(|e| err(e.emit_to_string(PREVIEW_WGSL)))?;
+    Ok(())
+}

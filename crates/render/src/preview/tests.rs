@@ -1,0 +1,227 @@
+//! GPU tests of the raster preview on lavapipe, against the CPU environment and film table.
+
+use super::*;
+use crate::env::Environment;
+use crate::film::FilmLut;
+use crate::gpu::GpuContext;
+use crate::tracer::Camera;
+use glam::Vec3;
+
+const W: u32 = 96;
+const H: u32 = 64;
+
+fn render(
+    ctx: &GpuContext,
+    r: &PreviewRenderer,
+    camera: &Camera,
+    settings: &PreviewSettings,
+) -> Vec<u8> {
+    let tex = create_target(&ctx.device, wgpu::TextureFormat::Rgba8Unorm, W, H);
+    let view = tex.create_view(&Default::default());
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    r.render(&mut enc, &view, (W, H), camera, settings).unwrap();
+    ctx.queue.submit([enc.finish()]);
+    read_rgba8(&ctx.device, &ctx.queue, &tex).unwrap()
+}
+
+fn pixel(img: &[u8], x: u32, y: u32) -> Vec3 {
+    let i = ((y * W + x) * 4) as usize;
+    Vec3::new(img[i] as f32, img[i + 1] as f32, img[i + 2] as f32) / 255.0
+}
+
+/// The direction through pixel centre (x, y), from the camera basis alone (not the
+/// matrices under test).
+fn pixel_dir(c: &Camera, x: u32, y: u32) -> Vec3 {
+    let f = (c.target - c.position).normalize();
+    let right = f.cross(c.up).normalize();
+    let up = right.cross(f);
+    let th = (c.fov_y_deg.to_radians() * 0.5).tan();
+    let sx = ((x as f32 + 0.5) / W as f32 * 2.0 - 1.0) * th * W as f32 / H as f32;
+    let sy = (1.0 - (y as f32 + 0.5) / H as f32 * 2.0) * th;
+    (f + sx * right + sy * up).normalize()
+}
+
+/// A smooth, non-symmetric environment below 1 so 8-bit readback does not clip.
+fn gradient_env() -> Environment {
+    let (w, h) = (64, 32);
+    let texels = (0..w * h)
+        .map(|k| {
+            let (u, v) = ((k % w) as f32 / w as f32, (k / w) as f32 / h as f32);
+            Vec3::new(
+                0.5 + 0.4 * (u * std::f32::consts::TAU).sin(),
+                0.1 + 0.8 * v,
+                0.5 + 0.4 * (u * std::f32::consts::TAU).cos(),
+            )
+        })
+        .collect();
+    Environment::from_equirect(w, h, texels)
+        .unwrap()
+        .with_rotation_deg(30.0)
+        .with_intensity(0.9)
+}
+
+#[test]
+fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
+    let Some(ctx) = GpuContext::for_tests() else { return };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
+        .unwrap();
+    let env = gradient_env();
+    r.set_environment(&env);
+    let cam = Camera {
+        position: Vec3::new(1.0, 0.5, 3.0),
+        target: Vec3::new(-0.3, 0.2, 0.0),
+        ..Camera::default()
+    };
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let mut worst = 0.0f32;
+    for y in (2..H).step_by(7) {
+        for x in (2..W).step_by(9) {
+            let want = env.radiance(pixel_dir(&cam, x, y));
+            let got = pixel(&img, x, y);
+            worst = worst.max((want - got).abs().max_element());
+        }
+    }
+    assert!(worst < 0.03, "background differs from Environment::radiance by {worst}");
+
+    // Same orientation, camera moved: the background must not change (infinitely far).
+    let offset = Vec3::new(5.0, -2.0, 7.0);
+    let moved = Camera {
+        position: cam.position + offset,
+        target: cam.target + offset,
+        ..cam
+    };
+    let img2 = render(&ctx, &r, &moved, &PreviewSettings::default());
+    let diff = img.iter().zip(&img2).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+    assert!(diff <= 1, "background moved with the camera translation by {diff}/255");
+}
+
+/// A camera-facing square filling the view, film of constant thickness.
+fn square(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let p = vec![
+        Vec3::new(-10.0, -10.0, z),
+        Vec3::new(10.0, -10.0, z),
+        Vec3::new(10.0, 10.0, z),
+        Vec3::new(-10.0, 10.0, z),
+    ];
+    (p, vec![[0, 1, 2], [0, 2, 3]])
+}
+
+#[test]
+fn film_is_reflection_plus_transmission_from_the_lut() {
+    let Some(ctx) = GpuContext::for_tests() else { return };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
+        .unwrap();
+    let sky = 0.5;
+    r.set_environment(&Environment::uniform(Vec3::splat(sky)));
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    r.set_film(&lut);
+    let (p, t) = square(0.0);
+    let d = 450.0;
+    r.set_mesh(&p, &t, &[d]).unwrap();
+    let cam = Camera::default();
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let (cx, cy) = (W / 2, H / 2);
+    let cos = pixel_dir(&cam, cx, cy).dot(Vec3::Z).abs() as f64;
+    let film = lut.lookup(cos, d as f64);
+    let yt = 0.2126 * film.t[0] + 0.7152 * film.t[1] + 0.0722 * film.t[2];
+    let want = Vec3::new(
+        (film.r[0] + yt) as f32,
+        (film.r[1] + yt) as f32,
+        (film.r[2] + yt) as f32,
+    ) * sky;
+    let got = pixel(&img, cx, cy);
+    assert!(
+        (want - got).abs().max_element() < 0.015,
+        "film pixel {got}, expected {want}"
+    );
+    // A film far thinner than a wavelength reflects almost nothing (the "black film"):
+    // the LUT is really consulted per vertex thickness.
+    r.update_thickness(&[5.0]).unwrap();
+    let img2 = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let thin = lut.lookup(cos, 5.0);
+    assert!(thin.r.iter().all(|&x| x < 0.01), "{:?}", thin.r);
+    assert!(
+        (pixel(&img2, cx, cy) - got).abs().max_element() > 0.015,
+        "thickness made no difference"
+    );
+}
+
+#[test]
+fn exposure_scales_by_powers_of_two() {
+    let Some(ctx) = GpuContext::for_tests() else { return };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
+        .unwrap();
+    r.set_environment(&Environment::uniform(Vec3::new(0.2, 0.1, 0.05)));
+    let s = PreviewSettings {
+        exposure: 1.0,
+        ..Default::default()
+    };
+    let img = render(&ctx, &r, &Camera::default(), &s);
+    let got = pixel(&img, 3, 3);
+    assert!((got - Vec3::new(0.4, 0.2, 0.1)).abs().max_element() < 0.01, "{got}");
+}
+
+#[test]
+fn position_updates_keep_buffers_and_topology_changes_rebuild() {
+    let Some(ctx) = GpuContext::for_tests() else { return };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
+        .unwrap();
+    r.set_environment(&Environment::uniform(Vec3::splat(0.5)));
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    r.set_film(&lut);
+    // A small square in the middle of the view.
+    let small: Vec<Vec3> = square(0.0).0.iter().map(|p| *p * 0.05).collect();
+    r.set_mesh(&small, &square(0.0).1, &[450.0]).unwrap();
+    let cam = Camera::default();
+    let before = render(&ctx, &r, &cam, &PreviewSettings::default());
+    // Moved off to the side: the centre shows the bare sky again.
+    let moved: Vec<Vec3> = small.iter().map(|p| *p + Vec3::new(1.0, 0.0, 0.0)).collect();
+    r.update_positions(&moved).unwrap();
+    let after = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let c = |img: &[u8]| pixel(img, W / 2, H / 2);
+    assert!((c(&before) - c(&after)).abs().max_element() > 0.01);
+    assert!((c(&after) - Vec3::splat(0.5)).abs().max_element() < 0.01);
+    assert_eq!(
+        r.counters(),
+        UploadCounters {
+            rebuilds: 1,
+            position_updates: 1
+        }
+    );
+    // A different vertex count is a topology change and must go through set_mesh.
+    let err = r.update_positions(&moved[..3]).unwrap_err();
+    assert!(matches!(err, PreviewError::VertexCount { expected: 4, got: 3 }), "{err}");
+    assert!(r.set_mesh(&moved, &[[0, 1, 7]], &[1.0]).is_err());
+    assert!(r.set_mesh(&moved, &[[0, 1, 2]], &[1.0, 2.0]).is_err());
+}
+
+#[test]
+fn wireframe_draws_the_edges() {
+    let Some(ctx) = GpuContext::for_tests() else { return };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
+        .unwrap();
+    r.set_environment(&Environment::uniform(Vec3::splat(0.1)));
+    // The square's diagonal runs through the image centre.
+    let (p, t) = square(0.0);
+    let p: Vec<Vec3> = p.iter().map(|p| *p * 0.2).collect();
+    r.set_mesh(&p, &t, &[0.0]).unwrap();
+    let cam = Camera::default();
+    let off = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let on = render(
+        &ctx,
+        &r,
+        &cam,
+        &PreviewSettings {
+            wireframe: true,
+            ..Default::default()
+        },
+    );
+    let brighter = off
+        .chunks(4)
+        .zip(on.chunks(4))
+        .filter(|(a, b)| b[1] as i32 - a[1] as i32 > 60)
+        .count();
+    // At least the diagonal's length in pixels lit up, but not the whole square.
+    assert!(brighter >= H as usize / 2, "{brighter} wire pixels");
+    assert!(brighter < (W * H / 4) as usize, "{brighter} wire pixels");
+}

@@ -1,0 +1,165 @@
+//! Colour: the CIE tables, the integral against colour-science, and the LUT against the
+//! integral it tabulates.
+
+use bubble_render::film::cie::{observer, xyz_to_linear_srgb, CIE_COUNT};
+use bubble_render::film::{
+    film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmLut, FilmStack, LUT_MAX_THICKNESS_NM,
+};
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/");
+
+#[test]
+fn film_cie_tables_reproduce_d65_white() {
+    let obs = observer();
+    assert_eq!(obs.wavelength_nm.len(), CIE_COUNT);
+    // The D65 white point from the 5 nm tables (CIE 015:2004: 95.04, 100, 108.88 at 5 nm;
+    // 95.047, 100, 108.883 at 1 nm).
+    let [x, y, z] = obs.white_xyz;
+    assert!((y - 1.0).abs() < 1e-12);
+    assert!((x - 0.95047).abs() < 1e-4, "X = {x}");
+    assert!((z - 1.08883).abs() < 1e-4, "Z = {z}");
+    // The CMFs are normalised to equal area (an equal-energy spectrum is white, x = y = 1/3).
+    let sums: Vec<f64> = (0..3)
+        .map(|c| obs.cmf.iter().map(|v| v[c]).sum::<f64>())
+        .collect();
+    assert!(
+        (sums[0] - sums[1]).abs() < 1e-3 && (sums[2] - sums[1]).abs() < 1e-3,
+        "{sums:?}"
+    );
+    // D65 white maps to sRGB (1, 1, 1).
+    for c in xyz_to_linear_srgb(obs.white_xyz) {
+        assert!((c - 1.0).abs() < 1e-3, "{c}");
+    }
+}
+
+#[test]
+fn film_colour_matches_colour_science_every_row() {
+    let path = format!("{SHARED}film_colour_shared.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut n = 0;
+    let mut worst = 0.0f64;
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let v: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap()).collect();
+        let stack = FilmStack::in_air(v[0]);
+        let got = film_rgb_integrated(&stack, v[1], v[2].to_radians().cos());
+        for c in 0..3 {
+            let err = (got.r[c] - v[3 + c]).abs();
+            worst = worst.max(err);
+            assert!(err < 1e-3, "{line}: got {:?}", got.r);
+        }
+        n += 1;
+    }
+    assert!(n > 100, "only {n} rows");
+    eprintln!("worst |error| against colour-science over {n} rows: {worst:e}");
+}
+
+#[test]
+fn film_colour_lossless_r_plus_t_is_white() {
+    let obs = observer();
+    let white = xyz_to_linear_srgb(obs.white_xyz);
+    let stack = FilmStack::in_air(1.33);
+    for d in [0.0, 120.0, 800.0] {
+        for c in [1.0, 0.5, 0.1] {
+            let rgb = film_rgb_integrated(&stack, d, c);
+            for ch in 0..3 {
+                assert!((rgb.r[ch] + rgb.t[ch] - white[ch]).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn film_rgb3_is_three_wavelengths() {
+    let stack = FilmStack::in_air(1.33);
+    let rgb = film_rgb_rgb3(&stack, 300.0, 0.8);
+    for (c, lambda) in [650.0, 550.0, 450.0].into_iter().enumerate() {
+        let res = stack.evaluate(300.0, 0.8, lambda);
+        assert_eq!(rgb.r[c], res.r());
+        assert_eq!(rgb.t[c], res.t());
+    }
+}
+
+#[test]
+fn film_colour_model_parses() {
+    assert_eq!("lut".parse::<ColourModel>().unwrap(), ColourModel::Lut);
+    assert_eq!("RGB3".parse::<ColourModel>().unwrap(), ColourModel::Rgb3);
+    assert_eq!(
+        "spectral".parse::<ColourModel>().unwrap(),
+        ColourModel::Spectral
+    );
+    assert_eq!(ColourModel::default(), ColourModel::Lut);
+    let err = "rgb4".parse::<ColourModel>().unwrap_err().to_string();
+    assert!(err.contains("rgb4") && !err.contains('\n'), "{err}");
+}
+
+/// A deterministic low-discrepancy point set, so failures reproduce.
+fn halton(i: u32, base: u32) -> f64 {
+    let (mut f, mut r, mut i) = (1.0, 0.0, i);
+    while i > 0 {
+        f /= base as f64;
+        r += f * (i % base) as f64;
+        i /= base;
+    }
+    r
+}
+
+fn lut_error(lut: &FilmLut, points: u32) -> f64 {
+    let stack = lut.stack();
+    let mut worst = 0.0f64;
+    for n in 1..=points {
+        let c = halton(n, 2);
+        let d = halton(n, 3) * LUT_MAX_THICKNESS_NM;
+        let want = film_rgb_integrated(&stack, d, c);
+        let got = lut.lookup(c, d);
+        for ch in 0..3 {
+            worst = worst.max((got.r[ch] - want.r[ch]).abs());
+            worst = worst.max((got.t[ch] - want.t[ch]).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn film_lut_matches_direct_integration() {
+    for (nf, n0) in [(1.33, 1.0), (1.45, 1.0), (1.6, 1.33)] {
+        let lut = FilmLut::build(nf, n0).unwrap();
+        let worst = lut_error(&lut, 3000);
+        eprintln!("LUT n_f={nf} n0={n0}: worst |Δ| = {worst:e}");
+        assert!(worst < 1e-3, "n_f={nf}: {worst}");
+    }
+    // Grid points and the d = 0 / grazing edges are hit exactly.
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    let stack = lut.stack();
+    for (c, d) in [
+        (1.0, 0.0),
+        (0.0, 0.0),
+        (0.0, 700.0),
+        (1.0, 2000.0),
+        (0.37, 0.0),
+    ] {
+        let want = film_rgb_integrated(&stack, d, c);
+        let got = lut.lookup(c, d);
+        for ch in 0..3 {
+            assert!((got.r[ch] - want.r[ch]).abs() < 1e-3, "c={c} d={d}");
+        }
+    }
+}
+
+#[test]
+fn film_lut_coarse_table_fails_the_bound() {
+    // The accuracy test must be able to fail: a 16-column table cannot follow the fringes.
+    let stack = FilmStack::in_air(1.33);
+    let lut = FilmLut::build_stack(stack, 8, 16).unwrap();
+    assert!(lut_error(&lut, 500) > 1e-3);
+}
+
+#[test]
+fn film_lut_rejects_bad_input() {
+    assert!(FilmLut::build(-1.0, 1.0).is_err());
+    assert!(FilmLut::build(1.33, f64::NAN).is_err());
+    assert!(FilmLut::build_stack(FilmStack::in_air(1.33), 1, 100).is_err());
+    // Out-of-range lookups clamp rather than panic.
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    let _ = lut.lookup(f64::NAN, f64::NAN);
+    let _ = lut.lookup(-3.0, 1e9);
+}

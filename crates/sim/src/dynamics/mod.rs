@@ -1,0 +1,15 @@
+//! Soap-film dynamics: surface tension as `σ L x` with the cotangent Laplacian,
+//! integrated semi-implicitly (the seed) or implicitly (HGF-style backward Euler),
+//! with per-bubble volume correction and blow-up detection.
+
+mod chunks;
+mod error;
+mod params;
+mod passes;
+mod report;
+mod simulation;
+
+pub use error::SimError;
+pub use params::{Dt, Integrator, SimParams, VolumeCorrection};
+pub use report::StepReport;
+pub use simulation::Simulation;

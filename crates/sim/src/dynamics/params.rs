@@ -1,0 +1,126 @@
+//! Simulation parameters.
+
+use glam::DVec3;
+
+/// Time step choice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Dt {
+    /// A fixed step in seconds.
+    Fixed(f64),
+    /// Half the semi-implicit stability limit `2/√(σ λ_max)` (×10 for the implicit
+    /// integrator), re-estimated every step; see [`crate::dynamics::Simulation::stable_dt`].
+    Auto,
+}
+
+/// Time integrator for `M ẍ = σ L x`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// The seed's symplectic Euler: `V += dt σ M⁻¹ L X`, `X += dt V`. Cheap, but only
+    /// stable below `2/√(σ λ_max)`, and `λ_max ~ 6/h²` shrinks that with the edge length.
+    #[default]
+    SemiImplicit,
+    /// Backward Euler on the velocity with the Laplacian frozen at the current
+    /// positions (as in HGF): `((1+γdt) M − dt² σ L) V' = M V + dt σ L X + dt M g`,
+    /// solved matrix-free by Jacobi-preconditioned conjugate gradients.
+    Implicit,
+}
+
+/// How the enclosed volume of each bubble is restored after every step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum VolumeCorrection {
+    /// The seed's uniform scaling about the vertex centroid by `(V_target/V)^⅓`;
+    /// exact in one pass because volume is homogeneous of degree 3.
+    Scale,
+    /// Displacement along the vertex normals by `ΔV/A` per bubble (Müller 2009),
+    /// repeated until the relative error is below the tolerance. Each vertex moves
+    /// by `δ M⁻¹∇ᵢV` (its unit normal times a factor ≤ 1 that is ≈ 1 on smooth
+    /// parts) and `A = Σ m |M⁻¹∇V|²`, the first-order volume change per unit `δ`,
+    /// so each iteration is a Newton step. This is the mass-weighted projection onto
+    /// the volume constraint: damped runs come to rest at the discrete area minimiser,
+    /// where scaling (which acts like a force growing with the distance from the
+    /// centroid) lets the mesh creep and, without remeshing, degenerate.
+    #[default]
+    Normal,
+}
+
+/// Everything that tunes [`crate::dynamics::Simulation::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimParams {
+    pub dt: Dt,
+    /// σ, the force per unit length pulling the film together.
+    pub surface_tension: f64,
+    /// Velocity decay rate γ in 1/s: without forces `v(t) = v₀ e^{−γ t}`.
+    pub damping: f64,
+    /// Uniform acceleration applied to every vertex.
+    pub gravity: DVec3,
+    pub integrator: Integrator,
+    pub volume_correction: VolumeCorrection,
+    /// Relative volume error `|V − V_target| / V_target` the correction must reach.
+    pub volume_tolerance: f64,
+    /// Conjugate gradients stop once `|r| ≤ cg_tolerance · |b|`.
+    pub cg_tolerance: f64,
+    pub cg_max_iterations: u32,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            dt: Dt::Auto,
+            surface_tension: 1.0,
+            damping: 0.1,
+            gravity: DVec3::ZERO,
+            integrator: Integrator::SemiImplicit,
+            volume_correction: VolumeCorrection::Normal,
+            volume_tolerance: 1e-10,
+            cg_tolerance: 1e-10,
+            cg_max_iterations: 1000,
+        }
+    }
+}
+
+impl SimParams {
+    /// `Err` names the first unusable field.
+    pub fn validate(&self) -> Result<(), String> {
+        if let Dt::Fixed(dt) = self.dt {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(format!("dt must be finite and positive, got {dt}"));
+            }
+        }
+        if !(self.surface_tension.is_finite() && self.surface_tension >= 0.0) {
+            return Err(format!(
+                "surface_tension must be finite and >= 0, got {}",
+                self.surface_tension
+            ));
+        }
+        if self.dt == Dt::Auto && self.surface_tension <= 0.0 {
+            return Err(
+                "Dt::Auto needs surface_tension > 0 (the stable step is infinite otherwise)".into(),
+            );
+        }
+        if !(self.damping.is_finite() && self.damping >= 0.0) {
+            return Err(format!(
+                "damping must be finite and >= 0, got {}",
+                self.damping
+            ));
+        }
+        if !self.gravity.is_finite() {
+            return Err(format!("gravity must be finite, got {}", self.gravity));
+        }
+        if !(self.volume_tolerance.is_finite() && self.volume_tolerance > 0.0) {
+            return Err(format!(
+                "volume_tolerance must be positive, got {}",
+                self.volume_tolerance
+            ));
+        }
+        if !(self.cg_tolerance.is_finite() && self.cg_tolerance > 0.0) {
+            return Err(format!(
+                "cg_tolerance must be positive, got {}",
+                self.cg_tolerance
+            ));
+        }
+        if self.cg_max_iterations == 0 {
+            return Err("cg_max_iterations must be at least 1".into());
+        }
+        Ok(())
+    }
+}

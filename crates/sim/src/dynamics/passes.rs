@@ -1,0 +1,433 @@
+//! The parallel passes a step is made of. Each is one sweep over vertices (a gather
+//! over their incident corners) or over faces, writing only its own chunk's outputs
+//! and accumulators, so nothing needs atomics or locks.
+
+use super::chunks::{ChunkFlags, Chunking};
+use crate::geometry::{corner_terms, face_volume, Topology, VertexGeometry, NEXT};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// The mesh as the passes see it.
+pub(crate) struct MeshView<'a> {
+    pub triangles: &'a [[u32; 3]],
+    pub topology: &'a Topology,
+    pub component_of_vertex: &'a [u32],
+    /// One vertex per component used as the origin of its volume sum, so round-off
+    /// scales with the bubble's size rather than its distance from the origin.
+    pub anchors: &'a [u32],
+    pub num_components: usize,
+}
+
+/// Constants of one step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StepCoeffs {
+    pub dt: f64,
+    pub sigma: f64,
+    /// `e^{−γ dt}` for the semi-implicit integrator.
+    pub decay: f64,
+    /// `1 + γ dt` for the implicit integrator.
+    pub implicit_damping: f64,
+    pub gravity: DVec3,
+}
+
+#[inline(always)]
+fn gershgorin(g: &VertexGeometry) -> f64 {
+    if g.mass > 0.0 {
+        (g.diagonal.abs() + g.abs_weight_sum) / g.mass
+    } else {
+        0.0
+    }
+}
+
+/// Direction of the normal volume correction at a vertex: `M⁻¹ ∇ᵢV`, i.e. the unit
+/// area-weighted normal times `|Σ N_f| / Σ |N_f| ≤ 1` (≈ 1 where the surface is
+/// smooth). Displacing by `δ M⁻¹∇V` is the mass-weighted projection onto the volume
+/// constraint, so a damped run comes to rest exactly where `σ L x ∥ ∇V`, the discrete
+/// area minimiser at fixed volume; plain unit normals leave a residual tangential
+/// force that keeps the mesh creeping.
+#[inline(always)]
+fn correction_direction(g: &VertexGeometry) -> DVec3 {
+    if g.mass > 0.0 {
+        g.area_vector / (6.0 * g.mass)
+    } else {
+        DVec3::ZERO
+    }
+}
+
+#[inline(always)]
+fn flag_bad(fl: &mut ChunkFlags, i: usize) {
+    fl.first_bad = fl.first_bad.min(i);
+}
+
+/// Largest Gershgorin bound of `M⁻¹ L` over the vertices.
+pub(crate) fn lambda_max(positions: &[DVec3], mesh: &MeshView) -> f64 {
+    (0..positions.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            gershgorin(&VertexGeometry::gather(
+                i,
+                positions,
+                mesh.triangles,
+                mesh.topology,
+            ))
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+/// Semi-implicit Euler, fused: one gather per vertex yields mass, `L x` and the
+/// normal, then `v' = (v + dt (σ M⁻¹ L x + g)) e^{−γ dt}` and `x' = x + dt v'` are
+/// written to `xn` (the committed velocity is recomputed from `x'` after the
+/// volume correction) and the correction direction `d` to `normals`. Accumulates
+/// per component, in blocks of 4: the position sum (for the centroid) and
+/// `Σ m |d|²`, the volume change per unit correction step.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn integrate_semi_implicit(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    x: &[DVec3],
+    v: &[DVec3],
+    xn: &mut [DVec3],
+    normals: &mut [DVec3],
+    acc: &mut [f64],
+    flags: &mut [ChunkFlags],
+) -> Chunking {
+    let ch = Chunking::new(x.len(), mesh.num_components);
+    let stride = mesh.num_components * 4;
+    (
+        xn.par_chunks_mut(ch.len),
+        normals.par_chunks_mut(ch.len),
+        acc[..ch.count * stride].par_chunks_mut(stride),
+        flags[..ch.count].par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (xn, normals, acc, fl))| {
+            acc.fill(0.0);
+            *fl = ChunkFlags::default();
+            let base = c * ch.len;
+            for (o, (xo, no)) in xn.iter_mut().zip(normals.iter_mut()).enumerate() {
+                let i = base + o;
+                let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
+                let mut a = k.gravity;
+                if g.mass > 0.0 {
+                    a += g.laplacian * (k.sigma / g.mass);
+                }
+                fl.lambda_max = fl.lambda_max.max(gershgorin(&g));
+                let p = x[i] + (v[i] + a * k.dt) * (k.decay * k.dt);
+                if !p.is_finite() {
+                    flag_bad(fl, i);
+                }
+                *xo = p;
+                let d = correction_direction(&g);
+                *no = d;
+                let s = mesh.component_of_vertex[i] as usize * 4;
+                acc[s] += p.x;
+                acc[s + 1] += p.y;
+                acc[s + 2] += p.z;
+                acc[s + 3] += g.mass * d.length_squared();
+            }
+        });
+    ch
+}
+
+/// Per-component volume and area of the mesh at `xn` (blocks of 2 per component),
+/// flagging the first face that is degenerate, non-finite or whose normal turned
+/// against its normal at `x` (an inverted triangle).
+pub(crate) fn measure_faces(
+    mesh: &MeshView,
+    x: &[DVec3],
+    xn: &[DVec3],
+    acc: &mut [f64],
+    flags: &mut [ChunkFlags],
+) -> Chunking {
+    let nf = mesh.triangles.len();
+    let ch = Chunking::new(nf, mesh.num_components);
+    let stride = mesh.num_components * 2;
+    (
+        acc[..ch.count * stride].par_chunks_mut(stride),
+        flags[..ch.count].par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (acc, fl))| {
+            acc.fill(0.0);
+            *fl = ChunkFlags::default();
+            let start = c * ch.len;
+            let end = (start + ch.len).min(nf);
+            for f in start..end {
+                let t = mesh.triangles[f];
+                let comp = mesh.component_of_vertex[t[0] as usize] as usize;
+                let o = xn[mesh.anchors[comp] as usize];
+                let [a, b, d] = t.map(|v| xn[v as usize] - o);
+                let n_new = (b - a).cross(d - a);
+                let [ao, bo, d_o] = t.map(|v| x[v as usize]);
+                let n_old = (bo - ao).cross(d_o - ao);
+                if !(n_new.dot(n_old) > 0.0) {
+                    flag_bad(fl, f);
+                }
+                acc[comp * 2] += face_volume(a, b, d);
+                acc[comp * 2 + 1] += 0.5 * n_new.length();
+            }
+        });
+    ch
+}
+
+/// `x' = c + s (x' − c)` per component, then commits: `v = (x' − x)/dt`, `x = x'`.
+/// `scale[c] = [cx, cy, cz, s]`.
+pub(crate) fn commit_scaled(
+    comp: &[u32],
+    scale: &[[f64; 4]],
+    dt: f64,
+    x: &mut [DVec3],
+    v: &mut [DVec3],
+    xn: &[DVec3],
+) {
+    let inv_dt = 1.0 / dt;
+    (
+        x.par_iter_mut(),
+        v.par_iter_mut(),
+        xn.par_iter(),
+        comp.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(x, v, xn, &c)| {
+            let [cx, cy, cz, s] = scale[c as usize];
+            let centre = DVec3::new(cx, cy, cz);
+            let p = centre + (*xn - centre) * s;
+            *v = (p - *x) * inv_dt;
+            *x = p;
+        });
+}
+
+/// `x' += δ[c] n` (one Müller volume-correction iteration).
+pub(crate) fn displace_along_normals(
+    comp: &[u32],
+    delta: &[f64],
+    normals: &[DVec3],
+    xn: &mut [DVec3],
+) {
+    (xn.par_iter_mut(), normals.par_iter(), comp.par_iter())
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(p, n, &c)| *p += *n * delta[c as usize]);
+}
+
+/// After `x` and `xn` were swapped: `v = (x_new − x_old)/dt` with `xn` holding the old positions.
+pub(crate) fn velocities_from_swap(dt: f64, x: &[DVec3], x_old: &[DVec3], v: &mut [DVec3]) {
+    let inv_dt = 1.0 / dt;
+    (v.par_iter_mut(), x.par_iter(), x_old.par_iter())
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(v, x, xo)| *v = (*x - *xo) * inv_dt);
+}
+
+/// Shared-weight gather of `L` applied to two fields at once.
+#[inline(always)]
+fn gather_two(i: usize, x: &[DVec3], f: &[DVec3], mesh: &MeshView) -> (VertexGeometry, DVec3) {
+    let xi = x[i];
+    let fi = f[i];
+    let mut g = VertexGeometry::default();
+    let mut lf = DVec3::ZERO;
+    for &c in mesh.topology.corners(i) {
+        let (face, k) = Topology::unpack(c);
+        let t = mesh.triangles[face];
+        let (j, l) = (t[NEXT[k]] as usize, t[NEXT[NEXT[k]]] as usize);
+        let ct = corner_terms(x[j] - xi, x[l] - xi);
+        g.mass += ct.double_area;
+        g.area_vector += ct.cross;
+        g.laplacian += (x[j] - xi) * ct.w_ij + (x[l] - xi) * ct.w_il;
+        g.diagonal -= ct.w_ij + ct.w_il;
+        g.abs_weight_sum += ct.w_ij.abs() + ct.w_il.abs();
+        lf += (f[j] - fi) * ct.w_ij + (f[l] - fi) * ct.w_il;
+    }
+    g.mass /= 6.0;
+    (g, lf)
+}
+
+/// Buffers of the conjugate-gradient solve (the solution lives in `xn`, the
+/// residual in the normals buffer, which is free until the correction).
+pub(crate) struct CgVectors<'a> {
+    pub x: &'a mut [DVec3],
+    pub r: &'a mut [DVec3],
+    pub p: &'a mut [DVec3],
+    pub ap: &'a mut [DVec3],
+    /// Jacobi preconditioner. f32 suffices: any fixed positive diagonal is a valid
+    /// preconditioner, so rounding it changes the convergence rate by nothing
+    /// measurable and the answer not at all, and it saves 4 bytes per vertex.
+    pub diag: &'a mut [f32],
+}
+
+/// Sets up `A V' = b` with `A = (1+γdt) M − dt² σ L`, `b = M V + dt σ L X + dt M g`:
+/// `x₀ = V`, `r₀ = b − A x₀`, `p₀ = z₀ = D⁻¹ r₀`. Returns flags with
+/// `sums = [r·z, b·b, 0]`.
+pub(crate) fn cg_setup(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    xs: &[DVec3],
+    vs: &[DVec3],
+    cg: &mut CgVectors,
+    flags: &mut [ChunkFlags],
+) -> ChunkFlags {
+    let ch = Chunking::new(xs.len(), 1);
+    let a_m = k.implicit_damping;
+    let h2s = k.dt * k.dt * k.sigma;
+    (
+        cg.x.par_chunks_mut(ch.len),
+        cg.r.par_chunks_mut(ch.len),
+        cg.p.par_chunks_mut(ch.len),
+        cg.diag.par_chunks_mut(ch.len),
+        flags[..ch.count].par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (x, r, p, d, fl))| {
+            *fl = ChunkFlags::default();
+            let base = c * ch.len;
+            for o in 0..x.len() {
+                let i = base + o;
+                let (g, lv) = gather_two(i, xs, vs, mesh);
+                fl.lambda_max = fl.lambda_max.max(gershgorin(&g));
+                let vi = vs[i];
+                let diag = a_m * g.mass - h2s * g.diagonal;
+                if !(diag > 0.0 && diag.is_finite()) {
+                    // Isolated vertex: a zero row and column of A; it just falls.
+                    x[o] = (vi + k.gravity * k.dt) / a_m;
+                    r[o] = DVec3::ZERO;
+                    p[o] = DVec3::ZERO;
+                    d[o] = 1.0;
+                    continue;
+                }
+                let b = vi * g.mass + g.laplacian * (k.dt * k.sigma) + k.gravity * (k.dt * g.mass);
+                let res = vi * (g.mass * (1.0 - a_m))
+                    + g.laplacian * (k.dt * k.sigma)
+                    + k.gravity * (k.dt * g.mass)
+                    + lv * h2s;
+                let df = diag as f32;
+                let z = res / df as f64;
+                x[o] = vi;
+                r[o] = res;
+                p[o] = z;
+                d[o] = df;
+                fl.sums[0] += res.dot(z);
+                fl.sums[1] += b.length_squared();
+            }
+        });
+    ChunkFlags::merge(&flags[..ch.count])
+}
+
+/// `ap = A p`; returns `p · A p`.
+pub(crate) fn cg_matvec(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    xs: &[DVec3],
+    p: &[DVec3],
+    ap: &mut [DVec3],
+    flags: &mut [ChunkFlags],
+) -> f64 {
+    let ch = Chunking::new(xs.len(), 1);
+    let a_m = k.implicit_damping;
+    let h2s = k.dt * k.dt * k.sigma;
+    (ap.par_chunks_mut(ch.len), flags[..ch.count].par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (ap, fl))| {
+            let base = c * ch.len;
+            let mut dot = 0.0;
+            for (o, out) in ap.iter_mut().enumerate() {
+                let i = base + o;
+                let (g, lp) = gather_two(i, xs, p, mesh);
+                let v = p[i] * (a_m * g.mass) - lp * h2s;
+                dot += v.dot(p[i]);
+                *out = v;
+            }
+            fl.sums[0] = dot;
+        });
+    flags[..ch.count].iter().map(|f| f.sums[0]).sum()
+}
+
+/// `x += α p`, `r −= α A p`; returns `(r·D⁻¹r, r·r)`.
+pub(crate) fn cg_update(alpha: f64, cg: &mut CgVectors, flags: &mut [ChunkFlags]) -> (f64, f64) {
+    let ch = Chunking::new(cg.x.len(), 1);
+    (
+        cg.x.par_chunks_mut(ch.len),
+        cg.r.par_chunks_mut(ch.len),
+        cg.p.par_chunks(ch.len),
+        cg.ap.par_chunks(ch.len),
+        cg.diag.par_chunks(ch.len),
+        flags[..ch.count].par_iter_mut(),
+    )
+        .into_par_iter()
+        .for_each(|(x, r, p, ap, d, fl)| {
+            let (mut rz, mut rr) = (0.0, 0.0);
+            for o in 0..x.len() {
+                x[o] += p[o] * alpha;
+                r[o] -= ap[o] * alpha;
+                rz += r[o].length_squared() / d[o] as f64;
+                rr += r[o].length_squared();
+            }
+            fl.sums = [rz, rr, 0.0];
+        });
+    let m = ChunkFlags::merge(&flags[..ch.count]);
+    (m.sums[0], m.sums[1])
+}
+
+/// `p = D⁻¹ r + β p`.
+pub(crate) fn cg_direction(beta: f64, cg: &mut CgVectors) {
+    (cg.p.par_iter_mut(), cg.r.par_iter(), cg.diag.par_iter())
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(p, r, &d)| *p = *r / d as f64 + *p * beta);
+}
+
+/// Turns the solved velocity in `xn` into positions `xn = x + dt v'` in place,
+/// accumulating per-component position sums (blocks of 4) and flagging non-finite
+/// vertices; with `want_normals` also writes the correction directions at `x` and
+/// their `Σ m |d|²` like [`integrate_semi_implicit`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn implicit_positions(
+    mesh: &MeshView,
+    dt: f64,
+    want_normals: bool,
+    x: &[DVec3],
+    xn: &mut [DVec3],
+    normals: &mut [DVec3],
+    acc: &mut [f64],
+    flags: &mut [ChunkFlags],
+) -> Chunking {
+    let ch = Chunking::new(x.len(), mesh.num_components);
+    let stride = mesh.num_components * 4;
+    (
+        xn.par_chunks_mut(ch.len),
+        normals.par_chunks_mut(ch.len),
+        acc[..ch.count * stride].par_chunks_mut(stride),
+        flags[..ch.count].par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (xn, normals, acc, fl))| {
+            acc.fill(0.0);
+            *fl = ChunkFlags::default();
+            let base = c * ch.len;
+            for (o, (xo, no)) in xn.iter_mut().zip(normals.iter_mut()).enumerate() {
+                let i = base + o;
+                let p = x[i] + *xo * dt;
+                if !p.is_finite() {
+                    flag_bad(fl, i);
+                }
+                *xo = p;
+                let s = mesh.component_of_vertex[i] as usize * 4;
+                if want_normals {
+                    let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
+                    let d = correction_direction(&g);
+                    *no = d;
+                    acc[s + 3] += g.mass * d.length_squared();
+                }
+                acc[s] += p.x;
+                acc[s + 1] += p.y;
+                acc[s + 2] += p.z;
+            }
+        });
+    ch
+}

@@ -1,0 +1,27 @@
+//! What one step reports.
+
+/// Figures for the statistics line of `bubble simulate`, measured on the state the
+/// step committed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// Steps completed so far (1 after the first step).
+    pub step: u64,
+    /// Simulated time after the step, in seconds.
+    pub time: f64,
+    /// The step actually taken (differs from the parameter with `Dt::Auto`).
+    pub dt: f64,
+    /// Sum of the component volumes.
+    pub volume: f64,
+    pub component_volumes: Vec<f64>,
+    pub area: f64,
+    /// Largest `|V − V_target| / V_target` over the components.
+    pub volume_error: f64,
+    /// Volume-measuring passes the correction needed (1 for `Scale`).
+    pub volume_iterations: u32,
+    /// Conjugate-gradient iterations (0 for the semi-implicit integrator).
+    pub cg_iterations: u32,
+    /// Final `|r| / |b|` of the implicit solve (0 for semi-implicit).
+    pub cg_residual: f64,
+    /// Wall-clock milliseconds spent in `step`.
+    pub step_ms: f64,
+}

@@ -1,0 +1,522 @@
+//! glTF 2.0 reader (`.gltf` with external or embedded buffers, and `.glb`).
+//!
+//! Limits: every triangle primitive of every mesh instanced by the default scene (or
+//! by all scenes when there is no default) is read, with node transforms composed
+//! down the hierarchy. Strips and fans are converted to triangles; points and lines
+//! are skipped. Positions may be float or (KHR_mesh_quantization) integer, normalised
+//! or not. Sparse accessors, skinning and morph targets are not applied (sparse
+//! positions are rejected; skins and morph targets are ignored, giving the bind/rest
+//! pose). Draco and meshopt compression are rejected with a clear message. Vertices
+//! are not shared between primitives or instances.
+//!
+//! The GLB container and all accessor reads are bounds-checked here rather than
+//! through the `gltf` crate's readers, which assume well-formed input and can panic.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use glam::{DMat4, DQuat, DVec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::Mode;
+
+use super::error::one_line;
+use super::MeshIoError;
+use crate::TriangleSoup;
+
+const GLB_MAGIC: &[u8; 4] = b"glTF";
+const CHUNK_JSON: u32 = 0x4E4F_534A;
+const CHUNK_BIN: u32 = 0x004E_4942;
+const DRACO: &str = "KHR_draco_mesh_compression";
+const MESHOPT: [&str; 2] = ["EXT_meshopt_compression", "KHR_meshopt_compression"];
+/// Accessors without a buffer view are all zeros; a count this large can only be an
+/// attack or corruption, and allocating it would abort the process.
+const MAX_ZERO_ACCESSOR: usize = 1 << 24;
+/// Node recursion bound: a stack overflow would abort rather than return an error.
+const MAX_DEPTH: usize = 256;
+
+#[derive(serde::Deserialize)]
+struct ExtensionLists {
+    #[serde(default, rename = "extensionsUsed")]
+    used: Vec<String>,
+    #[serde(default, rename = "extensionsRequired")]
+    required: Vec<String>,
+}
+
+pub(crate) fn read(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoError> {
+    let is_glb_ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    let (json, bin) = if bytes.starts_with(GLB_MAGIC) || is_glb_ext {
+        split_glb(bytes).map_err(|detail| MeshIoError::CorruptGlb {
+            path: path.to_path_buf(),
+            detail,
+        })?
+    } else {
+        (bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes), None)
+    };
+    let gltf_err = |detail: String| MeshIoError::Gltf {
+        path: path.to_path_buf(),
+        detail,
+    };
+
+    // Checked on raw JSON first: a Draco file may not even pass full validation.
+    let lists: ExtensionLists = serde_json::from_slice(json).map_err(|e| gltf_err(one_line(e)))?;
+    if lists.used.iter().chain(&lists.required).any(|e| e == DRACO) {
+        return Err(MeshIoError::Draco {
+            path: path.to_path_buf(),
+        });
+    }
+    if let Some(e) = lists
+        .required
+        .iter()
+        .find(|e| MESHOPT.contains(&e.as_str()))
+    {
+        return Err(MeshIoError::Unsupported {
+            path: path.to_path_buf(),
+            detail: format!("glTF extension {e} (meshopt compression); re-export without it"),
+        });
+    }
+
+    let mut root = gltf::json::Root::from_slice(json).map_err(|e| gltf_err(one_line(e)))?;
+    // Required material/lighting extensions do not change geometry; the crate would
+    // otherwise refuse the whole file for an extension we do not care about.
+    root.extensions_required.clear();
+    // gltf-json's validation indexes `accessors` with the POSITION index before
+    // checking it (found by the fuzz test); check first, and still turn any other
+    // panic in validation into an ordinary error.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= root.accessors.len() {
+                    return Err(gltf_err(format!(
+                        "meshes[{m}].primitives[{p}] POSITION refers to missing accessor {}",
+                        index.value()
+                    )));
+                }
+            }
+        }
+    }
+    let document = catch_unwind(AssertUnwindSafe(|| gltf::Document::from_json(root)))
+        .map_err(|_| gltf_err("dangling index in the JSON (validation failed)".into()))?
+        .map_err(|e| gltf_err(validation_message(e)))?;
+
+    let mut blob = bin.map(<[u8]>::to_vec);
+    let base = path.parent();
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob)
+            .map_err(|e| gltf_err(format!("buffer {}: {}", buffer.index(), one_line(e))))?;
+        if data.len() < buffer.length() {
+            return Err(MeshIoError::CorruptGlb {
+                path: path.to_path_buf(),
+                detail: format!(
+                    "buffer {} has {} bytes but declares {}",
+                    buffer.index(),
+                    data.len(),
+                    buffer.length()
+                ),
+            });
+        }
+        buffers.push(data.0);
+    }
+
+    let mut reader = SceneReader {
+        path,
+        buffers: &buffers,
+        soup: TriangleSoup::default(),
+        visited: vec![false; document.nodes().len()],
+    };
+    let scenes: Vec<gltf::Scene> = match document.default_scene() {
+        Some(scene) => vec![scene],
+        None => document.scenes().collect(),
+    };
+    for scene in scenes {
+        reader.visited.iter_mut().for_each(|v| *v = false);
+        for node in scene.nodes() {
+            reader.node(&node, DMat4::IDENTITY, 0)?;
+        }
+    }
+    Ok(reader.soup)
+}
+
+fn validation_message(e: gltf::Error) -> String {
+    match e {
+        gltf::Error::Validation(list) => {
+            let shown: Vec<String> = list
+                .iter()
+                .take(3)
+                .map(|(p, err)| format!("{p}: {err}"))
+                .collect();
+            let more = list.len().saturating_sub(3);
+            let mut s = shown.join("; ");
+            if more > 0 {
+                s.push_str(&format!("; and {more} more"));
+            }
+            one_line(s)
+        }
+        other => one_line(other),
+    }
+}
+
+/// Splits a GLB container into its JSON and optional BIN chunk.
+fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
+    if bytes.len() < 12 {
+        return Err(format!(
+            "{} bytes, shorter than the 12-byte header",
+            bytes.len()
+        ));
+    }
+    if &bytes[0..4] != GLB_MAGIC {
+        return Err("missing 'glTF' magic".into());
+    }
+    let version = le_u32(bytes, 4);
+    if version != 2 {
+        return Err(format!("container version {version}, expected 2"));
+    }
+    let length = le_u32(bytes, 8) as usize;
+    if length > bytes.len() {
+        return Err(format!(
+            "header says {length} bytes but the file has {}",
+            bytes.len()
+        ));
+    }
+    if length < 12 {
+        return Err(format!("header length {length} is below the header size"));
+    }
+    let mut rest = &bytes[12..length];
+    let mut json = None;
+    let mut bin = None;
+    let mut index = 0;
+    while !rest.is_empty() {
+        if rest.len() < 8 {
+            return Err(format!("chunk {index} header cut short"));
+        }
+        let chunk_len = le_u32(rest, 0) as usize;
+        let chunk_type = le_u32(rest, 4);
+        let body = rest
+            .get(8..8usize.saturating_add(chunk_len))
+            .ok_or_else(|| {
+                format!(
+                    "chunk {index} declares {chunk_len} bytes but only {} remain",
+                    rest.len() - 8
+                )
+            })?;
+        match (index, chunk_type) {
+            (0, CHUNK_JSON) => json = Some(body),
+            (0, _) => return Err("first chunk is not JSON".into()),
+            (_, CHUNK_BIN) if bin.is_none() => bin = Some(body),
+            _ => {} // Unknown chunks must be ignored per the spec.
+        }
+        rest = &rest[8 + chunk_len..];
+        index += 1;
+    }
+    let json = json.ok_or("no JSON chunk")?;
+    Ok((json, bin))
+}
+
+fn le_u32(bytes: &[u8], at: usize) -> u32 {
+    let mut word = [0u8; 4];
+    word.copy_from_slice(&bytes[at..at + 4]);
+    u32::from_le_bytes(word)
+}
+
+struct SceneReader<'a> {
+    path: &'a Path,
+    buffers: &'a [Vec<u8>],
+    soup: TriangleSoup,
+    /// The spec makes the node graph a forest; a node seen twice means a cycle or a
+    /// shared child, either of which could make traversal unbounded.
+    visited: Vec<bool>,
+}
+
+impl SceneReader<'_> {
+    fn err(&self, detail: String) -> MeshIoError {
+        MeshIoError::Gltf {
+            path: self.path.to_path_buf(),
+            detail,
+        }
+    }
+
+    fn node(&mut self, node: &gltf::Node, parent: DMat4, depth: usize) -> Result<(), MeshIoError> {
+        if depth > MAX_DEPTH {
+            return Err(self.err(format!(
+                "node {} is nested deeper than {MAX_DEPTH} levels",
+                node.index()
+            )));
+        }
+        let seen = self
+            .visited
+            .get_mut(node.index())
+            .ok_or_else(|| MeshIoError::Gltf {
+                path: self.path.to_path_buf(),
+                detail: format!("node {} does not exist", node.index()),
+            })?;
+        if *seen {
+            return Err(self.err(format!(
+                "node {} appears twice in the scene hierarchy (cycle or shared child)",
+                node.index()
+            )));
+        }
+        *seen = true;
+        let world = parent * local_matrix(node.transform());
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                self.primitive(&mesh, &primitive, &world)?;
+            }
+        }
+        for child in node.children() {
+            self.node(&child, world, depth + 1)?;
+        }
+        Ok(())
+    }
+
+    fn primitive(
+        &mut self,
+        mesh: &gltf::Mesh,
+        primitive: &gltf::Primitive,
+        world: &DMat4,
+    ) -> Result<(), MeshIoError> {
+        let what = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+        let mode = primitive.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            log::warn!(
+                "{}: {what}: skipping non-triangle primitive ({mode:?})",
+                self.path.display()
+            );
+            return Ok(());
+        }
+        let Some(positions) = primitive.get(&gltf::Semantic::Positions) else {
+            return Err(self.err(format!("{what} has no POSITION attribute")));
+        };
+        let local = self
+            .read_positions(&positions)
+            .map_err(|d| self.err(format!("{what} POSITION: {d}")))?;
+        let vertex_count = local.len();
+        let corners: Vec<u32> = match primitive.indices() {
+            Some(indices) => self
+                .read_indices(&indices)
+                .map_err(|d| self.err(format!("{what} indices: {d}")))?,
+            None => (0..vertex_count as u32).collect(),
+        };
+        if let Some((i, &c)) = corners
+            .iter()
+            .enumerate()
+            .find(|&(_, &c)| c as usize >= vertex_count)
+        {
+            return Err(self.err(format!(
+                "{what}: index {i} is {c} but there are only {vertex_count} vertices"
+            )));
+        }
+        let base = self.soup.positions.len();
+        if base + vertex_count > u32::MAX as usize {
+            return Err(self.err("more vertices than 32-bit indices can address".into()));
+        }
+        let base = base as u32;
+        self.soup
+            .positions
+            .extend(local.iter().map(|&p| world.transform_point3(p)));
+        // A mirroring transform flips winding; undo it so outward stays outward.
+        let flip = world.determinant() < 0.0;
+        let mut push = |a: u32, b: u32, c: u32| {
+            let t = if flip { [a, c, b] } else { [a, b, c] };
+            self.soup.triangles.push(t.map(|i| i + base));
+        };
+        match mode {
+            Mode::Triangles => {
+                for t in corners.chunks_exact(3) {
+                    push(t[0], t[1], t[2]);
+                }
+            }
+            // glTF 2.0 spec, section 3.7.2.1 (topology types).
+            Mode::TriangleStrip => {
+                for i in 0..corners.len().saturating_sub(2) {
+                    let (b, c) = if i.is_multiple_of(2) {
+                        (i + 1, i + 2)
+                    } else {
+                        (i + 2, i + 1)
+                    };
+                    push(corners[i], corners[b], corners[c]);
+                }
+            }
+            Mode::TriangleFan => {
+                for i in 1..corners.len().saturating_sub(1) {
+                    push(corners[i], corners[i + 1], corners[0]);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Returns the accessor's element bytes (one slice per element), bounds-checked.
+    fn elements<'b>(
+        &'b self,
+        accessor: &gltf::Accessor,
+        element_size: usize,
+    ) -> Result<Option<Vec<&'b [u8]>>, String> {
+        if accessor.sparse().is_some() {
+            return Err("sparse accessors are not supported".into());
+        }
+        let count = accessor.count();
+        let Some(view) = accessor.view() else {
+            if count > MAX_ZERO_ACCESSOR {
+                return Err(format!("{count} elements without a buffer view"));
+            }
+            return Ok(None);
+        };
+        let data = self
+            .buffers
+            .get(view.buffer().index())
+            .ok_or("buffer missing")?;
+        let view_start = view.offset();
+        let view_end = view_start
+            .checked_add(view.length())
+            .filter(|&e| e <= data.len())
+            .ok_or("buffer view extends past its buffer")?;
+        let view_bytes = &data[view_start..view_end];
+        let stride = view.stride().unwrap_or(element_size);
+        if stride < element_size {
+            return Err(format!(
+                "byte stride {stride} is smaller than the element size {element_size}"
+            ));
+        }
+        let start = accessor.offset();
+        if count > 0 {
+            let end = (count - 1)
+                .checked_mul(stride)
+                .and_then(|x| x.checked_add(start))
+                .and_then(|x| x.checked_add(element_size));
+            if end.is_none_or(|e| e > view_bytes.len()) {
+                return Err(format!(
+                    "{count} elements of {element_size} bytes do not fit the {}-byte buffer view",
+                    view_bytes.len()
+                ));
+            }
+        }
+        Ok(Some(
+            (0..count)
+                .map(|i| &view_bytes[start + i * stride..start + i * stride + element_size])
+                .collect(),
+        ))
+    }
+
+    fn read_positions(&self, accessor: &gltf::Accessor) -> Result<Vec<DVec3>, String> {
+        if accessor.dimensions() != Dimensions::Vec3 {
+            return Err(format!("expected VEC3, found {:?}", accessor.dimensions()));
+        }
+        let ty = accessor.data_type();
+        let size = ty.size();
+        let normalized = accessor.normalized();
+        let Some(elements) = self.elements(accessor, 3 * size)? else {
+            return Ok(vec![DVec3::ZERO; accessor.count()]);
+        };
+        Ok(elements
+            .iter()
+            .map(|e| {
+                DVec3::new(
+                    component(ty, normalized, &e[0..size]),
+                    component(ty, normalized, &e[size..2 * size]),
+                    component(ty, normalized, &e[2 * size..3 * size]),
+                )
+            })
+            .collect())
+    }
+
+    fn read_indices(&self, accessor: &gltf::Accessor) -> Result<Vec<u32>, String> {
+        if accessor.dimensions() != Dimensions::Scalar {
+            return Err(format!(
+                "expected SCALAR, found {:?}",
+                accessor.dimensions()
+            ));
+        }
+        let ty = accessor.data_type();
+        if !matches!(ty, DataType::U8 | DataType::U16 | DataType::U32) {
+            return Err(format!("index type {ty:?} is not an unsigned integer"));
+        }
+        let Some(elements) = self.elements(accessor, ty.size())? else {
+            return Ok(vec![0; accessor.count()]);
+        };
+        Ok(elements
+            .iter()
+            .map(|e| match ty {
+                DataType::U8 => e[0] as u32,
+                DataType::U16 => u16::from_le_bytes([e[0], e[1]]) as u32,
+                _ => u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
+            })
+            .collect())
+    }
+}
+
+/// Decodes one component; normalised integers map to [0,1] or [-1,1] as the spec says.
+fn component(ty: DataType, normalized: bool, b: &[u8]) -> f64 {
+    match ty {
+        DataType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        DataType::I8 => {
+            let v = b[0] as i8 as f64;
+            if normalized {
+                (v / 127.0).max(-1.0)
+            } else {
+                v
+            }
+        }
+        DataType::U8 => {
+            let v = b[0] as f64;
+            if normalized {
+                v / 255.0
+            } else {
+                v
+            }
+        }
+        DataType::I16 => {
+            let v = i16::from_le_bytes([b[0], b[1]]) as f64;
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
+        }
+        DataType::U16 => {
+            let v = u16::from_le_bytes([b[0], b[1]]) as f64;
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
+        }
+        DataType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+    }
+}
+
+/// Built in f64 from the stored f32 values so deep hierarchies do not accumulate f32
+/// rounding.
+fn local_matrix(transform: gltf::scene::Transform) -> DMat4 {
+    match transform {
+        gltf::scene::Transform::Matrix { matrix } => {
+            DMat4::from_cols_array_2d(&matrix.map(|c| c.map(|x| x as f64)))
+        }
+        gltf::scene::Transform::Decomposed {
+            translation,
+            rotation,
+            scale,
+        } => {
+            let [x, y, z, w] = rotation.map(|x| x as f64);
+            let q = DQuat::from_xyzw(x, y, z, w);
+            // Unnormalised quaternions are common in hand-written files.
+            let q = if q.length_squared() > 0.0 && q.is_finite() {
+                q.normalize()
+            } else {
+                q
+            };
+            DMat4::from_scale_rotation_translation(
+                DVec3::from_array(scale.map(|x| x as f64)),
+                q,
+                DVec3::from_array(translation.map(|x| x as f64)),
+            )
+        }
+    }
+}

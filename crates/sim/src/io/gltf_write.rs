@@ -1,0 +1,176 @@
+//! Minimal binary glTF 2.0 writer: one buffer, one mesh, one node, one default scene.
+//!
+//! Kept to the core spec (no extensions) so Blender, three.js and the Khronos
+//! validator all accept it. Custom per-vertex scalars use the spec's
+//! application-specific attribute convention (leading underscore).
+
+use std::path::Path;
+
+use glam::DVec3;
+use serde_json::{json, Value};
+
+use super::{custom_attribute_name, MeshIoError};
+use crate::TriangleSoup;
+
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+const TRIANGLES: u32 = 4;
+
+struct Builder {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    /// Appends a tightly packed view; every element type here is 4-byte aligned, so
+    /// offsets stay aligned as the spec requires.
+    fn view(&mut self, bytes: &[u8], target: u32) -> usize {
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views.push(json!({
+            "buffer": 0,
+            "byteOffset": offset,
+            "byteLength": bytes.len(),
+            "target": target,
+        }));
+        self.views.len() - 1
+    }
+
+    fn accessor(&mut self, mut accessor: Value) -> usize {
+        accessor["byteOffset"] = json!(0);
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    fn vec3(&mut self, values: &[[f32; 3]], bounds: bool) -> usize {
+        let bytes: Vec<u8> = values
+            .iter()
+            .flatten()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        let view = self.view(&bytes, ARRAY_BUFFER);
+        let mut accessor = json!({
+            "bufferView": view,
+            "componentType": FLOAT,
+            "count": values.len(),
+            "type": "VEC3",
+        });
+        if bounds {
+            let mut lo = [f32::INFINITY; 3];
+            let mut hi = [f32::NEG_INFINITY; 3];
+            for v in values {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(v[k]);
+                    hi[k] = hi[k].max(v[k]);
+                }
+            }
+            accessor["min"] = json!(lo);
+            accessor["max"] = json!(hi);
+        }
+        self.accessor(accessor)
+    }
+}
+
+pub(crate) fn write_glb(
+    path: &Path,
+    soup: &TriangleSoup,
+    normals: Option<&[DVec3]>,
+    extra: &[(&str, &[f32])],
+) -> Result<Vec<u8>, MeshIoError> {
+    let to_f32 = |v: &DVec3| v.as_vec3().to_array();
+    let positions: Vec<[f32; 3]> = soup.positions.iter().map(to_f32).collect();
+    if let Some(i) = positions
+        .iter()
+        .position(|p| p.iter().any(|x| !x.is_finite()))
+    {
+        return Err(MeshIoError::InvalidOutput {
+            path: path.to_path_buf(),
+            detail: format!("vertex {i} does not fit in f32"),
+        });
+    }
+    let mut b = Builder {
+        bin: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let mut attributes = serde_json::Map::new();
+    attributes.insert("POSITION".into(), json!(b.vec3(&positions, true)));
+    if let Some(normals) = normals {
+        let normals: Vec<[f32; 3]> = normals.iter().map(to_f32).collect();
+        attributes.insert("NORMAL".into(), json!(b.vec3(&normals, false)));
+    }
+    for (name, values) in extra {
+        let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let view = b.view(&bytes, ARRAY_BUFFER);
+        let accessor = b.accessor(json!({
+            "bufferView": view,
+            "componentType": FLOAT,
+            "count": values.len(),
+            "type": "SCALAR",
+        }));
+        attributes.insert(custom_attribute_name(name), json!(accessor));
+    }
+    let index_bytes: Vec<u8> = soup
+        .triangles
+        .iter()
+        .flatten()
+        .flat_map(|i| i.to_le_bytes())
+        .collect();
+    let index_view = b.view(&index_bytes, ELEMENT_ARRAY_BUFFER);
+    let max_index = soup.triangles.iter().flatten().copied().max().unwrap_or(0);
+    let min_index = soup.triangles.iter().flatten().copied().min().unwrap_or(0);
+    let indices = b.accessor(json!({
+        "bufferView": index_view,
+        "componentType": UNSIGNED_INT,
+        "count": soup.triangles.len() * 3,
+        "type": "SCALAR",
+        "min": [min_index],
+        "max": [max_index],
+    }));
+
+    let document = json!({
+        "asset": { "version": "2.0", "generator": "Bubble soap-film simulator" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "name": "film", "mesh": 0 }],
+        "meshes": [{
+            "name": "film",
+            "primitives": [{ "attributes": attributes, "indices": indices, "mode": TRIANGLES }],
+        }],
+        "buffers": [{ "byteLength": b.bin.len() }],
+        "bufferViews": b.views,
+        "accessors": b.accessors,
+    });
+    let mut json_bytes = serde_json::to_vec(&document).map_err(|e| MeshIoError::InvalidOutput {
+        path: path.to_path_buf(),
+        detail: e.to_string(),
+    })?;
+    // Chunks must be 4-byte aligned: JSON pads with spaces, BIN with zeros.
+    while !json_bytes.len().is_multiple_of(4) {
+        json_bytes.push(b' ');
+    }
+    let mut bin = b.bin;
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let too_big = || MeshIoError::InvalidOutput {
+        path: path.to_path_buf(),
+        detail: format!("{total} bytes exceed the 4 GiB GLB limit"),
+    };
+    let total32 = u32::try_from(total).map_err(|_| too_big())?;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&total32.to_le_bytes());
+    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json_bytes);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    Ok(out)
+}

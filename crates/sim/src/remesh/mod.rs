@@ -1,0 +1,515 @@
+//! Isotropic remeshing (Botsch & Kobbelt 2004, as in the seed): keeps the film's
+//! triangles near-equilateral while the simulation stretches and squeezes it.
+//!
+//! Each outer iteration splits edges longer than 4/3·L, collapses edges shorter
+//! than 4/5·L, flips edges toward valence 6 and relaxes vertices tangentially.
+//! Every operation is guarded so the result is always a valid, manifold mesh with
+//! the same genus, orientation and component membership; an operation that would
+//! fold a triangle, create a too-long edge or break the link condition is simply
+//! skipped (remeshing is a best-effort improvement, never a failure).
+//!
+//! Per-vertex data (velocity, film thickness, ...) travels through the single
+//! blending mechanism of [`VertexAttributes`].
+
+pub mod quality;
+mod sizing;
+
+pub use crate::mesh::{AttributeChannel, AttributeData, TransferRule, VertexAttributes};
+pub use quality::MeshQuality;
+
+use crate::mesh::{EdgeId, FaceId, HalfedgeId, HalfedgeMesh, MeshError, VertexId};
+use glam::DVec3;
+use std::time::Instant;
+
+/// Remeshing controls; `Default` is the seed's pipeline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RemeshParams {
+    /// Outer iterations of split / collapse / flip / smooth.
+    pub iterations: usize,
+    /// Target edge length `L`; `None` uses the mesh's mean edge length on entry.
+    pub target_edge: Option<f64>,
+    /// Tangential relaxation passes per outer iteration.
+    pub smoothing_passes: usize,
+    /// Fraction of the step toward the area-weighted centroid taken per pass.
+    pub smoothing_step: f64,
+    /// Curvature-adaptive sizing: edges shrink where the surface bends.
+    pub adaptive: bool,
+    /// Allowed chord deviation from the surface, as a fraction of `L`, for
+    /// adaptive sizing (`L_v = sqrt(6ε/κ − 3ε²)`).
+    pub adaptive_error: f64,
+    /// Adaptive sizes are clamped to `[min, max] · L`.
+    pub adaptive_range: (f64, f64),
+    /// Open films on wires: boundary vertices stay put in smoothing (when false
+    /// they slide along the boundary). Collapses never pull a boundary vertex
+    /// inward either way, and boundary edges are split along the boundary.
+    pub pin_boundary: bool,
+    /// Largest change of a triangle's normal a collapse, flip or smoothing move
+    /// may cause (degrees); also the largest crease a flip may act across.
+    pub max_normal_change_deg: f64,
+}
+
+impl Default for RemeshParams {
+    fn default() -> Self {
+        Self {
+            iterations: 5,
+            target_edge: None,
+            smoothing_passes: 5,
+            smoothing_step: 1.0,
+            adaptive: false,
+            adaptive_error: 0.05,
+            adaptive_range: (0.5, 2.0),
+            pin_boundary: true,
+            max_normal_change_deg: 40.0,
+        }
+    }
+}
+
+/// What remeshing did; the two flags are the seed's `topologyUpdated` /
+/// `verticesUpdated` (rebuild connectivity-dependent data vs refresh positions).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RemeshReport {
+    pub topology_changed: bool,
+    pub positions_changed: bool,
+    pub splits: usize,
+    pub collapses: usize,
+    pub flips: usize,
+    /// Smoothing moves skipped because they would fold a triangle.
+    pub smoothing_refused: usize,
+    /// The target edge length used.
+    pub target_edge: f64,
+    pub ms: f64,
+}
+
+/// Remeshes `mesh` in place and compacts it (dense ids, vertices ordered by
+/// component). `attrs` must have one value per vertex id (`vertex_capacity()`)
+/// and comes back remapped to the compacted ids.
+pub fn remesh(
+    mesh: &mut HalfedgeMesh,
+    attrs: &mut VertexAttributes,
+    params: &RemeshParams,
+) -> Result<RemeshReport, MeshError> {
+    let start = Instant::now();
+    attrs.check_len(mesh.vertex_capacity())?;
+    let target = params.target_edge.unwrap_or_else(|| mesh.mean_edge_length());
+    let mut report = RemeshReport { target_edge: target, ..Default::default() };
+    if !(target.is_finite() && target > 0.0) || mesh.n_faces() == 0 {
+        report.ms = start.elapsed().as_secs_f64() * 1e3;
+        return Ok(report);
+    }
+    let conserved_before = conserved_integrals(mesh, attrs);
+    let mut r = Remesher {
+        mesh,
+        attrs,
+        params,
+        cos_max: params.max_normal_change_deg.to_radians().cos(),
+        size: Vec::new(),
+        target,
+        need_mass: false,
+    };
+    r.need_mass = r.attrs.needs_mass();
+    for _ in 0..params.iterations {
+        r.update_sizes();
+        report.splits += r.split_long();
+        report.collapses += r.collapse_short();
+        report.flips += r.flip_to_valence();
+        for _ in 0..params.smoothing_passes {
+            let (moved, refused) = r.smooth();
+            report.positions_changed |= moved;
+            report.smoothing_refused += refused;
+        }
+    }
+    report.topology_changed = report.splits + report.collapses + report.flips > 0;
+    report.positions_changed |= report.topology_changed;
+    if !mesh.is_compact() || report.topology_changed {
+        let map = mesh.compact();
+        attrs.remap(&map, mesh.n_vertices());
+    }
+    restore_conserved(mesh, attrs, &conserved_before);
+    report.ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok(report)
+}
+
+/// [`remesh`] on the simulation's compact arrays: builds the halfedge mesh, remeshes
+/// and writes dense arrays back (vertices ordered by component, ids unchanged in
+/// meaning). Each channel must have one value per position.
+pub fn remesh_compact(
+    positions: &mut Vec<DVec3>,
+    triangles: &mut Vec<[u32; 3]>,
+    component: &mut Vec<u32>,
+    attrs: &mut [AttributeChannel],
+    params: &RemeshParams,
+) -> Result<RemeshReport, MeshError> {
+    let mut mesh = HalfedgeMesh::from_compact(positions, triangles, component)?;
+    let mut va = VertexAttributes {
+        channels: attrs
+            .iter_mut()
+            .map(|c| AttributeChannel {
+                name: std::mem::take(&mut c.name),
+                data: std::mem::replace(&mut c.data, AttributeData::Scalar(Vec::new())),
+                rule: c.rule,
+            })
+            .collect(),
+    };
+    let result = remesh(&mut mesh, &mut va, params);
+    // Hand the channels back even on error (they are untouched then).
+    for (c, v) in attrs.iter_mut().zip(va.channels) {
+        c.name = v.name;
+        c.data = v.data;
+    }
+    let report = result?;
+    let (soup, comp) = mesh.to_compact();
+    *positions = soup.positions;
+    *triangles = soup.triangles;
+    *component = comp;
+    Ok(report)
+}
+
+/// `Σ h·A` per (channel, component) for `Conserved` channels.
+fn conserved_integrals(mesh: &HalfedgeMesh, attrs: &VertexAttributes) -> Vec<Vec<f64>> {
+    if !attrs.channels.iter().any(|c| c.rule == TransferRule::Conserved) {
+        return Vec::new();
+    }
+    let area = vertex_areas(mesh);
+    attrs
+        .channels
+        .iter()
+        .map(|c| {
+            let mut sums = vec![0.0; mesh.n_components() as usize];
+            if c.rule == TransferRule::Conserved {
+                if let AttributeData::Scalar(h) = &c.data {
+                    for v in mesh.vertices() {
+                        sums[mesh.component(v) as usize] += h[v.idx()] * area[v.idx()];
+                    }
+                }
+            }
+            sums
+        })
+        .collect()
+}
+
+fn restore_conserved(mesh: &HalfedgeMesh, attrs: &mut VertexAttributes, before: &[Vec<f64>]) {
+    if before.is_empty() {
+        return;
+    }
+    let after = conserved_integrals(mesh, attrs);
+    for (ci, c) in attrs.channels.iter_mut().enumerate() {
+        if c.rule != TransferRule::Conserved {
+            continue;
+        }
+        let scale: Vec<f64> = before[ci]
+            .iter()
+            .zip(&after[ci])
+            .map(|(&b, &a)| if a.abs() > 0.0 && b.is_finite() { b / a } else { 1.0 })
+            .collect();
+        match &mut c.data {
+            AttributeData::Scalar(h) => {
+                for v in mesh.vertices() {
+                    h[v.idx()] *= scale[mesh.component(v) as usize];
+                }
+            }
+            // A vector "density" has no single integral to restore; blended only.
+            AttributeData::Vector(_) => {}
+        }
+    }
+}
+
+/// Barycentric vertex areas indexed by vertex id.
+fn vertex_areas(mesh: &HalfedgeMesh) -> Vec<f64> {
+    let mut area = vec![0.0; mesh.vertex_capacity()];
+    for f in mesh.faces() {
+        let a = mesh.face_area(f) / 3.0;
+        for v in mesh.face_vertices(f) {
+            area[v.idx()] += a;
+        }
+    }
+    area
+}
+
+struct Remesher<'a> {
+    mesh: &'a mut HalfedgeMesh,
+    attrs: &'a mut VertexAttributes,
+    params: &'a RemeshParams,
+    cos_max: f64,
+    /// Per-vertex target length (adaptive sizing); empty when uniform.
+    size: Vec<f64>,
+    target: f64,
+    need_mass: bool,
+}
+
+impl Remesher<'_> {
+    fn update_sizes(&mut self) {
+        if self.params.adaptive {
+            self.size = sizing::vertex_sizes(
+                self.mesh,
+                self.target,
+                self.params.adaptive_error * self.target,
+                self.params.adaptive_range,
+            );
+        }
+    }
+
+    #[inline]
+    fn edge_target(&self, a: VertexId, b: VertexId) -> f64 {
+        if self.size.is_empty() {
+            self.target
+        } else {
+            0.5 * (self.size[a.idx()] + self.size[b.idx()])
+        }
+    }
+
+    fn mass_weights(&self, a: VertexId, b: VertexId) -> (f64, f64) {
+        if !self.need_mass {
+            return (0.5, 0.5);
+        }
+        let (ma, mb) = (self.mesh.vertex_area(a), self.mesh.vertex_area(b));
+        if ma + mb > 0.0 {
+            (ma / (ma + mb), mb / (ma + mb))
+        } else {
+            (0.5, 0.5)
+        }
+    }
+
+    fn split_long(&mut self) -> usize {
+        let mut n = 0;
+        let mut e = 0;
+        // New edges are appended and visited too, so very long edges end up fine.
+        while e < self.mesh.edge_capacity() {
+            let id = EdgeId(e as u32);
+            e += 1;
+            if !self.mesh.edge_is_live(id) {
+                continue;
+            }
+            let [a, b] = self.mesh.edge_vertices(id);
+            let hi = 4.0 / 3.0 * self.edge_target(a, b);
+            let (pa, pb) = (self.mesh.position(a), self.mesh.position(b));
+            if pa.distance_squared(pb) <= hi * hi {
+                continue;
+            }
+            let w = self.mass_weights(a, b);
+            let m = self.mesh.split_edge(id);
+            self.attrs.push_blend(a.0, b.0, (0.5, 0.5), w);
+            if !self.size.is_empty() {
+                let s = 0.5 * (self.size[a.idx()] + self.size[b.idx()]);
+                self.size.push(s);
+            }
+            debug_assert_eq!(m.idx() + 1, self.mesh.vertex_capacity());
+            n += 1;
+        }
+        n
+    }
+
+    fn collapse_short(&mut self) -> usize {
+        let mut n = 0;
+        for e in 0..self.mesh.edge_capacity() {
+            let id = EdgeId(e as u32);
+            if !self.mesh.edge_is_live(id) {
+                continue;
+            }
+            let [a, b] = self.mesh.edge_vertices(id);
+            let l = self.edge_target(a, b);
+            let lo = 0.8 * l;
+            let (pa, pb) = (self.mesh.position(a), self.mesh.position(b));
+            if pa.distance_squared(pb) >= lo * lo {
+                continue;
+            }
+            let h = id.halfedge();
+            let boundary_edge = self.mesh.is_boundary_edge(id);
+            let (ab, bb) = (self.mesh.is_boundary_vertex(a), self.mesh.is_boundary_vertex(b));
+            // Candidates (halfedge whose tail goes, kept position, linear weights).
+            let mid = 0.5 * (pa + pb);
+            let candidates: [(HalfedgeId, DVec3, (f64, f64)); 2] = if boundary_edge {
+                [(h, pb, (0.0, 1.0)), (h.twin(), pa, (0.0, 1.0))]
+            } else if ab && bb {
+                continue;
+            } else if ab {
+                [(h.twin(), pa, (0.0, 1.0)), (HalfedgeId::INVALID, pa, (0.0, 1.0))]
+            } else if bb {
+                [(h, pb, (0.0, 1.0)), (HalfedgeId::INVALID, pb, (0.0, 1.0))]
+            } else {
+                [(h, mid, (0.5, 0.5)), (h.twin(), mid, (0.5, 0.5))]
+            };
+            for (g, p, lin) in candidates {
+                if !g.is_valid() || !self.mesh.can_collapse(g) || !self.collapse_is_safe(g, p, 4.0 / 3.0 * l) {
+                    continue;
+                }
+                let (gone, kept) = (self.mesh.tail(g), self.mesh.head(g));
+                let w = self.mass_weights(gone, kept);
+                self.attrs.set_blend(kept.0, gone.0, kept.0, lin, w);
+                if !self.size.is_empty() {
+                    self.size[kept.idx()] = self.size[kept.idx()].min(self.size[gone.idx()]);
+                }
+                self.mesh.collapse_edge(g, p);
+                n += 1;
+                break;
+            }
+        }
+        n
+    }
+
+    /// Geometric guard for collapsing `h` to `p`: no resulting edge longer than
+    /// `hi`, no surviving triangle turned by more than the allowed angle or
+    /// made degenerate.
+    fn collapse_is_safe(&self, h: HalfedgeId, p: DVec3, hi: f64) -> bool {
+        let m = &*self.mesh;
+        let (a, b) = (m.tail(h), m.head(h));
+        let (f0, f1) = (m.face(h), m.face(h.twin()));
+        let hi2 = hi * hi;
+        for (v, other) in [(a, b), (b, a)] {
+            for g in m.outgoing(v) {
+                let w = m.head(g);
+                if w != other && m.position(w).distance_squared(p) > hi2 {
+                    return false;
+                }
+                let f = m.face(g);
+                if !f.is_valid() || f == f0 || f == f1 {
+                    continue;
+                }
+                // Triangle (v, w, x) with v moved to p.
+                let x = m.head(m.next(g));
+                let (pw, px) = (m.position(w), m.position(x));
+                let old = (pw - m.position(v)).cross(px - m.position(v));
+                let new = (pw - p).cross(px - p);
+                if !self.normal_ok(old, new) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// `new` is a usable replacement for triangle normal `old` (both unnormalised).
+    #[inline]
+    fn normal_ok(&self, old: DVec3, new: DVec3) -> bool {
+        let (lo, ln) = (old.length_squared(), new.length_squared());
+        if ln <= 1e-24 * self.target.powi(4) {
+            return false;
+        }
+        let d = old.dot(new);
+        d > 0.0 && d * d >= self.cos_max * self.cos_max * lo * ln
+    }
+
+    fn flip_to_valence(&mut self) -> usize {
+        let mut n = 0;
+        for e in 0..self.mesh.edge_capacity() {
+            let id = EdgeId(e as u32);
+            if !self.mesh.edge_is_live(id) || self.mesh.is_boundary_edge(id) {
+                continue;
+            }
+            let m = &*self.mesh;
+            let h = id.halfedge();
+            let t = h.twin();
+            let (a, b) = (m.tail(h), m.tail(t));
+            let c = m.tail(m.prev(h));
+            let d = m.tail(m.prev(t));
+            let target = |v: VertexId| if m.is_boundary_vertex(v) { 4i64 } else { 6 };
+            let dev = |v: VertexId, delta: i64| (m.valence(v) as i64 + delta - target(v)).abs();
+            let before = dev(a, 0) + dev(b, 0) + dev(c, 0) + dev(d, 0);
+            let after = dev(a, -1) + dev(b, -1) + dev(c, 1) + dev(d, 1);
+            if after >= before || !m.can_flip(id) {
+                continue;
+            }
+            let [pa, pb, pc, pd] = [a, b, c, d].map(|v| m.position(v));
+            let old0 = (pb - pa).cross(pc - pa); // (a, b, c)
+            let old1 = (pa - pb).cross(pd - pb); // (b, a, d)
+            let new0 = (pa - pc).cross(pd - pc); // (c, a, d)
+            let new1 = (pb - pd).cross(pc - pd); // (d, b, c)
+            let ok = self.normal_ok(old0, old1)
+                && self.normal_ok(new0, new1)
+                && self.normal_ok(old0, new0)
+                && self.normal_ok(old0, new1)
+                && self.normal_ok(old1, new0)
+                && self.normal_ok(old1, new1)
+                && not_needle(pc, pa, pd)
+                && not_needle(pd, pb, pc);
+            if ok {
+                self.mesh.flip_edge(id);
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// One Gauss–Seidel pass of tangential relaxation toward the centroid of the
+    /// neighbours weighted by their vertex areas. Returns (anything moved,
+    /// moves refused because they would fold a triangle).
+    fn smooth(&mut self) -> (bool, usize) {
+        let nv = self.mesh.vertex_capacity();
+        let mut area = vec![0.0; nv];
+        let mut normal = vec![DVec3::ZERO; nv];
+        for f in 0..self.mesh.face_capacity() {
+            let f = FaceId(f as u32);
+            if !self.mesh.face_is_live(f) {
+                continue;
+            }
+            let n = self.mesh.face_area_vector(f);
+            let a = n.length() / 6.0;
+            for v in self.mesh.face_vertices(f) {
+                area[v.idx()] += a;
+                normal[v.idx()] += n;
+            }
+        }
+        let step = self.params.smoothing_step;
+        let (mut moved, mut refused) = (false, 0);
+        for vi in 0..nv {
+            let v = VertexId(vi as u32);
+            if !self.mesh.vertex_is_live(v) {
+                continue;
+            }
+            let m = &*self.mesh;
+            let p = m.position(v);
+            let boundary = m.is_boundary_vertex(v);
+            let mut delta = if boundary {
+                if self.params.pin_boundary {
+                    continue;
+                }
+                // Slide along the boundary toward the middle of its two boundary neighbours.
+                let out = m.vertex_halfedge(v);
+                let prev = m.tail(m.prev(out));
+                let next = m.head(out);
+                let (q0, q1) = (m.position(prev), m.position(next));
+                let tangent = (q1 - q0).normalize_or_zero();
+                let d = 0.5 * (q0 + q1) - p;
+                tangent * tangent.dot(d)
+            } else {
+                let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
+                for w in m.neighbors(v) {
+                    let aw = area[w.idx()];
+                    sum += aw * m.position(w);
+                    wsum += aw;
+                }
+                if wsum <= 0.0 {
+                    continue;
+                }
+                let d = sum / wsum - p;
+                let n = normal[vi].normalize_or_zero();
+                d - n * n.dot(d)
+            };
+            delta *= step;
+            if delta.length_squared() <= 1e-30 * self.target * self.target {
+                continue;
+            }
+            let q = p + delta;
+            let safe = m.outgoing(v).all(|g| {
+                if m.is_boundary_halfedge(g) {
+                    return true;
+                }
+                let (pw, px) = (m.position(m.head(g)), m.position(m.head(m.next(g))));
+                self.normal_ok((pw - p).cross(px - p), (pw - q).cross(px - q))
+            });
+            if safe {
+                self.mesh.set_position(v, q);
+                moved = true;
+            } else {
+                refused += 1;
+            }
+        }
+        (moved, refused)
+    }
+}
+
+/// Rejects slivers: area at least a tiny fraction of the longest edge squared.
+#[inline]
+fn not_needle(a: DVec3, b: DVec3, c: DVec3) -> bool {
+    let l2 = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
+    (b - a).cross(c - a).length() > 1e-3 * l2
+}

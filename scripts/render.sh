@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The main job: set up, build, and render the built-in default scene (a bubble relaxing
+# in front of a shipped HDR environment) as an image sequence in out/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/deps.sh
+cargo build --release -p bubble-app
+exec ./target/release/bubble render --out out "$@"

@@ -1,0 +1,133 @@
+// Real-time raster preview of soap films: the environment behind (a full-screen pass with a
+// translation-free view, as the seed's skybox), then the film as Fresnel/thin-film weighted
+// reflection of the environment plus transmission of what is already in the target, then an
+// optional wireframe. Colours are linear and scaled by the exposure; the target's format does
+// any sRGB encoding.
+//
+// The equirect mapping repeats crates/render/src/env/coords.rs; change both together.
+
+struct Globals {
+    view_proj: mat4x4f,
+    // Inverse of projection × (view with its translation removed): NDC → world direction.
+    sky_inv_view_proj: mat4x4f,
+    // xyz: camera position; w: exposure scale 2^stops.
+    cam_pos: vec4f,
+    // cos and sin of the environment's rotation about +Y, its intensity, and outer/film IOR.
+    env: vec4f,
+    // Wireframe colour (rgb) and opacity (a).
+    wire: vec4f,
+    // Film LUT: x = path-thickness columns, y = cos θ rows, z = the LUT's max thickness (nm).
+    lut: vec4f,
+}
+
+@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(1) var env_tex: texture_2d<f32>;
+@group(0) @binding(2) var env_sampler: sampler;
+@group(0) @binding(3) var lut_r: texture_2d<f32>;
+@group(0) @binding(4) var lut_t: texture_2d<f32>;
+@group(0) @binding(5) var lut_sampler: sampler;
+
+const PI: f32 = 3.14159265358979;
+const TAU: f32 = 6.28318530717959;
+
+fn env_lookup(world_dir: vec3f) -> vec3f {
+    let c = g.env.x;
+    let s = -g.env.y; // world → environment-local is the inverse rotation
+    let d = normalize(world_dir);
+    let l = vec3f(d.x * c + d.z * s, d.y, -d.x * s + d.z * c);
+    let u = 0.5 + atan2(l.x, -l.z) / TAU;
+    let theta = atan2(sqrt(l.x * l.x + l.z * l.z), l.y);
+    return textureSampleLevel(env_tex, env_sampler, vec2f(u, theta / PI), 0.0).rgb * g.env.z;
+}
+
+// ---- background -------------------------------------------------------------------------
+
+struct SkyOut {
+    @builtin(position) pos: vec4f,
+    @location(0) ndc: vec2f,
+}
+
+@vertex
+fn vs_sky(@builtin(vertex_index) i: u32) -> SkyOut {
+    // One triangle covering the screen.
+    let xy = vec2f(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+    var out: SkyOut;
+    out.pos = vec4f(xy, 0.0, 1.0);
+    out.ndc = xy;
+    return out;
+}
+
+@fragment
+fn fs_sky(in: SkyOut) -> @location(0) vec4f {
+    let far = g.sky_inv_view_proj * vec4f(in.ndc, 1.0, 1.0);
+    let near = g.sky_inv_view_proj * vec4f(in.ndc, 0.0, 1.0);
+    let dir = far.xyz / far.w - near.xyz / near.w;
+    return vec4f(env_lookup(dir) * g.cam_pos.w, 1.0);
+}
+
+// ---- film -----------------------------------------------------------------------------------
+
+struct FilmIn {
+    @location(0) position: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) thickness_nm: f32,
+}
+
+struct FilmOut {
+    @builtin(position) pos: vec4f,
+    @location(0) world: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) thickness_nm: f32,
+}
+
+@vertex
+fn vs_film(v: FilmIn) -> FilmOut {
+    var out: FilmOut;
+    out.pos = g.view_proj * vec4f(v.position, 1.0);
+    out.world = v.position;
+    out.normal = v.normal;
+    out.thickness_nm = v.thickness_nm;
+    return out;
+}
+
+// Bilinear lookup at texel centres, the arithmetic of FilmLut::lookup.
+fn lut_coords(cos_theta: f32, thickness_nm: f32) -> vec2f {
+    let c = clamp(cos_theta, 0.0, 1.0);
+    let k = g.env.w;
+    let cf = sqrt(abs(1.0 - k * k * (1.0 - c * c)));
+    let p = min(max(thickness_nm, 0.0) * cf, g.lut.z);
+    let cols = g.lut.x;
+    let rows = g.lut.y;
+    return vec2f((p / g.lut.z * (cols - 1.0) + 0.5) / cols, (c * (rows - 1.0) + 0.5) / rows);
+}
+
+// Blended as src·1 + dst·src_alpha: the reflection is added and what lies behind is
+// transmitted with the film's luminous transmittance Y(T).
+@fragment
+fn fs_film(in: FilmOut) -> @location(0) vec4f {
+    let v = normalize(g.cam_pos.xyz - in.world);
+    var n = normalize(in.normal);
+    if dot(n, v) < 0.0 {
+        n = -n; // a film has two equal sides
+    }
+    let c = clamp(dot(n, v), 0.0, 1.0);
+    let uv = lut_coords(c, in.thickness_nm);
+    let r = textureSampleLevel(lut_r, lut_sampler, uv, 0.0);
+    let t = textureSampleLevel(lut_t, lut_sampler, uv, 0.0);
+    let reflected = r.rgb * env_lookup(reflect(-v, n));
+    return vec4f(reflected * g.cam_pos.w, t.a);
+}
+
+// ---- wireframe -----------------------------------------------------------------------------
+
+@vertex
+fn vs_wire(@location(0) position: vec3f) -> @builtin(position) vec4f {
+    let p = g.view_proj * vec4f(position, 1.0);
+    // Pulled slightly toward the camera so edges are not lost in the film.
+    return vec4f(p.xy, p.z * 0.999, p.w);
+}
+
+@fragment
+fn fs_wire() -> @location(0) vec4f {
+    return g.wire;
+}

@@ -1,0 +1,137 @@
+//! `bubble simulate` end to end: the real binary on the shared models.
+
+mod common;
+use common::*;
+use glam::DVec3;
+use std::fs;
+
+fn read_stats(path: &std::path::Path) -> Vec<serde_json::Value> {
+    fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each stats line is JSON"))
+        .collect()
+}
+
+/// Radius spread of a closed mesh about its centroid: (max − min)/mean and the mean.
+fn radius_spread(positions: &[DVec3]) -> (f64, f64) {
+    let c = positions.iter().copied().sum::<DVec3>() / positions.len() as f64;
+    let r: Vec<f64> = positions.iter().map(|p| p.distance(c)).collect();
+    let mean = r.iter().sum::<f64>() / r.len() as f64;
+    let (lo, hi) = r
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    ((hi - lo) / mean, mean)
+}
+
+#[test]
+fn cube_relaxes_to_a_sphere_of_the_same_volume() {
+    let dir = tempfile::tempdir().unwrap();
+    let stats = dir.path().join("stats.jsonl");
+    let export = dir.path().join("frames");
+    let o = run(&[
+        "simulate",
+        &model("cube.glb"),
+        "--steps",
+        "1500",
+        "--damping",
+        "4",
+        "--stats",
+        stats.to_str().unwrap(),
+        "--export",
+        export.to_str().unwrap(),
+        "--export-every",
+        "500",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = read_stats(&stats);
+    assert_eq!(lines.len(), 1500);
+    let keys = [
+        "step",
+        "time",
+        "vertices",
+        "faces",
+        "volume",
+        "area",
+        "volume_error",
+        "edge_length_mean",
+        "edge_length_cv",
+        "valence6_fraction",
+        "min_angle_deg",
+        "step_ms",
+        "remesh_ms",
+        "topology_changed",
+    ];
+    for k in keys {
+        assert!(lines[0].get(k).is_some(), "stats lack {k}");
+    }
+    let last = lines.last().unwrap();
+    assert_eq!(last["step"], 1500);
+    assert!(last["volume_error"].as_f64().unwrap() < 1e-6);
+    // Exports every 500 steps, always the final state.
+    let mut names: Vec<String> = fs::read_dir(&export)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["frame_00500.obj", "frame_01000.obj", "frame_01500.obj"]);
+    let soup = bubble_sim::io::load_mesh(&export.join("frame_01500.obj")).unwrap();
+    let volume: f64 = soup
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| soup.positions[i as usize]);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    let (spread, mean) = radius_spread(&soup.positions);
+    let expected = (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt();
+    assert!(spread < 0.01, "radius spread {spread}");
+    assert!((mean - expected).abs() / expected < 0.01, "radius {mean} vs {expected}");
+}
+
+#[test]
+fn stats_to_stdout_and_glb_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "simulate",
+        "icosphere:2",
+        "--steps",
+        "5",
+        "--stats",
+        "-",
+        "--export",
+        dir.path().to_str().unwrap(),
+        "--export-format",
+        "glb",
+        "--integrator",
+        "implicit",
+        "--volume-correction",
+        "scale",
+        "--gravity",
+        "0,-1,0",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(out.lines().count(), 5);
+    let p = dir.path().join("frame_00005.glb");
+    let soup = bubble_sim::io::load_mesh(&p).unwrap();
+    assert_eq!(soup.triangles.len(), 320);
+}
+
+#[test]
+fn scene_file_with_two_bubbles() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("two.toml");
+    fs::write(
+        &scene,
+        "[simulation]\nsteps = 20\nremesh_every = 5\n\n[[bubble]]\nmesh = \"icosphere:3\"\ntranslate = [-1.5, 0, 0]\n\n[[bubble]]\nmesh = \"cube:6\"\nscale = 0.7\ntranslate = [1.5, 0, 0]\n",
+    )
+    .unwrap();
+    let stats = dir.path().join("s.jsonl");
+    let o = run(&["simulate", scene.to_str().unwrap(), "--stats", stats.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = read_stats(&stats);
+    assert_eq!(lines.len(), 20);
+    assert!(lines.iter().all(|l| l["volume_error"].as_f64().unwrap() < 1e-6));
+}
