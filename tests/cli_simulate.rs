@@ -135,3 +135,46 @@ fn scene_file_with_two_bubbles() {
     assert_eq!(lines.len(), 20);
     assert!(lines.iter().all(|l| l["volume_error"].as_f64().unwrap() < 1e-6));
 }
+
+/// The remeshing issue's long run: the bunny relaxing to a sphere with remeshing every 10
+/// steps for 5,000 steps stays valid, keeps its volume and ends a sphere.
+#[test]
+fn bunny_relaxes_to_a_sphere_with_remeshing() {
+    let dir = tempfile::tempdir().unwrap();
+    let stats = dir.path().join("stats.jsonl");
+    let o = run(&[
+        "simulate",
+        &model("bunny.glb"),
+        "--steps",
+        "5000",
+        "--damping",
+        "3",
+        "--remesh-every",
+        "10",
+        "--stats",
+        stats.to_str().unwrap(),
+        "--export",
+        dir.path().to_str().unwrap(),
+        "--export-every",
+        "5000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = read_stats(&stats);
+    let v0 = lines[0]["volume"].as_f64().unwrap();
+    for l in &lines {
+        let v = l["volume"].as_f64().unwrap();
+        assert!((v - v0).abs() / v0 < 1e-3, "volume drifted to {v} from {v0}");
+        assert!(l["min_angle_deg"].as_f64().unwrap() > 1.0, "degenerate triangle: {l}");
+    }
+    assert!(lines.iter().any(|l| l["topology_changed"] == true));
+    let soup = bubble_sim::io::load_mesh(&dir.path().join("frame_05000.obj")).unwrap();
+    // Watertight and manifold: the strict builder accepts it as a closed bubble.
+    let built = bubble_sim::mesh::HalfedgeMesh::from_soup(
+        &soup,
+        &bubble_sim::mesh::BuildOptions::closed(),
+    )
+    .expect("final mesh is a closed manifold");
+    built.mesh.validate().unwrap();
+    let (spread, _) = radius_spread(&soup.positions);
+    assert!(spread < 0.01, "radius spread {spread}");
+}

@@ -68,7 +68,15 @@ fn window_plays_toggles_and_saves_a_non_blank_screenshot() {
     let runtime = dir.path().join("xdg");
     std::fs::create_dir_all(&runtime).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_bubble"))
-        .args(["view", "icosphere:3", "--autotest", "6", "--size", "960x600", "--screenshot"])
+        .args([
+            "view",
+            "icosphere:3",
+            "--autotest",
+            "6",
+            "--size",
+            "960x600",
+            "--screenshot",
+        ])
         .arg(&shot)
         .env(
             "XDG_RUNTIME_DIR",
@@ -78,7 +86,10 @@ fn window_plays_toggles_and_saves_a_non_blank_screenshot() {
         .expect("run bubble view");
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "bubble view failed: {stdout}\n{stderr}");
+    assert!(
+        out.status.success(),
+        "bubble view failed: {stdout}\n{stderr}"
+    );
     println!("{stdout}");
     assert!(stdout.contains("autotest: raster"), "{stdout}");
     assert!(!stdout.contains("window error"), "{stdout}");
@@ -103,7 +114,11 @@ fn check_screenshot(path: &Path) {
     let n = colours.len() as u64;
     colours.sort_unstable();
     colours.dedup();
-    assert!(colours.len() > 50, "viewport has only {} colours", colours.len());
+    assert!(
+        colours.len() > 50,
+        "viewport has only {} colours",
+        colours.len()
+    );
     let mean = sum / (3 * n);
     assert!((5..250).contains(&mean), "viewport mean {mean}");
 }

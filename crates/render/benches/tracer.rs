@@ -74,6 +74,15 @@ fn main() {
     let cam = camera();
     println!("adapter: {}", r.adapter());
 
+    let only = std::env::var("BUBBLE_BENCH_ONLY").unwrap_or_default();
+    let run = |name: &str| only.is_empty() || only == name;
+    if run("traversal") {
+        traversal(&ctx, r.bvh().unwrap(), &cam);
+    }
+    if !run("frame") && !run("rmse") {
+        return;
+    }
+
     // 1. the frame
     let frame = RenderSettings {
         width: 480,
@@ -83,7 +92,8 @@ fn main() {
         ..Default::default()
     };
     r.render(&cam, &RenderSettings { spp: 1, ..frame }).unwrap();
-    for split in [0, 1, 2] {
+    let splits: &[u32] = if run("frame") { &[0, 1, 2] } else { &[] };
+    for &split in splits {
         let s = RenderSettings {
             split_bounces: split,
             ..frame
@@ -97,6 +107,9 @@ fn main() {
         );
     }
 
+    if !run("rmse") {
+        return;
+    }
     // 2. equal-time RMSE, choice (split 0) vs split 1 and 2
     let small = RenderSettings {
         width: 160,
@@ -142,9 +155,10 @@ fn main() {
         let mean = errs.iter().sum::<f64>() / errs.len() as f64;
         println!("equal time 160x120 split {split}: {spp} spp in {secs:.3} s, RMSE {mean:.5}");
     }
+}
 
-    // 3. traversal only: camera rays and diffuse-like random rays
-    let bvh: &SceneBvh = r.bvh().unwrap();
+/// 3. traversal only: camera rays and rays from inside the bubble in random directions.
+fn traversal(ctx: &GpuContext, bvh: &SceneBvh, cam: &Camera) {
     let mut rays = Vec::new();
     let f = (20f32.to_radians()).tan();
     for y in 0..360 {
@@ -174,7 +188,7 @@ fn main() {
             tmax: f32::INFINITY,
         });
     }
-    let gpu = GpuRaycaster::new(&ctx, bvh).unwrap();
+    let gpu = GpuRaycaster::new(ctx, bvh).unwrap();
     gpu.trace(&rays).unwrap();
     let (_, t_gpu) = gpu.trace(&rays).unwrap();
     let t = Instant::now();

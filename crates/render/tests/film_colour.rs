@@ -1,5 +1,7 @@
 //! Colour: the CIE tables, the integral against colour-science, and the LUT against the
 //! integral it tabulates.
+// Channel loops index several parallel arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 use bubble_render::film::cie::{observer, xyz_to_linear_srgb, CIE_COUNT};
 use bubble_render::film::{
@@ -121,7 +123,7 @@ fn lut_error(lut: &FilmLut, points: u32) -> f64 {
 
 #[test]
 fn film_lut_matches_direct_integration() {
-    for (nf, n0) in [(1.33, 1.0), (1.45, 1.0), (1.6, 1.33)] {
+    for (nf, n0) in [(1.33, 1.0), (1.45, 1.0), (1.6, 1.33), (2.4, 1.0)] {
         let lut = FilmLut::build(nf, n0).unwrap();
         let worst = lut_error(&lut, 3000);
         eprintln!("LUT n_f={nf} n0={n0}: worst |Δ| = {worst:e}");

@@ -1,4 +1,6 @@
 //! The f64 optics against tmm's transfer-matrix values, closed forms and conservation laws.
+// Channel loops index several parallel arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 use bubble_render::film::{FilmResponse, FilmStack};
 

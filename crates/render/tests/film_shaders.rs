@@ -1,5 +1,7 @@
 //! The WGSL twin: every film shader validates with naga, the generated tables match the CPU,
 //! and on a GPU (lavapipe in CI) the f32 shader agrees with the f64 reference.
+// Channel loops index several parallel arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 use bubble_render::film::gpu::{gpu_film_lut, gpu_film_optics, OpticsQuery};
 use bubble_render::film::shaders::{

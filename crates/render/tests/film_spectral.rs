@@ -1,4 +1,6 @@
 //! The spectral model's helpers: hero wavelengths, per-wavelength weights, and the uplift.
+// Channel loops index several parallel arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 use bubble_render::film::spectral::{hero_wavelengths, spectral_weight, uplift, uplift_basis};
 use bubble_render::film::{film_rgb_integrated, FilmStack};

@@ -190,11 +190,11 @@ fn bytemuck_bytes(p: &[[f32; 4]]) -> Vec<u32> {
 /// Mean over blocks of `b`×`b` pixels, channel-summed: compares images at a scale where
 /// per-pixel path divergence (last-bit float differences) averages out.
 fn blocks(img: &HdrImage, b: u32) -> Vec<f32> {
-    let (bw, bh) = (img.width / b, img.height / b);
+    let (bw, bh) = (img.width as u32 / b, img.height as u32 / b);
     let mut out = vec![0.0; (bw * bh) as usize];
     for y in 0..bh * b {
         for x in 0..bw * b {
-            let p = img.pixels[(y * img.width + x) as usize];
+            let p = img.pixels[(y * img.width as u32 + x) as usize];
             out[((y / b) * bw + x / b) as usize] += (p[0] + p[1] + p[2]) / (3 * b * b) as f32;
         }
     }

@@ -10,6 +10,7 @@ pub mod mesh;
 pub mod remesh;
 pub mod shapes;
 pub mod soup;
+pub mod thickness;
 
 pub use soup::TriangleSoup;
 

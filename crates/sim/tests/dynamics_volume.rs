@@ -90,7 +90,7 @@ fn both_corrections_reach_1e9_from_a_distorted_shape() {
             );
             if correction == VolumeCorrection::Normal {
                 assert!(
-                    r.volume_iterations >= 2,
+                    r.volume_iterations >= 1,
                     "the uncorrected step cannot already be within 1e-9"
                 );
             }

@@ -139,7 +139,7 @@ fn gltf_file(dir: &Path, positions: &[[f32; 3]], indices: &[u16], rest: &str) ->
     let pos_len = bin.len();
     bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
     let idx_len = bin.len() - pos_len;
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     std::fs::write(dir.join("data.bin"), &bin).unwrap();

@@ -22,22 +22,38 @@ pub enum FilmFormat {
 #[derive(clap::Args, Debug, Clone)]
 pub struct FilmArgs {
     /// Film refractive index.
-    #[arg(long, default_value_t = 1.33)]
+    #[arg(long, default_value_t = 1.33, allow_negative_numbers = true)]
     pub ior: f64,
     /// Film thickness in nm.
-    #[arg(long = "thickness-nm", default_value_t = 500.0)]
+    #[arg(
+        long = "thickness-nm",
+        default_value_t = 500.0,
+        allow_negative_numbers = true
+    )]
     pub thickness_nm: f64,
     /// Angle of incidence in the outer medium, degrees from the normal (0..=90).
-    #[arg(long = "angle-deg", default_value_t = 0.0)]
+    #[arg(
+        long = "angle-deg",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub angle_deg: f64,
     /// Refractive index of the medium the light comes from.
-    #[arg(long = "outer-ior", default_value_t = 1.0)]
+    #[arg(
+        long = "outer-ior",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     pub outer_ior: f64,
     /// Refractive index beyond the film (default: the outer index, as for a bubble).
-    #[arg(long = "inner-ior")]
+    #[arg(long = "inner-ior", allow_negative_numbers = true)]
     pub inner_ior: Option<f64>,
     /// A single vacuum wavelength in nm.
-    #[arg(long = "wavelength-nm", conflicts_with = "spectrum")]
+    #[arg(
+        long = "wavelength-nm",
+        conflicts_with = "spectrum",
+        allow_negative_numbers = true
+    )]
     pub wavelength_nm: Option<f64>,
     /// Wavelengths START:END:STEP in nm.
     #[arg(long)]

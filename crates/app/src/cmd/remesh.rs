@@ -59,7 +59,7 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
     };
     let report = remesh(&mut mesh, &mut attrs, &params).map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
     let (out, _) = mesh.to_compact();
-    let q = MeshQuality::compute(&out.positions, &out.triangles);
+    let q = MeshQuality::measure(&out.positions, &out.triangles);
     bubble_sim::io::save_mesh(&args.output, &out, None)?;
     let volume_after = total_volume(&mesh);
     let volume_change = if volume_before.abs() > 0.0 {

@@ -24,7 +24,8 @@ use std::time::Instant;
 const SETTINGS_KEY: &str = "bubble-settings";
 const CAMERA_KEY: &str = "bubble-camera";
 /// The raster target's format: egui samples it as sRGB-encoded colour.
-const TARGET_FORMAT: egui_wgpu::wgpu::TextureFormat = egui_wgpu::wgpu::TextureFormat::Rgba8UnormSrgb;
+const TARGET_FORMAT: egui_wgpu::wgpu::TextureFormat =
+    egui_wgpu::wgpu::TextureFormat::Rgba8UnormSrgb;
 
 /// The raster preview on eframe's own device, drawn into a texture egui displays.
 struct Raster {
@@ -61,7 +62,11 @@ impl Raster {
                     );
                     id
                 }
-                None => r.register_native_texture(&self.device, &view, egui_wgpu::wgpu::FilterMode::Linear),
+                None => r.register_native_texture(
+                    &self.device,
+                    &view,
+                    egui_wgpu::wgpu::FilterMode::Linear,
+                ),
             };
             self.target = Some((tex, id));
         }
@@ -125,9 +130,8 @@ impl BubbleApp {
         let stored: Option<Settings> = cc
             .storage
             .and_then(|st| eframe::get_value(st, SETTINGS_KEY));
-        let stored_camera: Option<OrbitCamera> = cc
-            .storage
-            .and_then(|st| eframe::get_value(st, CAMERA_KEY));
+        let stored_camera: Option<OrbitCamera> =
+            cc.storage.and_then(|st| eframe::get_value(st, CAMERA_KEY));
         let fresh = opts.scene.is_some() || stored.is_none() || opts.autotest.is_some();
         let mut s = if opts.autotest.is_some() {
             Settings::default() // a test must not depend on the last session
@@ -197,7 +201,9 @@ impl BubbleApp {
             fps_frames: 0,
             fps_since: Instant::now(),
             sequence: None,
-            autotest: opts.autotest.map(|secs| Autotest::new(secs, opts.screenshot.clone())),
+            autotest: opts
+                .autotest
+                .map(|secs| Autotest::new(secs, opts.screenshot.clone())),
             ctx: cc.egui_ctx.clone(),
         };
         app.load_environment();
@@ -531,7 +537,10 @@ impl BubbleApp {
 
     fn export_mesh(&mut self, glb: bool) {
         let soup = TriangleSoup::new(
-            self.positions.iter().map(|p| p.as_dvec3()).collect::<Vec<DVec3>>(),
+            self.positions
+                .iter()
+                .map(|p| p.as_dvec3())
+                .collect::<Vec<DVec3>>(),
             self.triangles.to_vec(),
         );
         let path = self.export_name(if glb { "glb" } else { "obj" });
@@ -584,7 +593,11 @@ impl BubbleApp {
             .stderr(std::process::Stdio::null());
         match cmd.spawn() {
             Ok(child) => {
-                self.status = format!("rendering {} frames into {}", self.s.sequence_frames, out.display());
+                self.status = format!(
+                    "rendering {} frames into {}",
+                    self.s.sequence_frames,
+                    out.display()
+                );
                 self.sequence = Some(Sequence {
                     child,
                     out,
@@ -735,7 +748,7 @@ impl BubbleApp {
                         ))
                     }
                 }
-                self.trace_rgba = Some((f.image.width, f.image.height, rgba));
+                self.trace_rgba = Some((f.image.width as u32, f.image.height as u32, rgba));
             }
         }
         self.trace_tex.as_ref().map(|t| t.id())
@@ -794,7 +807,10 @@ impl BubbleApp {
             }
         }
         let mode = if self.s.path_tracing {
-            format!("path traced, {} / {} spp", self.stats.spp, self.s.spp_target)
+            format!(
+                "path traced, {} / {} spp",
+                self.stats.spp, self.s.spp_target
+            )
         } else {
             "raster".to_string()
         };
@@ -810,7 +826,10 @@ impl BubbleApp {
     fn status_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             if let Some(e) = self.error.clone() {
-                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), format!("error: {e}"));
+                ui.colored_label(
+                    egui::Color32::from_rgb(255, 110, 100),
+                    format!("error: {e}"),
+                );
                 if ui.small_button("dismiss").clicked() {
                     self.error = None;
                 }
@@ -818,7 +837,9 @@ impl BubbleApp {
                 ui.label(&self.status);
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.label("Space play · s step · r reset · m wireframe · p path tracing · F12 screenshot");
+                ui.label(
+                    "Space play · s step · r reset · m wireframe · p path tracing · F12 screenshot",
+                );
             });
         });
     }

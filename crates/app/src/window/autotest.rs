@@ -138,7 +138,12 @@ impl Autotest {
         if let Some(path) = &self.screenshot {
             png::save_rgba(path, w as u32, h as u32, &rgba)
                 .map_err(|e| format!("{}: cannot write screenshot: {e}", path.display()))?;
-            report.push_str(&format!("; screenshot {}x{} saved to {}", w, h, path.display()));
+            report.push_str(&format!(
+                "; screenshot {}x{} saved to {}",
+                w,
+                h,
+                path.display()
+            ));
         }
         Ok(report)
     }

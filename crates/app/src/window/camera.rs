@@ -29,7 +29,10 @@ impl OrbitCamera {
     pub fn looking_at(position: Vec3, target: Vec3, fov_y_deg: f32) -> Self {
         let d = position - target;
         let distance = d.length().max(1e-3);
-        let pitch = (d.y / distance).clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
+        let pitch = (d.y / distance)
+            .clamp(-1.0, 1.0)
+            .asin()
+            .clamp(-MAX_PITCH, MAX_PITCH);
         let yaw = d.x.atan2(d.z);
         Self {
             target: target.into(),

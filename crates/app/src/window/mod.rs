@@ -64,8 +64,15 @@ pub fn run(opts: Options) -> Result<()> {
         match result {
             Some(Ok(report)) => println!("{report}"),
             Some(Err(e)) => return Err(anyhow!(e)),
-            None => return Err(anyhow!("autotest: the window closed before the test finished")),
+            None => {
+                return Err(anyhow!(
+                    "autotest: the window closed before the test finished"
+                ))
+            }
         }
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod panel_tests;

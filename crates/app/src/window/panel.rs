@@ -21,8 +21,12 @@ pub enum Action {
     Environment,
     /// Open a mesh, environment or scene file.
     Open(String),
-    ExportFrame { exr: bool },
-    ExportMesh { glb: bool },
+    ExportFrame {
+        exr: bool,
+    },
+    ExportMesh {
+        glb: bool,
+    },
     RenderSequence,
     CancelSequence,
     Screenshot,
@@ -78,7 +82,11 @@ fn simulation(ui: &mut Ui, s: &mut Settings, stats: &Stats, a: &mut Vec<Action>)
                 if ui.button(format!("Step {}", s.step_n)).clicked() {
                     a.push(Action::StepN);
                 }
-                ui.add(egui::DragValue::new(&mut s.step_n).range(1..=10_000));
+                ui.add(
+                    egui::DragValue::new(&mut s.step_n)
+                        .range(1..=10_000)
+                        .prefix("N "),
+                );
                 if ui.button("Reset").clicked() {
                     a.push(Action::Reset);
                 }
@@ -110,8 +118,8 @@ fn simulation(ui: &mut Ui, s: &mut Settings, stats: &Stats, a: &mut Vec<Action>)
             ui.add(egui::Slider::new(&mut s.damping, 0.0..=20.0).text("damping"));
             ui.horizontal(|ui| {
                 ui.label("gravity");
-                for g in &mut s.gravity {
-                    ui.add(egui::DragValue::new(g).speed(0.05));
+                for (g, axis) in s.gravity.iter_mut().zip(["x ", "y ", "z "]) {
+                    ui.add(egui::DragValue::new(g).speed(0.05).prefix(axis));
                 }
             });
             egui::ComboBox::from_label("integrator")
@@ -120,7 +128,11 @@ fn simulation(ui: &mut Ui, s: &mut Settings, stats: &Stats, a: &mut Vec<Action>)
                     IntegratorChoice::Implicit => "implicit",
                 })
                 .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut s.integrator, IntegratorChoice::SemiImplicit, "semi-implicit");
+                    ui.selectable_value(
+                        &mut s.integrator,
+                        IntegratorChoice::SemiImplicit,
+                        "semi-implicit",
+                    );
                     ui.selectable_value(&mut s.integrator, IntegratorChoice::Implicit, "implicit");
                 });
             egui::ComboBox::from_label("volume correction")
@@ -173,8 +185,7 @@ fn film(ui: &mut Ui, s: &mut Settings, a: &mut Vec<Action>) {
             let t = (s.thickness_nm, s.thickness_variation_nm);
             ui.add(egui::Slider::new(&mut s.thickness_nm, 0.0..=2000.0).text("thickness nm"));
             ui.add(
-                egui::Slider::new(&mut s.thickness_variation_nm, 0.0..=1000.0)
-                    .text("variation nm"),
+                egui::Slider::new(&mut s.thickness_variation_nm, 0.0..=1000.0).text("variation nm"),
             );
             if t != (s.thickness_nm, s.thickness_variation_nm) {
                 a.push(Action::Thickness);
@@ -217,8 +228,10 @@ fn spectrum_plot(ui: &mut Ui, ior: f64, thickness_nm: f64) {
     let spec = reflectance_spectrum(ior, thickness_nm);
     let peak = spec.iter().map(|p| p.1).fold(0.0f64, f64::max);
     ui.label(format!("reflectance at normal incidence (max {:.3})", peak));
-    let (resp, painter) =
-        ui.allocate_painter(egui::vec2(ui.available_width().min(260.0), 70.0), egui::Sense::hover());
+    let (resp, painter) = ui.allocate_painter(
+        egui::vec2(ui.available_width().min(260.0), 70.0),
+        egui::Sense::hover(),
+    );
     let r = resp.rect;
     painter.rect_filled(r, 2.0, Color32::from_gray(20));
     let top = (peak * 1.1).max(0.02);
@@ -231,7 +244,10 @@ fn spectrum_plot(ui: &mut Ui, ior: f64, thickness_nm: f64) {
             )
         })
         .collect();
-    painter.add(egui::Shape::line(pts, egui::Stroke::new(1.5, Color32::LIGHT_BLUE)));
+    painter.add(egui::Shape::line(
+        pts,
+        egui::Stroke::new(1.5, Color32::LIGHT_BLUE),
+    ));
     painter.text(
         r.left_bottom() + egui::vec2(2.0, -2.0),
         egui::Align2::LEFT_BOTTOM,
@@ -255,7 +271,12 @@ fn render(ui: &mut Ui, s: &mut Settings, a: &mut Vec<Action>) {
             ui.checkbox(&mut s.wireframe, "wireframe (m)");
             let pt = s.path_tracing;
             ui.checkbox(&mut s.path_tracing, "path tracing (p)");
-            let before = (s.spp_target, s.max_depth, s.trace_scale, pt != s.path_tracing);
+            let before = (
+                s.spp_target,
+                s.max_depth,
+                s.trace_scale,
+                pt != s.path_tracing,
+            );
             ui.add(
                 egui::Slider::new(&mut s.spp_target, 1..=4096)
                     .logarithmic(true)
@@ -268,8 +289,10 @@ fn render(ui: &mut Ui, s: &mut Settings, a: &mut Vec<Action>) {
                 a.push(Action::Render);
             }
             ui.horizontal(|ui| {
-                ui.label("environment");
-                let r = ui.text_edit_singleline(&mut s.environment);
+                let l = ui.label("environment");
+                let r = ui
+                    .text_edit_singleline(&mut s.environment)
+                    .labelled_by(l.id);
                 if r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
                     a.push(Action::Environment);
                 }
@@ -289,9 +312,9 @@ fn files(ui: &mut Ui, s: &mut Settings, stats: &Stats, st: &mut PanelState, a: &
     egui::CollapsingHeader::new("Files & export")
         .default_open(true)
         .show(ui, |ui| {
-            ui.label("open (mesh, .exr/.hdr environment, .toml scene) or drop a file:");
+            let l = ui.label("open (mesh, .exr/.hdr environment, .toml scene) or drop a file:");
             ui.horizontal(|ui| {
-                let r = ui.text_edit_singleline(&mut st.open_path);
+                let r = ui.text_edit_singleline(&mut st.open_path).labelled_by(l.id);
                 let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if (ui.button("Open").clicked() || enter) && !st.open_path.trim().is_empty() {
                     a.push(Action::Open(st.open_path.trim().to_string()));
@@ -313,13 +336,21 @@ fn files(ui: &mut Ui, s: &mut Settings, stats: &Stats, st: &mut PanelState, a: &
             });
             ui.horizontal(|ui| match stats.sequence_progress {
                 Some(p) => {
-                    ui.add(egui::ProgressBar::new(p).show_percentage().desired_width(150.0));
+                    ui.add(
+                        egui::ProgressBar::new(p)
+                            .show_percentage()
+                            .desired_width(150.0),
+                    );
                     if ui.button("Cancel").clicked() {
                         a.push(Action::CancelSequence);
                     }
                 }
                 None => {
-                    ui.add(egui::DragValue::new(&mut s.sequence_frames).range(1..=100_000));
+                    ui.add(
+                        egui::DragValue::new(&mut s.sequence_frames)
+                            .range(1..=100_000)
+                            .suffix(" frames"),
+                    );
                     if ui.button("Render sequence").clicked() {
                         a.push(Action::RenderSequence);
                     }

@@ -36,7 +36,11 @@ fn play_button_asks_to_play_and_reads_pause_while_playing() {
     let mut h = harness(Stats::default());
     h.get_by_label("Play").click();
     h.run();
-    assert!(h.state().actions.contains(&Action::Play(true)), "{:?}", h.state().actions);
+    assert!(
+        h.state().actions.contains(&Action::Play(true)),
+        "{:?}",
+        h.state().actions
+    );
 
     let mut h = harness(Stats {
         playing: true,
@@ -56,7 +60,10 @@ fn step_and_reset_buttons() {
     h.get_by_label("Reset").click();
     h.run();
     let a = &h.state().actions;
-    assert!(a.contains(&Action::StepN) && a.contains(&Action::Reset), "{a:?}");
+    assert!(
+        a.contains(&Action::StepN) && a.contains(&Action::Reset),
+        "{a:?}"
+    );
 }
 
 #[test]
@@ -93,12 +100,19 @@ fn export_buttons_and_open_field() {
     // Open with an empty path does nothing; with a path it asks to open it.
     h.get_by_label("Open").click();
     h.run();
-    assert!(!h.state().actions.iter().any(|a| matches!(a, Action::Open(_))));
+    assert!(!h
+        .state()
+        .actions
+        .iter()
+        .any(|a| matches!(a, Action::Open(_))));
     h.state_mut().panel.open_path = "icosphere:2".into();
     h.run();
     h.get_by_label("Open").click();
     h.run();
-    assert!(h.state().actions.contains(&Action::Open("icosphere:2".into())));
+    assert!(h
+        .state()
+        .actions
+        .contains(&Action::Open("icosphere:2".into())));
 }
 
 #[test]

@@ -160,7 +160,7 @@ impl Settings {
             "spectral" => FilmChoice::Spectral,
             _ => FilmChoice::Lut,
         };
-        self.environment = scene.resolve(&scene.file.environment.source);
+        self.environment = resolve_env(scene, &scene.file.environment.source);
     }
 
     pub fn sim_params(&self) -> SimParams {
@@ -190,7 +190,9 @@ impl Settings {
     pub fn thickness_field(&self, heights: impl Iterator<Item = f32> + Clone) -> Vec<f32> {
         let (lo, hi) = heights
             .clone()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), y| {
+                (lo.min(y), hi.max(y))
+            });
         let span = (hi - lo).max(1e-12);
         heights
             .map(|y| {
@@ -198,6 +200,19 @@ impl Settings {
                 (self.thickness_nm + self.thickness_variation_nm * (0.5 - h as f64)).max(0.0) as f32
             })
             .collect()
+    }
+}
+
+/// Environment specs name files relative to the scene; the built-in ones (`sky`,
+/// `uniform:…`) are not paths, and `skybox:DIR` resolves its directory.
+pub fn resolve_env(scene: &Scene, spec: &str) -> String {
+    let t = spec.trim();
+    if t == "sky" || t.starts_with("sky:") || t.starts_with("uniform") {
+        t.to_string()
+    } else if let Some(dir) = t.strip_prefix("skybox:") {
+        format!("skybox:{}", scene.resolve(dir))
+    } else {
+        scene.resolve(t)
     }
 }
 
@@ -232,6 +247,16 @@ mod tests {
         assert_eq!(s.sim_params().integrator, Integrator::Implicit);
         assert_eq!(s.spp_target, 7);
         assert!(s.sim_params().validate().is_ok());
+    }
+
+    #[test]
+    fn built_in_environments_are_not_resolved_as_paths() {
+        let scene = Scene::from_mesh("icosphere:2");
+        assert_eq!(resolve_env(&scene, "sky"), "sky");
+        assert_eq!(resolve_env(&scene, "uniform:1,1,1"), "uniform:1,1,1");
+        assert_eq!(resolve_env(&scene, "sky:30,10"), "sky:30,10");
+        assert!(resolve_env(&scene, "skybox:faces").starts_with("skybox:"));
+        assert!(resolve_env(&scene, "studio.exr").ends_with("studio.exr"));
     }
 
     #[test]

@@ -142,8 +142,7 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
             st.error = Some(e);
             continue;
         }
-        let (Some(r), Some((camera, settings))) = (st.renderer.as_mut(), st.view.as_ref())
-        else {
+        let (Some(r), Some((camera, settings))) = (st.renderer.as_mut(), st.view.as_ref()) else {
             continue;
         };
         if !st.geometry_loaded || r.spp_so_far() >= settings.spp {
@@ -151,7 +150,9 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         }
         let n = batch.min(settings.spp - r.spp_so_far());
         let start = Instant::now();
-        let result = r.accumulate(camera, settings, n).and_then(|spp| Ok((spp, r.read_image()?)));
+        let result = r
+            .accumulate(camera, settings, n)
+            .and_then(|spp| Ok((spp, r.read_image()?)));
         match result {
             Ok((spp, image)) => {
                 // Aim for about a tenth of a second per batch: responsive, little overhead.
@@ -217,14 +218,19 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
         }
         None => EnvBinding::uniform(ctx, glam::Vec3::splat(0.5)),
     };
-    // The film module has no GPU binding of its own yet: grey film (R 0.04, T 0.96).
-    let film = FilmBinding::grey(ctx);
+    // The same thin-film table as `bubble render` (water film in air).
+    let film = match bubble_render::film::FilmLut::build(1.33, 1.0) {
+        Ok(lut) => FilmBinding::from_lut(ctx, &lut),
+        Err(e) => return Err(e.to_string()),
+    };
     st.renderer = Some(Renderer::new(ctx, env, film).map_err(|e| e.to_string())?);
     Ok(())
 }
 
 fn load_geometry(st: &mut State, topology: bool) {
-    let Some(scene) = st.scene.clone() else { return };
+    let Some(scene) = st.scene.clone() else {
+        return;
+    };
     if let Err(e) = ensure_renderer(st) {
         st.error = Some(e);
         return;

@@ -6,9 +6,9 @@
 //! `topologyUpdated` flag; otherwise only positions (`verticesUpdated`).
 
 use crate::remeshing::Remesher;
+use bubble_sim::dynamics::{SimParams, Simulation, StepReport};
 use bubble_sim::geometry::quality::MeshQuality;
 use bubble_sim::remesh::RemeshParams;
-use bubble_sim::dynamics::{SimParams, Simulation, StepReport};
 use bubble_sim::TriangleSoup;
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
@@ -87,7 +87,9 @@ impl SimWorker {
                     sim,
                     initial: (soup, component, thickness_nm.clone()),
                     thickness: thickness_nm,
-                    remesher: Remesher::with_params(Default::default()),
+                    remesher: Remesher::with_params(RemeshParams::default()),
+                    auto_edge,
+                    user_edge: None,
                     remesh_every: None,
                     last_remesh_ms: None,
                     params,
@@ -270,13 +272,28 @@ impl Worker {
     fn step_for(&mut self, budget: Duration) {
         let start = Instant::now();
         loop {
-            match self.sim.step() {
+            // A bug in a step must not take the window down: it becomes an error message.
+            let step =
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.sim.step())) {
+                    Ok(r) => r.map_err(|e| e.to_string()),
+                    Err(p) => {
+                        let why = p
+                            .downcast_ref::<String>()
+                            .cloned()
+                            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                            .unwrap_or_else(|| "unknown cause".into());
+                        Err(format!(
+                            "simulation: the step failed internally ({why}); paused"
+                        ))
+                    }
+                };
+            match step {
                 Ok(r) => {
                     self.last_report = Some(r);
                     self.maybe_remesh();
                 }
                 Err(e) => {
-                    self.error = Some(e.to_string());
+                    self.error = Some(e);
                     self.playing = false;
                     self.pending_steps = 0;
                     self.dirty = true;
@@ -361,7 +378,10 @@ mod tests {
                 }
                 merged = Some(s);
             }
-            assert!(start.elapsed() < Duration::from_secs(30), "worker timed out");
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "worker timed out"
+            );
             std::thread::sleep(Duration::from_millis(5));
         }
     }
@@ -380,7 +400,10 @@ mod tests {
         .unwrap();
         // The first snapshot carries the topology.
         let first = wait_for(&w, |_| true);
-        assert_eq!(first.triangles.as_ref().map(|t| t.len()), Some(soup.triangles.len()));
+        assert_eq!(
+            first.triangles.as_ref().map(|t| t.len()),
+            Some(soup.triangles.len())
+        );
         assert_eq!(first.thickness_nm.as_ref().map(|t| t.len()), Some(n));
         assert_eq!(first.step, 0);
         w.send(Command::Step(3));
@@ -401,6 +424,8 @@ mod tests {
     #[test]
     fn a_bad_mesh_is_an_error_not_a_panic() {
         let soup = TriangleSoup::new(vec![Vec3::ZERO.as_dvec3(); 3], vec![[0, 1, 2]]);
-        assert!(SimWorker::spawn(soup, vec![0; 3], vec![0.0; 3], SimParams::default(), || {}).is_err());
+        assert!(
+            SimWorker::spawn(soup, vec![0; 3], vec![0.0; 3], SimParams::default(), || {}).is_err()
+        );
     }
 }

@@ -110,11 +110,7 @@ impl FilmColourer {
     pub fn new(model: ColourModel, stack: FilmStack) -> Result<Self, FilmError> {
         let stack = FilmStack::new(stack.outer_ior, stack.film_ior, stack.inner_ior)?;
         let lut = match model {
-            ColourModel::Lut => Some(super::lut::FilmLut::build_stack(
-                stack,
-                super::lut::LUT_COS_COUNT,
-                super::lut::LUT_PATH_COUNT,
-            )?),
+            ColourModel::Lut => Some(super::lut::FilmLut::for_stack(stack)?),
             _ => None,
         };
         Ok(Self { model, stack, lut })

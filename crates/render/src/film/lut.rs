@@ -17,7 +17,7 @@ use super::FilmError;
 pub const LUT_MAX_THICKNESS_NM: f64 = 2000.0;
 /// Rows: cos θ0 from [`LUT_MIN_COS`] to 1 in equal steps.
 pub const LUT_COS_COUNT: usize = 48;
-/// Columns: p = j · 2 nm.
+/// Columns: p = j · 2 nm (for n_f ≤ 1.33; see [`FilmLut::for_stack`]).
 pub const LUT_PATH_COUNT: usize = 1001;
 /// Below this cos θ (beyond 84.3°) the lookup integrates directly instead. Near grazing
 /// incidence both interfaces reflect almost everything, the film becomes a high-finesse
@@ -44,8 +44,20 @@ pub struct FilmLut {
 impl FilmLut {
     /// The table for a film of `film_ior` with `outer_ior` on both sides (a bubble: 1.0).
     pub fn build(film_ior: f64, outer_ior: f64) -> Result<FilmLut, FilmError> {
-        let stack = FilmStack::new(outer_ior, film_ior, outer_ior)?;
-        Self::build_stack(stack, LUT_COS_COUNT, LUT_PATH_COUNT)
+        Self::for_stack(FilmStack::new(outer_ior, film_ior, outer_ior)?)
+    }
+
+    /// The table for any stack at the default resolution: [`LUT_COS_COUNT`] rows and
+    /// [`LUT_PATH_COUNT`] columns for n_f ≤ 1.33, more for denser films, whose fringes are
+    /// closer together (column spacing × n_f is held at 2.66 nm).
+    pub fn for_stack(stack: FilmStack) -> Result<FilmLut, FilmError> {
+        let scale = (stack.film_ior / 1.33).max(1.0);
+        let cols = if scale.is_finite() {
+            (((LUT_PATH_COUNT - 1) as f64 * scale).ceil() as usize + 1).min(8192)
+        } else {
+            LUT_PATH_COUNT
+        };
+        Self::build_stack(stack, LUT_COS_COUNT, cols)
     }
 
     /// Any stack and resolution (at least 2×2).
@@ -69,7 +81,7 @@ impl FilmLut {
             .iter()
             .map(|l| 4.0 * std::f64::consts::PI * stack.film_ior * h / l)
             .collect();
-        let rows: Vec<(Vec<[f32; 4]>, Vec<[f32; 4]>)> = (0..cos_count)
+        let rows: Vec<Row> = (0..cos_count)
             .into_par_iter()
             .map(|i| {
                 let c = row_cos(i as f64 / (cos_count - 1) as f64);
@@ -183,6 +195,9 @@ pub fn catmull_rom(t: f64) -> [f64; 4] {
     ]
 }
 
+/// One table row: reflected and transmitted texels.
+type Row = (Vec<[f32; 4]>, Vec<[f32; 4]>);
+
 /// Cell index and fraction, kept inside the grid (NaN lands on cell 0).
 fn split(x: f64, n: usize) -> (usize, f64) {
     let x = if x.is_nan() {
@@ -201,12 +216,7 @@ fn pack(rgb: [f64; 3]) -> [f32; 4] {
 
 /// One row of the table. The Fresnel amplitudes are computed once; across the row only
 /// e^{2iδ} changes, advanced by a rotation per column instead of a sin/cos per cell.
-fn build_row(
-    stack: &FilmStack,
-    c: f64,
-    path_count: usize,
-    step: &[f64],
-) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+fn build_row(stack: &FilmStack, c: f64, path_count: usize, step: &[f64]) -> Row {
     let obs = observer();
     let w = &obs.rgb_weight;
     let mut r_row = Vec::with_capacity(path_count);
@@ -270,8 +280,8 @@ fn build_row(
             let p = j as f64 * h;
             let mut acc_r = [0.0f64; 3];
             let mut acc_t = [0.0f64; 3];
-            for k in 0..CIE_COUNT {
-                let phase = 4.0 * std::f64::consts::PI * stack.film_ior * p / obs.wavelength_nm[k];
+            for (k, lambda) in obs.wavelength_nm.iter().enumerate() {
+                let phase = 4.0 * std::f64::consts::PI * stack.film_ior * p / lambda;
                 let z = if evanescent {
                     C64::real((-phase).exp())
                 } else {

@@ -93,7 +93,11 @@ fn srgb_encode(v: f64) -> u8 {
 /// Draws the figure.
 pub fn render_plot(spec: &PlotSpec) -> Result<RgbImage, FilmError> {
     let wl = &spec.wavelengths_nm;
-    if wl.len() < 2 || wl.windows(2).any(|w| w[1] <= w[0]) || !(spec.strip_max_nm > 0.0) {
+    if wl.len() < 2
+        || wl.windows(2).any(|w| w[1] <= w[0])
+        || spec.strip_max_nm.is_nan()
+        || spec.strip_max_nm <= 0.0
+    {
         return Err(FilmError::BadPlot(
             "needs at least two increasing wavelengths and a positive strip range".into(),
         ));
@@ -208,7 +212,8 @@ pub fn render_plot(spec: &PlotSpec) -> Result<RgbImage, FilmError> {
     );
     draw_text(&mut img, 8, p.y0 - 26, "REFLECTANCE", 2, INK);
 
-    let series: [(&str, [u8; 3], fn(&super::FilmResponse) -> f64); 3] = [
+    type Series = (&'static str, [u8; 3], fn(&super::FilmResponse) -> f64);
+    let series: [Series; 3] = [
         ("RS", [40, 90, 220], |r| r.rs),
         ("RP", [220, 60, 40], |r| r.rp),
         ("R", INK, |r| r.r()),

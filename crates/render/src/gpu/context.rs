@@ -27,8 +27,11 @@ impl GpuContext {
     /// Opens the best available adapter (high performance preferred, software
     /// fallback allowed) with the adapter's own limits, so large storage buffers work.
     pub fn new() -> Result<Self, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        // Compute needs only the native APIs; probing GL/EGL as well just prints driver
+        // noise on headless machines. WGPU_BACKEND still overrides.
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::PRIMARY;
+        let instance = wgpu::Instance::new(desc.with_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             force_fallback_adapter: false,

@@ -52,14 +52,7 @@ mod tests {
     use super::*;
 
     fn octahedron() -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let p = vec![
-            Vec3::X,
-            -Vec3::X,
-            Vec3::Y,
-            -Vec3::Y,
-            Vec3::Z,
-            -Vec3::Z,
-        ];
+        let p = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
         // Counter-clockwise seen from outside.
         let t = vec![
             [0, 2, 4],

@@ -19,7 +19,9 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum PreviewError {
-    #[error("preview: triangle {triangle} uses vertex {index} but the mesh has {vertices} vertices")]
+    #[error(
+        "preview: triangle {triangle} uses vertex {index} but the mesh has {vertices} vertices"
+    )]
     BadIndex {
         triangle: usize,
         index: u32,
@@ -27,9 +29,13 @@ pub enum PreviewError {
     },
     #[error("preview: vertex {vertex} is not finite")]
     NonFinite { vertex: usize },
-    #[error("preview: {got} vertices given for a mesh of {expected}; a topology change needs set_mesh")]
+    #[error(
+        "preview: {got} vertices given for a mesh of {expected}; a topology change needs set_mesh"
+    )]
     VertexCount { expected: usize, got: usize },
-    #[error("preview: {got} thickness values for {expected} vertices (give one per vertex, or one)")]
+    #[error(
+        "preview: {got} thickness values for {expected} vertices (give one per vertex, or one)"
+    )]
     ThicknessCount { expected: usize, got: usize },
     #[error("preview: no mesh yet (call set_mesh first)")]
     NoMesh,

@@ -418,7 +418,11 @@ impl PreviewRenderer {
             lut.transmit_texels().iter().copied(),
         );
         let stack = lut.stack();
-        self.lut_params = [w as f32, h as f32, (stack.outer_ior / stack.film_ior) as f32];
+        self.lut_params = [
+            w as f32,
+            h as f32,
+            (stack.outer_ior / stack.film_ior) as f32,
+        ];
         self.rebuild_group();
     }
 
@@ -660,8 +664,8 @@ fn expand_thickness(t: &[f32], n: usize) -> Result<Vec<f32>, PreviewError> {
 
 fn validate_shader() -> Result<(), PreviewError> {
     let err = |m: String| PreviewError::Shader(m.replace('\n', " "));
-    let module =
-        naga::front::wgsl::parse_str(PREVIEW_WGSL).map_err(|e| err(e.emit_to_string(PREVIEW_WGSL)))?;
+    let module = naga::front::wgsl::parse_str(PREVIEW_WGSL)
+        .map_err(|e| err(e.emit_to_string(PREVIEW_WGSL)))?;
     naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::empty(),

@@ -45,7 +45,8 @@ pub fn read_rgba8(
     };
     let (w, h) = (texture.width(), texture.height());
     let row = w * 4;
-    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let padded =
+        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("preview readback"),
         size: padded as u64 * h as u64,
@@ -79,7 +80,9 @@ pub fn read_rgba8(
         .map_err(|e| fail(e.to_string()))?;
     let mut out = Vec::with_capacity((row * h) as usize);
     {
-        let data = staging.get_mapped_range(..).map_err(|e| fail(e.to_string()))?;
+        let data = staging
+            .get_mapped_range(..)
+            .map_err(|e| fail(e.to_string()))?;
         for y in 0..h as usize {
             let start = y * padded as usize;
             out.extend_from_slice(&data[start..start + row as usize]);

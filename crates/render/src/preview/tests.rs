@@ -62,9 +62,11 @@ fn gradient_env() -> Environment {
 
 #[test]
 fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
-    let Some(ctx) = GpuContext::for_tests() else { return };
-    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
-        .unwrap();
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let env = gradient_env();
     r.set_environment(&env);
     let cam = Camera {
@@ -81,7 +83,10 @@ fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
             worst = worst.max((want - got).abs().max_element());
         }
     }
-    assert!(worst < 0.03, "background differs from Environment::radiance by {worst}");
+    assert!(
+        worst < 0.03,
+        "background differs from Environment::radiance by {worst}"
+    );
 
     // Same orientation, camera moved: the background must not change (infinitely far).
     let offset = Vec3::new(5.0, -2.0, 7.0);
@@ -91,8 +96,16 @@ fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
         ..cam
     };
     let img2 = render(&ctx, &r, &moved, &PreviewSettings::default());
-    let diff = img.iter().zip(&img2).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
-    assert!(diff <= 1, "background moved with the camera translation by {diff}/255");
+    let diff = img
+        .iter()
+        .zip(&img2)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .unwrap();
+    assert!(
+        diff <= 1,
+        "background moved with the camera translation by {diff}/255"
+    );
 }
 
 /// A camera-facing square filling the view, film of constant thickness.
@@ -108,9 +121,11 @@ fn square(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 
 #[test]
 fn film_is_reflection_plus_transmission_from_the_lut() {
-    let Some(ctx) = GpuContext::for_tests() else { return };
-    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
-        .unwrap();
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let sky = 0.5;
     r.set_environment(&Environment::uniform(Vec3::splat(sky)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
@@ -148,9 +163,11 @@ fn film_is_reflection_plus_transmission_from_the_lut() {
 
 #[test]
 fn exposure_scales_by_powers_of_two() {
-    let Some(ctx) = GpuContext::for_tests() else { return };
-    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
-        .unwrap();
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::new(0.2, 0.1, 0.05)));
     let s = PreviewSettings {
         exposure: 1.0,
@@ -158,14 +175,19 @@ fn exposure_scales_by_powers_of_two() {
     };
     let img = render(&ctx, &r, &Camera::default(), &s);
     let got = pixel(&img, 3, 3);
-    assert!((got - Vec3::new(0.4, 0.2, 0.1)).abs().max_element() < 0.01, "{got}");
+    assert!(
+        (got - Vec3::new(0.4, 0.2, 0.1)).abs().max_element() < 0.01,
+        "{got}"
+    );
 }
 
 #[test]
 fn position_updates_keep_buffers_and_topology_changes_rebuild() {
-    let Some(ctx) = GpuContext::for_tests() else { return };
-    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
-        .unwrap();
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::splat(0.5)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
     r.set_film(&lut);
@@ -175,7 +197,10 @@ fn position_updates_keep_buffers_and_topology_changes_rebuild() {
     let cam = Camera::default();
     let before = render(&ctx, &r, &cam, &PreviewSettings::default());
     // Moved off to the side: the centre shows the bare sky again.
-    let moved: Vec<Vec3> = small.iter().map(|p| *p + Vec3::new(1.0, 0.0, 0.0)).collect();
+    let moved: Vec<Vec3> = small
+        .iter()
+        .map(|p| *p + Vec3::new(1.0, 0.0, 0.0))
+        .collect();
     r.update_positions(&moved).unwrap();
     let after = render(&ctx, &r, &cam, &PreviewSettings::default());
     let c = |img: &[u8]| pixel(img, W / 2, H / 2);
@@ -190,16 +215,27 @@ fn position_updates_keep_buffers_and_topology_changes_rebuild() {
     );
     // A different vertex count is a topology change and must go through set_mesh.
     let err = r.update_positions(&moved[..3]).unwrap_err();
-    assert!(matches!(err, PreviewError::VertexCount { expected: 4, got: 3 }), "{err}");
+    assert!(
+        matches!(
+            err,
+            PreviewError::VertexCount {
+                expected: 4,
+                got: 3
+            }
+        ),
+        "{err}"
+    );
     assert!(r.set_mesh(&moved, &[[0, 1, 7]], &[1.0]).is_err());
     assert!(r.set_mesh(&moved, &[[0, 1, 2]], &[1.0, 2.0]).is_err());
 }
 
 #[test]
 fn wireframe_draws_the_edges() {
-    let Some(ctx) = GpuContext::for_tests() else { return };
-    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm)
-        .unwrap();
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::splat(0.1)));
     // The square's diagonal runs through the image centre.
     let (p, t) = square(0.0);

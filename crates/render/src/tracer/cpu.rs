@@ -490,7 +490,7 @@ impl Ctx<'_> {
                 None => break,
             }
         }
-        if !(max3(l.abs()) < 1.0e20) {
+        if !l.is_finite() || max3(l.abs()) >= 1.0e20 {
             return Vec3::ZERO;
         }
         self.to_rgb(l, lambda)
@@ -569,8 +569,8 @@ pub fn render_reference(
         })
         .collect();
     Ok(HdrImage {
-        width: w,
-        height: h,
+        width: w as usize,
+        height: h as usize,
         pixels,
     })
 }

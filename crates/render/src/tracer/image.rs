@@ -1,9 +1,3 @@
-//! Stand-in for `image_out::HdrImage` until that module lands (same fields).
+//! The tracer returns the image type that `image_out` writes.
 
-/// Linear HDR image, RGBA, row-major from the top-left; alpha is 1.
-#[derive(Clone, Debug, PartialEq)]
-pub struct HdrImage {
-    pub width: u32,
-    pub height: u32,
-    pub pixels: Vec<[f32; 4]>,
-}
+pub use crate::image_out::HdrImage;

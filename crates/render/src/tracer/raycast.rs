@@ -54,10 +54,7 @@ impl GpuRaycaster {
         let device = ctx.device.clone();
         let src = shaders::raycast_source(stack_size_for_depth(bvh.depth));
         shaders::validate("raycast", &src)?;
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("raycast"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
+        let module = shaders::create_module(&device, "raycast", src);
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("raycast"),
             entries: &[

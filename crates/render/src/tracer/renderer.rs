@@ -397,12 +397,7 @@ impl Renderer {
         }
         let src = shaders::pathtrace_source(&self.env.wgsl, &self.film.wgsl, stack);
         shaders::validate("pathtrace", &src)?;
-        let module = self
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("pathtrace"),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
-            });
+        let module = shaders::create_module(&self.device, "pathtrace", src);
         let pipeline = self
             .device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -613,8 +608,8 @@ impl Renderer {
             })
             .collect();
         Ok(HdrImage {
-            width: *w,
-            height: *h,
+            width: *w as usize,
+            height: *h as usize,
             pixels,
         })
     }

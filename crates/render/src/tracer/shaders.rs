@@ -81,3 +81,29 @@ pub(crate) fn validate(name: &str, src: &str) -> Result<(), TracerError> {
     .map_err(|e| err(flat(e.emit_to_string(src))))?;
     Ok(())
 }
+
+/// Whether pipelines skip naga's runtime guards (see [`create_module`]); on by default,
+/// `BUBBLE_CHECKED_SHADERS=1` turns the guards back on (for debugging a shader change).
+pub(crate) fn trusted() -> bool {
+    std::env::var_os("BUBBLE_CHECKED_SHADERS").is_none()
+}
+
+/// Compiles a validated module. Without runtime checks naga emits no bounds clamps on
+/// buffer indexing and no iteration counters in loops; on lavapipe both sit in the
+/// traversal's innermost loop.
+pub(crate) fn create_module(device: &wgpu::Device, label: &str, src: String) -> wgpu::ShaderModule {
+    let desc = wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    };
+    if trusted() {
+        // SAFETY: every index the tracer's shaders compute comes from buffers this crate
+        // builds (BVH child references and leaf ranges from `SceneBvh`, slots < triangle
+        // count, material ids < material count, pixel < width·height guarded by an
+        // explicit test), and every loop is bounded (traversal visits each node at most
+        // once; the path loop ends at max_depth, the branch stack at PT_MAX_SPLIT).
+        unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+    } else {
+        device.create_shader_module(desc)
+    }
+}

@@ -30,6 +30,8 @@ pub(crate) struct ChunkFlags {
     pub lambda_max: f64,
     /// First offending element (vertex or face id), `usize::MAX` if none.
     pub first_bad: usize,
+    /// Largest displacement `|x' − x|` of a vertex seen.
+    pub max_move: f64,
     /// Generic scalar sums for the solver (dot products).
     pub sums: [f64; 3],
 }
@@ -39,6 +41,7 @@ impl Default for ChunkFlags {
         Self {
             lambda_max: 0.0,
             first_bad: usize::MAX,
+            max_move: 0.0,
             sums: [0.0; 3],
         }
     }
@@ -49,6 +52,7 @@ impl ChunkFlags {
         flags.iter().fold(ChunkFlags::default(), |a, b| ChunkFlags {
             lambda_max: a.lambda_max.max(b.lambda_max),
             first_bad: a.first_bad.min(b.first_bad),
+            max_move: a.max_move.max(b.max_move),
             sums: [
                 a.sums[0] + b.sums[0],
                 a.sums[1] + b.sums[1],

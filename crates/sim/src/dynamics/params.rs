@@ -34,8 +34,10 @@ pub enum VolumeCorrection {
     /// Displacement along the vertex normals by `ΔV/A` per bubble (Müller 2009),
     /// repeated until the relative error is below the tolerance. Each vertex moves
     /// by `δ M⁻¹∇ᵢV` (its unit normal times a factor ≤ 1 that is ≈ 1 on smooth
-    /// parts) and `A = Σ m |M⁻¹∇V|²`, the first-order volume change per unit `δ`,
-    /// so each iteration is a Newton step. This is the mass-weighted projection onto
+    /// parts). The volume along `x + δ M⁻¹∇V` is an exact cubic in `δ` whose
+    /// coefficients come out of the same face pass that checks for blow-ups, so the
+    /// Müller iteration `δ += ΔV/A` becomes Newton's method on that cubic (exact
+    /// slope `dV/dδ ≈ A`), converging in 2–3 iterations without re-measuring. This is the mass-weighted projection onto
     /// the volume constraint: damped runs come to rest at the discrete area minimiser,
     /// where scaling (which acts like a force growing with the distance from the
     /// centroid) lets the mesh creep and, without remeshing, degenerate.

@@ -3,7 +3,7 @@
 //! and accumulators, so nothing needs atomics or locks.
 
 use super::chunks::{ChunkFlags, Chunking};
-use crate::geometry::{corner_terms, face_volume, Topology, VertexGeometry, NEXT};
+use crate::geometry::{corner_terms, Topology, VertexGeometry, NEXT};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -79,8 +79,7 @@ pub(crate) fn lambda_max(positions: &[DVec3], mesh: &MeshView) -> f64 {
 /// normal, then `v' = (v + dt (σ M⁻¹ L x + g)) e^{−γ dt}` and `x' = x + dt v'` are
 /// written to `xn` (the committed velocity is recomputed from `x'` after the
 /// volume correction) and the correction direction `d` to `normals`. Accumulates
-/// per component, in blocks of 4: the position sum (for the centroid) and
-/// `Σ m |d|²`, the volume change per unit correction step.
+/// per-component position sums (for the centroid) in blocks of 4.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate_semi_implicit(
     mesh: &MeshView,
@@ -118,6 +117,7 @@ pub(crate) fn integrate_semi_implicit(
                 if !p.is_finite() {
                     flag_bad(fl, i);
                 }
+                fl.max_move = fl.max_move.max((p - x[i]).length());
                 *xo = p;
                 let d = correction_direction(&g);
                 *no = d;
@@ -125,25 +125,32 @@ pub(crate) fn integrate_semi_implicit(
                 acc[s] += p.x;
                 acc[s + 1] += p.y;
                 acc[s + 2] += p.z;
-                acc[s + 3] += g.mass * d.length_squared();
             }
         });
     ch
 }
 
-/// Per-component volume and area of the mesh at `xn` (blocks of 2 per component),
-/// flagging the first face that is degenerate, non-finite or whose normal turned
-/// against its normal at `x` (an inverted triangle).
+/// Values accumulated per component by [`measure_faces`].
+pub(crate) const FACE_STRIDE: usize = 6;
+
+/// One pass over the faces at `xn`: per component (blocks of [`FACE_STRIDE`]) the
+/// area and the coefficients `V₀..V₃` of the enclosed volume `V(s)` of `xn + s d`,
+/// which is a cubic in `s` because each face contributes a triple product of
+/// three affine functions of `s`. The normal volume correction then solves
+/// `V(s) = V_target` exactly instead of re-measuring after every displacement.
+/// Also flags the first face that is non-finite, degenerate or whose normal
+/// turned against its normal at `x` (an inverted triangle).
 pub(crate) fn measure_faces(
     mesh: &MeshView,
     x: &[DVec3],
     xn: &[DVec3],
+    directions: Option<&[DVec3]>,
     acc: &mut [f64],
     flags: &mut [ChunkFlags],
 ) -> Chunking {
     let nf = mesh.triangles.len();
     let ch = Chunking::new(nf, mesh.num_components);
-    let stride = mesh.num_components * 2;
+    let stride = mesh.num_components * FACE_STRIDE;
     (
         acc[..ch.count * stride].par_chunks_mut(stride),
         flags[..ch.count].par_iter_mut(),
@@ -163,21 +170,33 @@ pub(crate) fn measure_faces(
                 let n_new = (b - a).cross(d - a);
                 let [ao, bo, d_o] = t.map(|v| x[v as usize]);
                 let n_old = (bo - ao).cross(d_o - ao);
-                if !(n_new.dot(n_old) > 0.0) {
+                let turn = n_new.dot(n_old);
+                if turn.is_nan() || turn <= 0.0 {
                     flag_bad(fl, f);
                 }
-                acc[comp * 2] += face_volume(a, b, d);
-                acc[comp * 2 + 1] += 0.5 * n_new.length();
+                let k = comp * FACE_STRIDE;
+                let bc = b.cross(d);
+                acc[k] += a.dot(bc) / 6.0;
+                acc[k + 4] += 0.5 * n_new.length();
+                if let Some(dir) = directions {
+                    let [da, db, dd] = t.map(|v| dir[v as usize]);
+                    let dbc = db.cross(d) + b.cross(dd);
+                    let dbdc = db.cross(dd);
+                    acc[k + 1] += (da.dot(bc) + a.dot(dbc)) / 6.0;
+                    acc[k + 2] += (da.dot(dbc) + a.dot(dbdc)) / 6.0;
+                    acc[k + 3] += da.dot(dbdc) / 6.0;
+                }
             }
         });
     ch
 }
 
-/// `x' = c + s (x' − c)` per component, then commits: `v = (x' − x)/dt`, `x = x'`.
-/// `scale[c] = [cx, cy, cz, s]`.
-pub(crate) fn commit_scaled(
+/// Applies the volume correction and commits: `x' = c + k (xn − c) + s d` with
+/// `correction[comp] = [cx, cy, cz, k, s]`, then `v = (x' − x)/dt`, `x = x'`.
+pub(crate) fn commit(
     comp: &[u32],
-    scale: &[[f64; 4]],
+    correction: &[[f64; 5]],
+    directions: &[DVec3],
     dt: f64,
     x: &mut [DVec3],
     v: &mut [DVec3],
@@ -188,39 +207,18 @@ pub(crate) fn commit_scaled(
         x.par_iter_mut(),
         v.par_iter_mut(),
         xn.par_iter(),
+        directions.par_iter(),
         comp.par_iter(),
     )
         .into_par_iter()
         .with_min_len(2048)
-        .for_each(|(x, v, xn, &c)| {
-            let [cx, cy, cz, s] = scale[c as usize];
+        .for_each(|(x, v, xn, d, &c)| {
+            let [cx, cy, cz, k, s] = correction[c as usize];
             let centre = DVec3::new(cx, cy, cz);
-            let p = centre + (*xn - centre) * s;
+            let p = centre + (*xn - centre) * k + *d * s;
             *v = (p - *x) * inv_dt;
             *x = p;
         });
-}
-
-/// `x' += δ[c] n` (one Müller volume-correction iteration).
-pub(crate) fn displace_along_normals(
-    comp: &[u32],
-    delta: &[f64],
-    normals: &[DVec3],
-    xn: &mut [DVec3],
-) {
-    (xn.par_iter_mut(), normals.par_iter(), comp.par_iter())
-        .into_par_iter()
-        .with_min_len(2048)
-        .for_each(|(p, n, &c)| *p += *n * delta[c as usize]);
-}
-
-/// After `x` and `xn` were swapped: `v = (x_new − x_old)/dt` with `xn` holding the old positions.
-pub(crate) fn velocities_from_swap(dt: f64, x: &[DVec3], x_old: &[DVec3], v: &mut [DVec3]) {
-    let inv_dt = 1.0 / dt;
-    (v.par_iter_mut(), x.par_iter(), x_old.par_iter())
-        .into_par_iter()
-        .with_min_len(2048)
-        .for_each(|(v, x, xo)| *v = (*x - *xo) * inv_dt);
 }
 
 /// Shared-weight gather of `L` applied to two fields at once.
@@ -383,8 +381,8 @@ pub(crate) fn cg_direction(beta: f64, cg: &mut CgVectors) {
 
 /// Turns the solved velocity in `xn` into positions `xn = x + dt v'` in place,
 /// accumulating per-component position sums (blocks of 4) and flagging non-finite
-/// vertices; with `want_normals` also writes the correction directions at `x` and
-/// their `Σ m |d|²` like [`integrate_semi_implicit`].
+/// vertices; with `want_normals` also writes the correction directions at `x`
+/// like [`integrate_semi_implicit`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn implicit_positions(
     mesh: &MeshView,
@@ -422,7 +420,7 @@ pub(crate) fn implicit_positions(
                     let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
                     let d = correction_direction(&g);
                     *no = d;
-                    acc[s + 3] += g.mass * d.length_squared();
+                    fl.max_move = fl.max_move.max((p - x[i]).length());
                 }
                 acc[s] += p.x;
                 acc[s + 1] += p.y;

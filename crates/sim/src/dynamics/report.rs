@@ -16,7 +16,7 @@ pub struct StepReport {
     pub area: f64,
     /// Largest `|V − V_target| / V_target` over the components.
     pub volume_error: f64,
-    /// Volume-measuring passes the correction needed (1 for `Scale`).
+    /// Newton iterations of the normal volume correction, worst component (0 for `Scale`).
     pub volume_iterations: u32,
     /// Conjugate-gradient iterations (0 for the semi-implicit integrator).
     pub cg_iterations: u32,

@@ -3,20 +3,34 @@
 use super::chunks::{sum_blocks, ChunkFlags, Chunking};
 use super::error::SimError;
 use super::params::{Dt, Integrator, SimParams, VolumeCorrection};
-use super::passes::{self, CgVectors, MeshView, StepCoeffs};
+use super::passes::{self, CgVectors, MeshView, StepCoeffs, FACE_STRIDE};
 use super::report::StepReport;
 use crate::geometry::{component_volumes, Topology};
 use crate::soup::TriangleSoup;
 use glam::DVec3;
 use std::time::Instant;
 
-/// Most volume-measuring passes the normal-displacement correction may take.
+/// Most Newton iterations the normal volume correction may take (it needs 2–3).
 const MAX_VOLUME_ITERATIONS: u32 = 50;
 /// Fraction of the semi-implicit stability limit `Dt::Auto` takes.
 const AUTO_SAFETY: f64 = 0.5;
 /// `Dt::Auto` for the implicit integrator, in units of the semi-implicit limit: it is
 /// stable at any step, so this is an accuracy choice (about 20 × the auto step).
 const AUTO_IMPLICIT_FACTOR: f64 = 10.0;
+/// Largest displacement `Dt::Auto` lets a vertex make in one step, in units of the
+/// mesh's mean edge length `h ≈ √(A/n)`. The stability limit only bounds the
+/// linearised oscillation; at sharp features (the bunny's ears) the curvature
+/// force `σ κ` is so large that a stable step still carries vertices across their
+/// neighbours and folds the film. A quarter edge cannot invert a triangle of
+/// reasonable shape, and a smooth relaxing bubble moves far less than that. The
+/// scale is the mean, not the local edge: a collapsing sliver would otherwise
+/// drive the step to zero (it is caught by the inversion check and the halving
+/// retries instead, and removed by the next remeshing).
+const AUTO_MAX_MOVE: f64 = 0.25;
+/// Attempts `Dt::Auto` makes with a shorter step before reporting a blow-up.
+const AUTO_RETRIES: u32 = 8;
+/// How fast `Dt::Auto` returns to the full step after it had to shorten one.
+const AUTO_GROWTH: f64 = 1.25;
 
 /// Soap-film dynamics on compact arrays: `M ẍ = σ L x + M g − γ M ẋ` with the
 /// enclosed volume of every component held at its target.
@@ -44,7 +58,20 @@ pub struct Simulation {
     /// Gershgorin bound of `M⁻¹ L` at (about) the current positions; `None` once
     /// positions were edited from outside.
     lambda_max: Option<f64>,
+    /// Fraction of the `Dt::Auto` step to try next (≤ 1): remembers that the last
+    /// step had to be shortened, so the next one does not start with a failure.
+    auto_scale: f64,
     scratch: Scratch,
+}
+
+/// Why one attempt at a step was not committed.
+enum Failure {
+    Error(SimError),
+    /// A vertex would move `distance`, more than allowed.
+    TooFar {
+        ratio: f64,
+        step: u64,
+    },
 }
 
 #[derive(Clone, Debug, Default)]
@@ -57,9 +84,10 @@ struct Scratch {
     acc: Vec<f64>,
     flags: Vec<ChunkFlags>,
     comp_sums: Vec<f64>,
-    comp_scale: Vec<[f64; 4]>,
-    comp_delta: Vec<f64>,
-    comp_gain: Vec<f64>,
+    /// `[cx, cy, cz, scale, normal step]` per component.
+    comp_corr: Vec<[f64; 5]>,
+    comp_volumes: Vec<f64>,
+    comp_areas: Vec<f64>,
 }
 
 struct Validated {
@@ -162,6 +190,7 @@ impl Simulation {
             volumes: v.volumes,
             areas: v.areas,
             lambda_max: None,
+            auto_scale: 1.0,
             scratch: Scratch::default(),
         };
         sim.size_scratch();
@@ -231,15 +260,15 @@ impl Simulation {
         let cv = Chunking::new(n, nc);
         let cf = Chunking::new(self.triangles.len(), nc);
         s.acc
-            .resize((cv.count * nc * 4).max(cf.count * nc * 2), 0.0);
+            .resize((cv.count * nc * 4).max(cf.count * nc * FACE_STRIDE), 0.0);
         s.flags.resize(
             cv.count.max(cf.count).max(Chunking::new(n, 1).count),
             ChunkFlags::default(),
         );
-        s.comp_sums.resize(nc * 4, 0.0);
-        s.comp_scale.resize(nc, [0.0; 4]);
-        s.comp_delta.resize(nc, 0.0);
-        s.comp_gain.resize(nc, 0.0);
+        s.comp_sums.resize(nc * FACE_STRIDE, 0.0);
+        s.comp_corr.resize(nc, [0.0; 5]);
+        s.comp_volumes.resize(self.num_components, 0.0);
+        s.comp_areas.resize(self.num_components, 0.0);
         for buf in [&mut s.xn, &mut s.normals, &mut s.p, &mut s.ap] {
             buf.shrink_to_fit();
         }
@@ -383,22 +412,70 @@ impl Simulation {
             + s.diag.capacity() * 4
             + (s.acc.capacity()
                 + s.comp_sums.capacity()
-                + s.comp_delta.capacity()
-                + s.comp_gain.capacity())
+                + s.comp_volumes.capacity()
+                + s.comp_areas.capacity())
                 * 8
-            + s.comp_scale.capacity() * 32
+            + s.comp_corr.capacity() * 40
             + s.flags.capacity() * size_of::<ChunkFlags>()
     }
 
     /// Advances one time step. On `Err` the state is unchanged.
+    ///
+    /// With `Dt::Auto` an attempt that would move a vertex more than
+    /// [`AUTO_MAX_MOVE`] local edge lengths (a CFL-like limit measured on this
+    /// step's own predicted velocities, inside the integration pass) or that fails
+    /// the blow-up checks is discarded and retried with a shorter step, up to
+    /// [`AUTO_RETRIES`] times; only then is the blow-up reported.
     pub fn step(&mut self) -> Result<StepReport, SimError> {
         let start = Instant::now();
-        let dt = self.next_dt();
-        if !(dt.is_finite() && dt > 0.0) {
+        let limit = self.next_dt();
+        if !(limit.is_finite() && limit > 0.0) {
             return Err(SimError::InvalidParams(format!(
-                "time step {dt} is not usable"
+                "time step {limit} is not usable"
             )));
         }
+        let auto = self.params.dt == Dt::Auto;
+        let (mut dt, max_move) = if auto {
+            let area: f64 = self.areas.iter().sum();
+            let h = (area / self.positions.len() as f64).sqrt();
+            (limit * self.auto_scale, AUTO_MAX_MOVE * h)
+        } else {
+            (limit, f64::INFINITY)
+        };
+        let mut retries = 0;
+        loop {
+            match self.try_step(dt, max_move) {
+                Ok(mut report) => {
+                    if auto {
+                        self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
+                    }
+                    report.step_ms = start.elapsed().as_secs_f64() * 1e3;
+                    return Ok(report);
+                }
+                Err(failure) if auto && retries < AUTO_RETRIES => {
+                    retries += 1;
+                    dt *= match failure {
+                        // Displacement is v dt + a dt², so shrinking dt by s
+                        // shrinks it by at least s.
+                        Failure::TooFar { distance, .. } => {
+                            (0.9 * max_move / distance).clamp(0.05, 0.9)
+                        }
+                        Failure::Error(_) => 0.5,
+                    };
+                }
+                Err(Failure::Error(e)) => return Err(e),
+                Err(Failure::TooFar { distance, step }) => {
+                    return Err(SimError::BlowUp {
+                        step,
+                        reason: format!("a vertex would move {distance:e} even at dt {dt:e}"),
+                    })
+                }
+            }
+        }
+    }
+
+    /// One attempt at a step of `dt`; `max_move` as in [`Simulation::step`].
+    fn try_step(&mut self, dt: f64, max_move: f64) -> Result<StepReport, Failure> {
         let step = self.step + 1;
         let p = self.params;
         let k = StepCoeffs {
@@ -408,7 +485,7 @@ impl Simulation {
             implicit_damping: 1.0 + p.damping * dt,
             gravity: p.gravity,
         };
-        let blow_up = |reason: String| SimError::BlowUp { step, reason };
+        let blow_up = |reason: String| Failure::Error(SimError::BlowUp { step, reason });
         let nc = self.num_components;
         let mut report = StepReport {
             step,
@@ -469,124 +546,105 @@ impl Simulation {
                 flags.first_bad
             )));
         }
+        if flags.max_move > max_move {
+            return Err(Failure::TooFar {
+                distance: flags.max_move,
+                step,
+            });
+        }
         sum_blocks(
             &s.acc[..ch.count * nc * 4],
             nc * 4,
             &mut s.comp_sums[..nc * 4],
         );
+        let normal = p.volume_correction == VolumeCorrection::Normal;
         for c in 0..nc {
             let inv = 1.0 / self.vertex_counts[c];
-            let sums = &s.comp_sums[c * 4..c * 4 + 4];
-            s.comp_scale[c] = [sums[0] * inv, sums[1] * inv, sums[2] * inv, 1.0];
-            // Volume change per unit step along the directions; the area if they vanish.
-            s.comp_gain[c] = sums[3];
+            let q = &s.comp_sums[c * 4..c * 4 + 3];
+            s.comp_corr[c] = if normal {
+                [0.0, 0.0, 0.0, 1.0, 0.0]
+            } else {
+                [q[0] * inv, q[1] * inv, q[2] * inv, 1.0, 0.0]
+            };
         }
 
-        // 2. Volume correction, then 3. checks on the corrected positions.
-        let measure = |s: &mut Scratch, volumes: &mut [f64], areas: &mut [f64]| -> usize {
-            let ch = passes::measure_faces(&view, &self.positions, &s.xn, &mut s.acc, &mut s.flags);
-            sum_blocks(
-                &s.acc[..ch.count * nc * 2],
-                nc * 2,
-                &mut s.comp_sums[..nc * 2],
-            );
-            for c in 0..nc {
-                volumes[c] = s.comp_sums[2 * c];
-                areas[c] = s.comp_sums[2 * c + 1];
-            }
-            ChunkFlags::merge(&s.flags[..ch.count]).first_bad
-        };
-        let mut volumes = std::mem::take(&mut self.volumes);
-        let mut areas = std::mem::take(&mut self.areas);
-        let restore = |sim: &mut Self, volumes, areas| {
-            sim.volumes = volumes;
-            sim.areas = areas;
-        };
-        let bad_face = measure(s, &mut volumes, &mut areas);
-        let result: Result<(), String> = (|| {
-            if bad_face != usize::MAX {
-                return Err(format!("triangle {bad_face} inverted or degenerate"));
-            }
-            match p.volume_correction {
-                VolumeCorrection::Scale => {
-                    for c in 0..nc {
-                        let ratio = self.target_volumes[c] / volumes[c];
-                        let scale = ratio.cbrt();
-                        if !(volumes[c] > 0.0 && scale.is_finite()) {
-                            return Err(format!("component {c} volume {} collapsed", volumes[c]));
-                        }
-                        s.comp_scale[c][3] = scale;
-                        // Volume is homogeneous of degree 3, area of degree 2.
-                        volumes[c] *= scale * scale * scale;
-                        areas[c] *= scale * scale;
-                    }
-                    report.volume_iterations = 1;
-                }
-                VolumeCorrection::Normal => {
-                    let mut iterations = 1;
-                    loop {
-                        let worst = (0..nc)
-                            .map(|c| {
-                                ((volumes[c] - self.target_volumes[c]) / self.target_volumes[c])
-                                    .abs()
-                            })
-                            .fold(0.0, f64::max);
-                        if !worst.is_finite() {
-                            return Err("volume became non-finite during correction".into());
-                        }
-                        if worst < p.volume_tolerance || iterations >= MAX_VOLUME_ITERATIONS {
-                            break;
-                        }
-                        for c in 0..nc {
-                            let g = if s.comp_gain[c] > 0.0 {
-                                s.comp_gain[c]
-                            } else {
-                                areas[c]
-                            };
-                            s.comp_delta[c] = (self.target_volumes[c] - volumes[c]) / g;
-                        }
-                        passes::displace_along_normals(
-                            &self.component_of_vertex,
-                            &s.comp_delta[..nc],
-                            &s.normals,
-                            &mut s.xn,
-                        );
-                        let bad = measure(s, &mut volumes, &mut areas);
-                        iterations += 1;
-                        if bad != usize::MAX {
-                            return Err(format!(
-                                "triangle {bad} inverted during volume correction"
-                            ));
-                        }
-                    }
-                    report.volume_iterations = iterations;
-                }
-            }
-            Ok(())
-        })();
-        if let Err(reason) = result {
-            restore(self, volumes, areas);
-            return Err(blow_up(reason));
+        // 2. One pass over the faces: blow-up checks, areas, volumes (as a cubic
+        //    along the correction directions for the normal correction).
+        let ch = passes::measure_faces(
+            &view,
+            &self.positions,
+            &s.xn,
+            normal.then_some(&s.normals[..]),
+            &mut s.acc,
+            &mut s.flags,
+        );
+        let bad_face = ChunkFlags::merge(&s.flags[..ch.count]).first_bad;
+        if bad_face != usize::MAX {
+            return Err(blow_up(format!(
+                "triangle {bad_face} inverted or degenerate"
+            )));
         }
+        let stride = nc * FACE_STRIDE;
+        sum_blocks(
+            &s.acc[..ch.count * stride],
+            stride,
+            &mut s.comp_sums[..stride],
+        );
+
+        // 3. Volume correction per component.
+        let mut iterations = 0;
+        for c in 0..nc {
+            let q = &s.comp_sums[c * FACE_STRIDE..(c + 1) * FACE_STRIDE];
+            let target = self.target_volumes[c];
+            let (v0, area) = (q[0], q[4]);
+            if !(v0 > 0.0 && v0.is_finite()) {
+                return Err(blow_up(format!("component {c} volume {v0} collapsed")));
+            }
+            if normal {
+                // Newton on the exact cubic V(t) = V0 + V1 t + V2 t² + V3 t³.
+                let poly = |t: f64| q[0] + t * (q[1] + t * (q[2] + t * q[3]));
+                let (mut t, mut vol, mut k) = (0.0, v0, 0);
+                while ((vol - target) / target).abs() >= p.volume_tolerance
+                    && k < MAX_VOLUME_ITERATIONS
+                {
+                    let slope = q[1] + t * (2.0 * q[2] + 3.0 * t * q[3]);
+                    if !(slope > 0.0 && slope.is_finite()) {
+                        return Err(blow_up(format!(
+                            "component {c}: volume does not grow along the normals"
+                        )));
+                    }
+                    t -= (vol - target) / slope;
+                    vol = poly(t);
+                    k += 1;
+                }
+                iterations = iterations.max(k);
+                s.comp_corr[c][4] = t;
+                s.comp_volumes[c] = vol;
+                // Measured before the final displacement, which changes the area
+                // only by about |t| · 2H · A (t is tiny once relaxed).
+                s.comp_areas[c] = area;
+            } else {
+                let k = (target / v0).cbrt();
+                s.comp_corr[c][3] = k;
+                // Volume is homogeneous of degree 3, area of degree 2.
+                s.comp_volumes[c] = v0 * k * k * k;
+                s.comp_areas[c] = area * k * k;
+            }
+        }
+        report.volume_iterations = iterations;
 
         // 4. Commit.
-        let s = &mut self.scratch;
-        match p.volume_correction {
-            VolumeCorrection::Scale => passes::commit_scaled(
-                &self.component_of_vertex,
-                &s.comp_scale[..nc],
-                dt,
-                &mut self.positions,
-                &mut self.velocities,
-                &s.xn,
-            ),
-            VolumeCorrection::Normal => {
-                std::mem::swap(&mut self.positions, &mut s.xn);
-                passes::velocities_from_swap(dt, &self.positions, &s.xn, &mut self.velocities);
-            }
-        }
-        self.volumes = volumes;
-        self.areas = areas;
+        passes::commit(
+            &self.component_of_vertex,
+            &s.comp_corr[..nc],
+            &s.normals,
+            dt,
+            &mut self.positions,
+            &mut self.velocities,
+            &s.xn,
+        );
+        std::mem::swap(&mut self.volumes, &mut s.comp_volumes);
+        std::mem::swap(&mut self.areas, &mut s.comp_areas);
         self.lambda_max = Some(lambda);
         self.time += dt;
         self.step = step;
@@ -598,7 +656,6 @@ impl Simulation {
         report.volume_error = (0..nc)
             .map(|c| ((self.volumes[c] - self.target_volumes[c]) / self.target_volumes[c]).abs())
             .fold(0.0, f64::max);
-        report.step_ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(report)
     }
 }

@@ -1,76 +1,73 @@
-//! Mesh-quality figures for `bubble simulate` statistics, from compact arrays.
+//! Mesh quality figures on compact arrays, for remeshing tests, the CLI and the
+//! simulation's statistics (none of which hold a halfedge mesh). Works on open
+//! meshes too: edges are deduplicated by sorting, not by orientation.
 
 use glam::DVec3;
-use rayon::prelude::*;
 
-/// Shape statistics of a triangle mesh.
+/// Summary of triangle quality. Edges are counted once each.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MeshQuality {
+    pub vertices: usize,
+    pub faces: usize,
+    pub edges: usize,
     pub edge_length_mean: f64,
-    /// Standard deviation over mean of the edge lengths.
+    /// Coefficient of variation (standard deviation / mean) of edge lengths.
     pub edge_length_cv: f64,
-    /// Fraction of vertices (with at least one triangle) whose valence is 6.
+    /// Fraction of vertices (used by some triangle) with exactly 6 edges.
     pub valence6_fraction: f64,
     pub min_angle_deg: f64,
+    pub max_angle_deg: f64,
 }
 
 impl MeshQuality {
-    /// Measures `positions`/`triangles` in O(V + F) without building adjacency.
-    ///
-    /// Each edge is counted from the triangle side that runs from the lower to the
-    /// higher vertex id: on a closed consistently oriented manifold exactly one of an
-    /// edge's two sides does, so every edge is counted once without a hash set. The
-    /// valence is the number of incident triangles, which equals the number of
-    /// neighbours on a closed manifold.
+    /// Computes the figures; ignores out-of-range indices rather than panicking.
     pub fn measure(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
-        if triangles.is_empty() {
-            return Self::default();
-        }
-        let (n, sum, sum2, min_cos_angle) = triangles
-            .par_iter()
-            .with_min_len(1024)
-            .map(|t| {
-                let mut acc = (0usize, 0.0, 0.0, f64::INFINITY);
-                for k in 0..3 {
-                    let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-                    let (pa, pb, pc) = (
-                        positions[a as usize],
-                        positions[b as usize],
-                        positions[c as usize],
-                    );
-                    if a < b {
-                        let l = (pb - pa).length();
-                        acc.0 += 1;
-                        acc.1 += l;
-                        acc.2 += l * l;
-                    }
-                    let (u, w) = (pb - pa, pc - pa);
-                    let angle = u.cross(w).length().atan2(u.dot(w));
-                    acc.3 = acc.3.min(angle);
-                }
-                acc
-            })
-            .reduce(
-                || (0, 0.0, 0.0, f64::INFINITY),
-                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3)),
-            );
-        let mean = if n > 0 { sum / n as f64 } else { 0.0 };
-        let var = if n > 0 {
-            (sum2 / n as f64 - mean * mean).max(0.0)
-        } else {
-            0.0
-        };
-        let mut valence = vec![0u32; positions.len()];
+        let nv = positions.len();
+        let mut edges: Vec<(u32, u32)> = Vec::with_capacity(triangles.len() * 3);
+        let (mut min_a, mut max_a) = (f64::INFINITY, 0.0f64);
+        let mut faces = 0;
         for t in triangles {
-            for &v in t {
-                if let Some(c) = valence.get_mut(v as usize) {
-                    *c += 1;
+            if t.iter().any(|&i| i as usize >= nv) {
+                continue;
+            }
+            faces += 1;
+            let p = t.map(|i| positions[i as usize]);
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                edges.push((a.min(b), a.max(b)));
+                let u = p[(k + 1) % 3] - p[k];
+                let w = p[(k + 2) % 3] - p[k];
+                let ang = u.angle_between(w).to_degrees();
+                if ang.is_finite() {
+                    min_a = min_a.min(ang);
+                    max_a = max_a.max(ang);
                 }
             }
         }
-        let used = valence.iter().filter(|&&c| c > 0).count();
-        let six = valence.iter().filter(|&&c| c == 6).count();
+        edges.sort_unstable();
+        edges.dedup();
+        let mut valence = vec![0u32; nv];
+        let (mut sum, mut sum2) = (0.0, 0.0);
+        for &(a, b) in &edges {
+            valence[a as usize] += 1;
+            valence[b as usize] += 1;
+            let l = positions[a as usize].distance(positions[b as usize]);
+            sum += l;
+            sum2 += l * l;
+        }
+        let ne = edges.len();
+        let mean = if ne > 0 { sum / ne as f64 } else { 0.0 };
+        let var = if ne > 0 {
+            (sum2 / ne as f64 - mean * mean).max(0.0)
+        } else {
+            0.0
+        };
+        let used = valence.iter().filter(|&&v| v > 0).count();
+        let six = valence.iter().filter(|&&v| v == 6).count();
         Self {
+            vertices: used,
+            faces,
+            edges: ne,
             edge_length_mean: mean,
             edge_length_cv: if mean > 0.0 { var.sqrt() / mean } else { 0.0 },
             valence6_fraction: if used > 0 {
@@ -78,7 +75,8 @@ impl MeshQuality {
             } else {
                 0.0
             },
-            min_angle_deg: min_cos_angle.to_degrees(),
+            min_angle_deg: if faces > 0 { min_a } else { 0.0 },
+            max_angle_deg: max_a,
         }
     }
 }
@@ -87,6 +85,28 @@ impl MeshQuality {
 mod tests {
     use super::*;
     use crate::shapes::{cube, icosphere};
+
+    #[test]
+    fn regular_grid_figures() {
+        // A flat hexagon fan around vertex 0: 6 equilateral triangles.
+        let mut pos = vec![DVec3::ZERO];
+        for k in 0..6 {
+            let a = k as f64 * std::f64::consts::FRAC_PI_3;
+            pos.push(DVec3::new(a.cos(), a.sin(), 0.0));
+        }
+        let tris: Vec<[u32; 3]> = (0..6).map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
+        let q = MeshQuality::measure(&pos, &tris);
+        assert_eq!((q.vertices, q.faces, q.edges), (7, 6, 12));
+        assert!((q.edge_length_mean - 1.0).abs() < 1e-12);
+        assert!(q.edge_length_cv < 1e-9);
+        assert!((q.valence6_fraction - 1.0 / 7.0).abs() < 1e-12);
+        assert!((q.min_angle_deg - 60.0).abs() < 1e-9 && (q.max_angle_deg - 60.0).abs() < 1e-9);
+        // Squash one vertex: angles spread, CV grows.
+        pos[1].x = 0.3;
+        let q = MeshQuality::measure(&pos, &tris);
+        assert!(q.min_angle_deg < 40.0 && q.max_angle_deg > 90.0 && q.edge_length_cv > 0.1);
+    }
+
 
     #[test]
     fn cube_grid_figures() {

@@ -27,6 +27,7 @@ pub enum MeshIoError {
     Gltf { path: PathBuf, detail: String },
     #[error("{}: invalid COLLADA: {detail}", .path.display())]
     Collada { path: PathBuf, detail: String },
+    /// `line` is 1-based, the first line of a `\`-continued logical line.
     #[error("{}: line {line}: {detail}", .path.display())]
     Obj {
         path: PathBuf,
@@ -37,6 +38,8 @@ pub enum MeshIoError {
     Unsupported { path: PathBuf, detail: String },
     #[error("{}: no triangles", .path.display())]
     NoTriangles { path: PathBuf },
+    /// `vertex` is the 0-based index into the loaded soup (for OBJ: the `v` line
+    /// count minus one), i.e. after any multi-primitive concatenation.
     #[error("{}: vertex {vertex} has a non-finite coordinate", .path.display())]
     NonFinite { path: PathBuf, vertex: usize },
     #[error("{}: triangle {triangle} refers to vertex {index} but there are only {count} vertices", .path.display())]

@@ -61,10 +61,18 @@ pub struct AttributeChannel {
 
 impl AttributeChannel {
     pub fn scalar(name: &str, data: Vec<f64>, rule: TransferRule) -> Self {
-        Self { name: name.to_string(), data: AttributeData::Scalar(data), rule }
+        Self {
+            name: name.to_string(),
+            data: AttributeData::Scalar(data),
+            rule,
+        }
     }
     pub fn vector(name: &str, data: Vec<DVec3>, rule: TransferRule) -> Self {
-        Self { name: name.to_string(), data: AttributeData::Vector(data), rule }
+        Self {
+            name: name.to_string(),
+            data: AttributeData::Vector(data),
+            rule,
+        }
     }
 }
 
@@ -137,7 +145,11 @@ impl VertexAttributes {
     /// positional weights `lin` or mass weights `mass`, per the channel's rule.
     pub fn push_blend(&mut self, a: u32, b: u32, lin: (f64, f64), mass: (f64, f64)) {
         for c in &mut self.channels {
-            let w = if c.rule == TransferRule::Linear { lin } else { mass };
+            let w = if c.rule == TransferRule::Linear {
+                lin
+            } else {
+                mass
+            };
             match &mut c.data {
                 AttributeData::Scalar(d) => d.push(blend(d, a, b, w)),
                 AttributeData::Vector(d) => d.push(blend(d, a, b, w)),
@@ -148,7 +160,11 @@ impl VertexAttributes {
     /// Overwrites vertex `dst` with the blend of `a` and `b` (see [`Self::push_blend`]).
     pub fn set_blend(&mut self, dst: u32, a: u32, b: u32, lin: (f64, f64), mass: (f64, f64)) {
         for c in &mut self.channels {
-            let w = if c.rule == TransferRule::Linear { lin } else { mass };
+            let w = if c.rule == TransferRule::Linear {
+                lin
+            } else {
+                mass
+            };
             match &mut c.data {
                 AttributeData::Scalar(d) => d[dst as usize] = blend(d, a, b, w),
                 AttributeData::Vector(d) => d[dst as usize] = blend(d, a, b, w),

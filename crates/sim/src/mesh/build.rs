@@ -47,7 +47,10 @@ impl Default for BuildOptions {
 impl BuildOptions {
     /// Defaults plus `require_closed`: what a bubble needs.
     pub fn closed() -> Self {
-        Self { require_closed: true, ..Self::default() }
+        Self {
+            require_closed: true,
+            ..Self::default()
+        }
     }
 }
 
@@ -140,7 +143,11 @@ fn group_edges(n_vertices: usize, tris: &[[u32; 3]]) -> Result<EdgeGroups, MeshE
                 j += 1;
             }
             if j - i > 2 {
-                return Err(MeshError::NonManifoldEdge { a: lo as u32, b: bucket[i].0, faces: j - i });
+                return Err(MeshError::NonManifoldEdge {
+                    a: lo as u32,
+                    b: bucket[i].0,
+                    faces: j - i,
+                });
             }
             let e = edge_corners.len() as u32;
             let second = if j - i == 2 { bucket[i + 1].1 } else { INVALID };
@@ -151,7 +158,10 @@ fn group_edges(n_vertices: usize, tris: &[[u32; 3]]) -> Result<EdgeGroups, MeshE
             i = j;
         }
     }
-    Ok(EdgeGroups { corner_edge, edge_corners })
+    Ok(EdgeGroups {
+        corner_edge,
+        edge_corners,
+    })
 }
 
 /// Welds positions: representative (lowest input index) of every vertex.
@@ -162,7 +172,11 @@ fn weld(positions: &[DVec3], used: &[bool], tol: f64) -> Vec<u32> {
         for (i, p) in positions.iter().enumerate() {
             if used[i] {
                 // +0.0 normalises -0.0 so they weld.
-                let key = [(p.x + 0.0).to_bits(), (p.y + 0.0).to_bits(), (p.z + 0.0).to_bits()];
+                let key = [
+                    (p.x + 0.0).to_bits(),
+                    (p.y + 0.0).to_bits(),
+                    (p.z + 0.0).to_bits(),
+                ];
                 rep[i] = *exact.entry(key).or_insert(i as u32);
             }
         }
@@ -170,7 +184,11 @@ fn weld(positions: &[DVec3], used: &[bool], tol: f64) -> Vec<u32> {
     }
     let inv = 1.0 / tol;
     let cell = |p: DVec3| -> [i64; 3] {
-        [(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, (p.z * inv).floor() as i64]
+        [
+            (p.x * inv).floor() as i64,
+            (p.y * inv).floor() as i64,
+            (p.z * inv).floor() as i64,
+        ]
     };
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
     let tol2 = tol * tol;
@@ -213,7 +231,11 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
     for (ti, t) in soup.triangles.iter().enumerate() {
         for &i in t {
             if i as usize >= nv_in {
-                return Err(MeshError::IndexOutOfRange { triangle: ti, index: i, len: nv_in });
+                return Err(MeshError::IndexOutOfRange {
+                    triangle: ti,
+                    index: i,
+                    len: nv_in,
+                });
             }
             used[i as usize] = true;
         }
@@ -225,11 +247,17 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
     }
     let rep = if opts.weld {
         let (lo, hi) = soup.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
-        weld(&soup.positions, &used, opts.weld_tolerance * lo.distance(hi))
+        weld(
+            &soup.positions,
+            &used,
+            opts.weld_tolerance * lo.distance(hi),
+        )
     } else {
         (0..nv_in as u32).collect()
     };
-    report.welded_vertices = (0..nv_in).filter(|&i| used[i] && rep[i] != i as u32).count();
+    report.welded_vertices = (0..nv_in)
+        .filter(|&i| used[i] && rep[i] != i as u32)
+        .count();
 
     // Triangles over representatives, cleaned. `orig[t]` = input triangle index.
     let mut tris: Vec<[u32; 3]> = Vec::with_capacity(soup.triangles.len());
@@ -242,7 +270,10 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
         }
         if opts.remove_degenerate {
             let [a, b, c] = t.map(|i| soup.positions[i as usize]);
-            let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
+            let longest = (b - a)
+                .length_squared()
+                .max((c - b).length_squared())
+                .max((a - c).length_squared());
             if 0.5 * (b - a).cross(c - a).length() <= opts.degenerate_tolerance * longest {
                 report.degenerate_removed += 1;
                 continue;
@@ -319,13 +350,18 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
                     flip[u] = want;
                     queue.push_back(u as u32);
                 } else if flip[u] != want {
-                    return Err(MeshError::NonOrientable { triangle: orig[u] as usize });
+                    return Err(MeshError::NonOrientable {
+                        triangle: orig[u] as usize,
+                    });
                 }
             }
         }
         let range = begin..order.len();
         // Open components: keep the majority's winding (fewest triangles touched).
-        let flipped = order[range.clone()].iter().filter(|&&t| flip[t as usize]).count();
+        let flipped = order[range.clone()]
+            .iter()
+            .filter(|&&t| flip[t as usize])
+            .count();
         if 2 * flipped > range.len() {
             for &t in &order[range.clone()] {
                 flip[t as usize] = !flip[t as usize];
@@ -401,13 +437,27 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
             let t = t as usize;
             let ce = |k: usize| groups.corner_edge[3 * t + k];
             let verts = oriented(t, &flip).map(|v| new_id[v as usize]);
-            let edges = if flip[t] { [ce(2), ce(1), ce(0)] } else { [ce(0), ce(1), ce(2)] };
+            let edges = if flip[t] {
+                [ce(2), ce(1), ce(0)]
+            } else {
+                [ce(0), ce(1), ce(2)]
+            };
             (verts, edges)
         })
         .collect();
-    let positions: Vec<DVec3> = new_to_old.iter().map(|&o| soup.positions[o as usize]).collect();
+    let positions: Vec<DVec3> = new_to_old
+        .iter()
+        .map(|&o| soup.positions[o as usize])
+        .collect();
     let n_components = comp_ranges.len() as u32;
-    let mesh = assemble(positions, vertex_component, n_components, &faces, groups.edge_corners.len(), &new_to_old)?;
+    let mesh = assemble(
+        positions,
+        vertex_component,
+        n_components,
+        &faces,
+        groups.edge_corners.len(),
+        &new_to_old,
+    )?;
 
     for (c, r) in comp_ranges.iter().enumerate() {
         let (closed, boundary_edges, signed_volume, flipped) = comp_info[c];
@@ -421,15 +471,33 @@ fn build_from_soup(soup: &TriangleSoup, opts: &BuildOptions) -> Result<BuiltMesh
         });
     }
     if opts.require_closed {
-        if let Some((c, info)) = report.components.iter().enumerate().find(|(_, i)| !i.closed) {
-            return Err(MeshError::NotClosed { component: c, boundary_edges: info.boundary_edges });
+        if let Some((c, info)) = report
+            .components
+            .iter()
+            .enumerate()
+            .find(|(_, i)| !i.closed)
+        {
+            return Err(MeshError::NotClosed {
+                component: c,
+                boundary_edges: info.boundary_edges,
+            });
         }
     }
     let vertex_map: Vec<u32> = (0..nv_in)
-        .map(|i| if used[i] { new_id[rep[i] as usize] } else { INVALID })
+        .map(|i| {
+            if used[i] {
+                new_id[rep[i] as usize]
+            } else {
+                INVALID
+            }
+        })
         .collect();
     report.unused_vertices = vertex_map.iter().filter(|&&m| m == INVALID).count();
-    Ok(BuiltMesh { mesh, report, vertex_map })
+    Ok(BuiltMesh {
+        mesh,
+        report,
+        vertex_map,
+    })
 }
 
 /// Trusted path for compact simulation arrays (see `HalfedgeMesh::from_compact`).
@@ -442,11 +510,17 @@ pub(super) fn from_indexed(
     for (ti, t) in triangles.iter().enumerate() {
         for &i in t {
             if i as usize >= nv {
-                return Err(MeshError::IndexOutOfRange { triangle: ti, index: i, len: nv });
+                return Err(MeshError::IndexOutOfRange {
+                    triangle: ti,
+                    index: i,
+                    len: nv,
+                });
             }
         }
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            return Err(MeshError::Invalid(format!("triangle {ti} has a repeated vertex")));
+            return Err(MeshError::Invalid(format!(
+                "triangle {ti} has a repeated vertex"
+            )));
         }
     }
     let groups = group_edges(nv, triangles)?;
@@ -461,13 +535,24 @@ pub(super) fn from_indexed(
     let comp: Vec<u32> = match component {
         Some(c) if c.len() == nv => c.to_vec(),
         Some(c) => {
-            return Err(MeshError::AttributeLength { name: "component".into(), len: c.len(), expected: nv })
+            return Err(MeshError::AttributeLength {
+                name: "component".into(),
+                len: c.len(),
+                expected: nv,
+            })
         }
         None => vec![0; nv],
     };
     let n_components = comp.iter().copied().max().map_or(0, |m| m + 1);
     let ids: Vec<u32> = (0..nv as u32).collect();
-    let mut mesh = assemble(positions.to_vec(), comp, n_components, &faces, groups.edge_corners.len(), &ids)?;
+    let mut mesh = assemble(
+        positions.to_vec(),
+        comp,
+        n_components,
+        &faces,
+        groups.edge_corners.len(),
+        &ids,
+    )?;
     // Unreferenced vertices were given no halfedge: they are dead slots.
     mesh.live_vertices = mesh.vertex_he.iter().filter(|h| h.is_valid()).count();
     Ok(mesh)
@@ -494,7 +579,11 @@ fn assemble(
         for i in 0..3 {
             let e = EdgeId(edges[i]);
             let h0 = e.halfedge();
-            let h = if !he_tail[h0.idx()].is_valid() { h0 } else { h0.twin() };
+            let h = if !he_tail[h0.idx()].is_valid() {
+                h0
+            } else {
+                h0.twin()
+            };
             if he_tail[h.idx()].is_valid() || he_tail[h0.idx()] == VertexId(verts[i]) {
                 // Both sides traverse the edge the same way.
                 return Err(MeshError::NonOrientable { triangle: f });
@@ -518,7 +607,10 @@ fn assemble(
         let head = he_tail[he_next[h0.idx()].idx()];
         he_tail[h1.idx()] = head;
         if boundary_out[head.idx()].is_valid() {
-            return Err(MeshError::NonManifoldVertex { vertex: orig_id[head.idx()], fans: 2 });
+            return Err(MeshError::NonManifoldVertex {
+                vertex: orig_id[head.idx()],
+                fans: 2,
+            });
         }
         boundary_out[head.idx()] = h1;
     }
@@ -532,8 +624,8 @@ fn assemble(
     }
     let mut vertex_he = vec![HalfedgeId::INVALID; nv];
     let mut out_count = vec![0u32; nv];
-    for h in 0..nh {
-        let t = he_tail[h].idx();
+    for (h, tail) in he_tail.iter().enumerate() {
+        let t = tail.idx();
         out_count[t] += 1;
         if !vertex_he[t].is_valid() {
             vertex_he[t] = HalfedgeId(h as u32);
@@ -567,7 +659,10 @@ fn assemble(
         let steps = mesh.outgoing(VertexId(v as u32)).count() as u32;
         if steps != out_count[v] {
             let fans = count_fans(&mesh, v as u32);
-            return Err(MeshError::NonManifoldVertex { vertex: orig_id[v], fans });
+            return Err(MeshError::NonManifoldVertex {
+                vertex: orig_id[v],
+                fans,
+            });
         }
     }
     Ok(mesh)

@@ -10,7 +10,11 @@ pub enum MeshError {
     #[error("mesh has no usable triangles")]
     Empty,
     #[error("triangle {triangle} refers to vertex {index}, but there are only {len} vertices")]
-    IndexOutOfRange { triangle: usize, index: u32, len: usize },
+    IndexOutOfRange {
+        triangle: usize,
+        index: u32,
+        len: usize,
+    },
     #[error("vertex {vertex} has a non-finite position")]
     NonFinitePosition { vertex: usize },
     #[error("non-manifold edge between vertices {a} and {b} ({faces} faces)")]
@@ -20,9 +24,16 @@ pub enum MeshError {
     #[error("surface is not orientable (like a Möbius strip): triangle {triangle} cannot be oriented consistently with its neighbours")]
     NonOrientable { triangle: usize },
     #[error("mesh is not closed: component {component} has {boundary_edges} boundary edges")]
-    NotClosed { component: usize, boundary_edges: usize },
+    NotClosed {
+        component: usize,
+        boundary_edges: usize,
+    },
     #[error("attribute '{name}' has {len} values for {expected} vertices")]
-    AttributeLength { name: String, len: usize, expected: usize },
+    AttributeLength {
+        name: String,
+        len: usize,
+        expected: usize,
+    },
     #[error("invalid halfedge mesh: {0}")]
     Invalid(String),
 }

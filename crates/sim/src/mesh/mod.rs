@@ -265,7 +265,12 @@ impl HalfedgeMesh {
     /// halfedge on a boundary vertex).
     pub fn outgoing(&self, v: VertexId) -> Outgoing<'_> {
         let start = self.vertex_he[v.idx()];
-        Outgoing { mesh: self, start, cur: start, done: !start.is_valid() }
+        Outgoing {
+            mesh: self,
+            start,
+            cur: start,
+            done: !start.is_valid(),
+        }
     }
     /// Neighbouring vertices of `v` (heads of its outgoing halfedges).
     pub fn neighbors(&self, v: VertexId) -> impl Iterator<Item = VertexId> + '_ {
@@ -273,7 +278,9 @@ impl HalfedgeMesh {
     }
     /// Faces around `v` (boundary gaps skipped).
     pub fn vertex_faces(&self, v: VertexId) -> impl Iterator<Item = FaceId> + '_ {
-        self.outgoing(v).map(move |h| self.face(h)).filter(|f| f.is_valid())
+        self.outgoing(v)
+            .map(move |h| self.face(h))
+            .filter(|f| f.is_valid())
     }
     /// Number of edges at `v`.
     pub fn valence(&self, v: VertexId) -> usize {
@@ -396,8 +403,14 @@ impl HalfedgeMesh {
     /// range; triangles likewise.
     pub fn to_compact(&self) -> (TriangleSoup, Vec<u32>) {
         let (old_to_new, new_to_old) = self.compact_vertex_order();
-        let positions = new_to_old.iter().map(|&o| self.positions[o as usize]).collect();
-        let component = new_to_old.iter().map(|&o| self.vertex_component[o as usize]).collect();
+        let positions = new_to_old
+            .iter()
+            .map(|&o| self.positions[o as usize])
+            .collect();
+        let component = new_to_old
+            .iter()
+            .map(|&o| self.vertex_component[o as usize])
+            .collect();
         let mut tris: Vec<(u32, [u32; 3])> = self
             .faces()
             .map(|f| {
@@ -460,14 +473,28 @@ impl HalfedgeMesh {
             he_next[n as usize] = map_h(self.he_next[h]);
             he_tail[n as usize] = VertexId(v_old_to_new[self.he_tail[h].idx()]);
             let f = self.he_face[h];
-            he_face[n as usize] =
-                if f.is_valid() { FaceId(f_old_to_new[f.idx()]) } else { FaceId::INVALID };
+            he_face[n as usize] = if f.is_valid() {
+                FaceId(f_old_to_new[f.idx()])
+            } else {
+                FaceId::INVALID
+            };
         }
-        self.positions = v_new_to_old.iter().map(|&o| self.positions[o as usize]).collect();
-        self.vertex_component =
-            v_new_to_old.iter().map(|&o| self.vertex_component[o as usize]).collect();
-        self.vertex_he = v_new_to_old.iter().map(|&o| map_h(self.vertex_he[o as usize])).collect();
-        self.face_he = f_new_to_old.iter().map(|&o| map_h(self.face_he[o as usize])).collect();
+        self.positions = v_new_to_old
+            .iter()
+            .map(|&o| self.positions[o as usize])
+            .collect();
+        self.vertex_component = v_new_to_old
+            .iter()
+            .map(|&o| self.vertex_component[o as usize])
+            .collect();
+        self.vertex_he = v_new_to_old
+            .iter()
+            .map(|&o| map_h(self.vertex_he[o as usize]))
+            .collect();
+        self.face_he = f_new_to_old
+            .iter()
+            .map(|&o| map_h(self.face_he[o as usize]))
+            .collect();
         self.he_next = he_next;
         self.he_tail = he_tail;
         self.he_face = he_face;
@@ -482,7 +509,7 @@ impl HalfedgeMesh {
         let nh = self.he_tail.len();
         let nv = self.vertex_he.len();
         let nf = self.face_he.len();
-        if nh % 2 != 0 || self.he_next.len() != nh || self.he_face.len() != nh {
+        if !nh.is_multiple_of(2) || self.he_next.len() != nh || self.he_face.len() != nh {
             return bad("halfedge arrays have inconsistent lengths".into());
         }
         if self.positions.len() != nv || self.vertex_component.len() != nv {
@@ -533,7 +560,9 @@ impl HalfedgeMesh {
                     return bad(format!("halfedge {h} lies in dead or missing face {f}"));
                 }
                 if self.next(self.next(n)) != h {
-                    return bad(format!("face {f} is not a triangle (next³ ≠ id at halfedge {h})"));
+                    return bad(format!(
+                        "face {f} is not a triangle (next³ ≠ id at halfedge {h})"
+                    ));
                 }
             } else {
                 boundary_out[t.idx()] += 1;
@@ -563,13 +592,20 @@ impl HalfedgeMesh {
             }
             lv += 1;
             if h.idx() >= nh || self.he_tail[h.idx()] != VertexId(v as u32) {
-                return bad(format!("vertex {v} points to a halfedge that does not start at it"));
+                return bad(format!(
+                    "vertex {v} points to a halfedge that does not start at it"
+                ));
             }
             if boundary_out[v] > 1 {
-                return bad(format!("vertex {v} is non-manifold ({} boundary gaps)", boundary_out[v]));
+                return bad(format!(
+                    "vertex {v} is non-manifold ({} boundary gaps)",
+                    boundary_out[v]
+                ));
             }
             if boundary_out[v] == 1 && !self.is_boundary_halfedge(h) {
-                return bad(format!("boundary vertex {v} does not point to its boundary halfedge"));
+                return bad(format!(
+                    "boundary vertex {v} does not point to its boundary halfedge"
+                ));
             }
             // Orbit must visit every outgoing halfedge exactly once, with distinct heads.
             let mut g = h;
@@ -577,11 +613,15 @@ impl HalfedgeMesh {
             loop {
                 let w = self.head(g);
                 if mark[w.idx()] == v as u32 {
-                    return bad(format!("vertices {v} and {w} are joined by more than one edge"));
+                    return bad(format!(
+                        "vertices {v} and {w} are joined by more than one edge"
+                    ));
                 }
                 mark[w.idx()] = v as u32;
                 if self.vertex_component[w.idx()] != self.vertex_component[v] {
-                    return bad(format!("neighbours {v} and {w} are in different components"));
+                    return bad(format!(
+                        "neighbours {v} and {w} are in different components"
+                    ));
                 }
                 steps += 1;
                 if steps > outgoing_count[v] {
@@ -602,11 +642,11 @@ impl HalfedgeMesh {
                 return bad(format!("vertex {v} has component id out of range"));
             }
         }
-        for v in 0..nv {
-            if !self.vertex_he[v].is_valid() && outgoing_count[v] > 0 {
+        for (v, &count) in outgoing_count.iter().enumerate() {
+            if !self.vertex_he[v].is_valid() && count > 0 {
                 return bad(format!("dead vertex {v} still has edges"));
             }
-            if self.vertex_he[v].is_valid() && outgoing_count[v] == 0 {
+            if self.vertex_he[v].is_valid() && count == 0 {
                 return bad(format!("vertex {v} is isolated"));
             }
         }

@@ -62,7 +62,11 @@ impl HalfedgeMesh {
         let a = self.tail(h);
         let b = self.tail(t);
         let t_boundary = !self.he_face[t.idx()].is_valid();
-        let pt = if t_boundary { self.prev(t) } else { HalfedgeId::INVALID };
+        let pt = if t_boundary {
+            self.prev(t)
+        } else {
+            HalfedgeId::INVALID
+        };
 
         let m = VertexId(self.vertex_he.len() as u32);
         let pos = 0.5 * (self.positions[a.idx()] + self.positions[b.idx()]);
@@ -270,8 +274,16 @@ impl HalfedgeMesh {
             let p1 = t1.twin();
             (t1, t2, p1, self.prev(p1), self.tail(t2))
         });
-        let ph = if hb { self.prev(h) } else { HalfedgeId::INVALID };
-        let pt = if tb { self.prev(t) } else { HalfedgeId::INVALID };
+        let ph = if hb {
+            self.prev(h)
+        } else {
+            HalfedgeId::INVALID
+        };
+        let pt = if tb {
+            self.prev(t)
+        } else {
+            HalfedgeId::INVALID
+        };
         // All of a's outgoing halfedges now start at b.
         let start = self.vertex_he[a.idx()];
         let mut g = start;

@@ -6,7 +6,9 @@ fn build(soup: &TriangleSoup) -> BuiltMesh {
 }
 
 fn err(soup: &TriangleSoup, opts: &BuildOptions) -> String {
-    HalfedgeMesh::from_soup(soup, opts).expect_err("must be rejected").to_string()
+    HalfedgeMesh::from_soup(soup, opts)
+        .expect_err("must be rejected")
+        .to_string()
 }
 
 /// Every triangle gets its own three vertices, like a glTF with split normals.
@@ -28,13 +30,18 @@ fn mobius(n: u32) -> TriangleSoup {
         let u = i as f64 / n as f64 * std::f64::consts::TAU;
         for w in [-0.3, 0.3] {
             let r = 1.0 + w * (u / 2.0).cos();
-            s.positions.push(DVec3::new(r * u.cos(), r * u.sin(), w * (u / 2.0).sin()));
+            s.positions
+                .push(DVec3::new(r * u.cos(), r * u.sin(), w * (u / 2.0).sin()));
         }
     }
     for i in 0..n {
         let (a, b) = (2 * i, 2 * i + 1);
         // The last strip joins with a half twist: the top meets the bottom.
-        let (c, d) = if i + 1 == n { (1, 0) } else { (2 * i + 2, 2 * i + 3) };
+        let (c, d) = if i + 1 == n {
+            (1, 0)
+        } else {
+            (2 * i + 2, 2 * i + 3)
+        };
         s.triangles.push([a, c, b]);
         s.triangles.push([b, c, d]);
     }
@@ -77,7 +84,10 @@ fn welds_split_cube() {
     assert!(b.report.components[0].closed);
     assert!((b.mesh.signed_volume(0) - 8.0).abs() < 1e-9);
     // Without welding it is 48 separate open triangles.
-    let opts = BuildOptions { weld: false, ..Default::default() };
+    let opts = BuildOptions {
+        weld: false,
+        ..Default::default()
+    };
     let loose = HalfedgeMesh::from_soup(&soup, &opts).unwrap();
     assert_eq!(loose.report.components.len(), 48);
     // Jitter below the tolerance still welds; above it does not.
@@ -97,13 +107,25 @@ fn weld_carries_attributes() {
     let n = soup.positions.len();
     let b = build(&soup);
     let mut attrs = VertexAttributes::new()
-        .with(AttributeChannel::scalar("i", (0..n).map(|i| i as f64).collect(), TransferRule::Linear))
-        .with(AttributeChannel::scalar("one", vec![1.0; n], TransferRule::Linear));
+        .with(AttributeChannel::scalar(
+            "i",
+            (0..n).map(|i| i as f64).collect(),
+            TransferRule::Linear,
+        ))
+        .with(AttributeChannel::scalar(
+            "one",
+            vec![1.0; n],
+            TransferRule::Linear,
+        ));
     let mut first = attrs.clone();
     attrs.weld(&b.vertex_map, b.mesh.n_vertices(), WeldMode::Average);
     first.weld(&b.vertex_map, b.mesh.n_vertices(), WeldMode::First);
     attrs.check_len(b.mesh.n_vertices()).unwrap();
-    assert!(attrs.scalar("one").unwrap().iter().all(|&x| (x - 1.0).abs() < 1e-12));
+    assert!(attrs
+        .scalar("one")
+        .unwrap()
+        .iter()
+        .all(|&x| (x - 1.0).abs() < 1e-12));
     for v in 0..b.mesh.n_vertices() {
         let inputs: Vec<usize> = (0..n).filter(|&i| b.vertex_map[i] == v as u32).collect();
         let mean = inputs.iter().sum::<usize>() as f64 / inputs.len() as f64;
@@ -143,8 +165,17 @@ fn inside_out_sphere_is_flipped_outward() {
     let [a, bb, c] = compact.triangles[0].map(|i| compact.positions[i as usize]);
     assert!((bb - a).cross(c - a).dot(a + bb + c) > 0.0);
     // Kept inside-out when asked not to orient.
-    let opts = BuildOptions { orient_outward: false, ..Default::default() };
-    assert!(HalfedgeMesh::from_soup(&soup, &opts).unwrap().mesh.signed_volume(0) < 0.0);
+    let opts = BuildOptions {
+        orient_outward: false,
+        ..Default::default()
+    };
+    assert!(
+        HalfedgeMesh::from_soup(&soup, &opts)
+            .unwrap()
+            .mesh
+            .signed_volume(0)
+            < 0.0
+    );
 }
 
 #[test]
@@ -167,11 +198,20 @@ fn bowtie_vertex_is_rejected() {
     // Two triangles touching at vertex 0 only.
     let p = |x: f64, y: f64| DVec3::new(x, y, 0.0);
     let soup = TriangleSoup::new(
-        vec![p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0), p(-1.0, 0.0), p(-1.0, -1.0)],
+        vec![
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(1.0, 1.0),
+            p(-1.0, 0.0),
+            p(-1.0, -1.0),
+        ],
         vec![[0, 1, 2], [0, 3, 4]],
     );
     let e = err(&soup, &BuildOptions::default());
-    assert_eq!(e, "non-manifold vertex 0 (2 separate fans of faces meet there)");
+    assert_eq!(
+        e,
+        "non-manifold vertex 0 (2 separate fans of faces meet there)"
+    );
     // Two closed tetrahedra sharing a vertex (no boundary at all).
     let mut two = TriangleSoup::new(
         vec![
@@ -185,7 +225,8 @@ fn bowtie_vertex_is_rejected() {
         ],
         vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
     );
-    two.triangles.extend([[0, 5, 4], [0, 4, 6], [0, 6, 5], [4, 5, 6]]);
+    two.triangles
+        .extend([[0, 5, 4], [0, 4, 6], [0, 6, 5], [4, 5, 6]]);
     let e = err(&two, &BuildOptions::default());
     assert!(e.starts_with("non-manifold vertex 0"), "{e}");
 }
@@ -198,7 +239,14 @@ fn three_face_edge_is_rejected() {
     soup.positions.push(DVec3::new(3.0, 0.0, 0.0));
     soup.triangles.push([a, b, n]);
     let e = err(&soup, &BuildOptions::default());
-    assert_eq!(e, format!("non-manifold edge between vertices {} and {} (3 faces)", a.min(b), a.max(b)));
+    assert_eq!(
+        e,
+        format!(
+            "non-manifold edge between vertices {} and {} (3 faces)",
+            a.min(b),
+            a.max(b)
+        )
+    );
 }
 
 #[test]
@@ -251,7 +299,11 @@ fn degenerate_and_duplicate_triangles_are_dropped() {
     soup.triangles.push([t[0], t[0], t[1]]);
     // Zero-area sliver over three collinear new vertices.
     let n = soup.positions.len() as u32;
-    soup.positions.extend([DVec3::new(5.0, 0.0, 0.0), DVec3::new(6.0, 0.0, 0.0), DVec3::new(7.0, 0.0, 0.0)]);
+    soup.positions.extend([
+        DVec3::new(5.0, 0.0, 0.0),
+        DVec3::new(6.0, 0.0, 0.0),
+        DVec3::new(7.0, 0.0, 0.0),
+    ]);
     soup.triangles.push([n, n + 1, n + 2]);
     let b = build(&soup);
     b.mesh.validate().unwrap();
@@ -265,9 +317,15 @@ fn degenerate_and_duplicate_triangles_are_dropped() {
 fn bad_input_is_an_error_not_a_panic() {
     let soup = TriangleSoup::new(vec![DVec3::ZERO; 2], vec![[0, 1, 2]]);
     assert!(err(&soup, &BuildOptions::default()).contains("only 2 vertices"));
-    let soup = TriangleSoup::new(vec![DVec3::ZERO, DVec3::X, DVec3::splat(f64::NAN)], vec![[0, 1, 2]]);
+    let soup = TriangleSoup::new(
+        vec![DVec3::ZERO, DVec3::X, DVec3::splat(f64::NAN)],
+        vec![[0, 1, 2]],
+    );
     assert!(err(&soup, &BuildOptions::default()).contains("non-finite"));
-    assert_eq!(err(&TriangleSoup::default(), &BuildOptions::default()), "mesh has no usable triangles");
+    assert_eq!(
+        err(&TriangleSoup::default(), &BuildOptions::default()),
+        "mesh has no usable triangles"
+    );
 }
 
 #[test]
@@ -300,7 +358,10 @@ fn local_operations_keep_invariants() {
     let map = m.compact();
     m.validate().unwrap();
     assert!(m.is_compact());
-    assert_eq!(map.iter().filter(|&&x| x != INVALID).count(), m.n_vertices());
+    assert_eq!(
+        map.iter().filter(|&&x| x != INVALID).count(),
+        m.n_vertices()
+    );
 }
 
 #[test]

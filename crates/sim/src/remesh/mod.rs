@@ -90,8 +90,13 @@ pub fn remesh(
 ) -> Result<RemeshReport, MeshError> {
     let start = Instant::now();
     attrs.check_len(mesh.vertex_capacity())?;
-    let target = params.target_edge.unwrap_or_else(|| mesh.mean_edge_length());
-    let mut report = RemeshReport { target_edge: target, ..Default::default() };
+    let target = params
+        .target_edge
+        .unwrap_or_else(|| mesh.mean_edge_length());
+    let mut report = RemeshReport {
+        target_edge: target,
+        ..Default::default()
+    };
     if !(target.is_finite() && target > 0.0) || mesh.n_faces() == 0 {
         report.ms = start.elapsed().as_secs_f64() * 1e3;
         return Ok(report);
@@ -105,6 +110,7 @@ pub fn remesh(
         size: Vec::new(),
         target,
         need_mass: false,
+        scratch: Vec::new(),
     };
     r.need_mass = r.attrs.needs_mass();
     for _ in 0..params.iterations {
@@ -166,7 +172,11 @@ pub fn remesh_compact(
 
 /// `Σ h·A` per (channel, component) for `Conserved` channels.
 fn conserved_integrals(mesh: &HalfedgeMesh, attrs: &VertexAttributes) -> Vec<Vec<f64>> {
-    if !attrs.channels.iter().any(|c| c.rule == TransferRule::Conserved) {
+    if !attrs
+        .channels
+        .iter()
+        .any(|c| c.rule == TransferRule::Conserved)
+    {
         return Vec::new();
     }
     let area = vertex_areas(mesh);
@@ -199,7 +209,13 @@ fn restore_conserved(mesh: &HalfedgeMesh, attrs: &mut VertexAttributes, before: 
         let scale: Vec<f64> = before[ci]
             .iter()
             .zip(&after[ci])
-            .map(|(&b, &a)| if a.abs() > 0.0 && b.is_finite() { b / a } else { 1.0 })
+            .map(|(&b, &a)| {
+                if a.abs() > 0.0 && b.is_finite() {
+                    b / a
+                } else {
+                    1.0
+                }
+            })
             .collect();
         match &mut c.data {
             AttributeData::Scalar(h) => {
@@ -234,6 +250,8 @@ struct Remesher<'a> {
     size: Vec<f64>,
     target: f64,
     need_mass: bool,
+    /// Reused list of (length² / limit², edge) for the split passes.
+    scratch: Vec<(f64, u32)>,
 }
 
 impl Remesher<'_> {
@@ -269,32 +287,48 @@ impl Remesher<'_> {
         }
     }
 
+    /// Splits long edges longest first, in passes over the edges existing at the
+    /// start of each pass. Longest-first bisection keeps the medians it creates
+    /// shorter than the split edge (≤ √3/2 of it), so it terminates; splitting in
+    /// arbitrary order can refine a fan of needles forever.
     fn split_long(&mut self) -> usize {
         let mut n = 0;
-        let mut e = 0;
-        // New edges are appended and visited too, so very long edges end up fine.
-        while e < self.mesh.edge_capacity() {
-            let id = EdgeId(e as u32);
-            e += 1;
-            if !self.mesh.edge_is_live(id) {
-                continue;
+        let mut long = std::mem::take(&mut self.scratch);
+        for _pass in 0..32 {
+            long.clear();
+            for e in 0..self.mesh.edge_capacity() {
+                let id = EdgeId(e as u32);
+                if !self.mesh.edge_is_live(id) {
+                    continue;
+                }
+                let [a, b] = self.mesh.edge_vertices(id);
+                let hi = 4.0 / 3.0 * self.edge_target(a, b);
+                let d2 = self
+                    .mesh
+                    .position(a)
+                    .distance_squared(self.mesh.position(b));
+                if d2 > hi * hi {
+                    long.push((d2 / (hi * hi), e as u32));
+                }
             }
-            let [a, b] = self.mesh.edge_vertices(id);
-            let hi = 4.0 / 3.0 * self.edge_target(a, b);
-            let (pa, pb) = (self.mesh.position(a), self.mesh.position(b));
-            if pa.distance_squared(pb) <= hi * hi {
-                continue;
+            if long.is_empty() {
+                break;
             }
-            let w = self.mass_weights(a, b);
-            let m = self.mesh.split_edge(id);
-            self.attrs.push_blend(a.0, b.0, (0.5, 0.5), w);
-            if !self.size.is_empty() {
-                let s = 0.5 * (self.size[a.idx()] + self.size[b.idx()]);
-                self.size.push(s);
+            long.sort_unstable_by(|x, y| y.0.total_cmp(&x.0));
+            for &(_, e) in &long {
+                let id = EdgeId(e);
+                let [a, b] = self.mesh.edge_vertices(id);
+                let w = self.mass_weights(a, b);
+                self.mesh.split_edge(id);
+                self.attrs.push_blend(a.0, b.0, (0.5, 0.5), w);
+                if !self.size.is_empty() {
+                    let s = 0.5 * (self.size[a.idx()] + self.size[b.idx()]);
+                    self.size.push(s);
+                }
+                n += 1;
             }
-            debug_assert_eq!(m.idx() + 1, self.mesh.vertex_capacity());
-            n += 1;
         }
+        self.scratch = long;
         n
     }
 
@@ -314,7 +348,10 @@ impl Remesher<'_> {
             }
             let h = id.halfedge();
             let boundary_edge = self.mesh.is_boundary_edge(id);
-            let (ab, bb) = (self.mesh.is_boundary_vertex(a), self.mesh.is_boundary_vertex(b));
+            let (ab, bb) = (
+                self.mesh.is_boundary_vertex(a),
+                self.mesh.is_boundary_vertex(b),
+            );
             // Candidates (halfedge whose tail goes, kept position, linear weights).
             let mid = 0.5 * (pa + pb);
             let candidates: [(HalfedgeId, DVec3, (f64, f64)); 2] = if boundary_edge {
@@ -322,14 +359,20 @@ impl Remesher<'_> {
             } else if ab && bb {
                 continue;
             } else if ab {
-                [(h.twin(), pa, (0.0, 1.0)), (HalfedgeId::INVALID, pa, (0.0, 1.0))]
+                [
+                    (h.twin(), pa, (0.0, 1.0)),
+                    (HalfedgeId::INVALID, pa, (0.0, 1.0)),
+                ]
             } else if bb {
                 [(h, pb, (0.0, 1.0)), (HalfedgeId::INVALID, pb, (0.0, 1.0))]
             } else {
                 [(h, mid, (0.5, 0.5)), (h.twin(), mid, (0.5, 0.5))]
             };
             for (g, p, lin) in candidates {
-                if !g.is_valid() || !self.mesh.can_collapse(g) || !self.collapse_is_safe(g, p, 4.0 / 3.0 * l) {
+                if !g.is_valid()
+                    || !self.mesh.can_collapse(g)
+                    || !self.collapse_is_safe(g, p, 4.0 / 3.0 * l)
+                {
                     continue;
                 }
                 let (gone, kept) = (self.mesh.tail(g), self.mesh.head(g));
@@ -371,6 +414,16 @@ impl Remesher<'_> {
                 let new = (pw - p).cross(px - p);
                 if !self.normal_ok(old, new) {
                     return false;
+                }
+                // Do not sharpen the crease with the face across the far edge past 90°
+                // (creases accumulating over many remeshings would become folds).
+                let far = m.face(m.next(g).twin());
+                if far.is_valid() && far != f0 && far != f1 {
+                    let nf = m.face_area_vector(far);
+                    let (od, nd) = (unit_dot(old, nf), unit_dot(new, nf));
+                    if nd < od.min(0.0) {
+                        return false;
+                    }
                 }
             }
         }
@@ -450,7 +503,7 @@ impl Remesher<'_> {
         }
         let step = self.params.smoothing_step;
         let (mut moved, mut refused) = (false, 0);
-        for vi in 0..nv {
+        for (vi, vertex_normal) in normal.iter().enumerate() {
             let v = VertexId(vi as u32);
             if !self.mesh.vertex_is_live(v) {
                 continue;
@@ -481,7 +534,7 @@ impl Remesher<'_> {
                     continue;
                 }
                 let d = sum / wsum - p;
-                let n = normal[vi].normalize_or_zero();
+                let n = vertex_normal.normalize_or_zero();
                 d - n * n.dot(d)
             };
             delta *= step;
@@ -494,7 +547,31 @@ impl Remesher<'_> {
                     return true;
                 }
                 let (pw, px) = (m.position(m.head(g)), m.position(m.head(m.next(g))));
-                self.normal_ok((pw - p).cross(px - p), (pw - q).cross(px - q))
+                let (old, new) = ((pw - p).cross(px - p), (pw - q).cross(px - q));
+                if !self.normal_ok(old, new) {
+                    return false;
+                }
+                // Creases with the far face and with the next face around v must not
+                // sharpen past 90° (the next face moves too: compare moved to moved).
+                let far = m.face(m.next(g).twin());
+                let crease_ok = |o: DVec3, n: DVec3, ref_old: DVec3, ref_new: DVec3| {
+                    unit_dot(n, ref_new) >= unit_dot(o, ref_old).min(0.0)
+                };
+                if far.is_valid() {
+                    let nf = m.face_area_vector(far);
+                    if !crease_ok(old, new, nf, nf) {
+                        return false;
+                    }
+                }
+                let g2 = m.next(g.twin());
+                if !m.is_boundary_halfedge(g2) {
+                    let (pw2, px2) = (m.position(m.head(g2)), m.position(m.head(m.next(g2))));
+                    let (old2, new2) = ((pw2 - p).cross(px2 - p), (pw2 - q).cross(px2 - q));
+                    if !crease_ok(old, new, old2, new2) {
+                        return false;
+                    }
+                }
+                true
             });
             if safe {
                 self.mesh.set_position(v, q);
@@ -507,9 +584,22 @@ impl Remesher<'_> {
     }
 }
 
+#[inline]
+fn unit_dot(a: DVec3, b: DVec3) -> f64 {
+    let l = (a.length_squared() * b.length_squared()).sqrt();
+    if l > 0.0 {
+        a.dot(b) / l
+    } else {
+        1.0
+    }
+}
+
 /// Rejects slivers: area at least a tiny fraction of the longest edge squared.
 #[inline]
 fn not_needle(a: DVec3, b: DVec3, c: DVec3) -> bool {
-    let l2 = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
+    let l2 = (b - a)
+        .length_squared()
+        .max((c - b).length_squared())
+        .max((a - c).length_squared());
     (b - a).cross(c - a).length() > 1e-3 * l2
 }

@@ -10,7 +10,12 @@
 use crate::mesh::HalfedgeMesh;
 
 /// Per-vertex target lengths (indexed by vertex id), clamped to `range · base`.
-pub(super) fn vertex_sizes(mesh: &HalfedgeMesh, base: f64, error: f64, range: (f64, f64)) -> Vec<f64> {
+pub(super) fn vertex_sizes(
+    mesh: &HalfedgeMesh,
+    base: f64,
+    error: f64,
+    range: (f64, f64),
+) -> Vec<f64> {
     let (lo, hi) = (range.0 * base, range.1 * base);
     let mut size = vec![hi; mesh.vertex_capacity()];
     for v in mesh.vertices() {
@@ -34,7 +39,10 @@ pub(super) fn vertex_sizes(mesh: &HalfedgeMesh, base: f64, error: f64, range: (f
     // One pass of neighbour minimum keeps sizes from jumping between adjacent vertices.
     let raw = size.clone();
     for v in mesh.vertices() {
-        let m = mesh.neighbors(v).map(|w| raw[w.idx()]).fold(raw[v.idx()], f64::min);
+        let m = mesh
+            .neighbors(v)
+            .map(|w| raw[w.idx()])
+            .fold(raw[v.idx()], f64::min);
         size[v.idx()] = 0.5 * (raw[v.idx()] + m);
     }
     size

@@ -1,0 +1,194 @@
+//! Per-vertex soap-film thickness `h` (nanometres) on the simulated surface.
+//!
+//! The field is stored as the liquid amount per vertex, `q_i = h_i·A_i` (A_i the
+//! barycentric lumped area, the same area the remesher's `Conserved` transfer
+//! uses), and evolved by a finite-volume scheme on mesh edges: every flux is taken
+//! from one vertex and given to the other, so `Σ q = ∫h dA` is conserved to
+//! round-off by transport, and `h = q/A` with the *current* areas keeps it
+//! conserved while the surface stretches. Terms: lubrication drainage (tangential
+//! gravity, flow ∝ h³), swirl advection by a curl-noise stream function (exactly
+//! discretely divergence-free), Marangoni-like smoothing (diffusion) and uniform
+//! evaporation (the one term that removes liquid). A per-vertex limiter keeps
+//! `h ≥ 0`. Where `h` drops below [`BLACK_FILM_NM`] the film renders black.
+
+mod edges;
+mod noise;
+mod stats;
+mod transport;
+
+pub use noise::gradient_noise;
+pub use stats::{thickness_stats, ThicknessStats};
+pub use transport::{StepInfo, ThicknessSolver};
+
+use glam::DVec3;
+use thiserror::Error;
+
+/// Below this the film reflects almost nothing (destructive interference of the
+/// two faces): "black film".
+pub const BLACK_FILM_NM: f64 = 30.0;
+
+/// Thickness scale at which [`ThicknessParams::drainage`] is quoted (1 µm).
+pub const DRAINAGE_REFERENCE_NM: f64 = 1000.0;
+
+/// Problems with thickness input; nothing here panics on bad data.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ThicknessError {
+    #[error("film thickness: {what} has {got} entries but the mesh has {expected} vertices")]
+    LengthMismatch {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
+    #[error("film thickness: mesh has {vertices} vertices / {faces} triangles but the edge lists were built for {built_vertices} / {built_faces}; call on_topology_change after remeshing")]
+    StaleTopology {
+        vertices: usize,
+        faces: usize,
+        built_vertices: usize,
+        built_faces: usize,
+    },
+    #[error("film thickness: vertex {vertex} has thickness {value} nm (must be finite and ≥ 0)")]
+    InvalidThickness { vertex: usize, value: f64 },
+    #[error("film thickness: parameter {name} = {value} is invalid ({why})")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        why: &'static str,
+    },
+    #[error("film thickness: mesh topology: {0}")]
+    Topology(#[from] crate::geometry::TopologyError),
+}
+
+/// Coefficients of the thickness evolution. Lengths are scene units, time seconds,
+/// thickness nanometres.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct ThicknessParams {
+    /// Mean drainage speed (scene units/s) of a [`DRAINAGE_REFERENCE_NM`] film per
+    /// unit tangential gravity (scene units/s²); speed scales as h², flux as h³
+    /// (lubrication: `ρ g h² / 3μ`, ≈ 3.3e-4 s for water in metres).
+    pub drainage: f64,
+    /// Typical swirl speed (scene units/s).
+    pub swirl_strength: f64,
+    /// Feature size of the swirl (scene units).
+    pub swirl_scale: f64,
+    /// Angular rate (rad/s) at which the swirl pattern morphs into a new one.
+    pub swirl_speed: f64,
+    /// Marangoni-like smoothing diffusivity (scene units²/s).
+    pub diffusion: f64,
+    /// Uniform thinning rate (nm/s); removes liquid.
+    pub evaporation_rate: f64,
+    /// Seed of the swirl noise.
+    pub seed: u64,
+    /// Upper bound on explicit substeps per step (chosen from a CFL estimate).
+    pub max_substeps: u32,
+}
+
+impl Default for ThicknessParams {
+    fn default() -> Self {
+        Self {
+            drainage: 3.3e-4,
+            swirl_strength: 0.05,
+            swirl_scale: 0.3,
+            swirl_speed: 0.5,
+            diffusion: 1e-4,
+            evaporation_rate: 0.0,
+            seed: 1,
+            max_substeps: 8,
+        }
+    }
+}
+
+impl ThicknessParams {
+    pub fn validate(&self) -> Result<(), ThicknessError> {
+        let bad = |name, value, why| Err(ThicknessError::InvalidParameter { name, value, why });
+        for (name, v) in [
+            ("drainage", self.drainage),
+            ("swirl_strength", self.swirl_strength),
+            ("swirl_scale", self.swirl_scale),
+            ("swirl_speed", self.swirl_speed),
+            ("diffusion", self.diffusion),
+            ("evaporation_rate", self.evaporation_rate),
+        ] {
+            if !v.is_finite() {
+                return bad(name, v, "not finite");
+            }
+        }
+        if self.drainage < 0.0 {
+            return bad("drainage", self.drainage, "must be ≥ 0");
+        }
+        if self.diffusion < 0.0 {
+            return bad("diffusion", self.diffusion, "must be ≥ 0");
+        }
+        if self.evaporation_rate < 0.0 {
+            return bad("evaporation_rate", self.evaporation_rate, "must be ≥ 0");
+        }
+        if self.swirl_strength != 0.0 && self.swirl_scale <= 0.0 {
+            return bad("swirl_scale", self.swirl_scale, "must be > 0");
+        }
+        Ok(())
+    }
+}
+
+/// How the thickness starts out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ThicknessInit {
+    Uniform(f64),
+    /// `mean + amplitude·noise(x/scale)` nm, clamped at 0.
+    Noise {
+        mean: f64,
+        amplitude: f64,
+        scale: f64,
+        seed: u64,
+    },
+    /// From a scene file, one value per vertex.
+    PerVertex(Vec<f64>),
+}
+
+impl ThicknessInit {
+    /// Per-vertex thickness (nm) for `positions`.
+    pub fn build(&self, positions: &[DVec3]) -> Result<Vec<f64>, ThicknessError> {
+        let h = match self {
+            ThicknessInit::Uniform(h) => vec![*h; positions.len()],
+            ThicknessInit::Noise {
+                mean,
+                amplitude,
+                scale,
+                seed,
+            } => {
+                if !(*scale > 0.0 && scale.is_finite()) {
+                    return Err(ThicknessError::InvalidParameter {
+                        name: "noise scale",
+                        value: *scale,
+                        why: "must be finite and > 0",
+                    });
+                }
+                positions
+                    .iter()
+                    .map(|&p| (mean + amplitude * gradient_noise(*seed, p / *scale)).max(0.0))
+                    .collect()
+            }
+            ThicknessInit::PerVertex(v) => {
+                if v.len() != positions.len() {
+                    return Err(ThicknessError::LengthMismatch {
+                        what: "per-vertex initial thickness",
+                        got: v.len(),
+                        expected: positions.len(),
+                    });
+                }
+                v.clone()
+            }
+        };
+        validate_thickness(&h)?;
+        Ok(h)
+    }
+}
+
+pub(crate) fn validate_thickness(h: &[f64]) -> Result<(), ThicknessError> {
+    match h.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        Some(vertex) => Err(ThicknessError::InvalidThickness {
+            vertex,
+            value: h[vertex],
+        }),
+        None => Ok(()),
+    }
+}
