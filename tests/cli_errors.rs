@@ -83,10 +83,18 @@ fn non_manifold_mesh() {
 fn non_finite_coordinates() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("nan.obj");
-    fs::write(&p, "v 0 0 0\nv 1 0 nan\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n").unwrap();
+    fs::write(
+        &p,
+        "v 0 0 0\nv 1 0 nan\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n",
+    )
+    .unwrap();
     simulate_fails(p.to_str().unwrap(), "nan.obj");
     let p = dir.path().join("inf.obj");
-    fs::write(&p, "v 0 0 0\nv 1 0 inf\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n").unwrap();
+    fs::write(
+        &p,
+        "v 0 0 0\nv 1 0 inf\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n",
+    )
+    .unwrap();
     simulate_fails(p.to_str().unwrap(), "inf.obj");
 }
 

@@ -18,9 +18,9 @@ fn radius_spread(positions: &[DVec3]) -> (f64, f64) {
     let c = positions.iter().copied().sum::<DVec3>() / positions.len() as f64;
     let r: Vec<f64> = positions.iter().map(|p| p.distance(c)).collect();
     let mean = r.iter().sum::<f64>() / r.len() as f64;
-    let (lo, hi) = r
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let (lo, hi) = r.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
     ((hi - lo) / mean, mean)
 }
 
@@ -74,7 +74,10 @@ fn cube_relaxes_to_a_sphere_of_the_same_volume() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["frame_00500.obj", "frame_01000.obj", "frame_01500.obj"]);
+    assert_eq!(
+        names,
+        ["frame_00500.obj", "frame_01000.obj", "frame_01500.obj"]
+    );
     let soup = bubble_sim::io::load_mesh(&export.join("frame_01500.obj")).unwrap();
     let volume: f64 = soup
         .triangles
@@ -87,7 +90,10 @@ fn cube_relaxes_to_a_sphere_of_the_same_volume() {
     let (spread, mean) = radius_spread(&soup.positions);
     let expected = (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt();
     assert!(spread < 0.01, "radius spread {spread}");
-    assert!((mean - expected).abs() / expected < 0.01, "radius {mean} vs {expected}");
+    assert!(
+        (mean - expected).abs() / expected < 0.01,
+        "radius {mean} vs {expected}"
+    );
 }
 
 #[test]
@@ -129,11 +135,18 @@ fn scene_file_with_two_bubbles() {
     )
     .unwrap();
     let stats = dir.path().join("s.jsonl");
-    let o = run(&["simulate", scene.to_str().unwrap(), "--stats", stats.to_str().unwrap()]);
+    let o = run(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let lines = read_stats(&stats);
     assert_eq!(lines.len(), 20);
-    assert!(lines.iter().all(|l| l["volume_error"].as_f64().unwrap() < 1e-6));
+    assert!(lines
+        .iter()
+        .all(|l| l["volume_error"].as_f64().unwrap() < 1e-6));
 }
 
 /// The remeshing issue's long run: the bunny relaxing to a sphere with remeshing every 10
@@ -163,17 +176,21 @@ fn bunny_relaxes_to_a_sphere_with_remeshing() {
     let v0 = lines[0]["volume"].as_f64().unwrap();
     for l in &lines {
         let v = l["volume"].as_f64().unwrap();
-        assert!((v - v0).abs() / v0 < 1e-3, "volume drifted to {v} from {v0}");
-        assert!(l["min_angle_deg"].as_f64().unwrap() > 1.0, "degenerate triangle: {l}");
+        assert!(
+            (v - v0).abs() / v0 < 1e-3,
+            "volume drifted to {v} from {v0}"
+        );
+        assert!(
+            l["min_angle_deg"].as_f64().unwrap() > 1.0,
+            "degenerate triangle: {l}"
+        );
     }
     assert!(lines.iter().any(|l| l["topology_changed"] == true));
     let soup = bubble_sim::io::load_mesh(&dir.path().join("frame_05000.obj")).unwrap();
     // Watertight and manifold: the strict builder accepts it as a closed bubble.
-    let built = bubble_sim::mesh::HalfedgeMesh::from_soup(
-        &soup,
-        &bubble_sim::mesh::BuildOptions::closed(),
-    )
-    .expect("final mesh is a closed manifold");
+    let built =
+        bubble_sim::mesh::HalfedgeMesh::from_soup(&soup, &bubble_sim::mesh::BuildOptions::closed())
+            .expect("final mesh is a closed manifold");
     built.mesh.validate().unwrap();
     let (spread, _) = radius_spread(&soup.positions);
     assert!(spread < 0.01, "radius spread {spread}");

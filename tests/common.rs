@@ -9,7 +9,10 @@ pub fn bubble() -> Command {
 }
 
 pub fn run(args: &[&str]) -> Output {
-    bubble().args(args).output().expect("the bubble binary runs")
+    bubble()
+        .args(args)
+        .output()
+        .expect("the bubble binary runs")
 }
 
 /// `../shared/assets/models/NAME` beside the checkout (CI lays shared/ there).
@@ -18,7 +21,9 @@ pub fn model(name: &str) -> String {
 }
 
 pub fn shared(rel: &str) -> String {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared").join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared")
+        .join(rel);
     assert!(p.exists(), "missing test data {}", p.display());
     p.display().to_string()
 }
@@ -31,9 +36,15 @@ pub fn stderr(o: &Output) -> String {
 /// and must not have panicked.
 pub fn assert_clean_failure(o: &Output, needle: &str) {
     let err = stderr(o);
-    assert!(!o.status.success(), "expected failure, got success; stderr: {err}");
+    assert!(
+        !o.status.success(),
+        "expected failure, got success; stderr: {err}"
+    );
     assert!(!err.contains("panicked"), "panicked: {err}");
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "expected one line, got: {err}");
-    assert!(err.contains(needle), "error does not name {needle:?}: {err}");
+    assert!(
+        err.contains(needle),
+        "error does not name {needle:?}: {err}"
+    );
 }

@@ -23,7 +23,12 @@ impl Remesher {
         let s = &scene.file.simulation;
         let target = match s.target_edge {
             Some(t) if t.is_finite() && t > 0.0 => t,
-            Some(t) => return Err(anyhow!("{}: target_edge must be positive, got {t}", scene.name)),
+            Some(t) => {
+                return Err(anyhow!(
+                    "{}: target_edge must be positive, got {t}",
+                    scene.name
+                ))
+            }
             None => MeshQuality::measure(&soup.positions, &soup.triangles).edge_length_mean,
         };
         Ok(Self {
@@ -48,8 +53,16 @@ impl Remesher {
         let mut soup = sim.to_soup();
         let mut component = sim.component_of_vertex().to_vec();
         let mut channels = [
-            AttributeChannel::vector("velocity", sim.velocities().to_vec(), TransferRule::MassWeighted),
-            AttributeChannel::scalar("thickness", std::mem::take(thickness), TransferRule::Conserved),
+            AttributeChannel::vector(
+                "velocity",
+                sim.velocities().to_vec(),
+                TransferRule::MassWeighted,
+            ),
+            AttributeChannel::scalar(
+                "thickness",
+                std::mem::take(thickness),
+                TransferRule::Conserved,
+            ),
         ];
         let report = remesh_compact(
             &mut soup.positions,

@@ -35,6 +35,9 @@ pub struct SceneFile {
     pub environment: EnvironmentSection,
     #[serde(default)]
     pub render: RenderSection,
+    /// Film thickness flow (drainage, swirl, smoothing, evaporation); absent: the
+    /// thickness stays as initialised.
+    pub film: Option<bubble_sim::thickness::ThicknessParams>,
 }
 
 /// `dt = "auto"` or `dt = 0.001`.
@@ -372,6 +375,10 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
             bail!("{name}: bubble {i}: thickness_nm must be >= 0");
         }
     }
+    if let Some(film) = &f.film {
+        film.validate()
+            .map_err(|e| anyhow::anyhow!("{name}: [film]: {e}"))?;
+    }
     let r = &f.render;
     if r.width == 0 || r.height == 0 || r.spp == 0 {
         bail!("{name}: render.width, render.height and render.spp must be positive");
@@ -398,7 +405,10 @@ mod tests {
     fn errors_are_one_line_with_position() {
         let e = parse_scene_text("[render]\nwidth = \"wide\"\n", "x.toml").unwrap_err();
         let msg = format!("{e:#}");
-        assert!(msg.starts_with("x.toml: malformed scene at line 2"), "{msg}");
+        assert!(
+            msg.starts_with("x.toml: malformed scene at line 2"),
+            "{msg}"
+        );
         assert!(!msg.contains('\n'));
         let e = parse_scene_text("[rendr]\n", "y.toml").unwrap_err();
         assert!(format!("{e}").contains("y.toml"));

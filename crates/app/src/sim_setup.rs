@@ -7,6 +7,7 @@ use crate::world;
 use anyhow::{anyhow, bail, Result};
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, Simulation, StepReport, VolumeCorrection};
 use bubble_sim::geometry::quality::MeshQuality;
+use bubble_sim::thickness::{ThicknessParams, ThicknessSolver, ThicknessStats};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -19,12 +20,18 @@ pub fn sim_params(scene: &Scene) -> Result<SimParams> {
     let integrator = match s.integrator.as_str() {
         "semi-implicit" => Integrator::SemiImplicit,
         "implicit" => Integrator::Implicit,
-        other => bail!("{}: unknown integrator '{other}' (semi-implicit or implicit)", scene.name),
+        other => bail!(
+            "{}: unknown integrator '{other}' (semi-implicit or implicit)",
+            scene.name
+        ),
     };
     let volume_correction = match s.volume_correction.as_str() {
         "scale" => VolumeCorrection::Scale,
         "normal" => VolumeCorrection::Normal,
-        other => bail!("{}: unknown volume correction '{other}' (scale or normal)", scene.name),
+        other => bail!(
+            "{}: unknown volume correction '{other}' (scale or normal)",
+            scene.name
+        ),
     };
     let params = SimParams {
         dt: match s.dt {
@@ -52,6 +59,8 @@ pub struct StepRecord {
     pub quality: MeshQuality,
     pub remesh_ms: f64,
     pub topology_changed: bool,
+    pub thickness: ThicknessStats,
+    pub thickness_ms: f64,
 }
 
 impl StepRecord {
@@ -73,6 +82,12 @@ impl StepRecord {
             "step_ms": r.step_ms,
             "remesh_ms": self.remesh_ms,
             "topology_changed": self.topology_changed,
+            "liquid_volume": self.thickness.liquid_volume,
+            "thickness_min_nm": self.thickness.min_nm,
+            "thickness_mean_nm": self.thickness.mean_nm,
+            "thickness_max_nm": self.thickness.max_nm,
+            "black_area_fraction": self.thickness.black_area_fraction,
+            "thickness_ms": self.thickness_ms,
         })
     }
 }
@@ -82,12 +97,13 @@ pub struct SimRun {
     pub sim: Simulation,
     /// Per-vertex film thickness in nm, carried through remeshing.
     pub thickness_nm: Vec<f64>,
-    /// Film index per bubble component.
-    pub ior: Vec<f64>,
     remesh_every: usize,
     remesh: crate::remeshing::Remesher,
     /// Bumped whenever the triangle list changed, so renderers know to rebuild.
     pub topology_version: u64,
+    /// The film flow, when the scene asks for one; the solver's edge lists follow
+    /// the mesh through remeshing.
+    flow: Option<(ThicknessParams, ThicknessSolver)>,
 }
 
 impl SimRun {
@@ -97,10 +113,18 @@ impl SimRun {
         let remesh = crate::remeshing::Remesher::new(scene, &bubbles.soup)?;
         let sim = Simulation::with_params(bubbles.soup, bubbles.component, params)
             .map_err(|e| anyhow!("{}: {e}", scene.name))?;
+        let flow = match &scene.file.film {
+            Some(p) => Some((
+                p.clone(),
+                ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology())
+                    .map_err(|e| anyhow!("{}: {e}", scene.name))?,
+            )),
+            None => None,
+        };
         Ok(Self {
+            flow,
             sim,
             thickness_nm: bubbles.thickness_nm,
-            ior: bubbles.ior,
             remesh_every: scene.file.simulation.remesh_every,
             remesh,
             topology_version: 0,
@@ -114,16 +138,43 @@ impl SimRun {
     /// One dynamics step, then remeshing when it is due.
     pub fn step(&mut self) -> Result<StepRecord> {
         let report = self.sim.step()?;
+        let t = Instant::now();
+        if let Some((params, solver)) = &mut self.flow {
+            let sim = &self.sim;
+            solver
+                .step(
+                    &mut self.thickness_nm,
+                    sim.positions(),
+                    sim.triangles(),
+                    sim.topology(),
+                    sim.params().gravity,
+                    report.dt,
+                    sim.time(),
+                    params,
+                )
+                .map_err(|e| anyhow!("film thickness flow at step {}: {e}", report.step))?;
+        }
+        let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut remesh_ms = 0.0;
         let mut topology_changed = false;
         if self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0 {
             let t = Instant::now();
             topology_changed = self.remesh.run(&mut self.sim, &mut self.thickness_nm)?;
             remesh_ms = t.elapsed().as_secs_f64() * 1e3;
+        }
+        // Remeshing may move vertices even when the connectivity stays.
+        if remesh_ms > 0.0 {
             if topology_changed {
                 self.topology_version += 1;
             }
+            if let Some((_, solver)) = &mut self.flow {
+                let sim = &self.sim;
+                solver
+                    .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
+                    .map_err(|e| anyhow!("after remeshing: {e}"))?;
+            }
         }
+        let thickness = self.thickness_stats()?;
         Ok(StepRecord {
             report,
             vertices: self.sim.positions().len(),
@@ -131,7 +182,23 @@ impl SimRun {
             quality: MeshQuality::measure(self.sim.positions(), self.sim.triangles()),
             remesh_ms,
             topology_changed,
+            thickness,
+            thickness_ms,
         })
+    }
+
+    /// Liquid volume ∫h dA (nm × scene area) and min/mean/max thickness, on the current
+    /// barycentric areas (the ones the flow and the remesher conserve against).
+    pub fn thickness_stats(&self) -> Result<ThicknessStats> {
+        let sim = &self.sim;
+        let areas =
+            bubble_sim::geometry::lumped_mass(sim.positions(), sim.triangles(), sim.topology());
+        bubble_sim::thickness::thickness_stats(
+            &self.thickness_nm,
+            &areas,
+            sim.component_of_vertex(),
+        )
+        .map_err(|e| anyhow!("thickness stats: {e}"))
     }
 
     pub fn soup(&self) -> TriangleSoup {

@@ -31,7 +31,11 @@ pub fn load_soup(source: &str) -> Result<TriangleSoup> {
 
 /// Loads and validates one closed surface (a bubble, or a prop): welded, manifold,
 /// outward. Returns the compact soup and per-vertex component ids (from 0).
-pub fn load_closed(source: &str, scale: [f64; 3], translate: [f64; 3]) -> Result<(TriangleSoup, Vec<u32>)> {
+pub fn load_closed(
+    source: &str,
+    scale: [f64; 3],
+    translate: [f64; 3],
+) -> Result<(TriangleSoup, Vec<u32>)> {
     let mut soup = load_soup(source)?;
     let s = DVec3::from(scale);
     let t = DVec3::from(translate);

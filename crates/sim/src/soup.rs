@@ -16,7 +16,10 @@ pub struct TriangleSoup {
 
 impl TriangleSoup {
     pub fn new(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Self {
-        Self { positions, triangles }
+        Self {
+            positions,
+            triangles,
+        }
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` for an empty soup.
@@ -40,7 +43,11 @@ impl TriangleSoup {
     pub fn append(&mut self, other: &TriangleSoup) {
         let base = self.positions.len() as u32;
         self.positions.extend_from_slice(&other.positions);
-        self.triangles
-            .extend(other.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        self.triangles.extend(
+            other
+                .triangles
+                .iter()
+                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+        );
     }
 }

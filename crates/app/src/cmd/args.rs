@@ -38,5 +38,6 @@ pub fn parse_dt(s: &str) -> Result<DtArg, String> {
 
 /// Makes sure a directory exists, with a one-line error naming it.
 pub fn ensure_dir(dir: &std::path::Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow!("{}: cannot create directory: {e}", dir.display()))
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow!("{}: cannot create directory: {e}", dir.display()))
 }

@@ -36,7 +36,10 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
         .unwrap_or("")
         .to_ascii_lowercase();
     if ext != "obj" && ext != "glb" {
-        return Err(anyhow!("{}: output must be .obj or .glb", args.output.display()));
+        return Err(anyhow!(
+            "{}: output must be .obj or .glb",
+            args.output.display()
+        ));
     }
     if let Some(t) = args.target_edge {
         if !(t.is_finite() && t > 0.0) {
@@ -57,7 +60,8 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
         adaptive: args.adaptive,
         ..RemeshParams::default()
     };
-    let report = remesh(&mut mesh, &mut attrs, &params).map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
+    let report = remesh(&mut mesh, &mut attrs, &params)
+        .map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
     let (out, _) = mesh.to_compact();
     let q = MeshQuality::measure(&out.positions, &out.triangles);
     bubble_sim::io::save_mesh(&args.output, &out, None)?;
@@ -98,5 +102,7 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
 
 /// Enclosed volume summed over components (meaningful for closed ones).
 fn total_volume(mesh: &HalfedgeMesh) -> f64 {
-    (0..mesh.n_components()).map(|c| mesh.signed_volume(c)).sum()
+    (0..mesh.n_components())
+        .map(|c| mesh.signed_volume(c))
+        .sum()
 }

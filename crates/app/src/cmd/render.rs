@@ -9,7 +9,6 @@ use super::args::parse_vec3;
 use crate::scene::Scene;
 use crate::sim_setup::{self, SimRun};
 use anyhow::{anyhow, bail, Context, Result};
-use std::path::{Path, PathBuf};
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
@@ -18,6 +17,7 @@ use bubble_render::tracer::{
     BubbleMesh, Camera, EnvBinding, FilmBinding, FilmModel, GroundPlane, Material, PropMesh,
     RenderSettings, Renderer, SceneGeometry,
 };
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(clap::Args, Clone, Debug)]
@@ -76,9 +76,17 @@ pub struct RenderArgs {
 }
 
 fn parse_range(s: &str) -> Result<(usize, usize), String> {
-    let (a, b) = s.split_once("..").ok_or_else(|| format!("expected A..B, got '{s}'"))?;
-    let a: usize = a.trim().parse().map_err(|_| format!("bad range start in '{s}'"))?;
-    let b: usize = b.trim().parse().map_err(|_| format!("bad range end in '{s}'"))?;
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B, got '{s}'"))?;
+    let a: usize = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad range start in '{s}'"))?;
+    let b: usize = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad range end in '{s}'"))?;
     if b <= a {
         return Err(format!("empty range '{s}'"));
     }
@@ -259,12 +267,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         args.stats.as_deref() == Some("-"),
     );
     let mut geometry = SceneGeometry {
-        bubbles: bubble_geometry(&sim),
+        bubbles: Vec::new(),
         props,
         ground,
     };
-    renderer.set_geometry(&geometry)?;
-    let mut topology_seen = sim.topology_version;
+    // The topology version the renderer's BVH was built for; None before the first frame.
+    let mut built_for: Option<u64> = None;
     let (mut rays, mut gpu_seconds, mut rendered) = (0u64, 0.0f64, 0usize);
     let (mut bvh_ms, mut sim_ms) = (0.0f64, 0.0f64);
     let started = Instant::now();
@@ -287,11 +295,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         let t = Instant::now();
         geometry.bubbles = bubble_geometry(&sim);
-        if sim.topology_version != topology_seen {
-            renderer.set_geometry(&geometry)?;
-            topology_seen = sim.topology_version;
-        } else if frame > first {
+        // Rebuild only when remeshing changed the triangles; otherwise refit.
+        if built_for == Some(sim.topology_version) {
             renderer.update_positions(&geometry)?;
+        } else {
+            renderer.set_geometry(&geometry)?;
+            built_for = Some(sim.topology_version);
         }
         bvh_ms += t.elapsed().as_secs_f64() * 1e3;
         let settings = RenderSettings {
@@ -370,7 +379,9 @@ fn encode_video(dir: &Path, video: &Path, have_png: bool) -> Result<()> {
     if !have_png {
         bail!("--video needs PNG frames (use --format png or both)");
     }
-    let probe = std::process::Command::new("ffmpeg").arg("-version").output();
+    let probe = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output();
     if probe.is_err() {
         bail!(
             "{}: ffmpeg is not on PATH, so no video was made (the frames are in {}; install ffmpeg, e.g. `apt-get install ffmpeg`)",

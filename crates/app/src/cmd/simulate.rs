@@ -97,7 +97,11 @@ impl SimulateArgs {
 /// sees a half-written file from a run that is still going or was killed.
 enum StatsSink {
     Stdout,
-    File { tmp: PathBuf, dest: PathBuf, out: std::io::BufWriter<std::fs::File> },
+    File {
+        tmp: PathBuf,
+        dest: PathBuf,
+        out: std::io::BufWriter<std::fs::File>,
+    },
 }
 
 impl StatsSink {
@@ -109,7 +113,11 @@ impl StatsSink {
         let tmp = tmp_path(&dest);
         let f = std::fs::File::create(&tmp)
             .with_context(|| format!("{}: cannot create stats file", dest.display()))?;
-        Ok(Self::File { tmp, dest, out: std::io::BufWriter::new(f) })
+        Ok(Self::File {
+            tmp,
+            dest,
+            out: std::io::BufWriter::new(f),
+        })
     }
 
     fn line(&mut self, v: &serde_json::Value) -> Result<()> {
@@ -126,7 +134,8 @@ impl StatsSink {
 
     fn finish(self) -> Result<()> {
         if let Self::File { tmp, dest, mut out } = self {
-            out.flush().with_context(|| format!("{}: cannot write stats", dest.display()))?;
+            out.flush()
+                .with_context(|| format!("{}: cannot write stats", dest.display()))?;
             drop(out);
             std::fs::rename(&tmp, &dest)
                 .with_context(|| format!("{}: cannot write stats", dest.display()))?;
@@ -143,7 +152,10 @@ impl StatsSink {
 }
 
 pub fn tmp_path(dest: &Path) -> PathBuf {
-    let mut name = dest.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = dest
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(format!(".tmp{}", std::process::id()));
     dest.with_file_name(name)
 }
@@ -161,7 +173,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         Some(s) => Some(StatsSink::open(s)?),
         None => None,
     };
-    let progress = sim_setup::progress_bar(steps as u64, "simulating", args.stats.as_deref() == Some("-"));
+    let progress = sim_setup::progress_bar(
+        steps as u64,
+        "simulating",
+        args.stats.as_deref() == Some("-"),
+    );
     let export_every = args.export_every.max(1);
     let mut failure = None;
     for i in 0..steps {

@@ -735,7 +735,7 @@ impl BubbleApp {
                     })
                     .collect();
                 let img = egui::ColorImage::from_rgba_unmultiplied(
-                    [f.image.width as usize, f.image.height as usize],
+                    [f.image.width, f.image.height],
                     &rgba,
                 );
                 match &mut self.trace_tex {

@@ -222,9 +222,11 @@ mod tests {
 
     #[test]
     fn settings_round_trip_through_json_and_tolerate_missing_fields() {
-        let mut s = Settings::default();
-        s.wireframe = true;
-        s.ior = 1.4;
+        let s = Settings {
+            wireframe: true,
+            ior: 1.4,
+            ..Settings::default()
+        };
         let text = serde_json::to_string(&s).unwrap();
         let back: Settings = serde_json::from_str(&text).unwrap();
         assert_eq!(back, s);

@@ -317,7 +317,7 @@ impl Worker {
 
     fn maybe_remesh(&mut self) {
         let Some(k) = self.remesh_every else { return };
-        if self.sim.step_count() % k as u64 != 0 {
+        if !self.sim.step_count().is_multiple_of(k as u64) {
             return;
         }
         let start = Instant::now();

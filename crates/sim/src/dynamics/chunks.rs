@@ -30,7 +30,8 @@ pub(crate) struct ChunkFlags {
     pub lambda_max: f64,
     /// First offending element (vertex or face id), `usize::MAX` if none.
     pub first_bad: usize,
-    /// Largest displacement `|x' − x|` of a vertex seen.
+    /// Largest `|x' − x| / √mᵢ` seen: a vertex's displacement in units of its local
+    /// edge length.
     pub max_move: f64,
     /// Generic scalar sums for the solver (dot products).
     pub sums: [f64; 3],

@@ -54,6 +54,18 @@ fn correction_direction(g: &VertexGeometry) -> DVec3 {
     }
 }
 
+/// Displacement in units of the local edge length `√mᵢ` (≈ 0.93 h on an
+/// equilateral mesh of edge `h`); 0 for a vertex without area (an isolated vertex
+/// has no triangle to fold).
+#[inline(always)]
+fn move_ratio(dx: DVec3, g: &VertexGeometry) -> f64 {
+    if g.mass > 0.0 {
+        (dx.length_squared() / g.mass).sqrt()
+    } else {
+        0.0
+    }
+}
+
 #[inline(always)]
 fn flag_bad(fl: &mut ChunkFlags, i: usize) {
     fl.first_bad = fl.first_bad.min(i);
@@ -117,7 +129,7 @@ pub(crate) fn integrate_semi_implicit(
                 if !p.is_finite() {
                     flag_bad(fl, i);
                 }
-                fl.max_move = fl.max_move.max((p - x[i]).length());
+                fl.max_move = fl.max_move.max(move_ratio(p - x[i], &g));
                 *xo = p;
                 let d = correction_direction(&g);
                 *no = d;
@@ -420,7 +432,7 @@ pub(crate) fn implicit_positions(
                     let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
                     let d = correction_direction(&g);
                     *no = d;
-                    fl.max_move = fl.max_move.max((p - x[i]).length());
+                    fl.max_move = fl.max_move.max(move_ratio(p - x[i], &g));
                 }
                 acc[s] += p.x;
                 acc[s + 1] += p.y;

@@ -17,15 +17,14 @@ const AUTO_SAFETY: f64 = 0.5;
 /// `Dt::Auto` for the implicit integrator, in units of the semi-implicit limit: it is
 /// stable at any step, so this is an accuracy choice (about 20 × the auto step).
 const AUTO_IMPLICIT_FACTOR: f64 = 10.0;
-/// Largest displacement `Dt::Auto` lets a vertex make in one step, in units of the
-/// mesh's mean edge length `h ≈ √(A/n)`. The stability limit only bounds the
-/// linearised oscillation; at sharp features (the bunny's ears) the curvature
-/// force `σ κ` is so large that a stable step still carries vertices across their
+/// Largest displacement `Dt::Auto` lets a vertex make in one step, in units of its
+/// local edge length `√mᵢ`. The stability limit only bounds the linearised
+/// oscillation; at sharp features (the bunny's ears, slivers) the curvature force
+/// `σ κ` is so large that a stable step still carries a vertex across its
 /// neighbours and folds the film. A quarter edge cannot invert a triangle of
 /// reasonable shape, and a smooth relaxing bubble moves far less than that. The
-/// scale is the mean, not the local edge: a collapsing sliver would otherwise
-/// drive the step to zero (it is caught by the inversion check and the halving
-/// retries instead, and removed by the next remeshing).
+/// local scale matters: measured against the mean edge instead, slivers keep
+/// folding and the halving retries drive the step far lower.
 const AUTO_MAX_MOVE: f64 = 0.25;
 /// Attempts `Dt::Auto` makes with a shorter step before reporting a blow-up.
 const AUTO_RETRIES: u32 = 8;
@@ -67,9 +66,9 @@ pub struct Simulation {
 /// Why one attempt at a step was not committed.
 enum Failure {
     Error(SimError),
-    /// A vertex would move `distance`, more than allowed.
+    /// A vertex would move `distance` local edge lengths, more than allowed.
     TooFar {
-        ratio: f64,
+        distance: f64,
         step: u64,
     },
 }
@@ -436,9 +435,7 @@ impl Simulation {
         }
         let auto = self.params.dt == Dt::Auto;
         let (mut dt, max_move) = if auto {
-            let area: f64 = self.areas.iter().sum();
-            let h = (area / self.positions.len() as f64).sqrt();
-            (limit * self.auto_scale, AUTO_MAX_MOVE * h)
+            (limit * self.auto_scale, AUTO_MAX_MOVE)
         } else {
             (limit, f64::INFINITY)
         };
@@ -467,7 +464,9 @@ impl Simulation {
                 Err(Failure::TooFar { distance, step }) => {
                     return Err(SimError::BlowUp {
                         step,
-                        reason: format!("a vertex would move {distance:e} even at dt {dt:e}"),
+                        reason: format!(
+                            "a vertex would move {distance:.3} edge lengths even at dt {dt:e}"
+                        ),
                     })
                 }
             }

@@ -107,7 +107,6 @@ mod tests {
         assert!(q.min_angle_deg < 40.0 && q.max_angle_deg > 90.0 && q.edge_length_cv > 0.1);
     }
 
-
     #[test]
     fn cube_grid_figures() {
         // cube(n): axis edges 2/n (count 12n² on 6 faces... ) and diagonals 2√2/n.
