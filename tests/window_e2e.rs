@@ -8,52 +8,6 @@
 use std::path::Path;
 use std::process::Command;
 
-/// Decodes the window's PNG screenshots, which are stored (uncompressed) deflate blocks of
-/// unfiltered RGBA rows; anything else is an error.
-fn decode_stored_png(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), String> {
-    if bytes.len() < 8 || &bytes[..8] != b"\x89PNG\r\n\x1a\n" {
-        return Err("not a PNG".into());
-    }
-    let (mut pos, mut w, mut h, mut idat) = (8, 0, 0, Vec::new());
-    while pos + 8 <= bytes.len() {
-        let len = u32::from_be_bytes(bytes[pos..pos + 4].try_into().unwrap()) as usize;
-        let kind = &bytes[pos + 4..pos + 8];
-        let data = bytes.get(pos + 8..pos + 8 + len).ok_or("truncated chunk")?;
-        match kind {
-            b"IHDR" => {
-                w = u32::from_be_bytes(data[0..4].try_into().unwrap());
-                h = u32::from_be_bytes(data[4..8].try_into().unwrap());
-                if data[8] != 8 || data[9] != 6 {
-                    return Err("not 8-bit RGBA".into());
-                }
-            }
-            b"IDAT" => idat.extend_from_slice(data),
-            _ => {}
-        }
-        pos += 12 + len;
-    }
-    let mut raw = Vec::new();
-    let mut p = 2; // zlib header
-    loop {
-        let last = *idat.get(p).ok_or("truncated deflate")? & 1;
-        if idat[p] >> 1 != 0 {
-            return Err("not a stored deflate block".into());
-        }
-        let n = u16::from_le_bytes([idat[p + 1], idat[p + 2]]) as usize;
-        raw.extend_from_slice(idat.get(p + 5..p + 5 + n).ok_or("truncated block")?);
-        p += 5 + n;
-        if last == 1 {
-            break;
-        }
-    }
-    let stride = w as usize * 4 + 1;
-    if raw.len() != stride * h as usize {
-        return Err(format!("{} bytes for {w}x{h}", raw.len()));
-    }
-    let px = raw.chunks(stride).flat_map(|r| r[1..].to_vec()).collect();
-    Ok((w, h, px))
-}
-
 #[test]
 fn window_plays_toggles_and_saves_a_non_blank_screenshot() {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
@@ -97,8 +51,11 @@ fn window_plays_toggles_and_saves_a_non_blank_screenshot() {
 }
 
 fn check_screenshot(path: &Path) {
-    let bytes = std::fs::read(path).expect("screenshot written");
-    let (w, h, px) = decode_stored_png(&bytes).unwrap();
+    let img = image::open(path)
+        .expect("screenshot is a readable PNG")
+        .to_rgba8();
+    let (w, h) = img.dimensions();
+    let px = img.into_raw();
     assert!(w >= 600 && h >= 400, "{w}x{h}");
     // The viewport (left of the panel) must hold a picture, not a flat fill: many colours,
     // and not all black or all one grey.

@@ -323,8 +323,17 @@ impl Scene {
 
     /// Resolves a path or built-in name from the scene against its directory.
     pub fn resolve(&self, s: &str) -> String {
-        if s.contains(':') && !Path::new(s).exists() {
-            return s.to_string(); // built-in shape or env spec such as `uniform:1,1,1`
+        // Built-in shapes and environments are names, not paths.
+        let named = s == "sky"
+            || s == "uniform"
+            || ["sky:", "uniform:", "icosphere", "cube:", "cube"]
+                .iter()
+                .any(|k| s.starts_with(k) && !Path::new(s).exists());
+        if named {
+            return s.to_string();
+        }
+        if let Some(dir) = s.strip_prefix("skybox:") {
+            return format!("skybox:{}", self.resolve(dir));
         }
         let p = Path::new(s);
         if p.is_absolute() {

@@ -110,9 +110,17 @@ impl SimRun {
     pub fn from_scene(scene: &Scene) -> Result<Self> {
         let params = sim_params(scene)?;
         let bubbles = world::load_bubbles(scene)?;
-        let remesh = crate::remeshing::Remesher::new(scene, &bubbles.soup)?;
+        let mut remesh = crate::remeshing::Remesher::new(scene, &bubbles.soup)?;
+        let mut thickness_nm = bubbles.thickness_nm;
         let sim = Simulation::with_params(bubbles.soup, bubbles.component, params)
             .map_err(|e| anyhow!("{}: {e}", scene.name))?;
+        let mut sim = sim;
+        // Input meshes are rarely isotropic (a scanned bunny has 3° slivers and valence-6
+        // fraction 0.3); the flow folds such triangles within a few steps, so the film
+        // starts from a remeshed surface whenever remeshing is on.
+        if scene.file.simulation.remesh_every > 0 {
+            remesh.run(&mut sim, &mut thickness_nm)?;
+        }
         let flow = match &scene.file.film {
             Some(p) => Some((
                 p.clone(),
@@ -124,7 +132,7 @@ impl SimRun {
         Ok(Self {
             flow,
             sim,
-            thickness_nm: bubbles.thickness_nm,
+            thickness_nm,
             remesh_every: scene.file.simulation.remesh_every,
             remesh,
             topology_version: 0,

@@ -90,17 +90,27 @@ fn scale_correction_folds_a_cube_without_remeshing() {
         ..SimParams::default()
     };
     let mut sim = Simulation::with_params(soup, vec![0; n], params).unwrap();
-    let mut failed = None;
+    // With `Dt::Auto` a fold shows either as a blow-up or as the step shrinking by orders
+    // of magnitude while the retries dodge the inversion.
+    let mut first_dt = None;
+    let mut folded = false;
     for _ in 0..400 {
-        if let Err(e) = sim.step() {
-            failed = Some(e);
-            break;
+        match sim.step() {
+            Err(e) => {
+                assert!(matches!(e, SimError::BlowUp { .. }), "{e:?}");
+                folded = true;
+                break;
+            }
+            Ok(r) => {
+                let dt0 = *first_dt.get_or_insert(r.dt);
+                if r.dt < 1e-3 * dt0 {
+                    folded = true;
+                    break;
+                }
+            }
         }
     }
-    assert!(
-        matches!(failed, Some(SimError::BlowUp { .. })),
-        "{failed:?}"
-    );
+    assert!(folded, "scale correction unexpectedly relaxed the cube");
 }
 
 #[test]
