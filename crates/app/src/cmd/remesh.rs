@@ -1,6 +1,6 @@
 //! `bubble remesh IN OUT`: isotropic remeshing of a mesh file.
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh, VertexAttributes};
 use bubble_sim::remesh::{remesh, MeshQuality, RemeshParams};
 use std::path::PathBuf;
@@ -87,15 +87,7 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
             "flips": report.flips,
             "ms": report.ms,
         });
-        if spec == "-" {
-            println!("{json}");
-        } else {
-            let dest = PathBuf::from(spec);
-            let tmp = super::simulate::tmp_path(&dest);
-            std::fs::write(&tmp, format!("{json}\n"))
-                .and_then(|_| std::fs::rename(&tmp, &dest))
-                .with_context(|| format!("{}: cannot write stats", dest.display()))?;
-        }
+        super::render::write_json(spec, &json)?;
     }
     Ok(())
 }
