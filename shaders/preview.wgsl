@@ -65,6 +65,17 @@ fn fs_sky(in: SkyOut) -> @location(0) vec4f {
     return vec4f(env_lookup(dir) * g.cam_pos.w, 1.0);
 }
 
+// The background as last drawn into the cache (linear, exposure applied), copied texel for
+// texel: while the camera holds still (the simulation running under a fixed view) this
+// replaces the per-pixel equirect lookup, which on a software rasteriser costs as much as
+// the whole rest of the frame.
+@group(1) @binding(0) var sky_cache: texture_2d<f32>;
+
+@fragment
+fn fs_sky_cached(in: SkyOut) -> @location(0) vec4f {
+    return textureLoad(sky_cache, vec2i(in.pos.xy), 0);
+}
+
 // ---- film -----------------------------------------------------------------------------------
 
 struct FilmIn {
@@ -116,6 +127,36 @@ fn fs_film(in: FilmOut) -> @location(0) vec4f {
     let t = textureSampleLevel(lut_t, lut_sampler, uv, 0.0);
     let reflected = r.rgb * env_lookup(reflect(-v, n));
     return vec4f(reflected * g.cam_pos.w, t.a);
+}
+
+// Per-vertex (Gouraud) variant of fs_film for dense meshes: the same Fresnel/LUT reflection
+// evaluated at the vertices and interpolated. With a few pixels per triangle it looks the
+// same and does three texture lookups per vertex instead of per fragment.
+struct LitOut {
+    @builtin(position) pos: vec4f,
+    @location(0) colour: vec4f,
+}
+
+@vertex
+fn vs_film_lit(v: FilmIn) -> LitOut {
+    var out: LitOut;
+    out.pos = g.view_proj * vec4f(v.position, 1.0);
+    let view = normalize(g.cam_pos.xyz - v.position);
+    var n = normalize(v.normal);
+    if dot(n, view) < 0.0 {
+        n = -n;
+    }
+    let c = clamp(dot(n, view), 0.0, 1.0);
+    let uv = lut_coords(c, v.thickness_nm);
+    let r = textureSampleLevel(lut_r, lut_sampler, uv, 0.0);
+    let t = textureSampleLevel(lut_t, lut_sampler, uv, 0.0);
+    out.colour = vec4f(r.rgb * env_lookup(reflect(-view, n)) * g.cam_pos.w, t.a);
+    return out;
+}
+
+@fragment
+fn fs_film_lit(in: LitOut) -> @location(0) vec4f {
+    return in.colour;
 }
 
 // ---- wireframe -----------------------------------------------------------------------------

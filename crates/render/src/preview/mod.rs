@@ -12,7 +12,10 @@ pub mod mesh;
 mod renderer;
 mod target;
 
-pub use renderer::{view_matrices, PreviewRenderer, PreviewSettings, UploadCounters, PREVIEW_WGSL};
+pub use renderer::{
+    view_matrices, PreviewRenderer, PreviewSettings, Shading, UploadCounters,
+    PER_VERTEX_MIN_VERTICES, PREVIEW_WGSL,
+};
 pub use target::{create_target, read_rgba8, TARGET_USAGE};
 
 use thiserror::Error;

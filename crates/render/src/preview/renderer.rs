@@ -24,6 +24,26 @@ pub struct PreviewSettings {
     pub exposure: f32,
 }
 
+/// Where the film's Fresnel/LUT reflection is evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Shading {
+    /// Per vertex for meshes of at least [`PER_VERTEX_MIN_VERTICES`] vertices (a
+    /// simulated bubble: a few pixels per triangle, where the two look alike), per
+    /// pixel for coarse meshes whose triangles would show.
+    #[default]
+    Auto,
+    PerPixel,
+    PerVertex,
+}
+
+/// Vertex count from which [`Shading::Auto`] shades per vertex (icosphere:4 and finer).
+/// On a software rasteriser small triangles are shaded in whole pixel blocks, so per-pixel
+/// shading of icosphere:5 at 1280×720 took 157 ms a frame on lavapipe and per-vertex 29 ms
+/// (`cargo bench -p bubble-render --bench preview`, loaded 2-core machine); with ≥ 2,000
+/// vertices a bubble filling the view has only a few dozen pixels per triangle, where
+/// the two look alike.
+pub const PER_VERTEX_MIN_VERTICES: usize = 2000;
+
 impl Default for PreviewSettings {
     fn default() -> Self {
         Self {
@@ -47,6 +67,25 @@ struct Globals {
 
 /// Buffers for one topology. `vertices` (position + normal) is rewritten in place when only
 /// the vertices move; everything is reallocated when the topology changes.
+/// The background drawn once into an offscreen HDR texture and copied into every frame
+/// until the view, the target size, the environment or the exposure changes.
+struct SkyCache {
+    key: SkyKey,
+    view: wgpu::TextureView,
+    group: wgpu::BindGroup,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+struct SkyKey {
+    size: (u32, u32),
+    sky_inv_view_proj: [[f32; 4]; 4],
+    exposure: f32,
+}
+
+/// Format of the background cache: linear HDR, so the copy changes nothing that the
+/// 8-bit target would show.
+const SKY_CACHE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
 struct GpuMesh {
     vertices: wgpu::Buffer,
     thickness: wgpu::Buffer,
@@ -73,9 +112,17 @@ pub struct PreviewRenderer {
     env_params: [f32; 3],
     /// Columns, rows, and outer/film IOR of the current LUT.
     lut_params: [f32; 3],
+    /// Environment into the cache, and the cache into the target.
     sky: wgpu::RenderPipeline,
+    sky_blit: wgpu::RenderPipeline,
+    cache_layout: wgpu::BindGroupLayout,
+    /// Behind a mutex because `render` takes `&self` (the window shares the renderer
+    /// with egui's paint code); only the render thread ever locks it.
+    sky_cache: std::sync::Mutex<Option<SkyCache>>,
     film: wgpu::RenderPipeline,
+    film_lit: wgpu::RenderPipeline,
     wire: wgpu::RenderPipeline,
+    shading: Shading,
     mesh: Option<GpuMesh>,
     /// How many full rebuilds and in-place position updates happened (for tests and stats).
     counters: UploadCounters,
@@ -91,7 +138,7 @@ pub struct UploadCounters {
 fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
         ty: wgpu::BindingType::Texture {
             sample_type: wgpu::TextureSampleType::Float { filterable: true },
             view_dimension: wgpu::TextureViewDimension::D2,
@@ -104,7 +151,7 @@ fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
 fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
         ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
         count: None,
     }
@@ -213,6 +260,24 @@ impl PreviewRenderer {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
+        let cache_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("preview sky cache"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let blit_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("preview sky blit"),
+            bind_group_layouts: &[Some(&layout), Some(&cache_layout)],
+            immediate_size: 0,
+        });
         let pos_normal = wgpu::VertexBufferLayout {
             array_stride: 24,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -228,15 +293,17 @@ impl PreviewRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![2 => Float32],
         };
-        let make = |label: &str,
-                    vs: &str,
-                    fs: &str,
-                    buffers: &[Option<wgpu::VertexBufferLayout>],
-                    topology: wgpu::PrimitiveTopology,
-                    blend: Option<wgpu::BlendState>| {
+        let make_for = |layout: &wgpu::PipelineLayout,
+                        format: wgpu::TextureFormat,
+                        label: &str,
+                        vs: &str,
+                        fs: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        topology: wgpu::PrimitiveTopology,
+                        blend: Option<wgpu::BlendState>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&pipeline_layout),
+                layout: Some(layout),
                 vertex: wgpu::VertexState {
                     module: &module,
                     entry_point: Some(vs),
@@ -255,7 +322,7 @@ impl PreviewRenderer {
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
-                        format: target_format,
+                        format,
                         blend,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
@@ -263,6 +330,23 @@ impl PreviewRenderer {
                 multiview_mask: None,
                 cache: None,
             })
+        };
+        let make = |label: &str,
+                    vs: &str,
+                    fs: &str,
+                    buffers: &[Option<wgpu::VertexBufferLayout>],
+                    topology: wgpu::PrimitiveTopology,
+                    blend: Option<wgpu::BlendState>| {
+            make_for(
+                &pipeline_layout,
+                target_format,
+                label,
+                vs,
+                fs,
+                buffers,
+                topology,
+                blend,
+            )
         };
         // Alpha is left at the background's 1 so the image stays opaque.
         let keep_alpha = wgpu::BlendComponent {
@@ -286,13 +370,33 @@ impl PreviewRenderer {
             },
             alpha: keep_alpha,
         };
-        let sky = make(
+        let sky = make_for(
+            &pipeline_layout,
+            SKY_CACHE_FORMAT,
             "preview sky",
             "vs_sky",
             "fs_sky",
             &[],
             wgpu::PrimitiveTopology::TriangleList,
             None,
+        );
+        let sky_blit = make_for(
+            &blit_layout,
+            target_format,
+            "preview sky blit",
+            "vs_sky",
+            "fs_sky_cached",
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+        );
+        let film_lit = make(
+            "preview film (per vertex)",
+            "vs_film_lit",
+            "fs_film_lit",
+            &[Some(pos_normal.clone()), Some(thickness.clone())],
+            wgpu::PrimitiveTopology::TriangleList,
+            Some(film_blend),
         );
         let film = make(
             "preview film",
@@ -324,8 +428,13 @@ impl PreviewRenderer {
             env_params: [1.0, 0.0, 1.0],
             lut_params: [2.0, 2.0, 1.0 / 1.33],
             sky,
+            sky_blit,
+            cache_layout,
+            sky_cache: std::sync::Mutex::new(None),
             film,
+            film_lit,
             wire,
+            shading: Shading::Auto,
             mesh: None,
             counters: UploadCounters::default(),
         })
@@ -395,6 +504,7 @@ impl PreviewRenderer {
         let (s, c) = env.rotation_deg().to_radians().sin_cos();
         self.env_params = [c, s, env.intensity()];
         self.rebuild_group();
+        self.invalidate_sky();
     }
 
     /// Uploads the film colour table (reflected and transmitted colour per cos θ and path
@@ -530,6 +640,90 @@ impl PreviewRenderer {
         Ok(())
     }
 
+    /// Chooses per-pixel or per-vertex film shading (default [`Shading::Auto`]).
+    pub fn set_shading(&mut self, shading: Shading) {
+        self.shading = shading;
+    }
+
+    /// Whether the current mesh is shaded per vertex.
+    pub fn shades_per_vertex(&self) -> bool {
+        match self.shading {
+            Shading::PerPixel => false,
+            Shading::PerVertex => true,
+            Shading::Auto => self
+                .mesh
+                .as_ref()
+                .is_some_and(|m| m.vertex_count >= PER_VERTEX_MIN_VERTICES),
+        }
+    }
+
+    fn invalidate_sky(&mut self) {
+        *self.sky_cache.get_mut().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    /// Redraws the background into the cache when the view behind it changed.
+    fn refresh_sky(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        cache: &mut Option<SkyCache>,
+        key: SkyKey,
+    ) {
+        if cache.as_ref().is_some_and(|c| c.key == key) {
+            return;
+        }
+        let c = match cache.take() {
+            Some(c) if c.key.size == key.size => SkyCache { key, ..c },
+            _ => {
+                let tex = self.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("preview sky cache"),
+                    size: wgpu::Extent3d {
+                        width: key.size.0,
+                        height: key.size.1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: SKY_CACHE_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                });
+                let view = tex.create_view(&Default::default());
+                let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("preview sky cache"),
+                    layout: &self.cache_layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&view),
+                    }],
+                });
+                SkyCache { key, view, group }
+            }
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("preview sky"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &c.view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &self.group, &[]);
+        pass.set_pipeline(&self.sky);
+        pass.draw(0..3, 0..1);
+        drop(pass);
+        *cache = Some(c);
+    }
+
     /// Vertices and triangles currently on the GPU.
     pub fn mesh_size(&self) -> (usize, usize) {
         self.mesh
@@ -554,6 +748,14 @@ impl PreviewRenderer {
         let globals = self.globals_for(camera, (width, height), settings)?;
         self.queue
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        let mut cache = self.sky_cache.lock().unwrap_or_else(|e| e.into_inner());
+        let key = SkyKey {
+            size: (width, height),
+            sky_inv_view_proj: globals.sky_inv_view_proj,
+            exposure: globals.cam_pos[3],
+        };
+        self.refresh_sky(encoder, &mut cache, key);
+        let sky = cache.as_ref().expect("refresh_sky fills the cache");
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("preview"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -571,11 +773,16 @@ impl PreviewRenderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.group, &[]);
-        pass.set_pipeline(&self.sky);
+        pass.set_bind_group(1, &sky.group, &[]);
+        pass.set_pipeline(&self.sky_blit);
         pass.draw(0..3, 0..1);
         if let Some(m) = &self.mesh {
             if m.index_count > 0 {
-                pass.set_pipeline(&self.film);
+                pass.set_pipeline(if self.shades_per_vertex() {
+                    &self.film_lit
+                } else {
+                    &self.film
+                });
                 pass.set_vertex_buffer(0, m.vertices.slice(..));
                 pass.set_vertex_buffer(1, m.thickness.slice(..));
                 pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);

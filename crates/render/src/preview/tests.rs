@@ -261,3 +261,92 @@ fn wireframe_draws_the_edges() {
     assert!(brighter >= H as usize / 2, "{brighter} wire pixels");
     assert!(brighter < (W * H / 4) as usize, "{brighter} wire pixels");
 }
+
+/// The background cache must follow the view: after looking elsewhere and back, and after
+/// changing the exposure or the environment, the image equals a fresh renderer's.
+#[test]
+fn cached_background_follows_view_exposure_and_environment() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let fresh = |env: &Environment, cam: &Camera, s: &PreviewSettings| {
+        let mut r =
+            PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+        r.set_environment(env);
+        render(&ctx, &r, cam, s)
+    };
+    let env = gradient_env();
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    r.set_environment(&env);
+    let a = Camera {
+        position: Vec3::new(1.0, 0.5, 3.0),
+        ..Camera::default()
+    };
+    let b = Camera {
+        position: Vec3::new(-3.0, 1.0, 0.5),
+        ..Camera::default()
+    };
+    let plain = PreviewSettings::default();
+    let bright = PreviewSettings {
+        exposure: 1.0,
+        ..plain
+    };
+    let first = render(&ctx, &r, &a, &plain);
+    let looked_away = render(&ctx, &r, &b, &plain);
+    assert_ne!(
+        first, looked_away,
+        "turning the camera must change the background"
+    );
+    assert_eq!(looked_away, fresh(&env, &b, &plain));
+    assert_eq!(render(&ctx, &r, &a, &plain), first);
+    assert_eq!(render(&ctx, &r, &a, &bright), fresh(&env, &a, &bright));
+    let other = Environment::uniform(Vec3::new(0.2, 0.4, 0.6));
+    r.set_environment(&other);
+    assert_eq!(render(&ctx, &r, &a, &plain), fresh(&other, &a, &plain));
+}
+
+/// Per-vertex shading (what `Shading::Auto` picks for a simulated bubble) must look like
+/// per-pixel shading on a dense mesh: the same colours to within a few 8-bit levels.
+#[test]
+fn per_vertex_shading_matches_per_pixel_on_a_dense_bubble() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    r.set_environment(&gradient_env());
+    r.set_film(&FilmLut::build(1.33, 1.0).unwrap());
+    let s = bubble_sim::shapes::icosphere(5);
+    let p: Vec<Vec3> = s.positions.iter().map(|p| p.as_vec3()).collect();
+    let h: Vec<f32> = p.iter().map(|q| 500.0 - 200.0 * q.y).collect();
+    r.set_mesh(&p, &s.triangles, &h).unwrap();
+    assert!(
+        r.shades_per_vertex(),
+        "a 10k-vertex bubble is shaded per vertex"
+    );
+    let cam = Camera {
+        position: Vec3::new(0.0, 0.3, 3.0),
+        ..Camera::default()
+    };
+    let settings = PreviewSettings::default();
+    let per_vertex = render(&ctx, &r, &cam, &settings);
+    r.set_shading(Shading::PerPixel);
+    assert!(!r.shades_per_vertex());
+    let per_pixel = render(&ctx, &r, &cam, &settings);
+    let diffs: Vec<u8> = per_vertex
+        .iter()
+        .zip(&per_pixel)
+        .map(|(a, b)| a.abs_diff(*b))
+        .collect();
+    let mean = diffs.iter().map(|&d| d as f64).sum::<f64>() / diffs.len() as f64;
+    let changed = diffs.iter().filter(|&&d| d > 0).count();
+    assert!(changed > 0, "the bubble must be in view");
+    assert!(mean < 1.0, "mean difference {mean}/255 between shadings");
+    let big = diffs.iter().filter(|&&d| d > 8).count();
+    assert!(
+        (big as f64) < 0.01 * diffs.len() as f64,
+        "{big} of {} channels differ by more than 8/255",
+        diffs.len()
+    );
+}

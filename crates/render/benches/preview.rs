@@ -1,0 +1,104 @@
+//! Raster preview speed on whatever adapter `GpuContext::new` finds (lavapipe here): the
+//! issue-6 case, a 20,480-triangle bubble (icosphere:5) at 1280×720, drawn and finished
+//! on the GPU (submit + wait), with and without the wireframe, plus the per-step
+//! position upload the window makes while the simulation runs.
+//!
+//! `cargo bench -p bubble-render --bench preview`; to compare variants set
+//! `PREVIEW_LEVEL=N` (icosphere level, default 5), `PREVIEW_SHADING=pixel|vertex` (default
+//! the renderer's automatic choice) and `PREVIEW_FORMAT=unorm|f16` (default the window's
+//! `Rgba8UnormSrgb`).
+
+use bubble_render::env::Environment;
+use bubble_render::film::FilmLut;
+use bubble_render::gpu::GpuContext;
+use bubble_render::preview::{create_target, PreviewRenderer, PreviewSettings, Shading};
+use bubble_render::tracer::Camera;
+use criterion::{criterion_group, criterion_main, Criterion};
+use glam::Vec3;
+
+const W: u32 = 1280;
+const H: u32 = 720;
+
+fn bench(c: &mut Criterion) {
+    let ctx = match GpuContext::new() {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            eprintln!("preview bench: no GPU adapter ({e}); nothing measured");
+            return;
+        }
+    };
+    eprintln!("adapter: {}", ctx.adapter_name());
+    let format = match std::env::var("PREVIEW_FORMAT").as_deref() {
+        Ok("unorm") => wgpu::TextureFormat::Rgba8Unorm,
+        Ok("f16") => wgpu::TextureFormat::Rgba16Float,
+        _ => wgpu::TextureFormat::Rgba8UnormSrgb,
+    };
+    let mut r = PreviewRenderer::new(&ctx.device, &ctx.queue, format).expect("pipelines");
+    let mut sky_only = PreviewRenderer::new(&ctx.device, &ctx.queue, format).expect("pipelines");
+    let studio = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/hdri/studio.exr");
+    if let Ok(env) = Environment::load_equirect(studio) {
+        r.set_environment(&env);
+        sky_only.set_environment(&env);
+    }
+    r.set_film(&FilmLut::build(1.33, 1.0).expect("film table"));
+    let level = std::env::var("PREVIEW_LEVEL")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
+    let s = bubble_render::bubble_sim::shapes::icosphere(level);
+    let mut positions: Vec<Vec3> = s.positions.iter().map(|p| p.as_vec3()).collect();
+    let thickness: Vec<f32> = positions.iter().map(|p| 550.0 - 250.0 * p.y).collect();
+    r.set_mesh(&positions, &s.triangles, &thickness)
+        .expect("mesh");
+    match std::env::var("PREVIEW_SHADING").as_deref() {
+        Ok("pixel") => r.set_shading(Shading::PerPixel),
+        Ok("vertex") => r.set_shading(Shading::PerVertex),
+        _ => {}
+    }
+    let target = create_target(&ctx.device, format, W, H);
+    let view = target.create_view(&Default::default());
+    let camera = Camera {
+        position: Vec3::new(0.0, 0.0, 3.2),
+        ..Default::default()
+    };
+    let frame = |r: &PreviewRenderer, settings: &PreviewSettings| {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        r.render(&mut enc, &view, (W, H), &camera, settings)
+            .expect("render");
+        ctx.queue.submit([enc.finish()]);
+        ctx.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .expect("poll");
+    };
+    let mut group = c.benchmark_group("preview");
+    group.sample_size(20);
+    group.bench_function("environment_only_1280x720", |b| {
+        b.iter(|| frame(&sky_only, &PreviewSettings::default()))
+    });
+    group.bench_function("icosphere5_1280x720", |b| {
+        b.iter(|| frame(&r, &PreviewSettings::default()))
+    });
+    let wire = PreviewSettings {
+        wireframe: true,
+        ..Default::default()
+    };
+    group.bench_function("icosphere5_1280x720_wireframe", |b| {
+        b.iter(|| frame(&r, &wire))
+    });
+    let mut t = 0.0f32;
+    group.bench_function("icosphere5_1280x720_moving", |b| {
+        b.iter(|| {
+            t += 0.01;
+            let k = 1.0 + 0.01 * t.sin();
+            for p in &mut positions {
+                *p *= k;
+            }
+            r.update_positions(&positions).expect("upload");
+            frame(&r, &PreviewSettings::default())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
