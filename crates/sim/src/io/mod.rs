@@ -9,7 +9,7 @@
 //! Writers go through a temporary file in the destination directory followed by a
 //! rename, so a crash or error never leaves a half-written mesh behind.
 
-mod atomic;
+pub mod atomic;
 mod collada;
 mod error;
 mod gltf_read;
