@@ -67,8 +67,10 @@ struct Globals {
 
 /// Buffers for one topology. `vertices` (position + normal) is rewritten in place when only
 /// the vertices move; everything is reallocated when the topology changes.
-/// The background drawn once into an offscreen HDR texture and copied into every frame
-/// until the view, the target size, the environment or the exposure changes.
+/// The background drawn once into an offscreen texture of the target's format and copied
+/// into every frame until the view, the target size, the environment or the exposure
+/// changes: a plain texture copy when the target allows it (`COPY_DST`, as
+/// [`super::create_target`] makes them), else a texel-for-texel blit.
 struct SkyCache {
     key: SkyKey,
     view: wgpu::TextureView,
@@ -82,10 +84,6 @@ struct SkyKey {
     exposure: f32,
 }
 
-/// Format of the background cache: linear HDR, so the copy changes nothing that the
-/// 8-bit target would show.
-const SKY_CACHE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-
 struct GpuMesh {
     vertices: wgpu::Buffer,
     thickness: wgpu::Buffer,
@@ -98,6 +96,7 @@ struct GpuMesh {
 }
 
 pub struct PreviewRenderer {
+    target_format: wgpu::TextureFormat,
     device: wgpu::Device,
     queue: wgpu::Queue,
     globals: wgpu::Buffer,
@@ -372,7 +371,7 @@ impl PreviewRenderer {
         };
         let sky = make_for(
             &pipeline_layout,
-            SKY_CACHE_FORMAT,
+            target_format,
             "preview sky",
             "vs_sky",
             "fs_sky",
@@ -415,6 +414,7 @@ impl PreviewRenderer {
             Some(wire_blend),
         );
         Ok(Self {
+            target_format,
             device: device.clone(),
             queue: queue.clone(),
             globals,
@@ -684,9 +684,10 @@ impl PreviewRenderer {
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
-                    format: SKY_CACHE_FORMAT,
+                    format: self.target_format,
                     usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                        | wgpu::TextureUsages::TEXTURE_BINDING
+                        | wgpu::TextureUsages::COPY_SRC,
                     view_formats: &[],
                 });
                 let view = tex.create_view(&Default::default());
@@ -756,6 +757,20 @@ impl PreviewRenderer {
         };
         self.refresh_sky(encoder, &mut cache, key);
         let sky = cache.as_ref().expect("refresh_sky fills the cache");
+        let tex = target.texture();
+        // A memcpy on a software rasteriser, where the blit costs ~8 ms at 1280×720.
+        let copy = tex.usage().contains(wgpu::TextureUsages::COPY_DST)
+            && tex.format() == self.target_format
+            && (tex.width(), tex.height()) == (width, height)
+            && tex.mip_level_count() == 1
+            && tex.depth_or_array_layers() == 1;
+        if copy {
+            encoder.copy_texture_to_texture(
+                sky.view.texture().as_image_copy(),
+                tex.as_image_copy(),
+                tex.size(),
+            );
+        }
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("preview"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -763,7 +778,11 @@ impl PreviewRenderer {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    load: if copy {
+                        wgpu::LoadOp::Load
+                    } else {
+                        wgpu::LoadOp::Clear(wgpu::Color::BLACK)
+                    },
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -773,9 +792,11 @@ impl PreviewRenderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.group, &[]);
-        pass.set_bind_group(1, &sky.group, &[]);
-        pass.set_pipeline(&self.sky_blit);
-        pass.draw(0..3, 0..1);
+        if !copy {
+            pass.set_bind_group(1, &sky.group, &[]);
+            pass.set_pipeline(&self.sky_blit);
+            pass.draw(0..3, 0..1);
+        }
         if let Some(m) = &self.mesh {
             if m.index_count > 0 {
                 pass.set_pipeline(if self.shades_per_vertex() {

@@ -5,7 +5,8 @@ use super::PreviewError;
 /// A preview target can be drawn into, shown by egui (sampled) and read back (copied).
 pub const TARGET_USAGE: wgpu::TextureUsages = wgpu::TextureUsages::RENDER_ATTACHMENT
     .union(wgpu::TextureUsages::TEXTURE_BINDING)
-    .union(wgpu::TextureUsages::COPY_SRC);
+    .union(wgpu::TextureUsages::COPY_SRC)
+    .union(wgpu::TextureUsages::COPY_DST);
 
 pub fn create_target(
     device: &wgpu::Device,

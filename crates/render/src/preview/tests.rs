@@ -304,6 +304,31 @@ fn cached_background_follows_view_exposure_and_environment() {
     let other = Environment::uniform(Vec3::new(0.2, 0.4, 0.6));
     r.set_environment(&other);
     assert_eq!(render(&ctx, &r, &a, &plain), fresh(&other, &a, &plain));
+
+    // A target that cannot be copied into gets the cache by a blit, to the same bytes.
+    r.set_environment(&env);
+    let tex = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("no copy_dst"),
+        size: wgpu::Extent3d {
+            width: W,
+            height: H,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let view = tex.create_view(&Default::default());
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    r.render(&mut enc, &view, (W, H), &b, &plain).unwrap();
+    ctx.queue.submit([enc.finish()]);
+    assert_eq!(
+        read_rgba8(&ctx.device, &ctx.queue, &tex).unwrap(),
+        looked_away
+    );
 }
 
 /// Per-vertex shading (what `Shading::Auto` picks for a simulated bubble) must look like
