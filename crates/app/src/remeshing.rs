@@ -41,13 +41,6 @@ impl Remesher {
         })
     }
 
-    pub fn with_params(params: RemeshParams) -> Self {
-        Self {
-            params,
-            last: RemeshReport::default(),
-        }
-    }
-
     /// Remeshes the simulation's mesh; returns whether the topology changed.
     pub fn run(&mut self, sim: &mut Simulation, thickness: &mut Vec<f64>) -> Result<bool> {
         let mut soup = sim.to_soup();

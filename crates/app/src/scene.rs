@@ -26,6 +26,11 @@ pub struct SceneFile {
     pub simulation: SimulationSection,
     #[serde(default, rename = "bubble")]
     pub bubbles: Vec<BubbleSection>,
+    /// Open films spanning fixed wires (a mesh with boundary loops, or the built-in
+    /// `rings:R,S[,N]` / `wand:R[,N]`): boundary vertices stay on their wire, no
+    /// volume constraint. Same fields as `[[bubble]]`; numbered after the bubbles.
+    #[serde(default, rename = "wire_film")]
+    pub wire_films: Vec<BubbleSection>,
     #[serde(default, rename = "prop")]
     pub props: Vec<PropSection>,
     pub ground: Option<GroundSection>,
@@ -38,6 +43,11 @@ pub struct SceneFile {
     /// Film thickness flow (drainage, swirl, smoothing, evaporation); absent: the
     /// thickness stays as initialised.
     pub film: Option<bubble_sim::thickness::ThicknessParams>,
+    /// How bubbles pop: the rupture threshold and the hole animation.
+    pub bursting: Option<BurstingSection>,
+    /// Scheduled pops.
+    #[serde(default, rename = "burst")]
+    pub bursts: Vec<BurstSection>,
 }
 
 /// `dt = "auto"` or `dt = 0.001`.
@@ -255,6 +265,30 @@ impl Default for RenderSection {
     }
 }
 
+/// `[bursting]`: a film thinner than `threshold_nm` anywhere ruptures, as real films do
+/// once drainage and evaporation have thinned them to a few tens of nanometres.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BurstingSection {
+    /// Pop a bubble once its thinnest point is below this (needs `[film]`: without the
+    /// flow the thickness never changes); absent: only scheduled and user pops.
+    pub threshold_nm: Option<f64>,
+    /// Simulated seconds over which the rupture hole opens in renders; 0: the bubble
+    /// vanishes at once.
+    #[serde(default)]
+    pub hole_duration: f64,
+}
+
+/// `[[burst]]`: pop bubble `bubble` (closed surfaces counted from 0 in scene order) after
+/// the first step that reaches `time` seconds, or after step `step`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BurstSection {
+    pub bubble: usize,
+    pub time: Option<f64>,
+    pub step: Option<u64>,
+}
+
 /// A parsed scene and the directory its relative paths refer to.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -291,18 +325,27 @@ impl Scene {
         })
     }
 
-    /// A scene made of one bubble from a mesh file or built-in shape, everything else default.
+    /// A scene made of one bubble from a mesh file or built-in shape (one film on its
+    /// wires for `rings…`/`wand…`), everything else default.
     pub fn from_mesh(mesh: &str) -> Self {
-        let file = SceneFile {
-            bubbles: vec![BubbleSection {
-                mesh: mesh.to_string(),
-                scale: one_scale(),
-                translate: [0.0; 3],
-                thickness_nm: default_thickness(),
-                thickness_variation_nm: 0.0,
-                ior: default_ior(),
-            }],
-            ..Default::default()
+        let section = BubbleSection {
+            mesh: mesh.to_string(),
+            scale: one_scale(),
+            translate: [0.0; 3],
+            thickness_nm: default_thickness(),
+            thickness_variation_nm: 0.0,
+            ior: default_ior(),
+        };
+        let file = if is_wire_shape(mesh) {
+            SceneFile {
+                wire_films: vec![section],
+                ..Default::default()
+            }
+        } else {
+            SceneFile {
+                bubbles: vec![section],
+                ..Default::default()
+            }
         };
         Self {
             file,
@@ -326,9 +369,17 @@ impl Scene {
         // Built-in shapes and environments are names, not paths.
         let named = s == "sky"
             || s == "uniform"
-            || ["sky:", "uniform:", "icosphere", "cube:", "cube"]
-                .iter()
-                .any(|k| s.starts_with(k) && !Path::new(s).exists());
+            || [
+                "sky:",
+                "uniform:",
+                "icosphere",
+                "cube:",
+                "cube",
+                "rings",
+                "wand",
+            ]
+            .iter()
+            .any(|k| s.starts_with(k) && !Path::new(s).exists());
         if named {
             return s.to_string();
         }
@@ -376,24 +427,68 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
     if s.gravity.iter().any(|g| !g.is_finite()) {
         bail!("{name}: simulation.gravity must be finite");
     }
-    for (i, b) in f.bubbles.iter().enumerate() {
+    let sections = f.bubbles.iter().map(|b| ("bubble", b));
+    let films = f.wire_films.iter().map(|b| ("wire_film", b));
+    for (i, (kind, b)) in sections.chain(films).enumerate() {
+        let i = if kind == "bubble" {
+            i
+        } else {
+            i - f.bubbles.len()
+        };
         if b.scale.axes().iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-            bail!("{name}: bubble {i}: scale must be positive");
+            bail!("{name}: {kind} {i}: scale must be positive");
         }
         if !(b.thickness_nm.is_finite() && b.thickness_nm >= 0.0) {
-            bail!("{name}: bubble {i}: thickness_nm must be >= 0");
+            bail!("{name}: {kind} {i}: thickness_nm must be >= 0");
         }
     }
     if let Some(film) = &f.film {
         film.validate()
             .map_err(|e| anyhow::anyhow!("{name}: [film]: {e}"))?;
     }
+    validate_bursting(f, name)?;
     let r = &f.render;
     if r.width == 0 || r.height == 0 || r.spp == 0 {
         bail!("{name}: render.width, render.height and render.spp must be positive");
     }
     if !(f.camera.fov_deg > 0.0 && f.camera.fov_deg < 180.0) {
         bail!("{name}: camera.fov_deg must be between 0 and 180");
+    }
+    Ok(())
+}
+
+/// The shape of `[bursting]` and `[[burst]]`; whether a bubble index exists is checked
+/// when the meshes are loaded (a mesh file may hold several bubbles).
+fn validate_bursting(f: &SceneFile, name: &str) -> Result<()> {
+    if let Some(b) = &f.bursting {
+        if let Some(t) = b.threshold_nm {
+            if !(t.is_finite() && t >= 0.0) {
+                bail!("{name}: bursting.threshold_nm must be a number >= 0, got {t}");
+            }
+            if f.film.is_none() {
+                bail!("{name}: bursting.threshold_nm needs a [film] table (without the film flow the thickness never changes)");
+            }
+        }
+        if !(b.hole_duration.is_finite() && b.hole_duration >= 0.0) {
+            bail!(
+                "{name}: bursting.hole_duration must be >= 0 seconds, got {}",
+                b.hole_duration
+            );
+        }
+    }
+    for (i, b) in f.bursts.iter().enumerate() {
+        match (b.time, b.step) {
+            (Some(_), Some(_)) | (None, None) => {
+                bail!("{name}: [[burst]] {i}: give exactly one of time or step")
+            }
+            (Some(t), None) if !(t.is_finite() && t >= 0.0) => {
+                bail!("{name}: [[burst]] {i}: time must be >= 0 seconds, got {t}")
+            }
+            (None, Some(0)) => {
+                bail!("{name}: [[burst]] {i}: step must be >= 1 (a burst happens after a step)")
+            }
+            _ => {}
+        }
     }
     Ok(())
 }
@@ -424,4 +519,42 @@ mod tests {
         assert!(parse_scene_text("[simulation]\ndt = -1.0\n", "z.toml").is_err());
         assert!(parse_scene_text("[simulation]\ndt = \"auto\"\n", "z.toml").is_ok());
     }
+
+    #[test]
+    fn burst_entries_are_validated() {
+        let ok = parse_scene_text(
+            "[film]\n[bursting]\nthreshold_nm = 8\nhole_duration = 0.1\n[[burst]]\nbubble = 1\ntime = 0.25\n[[burst]]\nbubble = 0\nstep = 3\n",
+            "b.toml",
+        )
+        .unwrap();
+        assert_eq!(ok.bursts.len(), 2);
+        assert_eq!(ok.bursts[1].step, Some(3));
+        assert_eq!(ok.bursting.unwrap().threshold_nm, Some(8.0));
+        for (text, needle) in [
+            ("[[burst]]\nbubble = 1\n", "exactly one of time or step"),
+            (
+                "[[burst]]\nbubble = 1\ntime = 1.0\nstep = 2\n",
+                "exactly one",
+            ),
+            ("[[burst]]\nbubble = 1\nstep = 0\n", "step must be >= 1"),
+            ("[[burst]]\nbubble = 1\ntime = -1.0\n", "time must be >= 0"),
+            ("[[burst]]\nbubble = 1\nwhen = 2\n", "unknown field `when`"),
+            ("[bursting]\nthreshold_nm = 5\n", "needs a [film] table"),
+            (
+                "[film]\n[bursting]\nthreshold_nm = -5\n",
+                "threshold_nm must be",
+            ),
+        ] {
+            let msg = format!("{:#}", parse_scene_text(text, "b.toml").unwrap_err());
+            assert!(msg.starts_with("b.toml: ") && msg.contains(needle), "{msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+        }
+    }
+}
+
+/// Built-in open films (their wires come with the shape): a bare name or `name:args`,
+/// unless a file of that name exists.
+pub fn is_wire_shape(mesh: &str) -> bool {
+    let kind = mesh.split_once(':').map_or(mesh, |(k, _)| k);
+    matches!(kind, "rings" | "wand") && !Path::new(mesh).exists()
 }

@@ -1,10 +1,12 @@
 //! Turns a scene's bubble list into the simulation's compact arrays: each bubble is loaded
 //! (file or built-in shape), transformed, built into a validated closed halfedge mesh and
-//! appended as its own component(s).
+//! appended as its own component(s); then each wire film (an open mesh) with the wires
+//! its boundary spans.
 
-use crate::scene::{BubbleSection, Scene};
+use crate::scene::{is_wire_shape, BubbleSection, Scene};
 use anyhow::{anyhow, Result};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
+use bubble_sim::wire::Wire;
 use bubble_sim::{shapes, TriangleSoup};
 use glam::DVec3;
 use std::path::Path;
@@ -19,6 +21,9 @@ pub struct Bubbles {
     pub thickness_nm: Vec<f64>,
     /// Film refractive index per component.
     pub ior: Vec<f64>,
+    /// The wires the open films span, in world space (what the remesher keeps their
+    /// boundary vertices on).
+    pub wires: Vec<Wire>,
 }
 
 /// Loads a mesh file or built-in shape as raw triangles; errors name the source.
@@ -48,24 +53,124 @@ pub fn load_closed(
 }
 
 pub fn load_bubbles(scene: &Scene) -> Result<Bubbles> {
-    if scene.file.bubbles.is_empty() {
-        return Err(anyhow!("{}: the scene has no [[bubble]]", scene.name));
+    if scene.file.bubbles.is_empty() && scene.file.wire_films.is_empty() {
+        return Err(anyhow!(
+            "{}: the scene has no [[bubble]] or [[wire_film]]",
+            scene.name
+        ));
     }
     let mut out = Bubbles {
         soup: TriangleSoup::default(),
         component: Vec::new(),
         thickness_nm: Vec::new(),
         ior: Vec::new(),
+        wires: Vec::new(),
     };
     for b in &scene.file.bubbles {
-        append_bubble(&mut out, scene, b)?;
+        let source = scene.resolve(&b.mesh);
+        let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
+        append(&mut out, b, soup, comp);
+    }
+    for f in &scene.file.wire_films {
+        let source = scene.resolve(&f.mesh);
+        let (soup, comp, wires) = load_wire_film(&source, f.scale.axes(), f.translate)?;
+        append(&mut out, f, soup, comp);
+        out.wires.extend(wires);
     }
     Ok(out)
 }
 
-fn append_bubble(out: &mut Bubbles, scene: &Scene, b: &BubbleSection) -> Result<()> {
-    let source = scene.resolve(&b.mesh);
-    let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
+/// Loads an open film: welded, manifold, every component with a boundary. Its wires are
+/// the built-in shape's exact circles, or for a mesh file the boundary loops themselves
+/// (a polyline: new boundary vertices land on the original rim).
+pub fn load_wire_film(
+    source: &str,
+    scale: [f64; 3],
+    translate: [f64; 3],
+) -> Result<(TriangleSoup, Vec<u32>, Vec<Wire>)> {
+    let mut soup = load_soup(source)?;
+    let s = DVec3::from(scale);
+    let t = DVec3::from(translate);
+    for p in &mut soup.positions {
+        *p = *p * s + t;
+    }
+    let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::default())
+        .map_err(|e| anyhow!("{source}: {e}"))?;
+    let (soup, comp) = built.mesh.to_compact();
+    let loops = boundary_loops(&soup.triangles);
+    let n_comp = comp.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut open = vec![false; n_comp];
+    for l in &loops {
+        open[comp[l[0] as usize] as usize] = true;
+    }
+    if let Some(c) = open.iter().position(|o| !o) {
+        return Err(anyhow!(
+            "{source}: component {c} of a wire film is closed (it has no rim to span a wire; use [[bubble]] for closed surfaces)"
+        ));
+    }
+    let wires: Vec<Wire> = if is_wire_shape(source) {
+        shapes::builtin_wires(source)
+            .iter()
+            .map(|w| w.transformed(|p| p * s + t))
+            .collect()
+    } else {
+        loops
+            .iter()
+            .map(|l| Wire::Polyline {
+                points: l.iter().map(|&v| soup.positions[v as usize]).collect(),
+            })
+            .collect()
+    };
+    for w in &wires {
+        w.validate().map_err(|e| anyhow!("{source}: wire: {e}"))?;
+    }
+    Ok((soup, comp, wires))
+}
+
+/// The boundary loops of a triangle list as vertex cycles: edges used by one triangle,
+/// chained tail to head. Assumes a manifold mesh (one outgoing boundary edge per vertex).
+fn boundary_loops(triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    use std::collections::HashMap;
+    let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut next: HashMap<u32, u32> = HashMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if count[&(a.min(b), a.max(b))] == 1 {
+                next.insert(a, b);
+            }
+        }
+    }
+    let mut starts: Vec<u32> = next.keys().copied().collect();
+    starts.sort_unstable();
+    let mut seen = std::collections::HashSet::new();
+    let mut loops = Vec::new();
+    for s in starts {
+        if seen.contains(&s) {
+            continue;
+        }
+        let mut l = vec![s];
+        seen.insert(s);
+        let mut v = next[&s];
+        while v != s && seen.insert(v) {
+            l.push(v);
+            match next.get(&v) {
+                Some(&w) => v = w,
+                None => break,
+            }
+        }
+        loops.push(l);
+    }
+    loops
+}
+
+fn append(out: &mut Bubbles, b: &BubbleSection, soup: TriangleSoup, comp: Vec<u32>) {
     let base_comp = out.ior.len() as u32;
     let n_comp = comp.iter().copied().max().map_or(0, |m| m + 1);
     // A smooth, deterministic variation so films show bands from the first frame;
@@ -82,5 +187,4 @@ fn append_bubble(out: &mut Bubbles, scene: &Scene, b: &BubbleSection) -> Result<
     out.component.extend(comp.iter().map(|c| c + base_comp));
     out.ior.extend(std::iter::repeat_n(b.ior, n_comp as usize));
     out.soup.append(&soup);
-    Ok(())
 }

@@ -1,5 +1,12 @@
 //! Cost of one thickness update on icosphere:7 (the issue-7 budget: ≤ 30 % of a
-//! ~15 ms simulation step).
+//! simulation step, `cargo bench -p bubble-sim --bench step`).
+//!
+//! `all_terms` keeps the surface still, so the swirl noise stays cached, as it does
+//! in a simulation between moves of more than 2 % of the swirl scale;
+//! `all_terms_moving` shifts the whole surface back and forth by more than that
+//! every step, the worst case: a move seen in one step is resampled in the next,
+//! so every other step pays for resampling the noise at all 163,842 vertices.
+//! `on_topology_change` is what each remesh costs on top.
 
 use bubble_sim::geometry::{reorder_for_locality, Topology};
 use bubble_sim::shapes::icosphere;
@@ -30,14 +37,22 @@ fn bench(c: &mut Criterion) {
         swirl_strength: 0.0,
         ..all_terms.clone()
     };
+    // Two surfaces 0.01 apart, more than the 2 % × 0.3 resampling distance.
+    let shifted: Vec<DVec3> = s
+        .positions
+        .iter()
+        .map(|&x| x + DVec3::new(0.01, 0.0, 0.0))
+        .collect();
+    let surfaces = [&s.positions, &shifted];
     let g = DVec3::new(0.0, -9.81, 0.0);
     let dt = 1e-3;
     let mut t = 0.0;
     let mut group = c.benchmark_group("thickness");
     group.sample_size(20);
-    for (name, params) in [
-        ("step_icosphere7_all_terms", &all_terms),
-        ("step_icosphere7_no_swirl", &no_swirl),
+    for (name, params, moving) in [
+        ("step_icosphere7_all_terms", &all_terms, false),
+        ("step_icosphere7_all_terms_moving", &all_terms, true),
+        ("step_icosphere7_no_swirl", &no_swirl, false),
     ] {
         let info = solver
             .step(&mut h, &s.positions, &s.triangles, &topo, g, dt, t, params)
@@ -47,15 +62,40 @@ fn bench(c: &mut Criterion) {
             info.substeps,
             solver.num_edges()
         );
+        let resamples = solver.swirl_resamples();
+        let mut iters = 0u64;
         group.bench_function(name, |b| {
             b.iter(|| {
                 t += dt;
+                iters += 1;
+                let p = if moving {
+                    surfaces[iters as usize % 2]
+                } else {
+                    &s.positions
+                };
                 solver
-                    .step(&mut h, &s.positions, &s.triangles, &topo, g, dt, t, params)
+                    .step(&mut h, p, &s.triangles, &topo, g, dt, t, params)
                     .unwrap()
             })
         });
+        if moving {
+            solver
+                .step(&mut h, &s.positions, &s.triangles, &topo, g, dt, t, params)
+                .unwrap();
+        }
+        eprintln!(
+            "{name}: swirl noise resampled {} times in {iters} steps",
+            solver.swirl_resamples() - resamples
+        );
     }
+    group.sample_size(10);
+    group.bench_function("on_topology_change_icosphere7", |b| {
+        b.iter(|| {
+            solver
+                .on_topology_change(&s.positions, &s.triangles, &topo)
+                .unwrap()
+        })
+    });
     group.finish();
 }
 

@@ -11,6 +11,7 @@ pub mod remesh;
 pub mod shapes;
 pub mod soup;
 pub mod thickness;
+pub mod wire;
 
 pub use soup::TriangleSoup;
 

@@ -400,6 +400,9 @@ fn bad_input_is_an_error_not_a_panic() {
         e,
         ThicknessError::InvalidThickness { vertex: 4, .. }
     ));
+    // Nothing was written: the input comes back as it went in.
+    assert!(h[4].is_nan());
+    assert!(h.iter().enumerate().all(|(i, &v)| i == 4 || v == 1.0));
     assert!(!e.to_string().contains('\n'));
     let mut h = vec![1.0; s.positions.len()];
     let bad = ThicknessParams {
@@ -444,6 +447,18 @@ fn bad_input_is_an_error_not_a_panic() {
         ),
         Err(ThicknessError::StaleTopology { .. })
     ));
+    // Bad indices behind a topology of the right size: an error, not a panic.
+    let mut wild = s.triangles.clone();
+    wild[7][1] = s.positions.len() as u32;
+    assert!(matches!(
+        ThicknessSolver::new(&s.positions, &wild, &topo),
+        Err(ThicknessError::Topology(_))
+    ));
+    wild[7][1] = wild[7][2];
+    assert!(matches!(
+        solver.on_topology_change(&s.positions, &wild, &topo),
+        Err(ThicknessError::Topology(_))
+    ));
     assert!(ThicknessInit::PerVertex(vec![1.0])
         .build(&s.positions)
         .is_err());
@@ -458,4 +473,310 @@ fn bad_input_is_an_error_not_a_panic() {
     }
     .build(&s.positions)
     .is_err());
+}
+
+/// An open disc (a film on a circular wire) of `rings` rings of 6r vertices around a
+/// centre, standing upright in the x-y plane and bulging a little in z; each ring is
+/// zipped to the next by angle, counter-clockwise seen from +z.
+fn disc(rings: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    use std::f64::consts::TAU;
+    let mut positions = vec![DVec3::new(0.0, 0.0, 0.2)];
+    let mut start = vec![0usize];
+    for r in 1..=rings {
+        start.push(positions.len());
+        let rho = r as f64 / rings as f64;
+        for k in 0..6 * r {
+            let a = TAU * k as f64 / (6 * r) as f64;
+            positions.push(DVec3::new(
+                rho * a.cos(),
+                rho * a.sin(),
+                0.2 * (1.0 - rho * rho),
+            ));
+        }
+    }
+    let mut triangles = vec![];
+    for r in 1..=rings {
+        let (n_in, n_out) = (if r == 1 { 1 } else { 6 * (r - 1) }, 6 * r);
+        let (s_in, s_out) = (start[r - 1], start[r]);
+        let (mut i, mut j) = (0, 0);
+        // Walk both rings by angle, always advancing the one whose next vertex
+        // comes first, until both have gone once around.
+        // The centre (ring 0) is a single vertex: only the outer ring advances.
+        while j < n_out || (r > 1 && i < n_in) {
+            let next_in = (i + 1) as f64 / n_in as f64;
+            let next_out = (j + 1) as f64 / n_out as f64;
+            let (a, b) = (s_in + i % n_in, s_out + j % n_out);
+            if j < n_out && (r == 1 || i == n_in || next_out <= next_in) {
+                triangles.push([a as u32, b as u32, (s_out + (j + 1) % n_out) as u32]);
+                j += 1;
+            } else {
+                triangles.push([a as u32, b as u32, (s_in + (i + 1) % n_in) as u32]);
+                i += 1;
+            }
+        }
+    }
+    (positions, triangles)
+}
+
+/// Edges of `triangles` with the number of triangles on each.
+fn edge_counts(triangles: &[[u32; 3]]) -> std::collections::HashMap<(u32, u32), usize> {
+    let mut m = std::collections::HashMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *m.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    m
+}
+
+#[test]
+fn disc_builder_makes_an_oriented_open_disc() {
+    let rings = 8;
+    let (p, t) = disc(rings);
+    let e = edge_counts(&t);
+    // A disc has Euler characteristic 1, its rim 6R edges with one triangle each.
+    assert_eq!(p.len() as i64 - e.len() as i64 + t.len() as i64, 1);
+    assert_eq!(e.values().filter(|&&c| c == 1).count(), 6 * rings);
+    assert!(e.values().all(|&c| c == 1 || c == 2));
+    // Counter-clockwise from +z, no slivers.
+    for tri in &t {
+        let [a, b, c] = tri.map(|i| p[i as usize]);
+        let n = (b - a).cross(c - a);
+        assert!(n.z > 0.0);
+        assert!(n.length() > 1e-3 / (rings * rings) as f64);
+    }
+}
+
+/// Open films: every flux runs between two vertices of the film, so liquid that
+/// drains to the rim stays on the film; the volume is conserved to round-off with
+/// drainage (strong enough to need substeps and the limiter), swirl and smoothing
+/// while the wire-framed film breathes and jitters.
+#[test]
+fn open_disc_conserves_liquid_and_stays_non_negative() {
+    let (base, t) = disc(12);
+    let topo = Topology::new(base.len(), &t).unwrap();
+    let mut h: Vec<f64> = base
+        .iter()
+        .map(|x| 700.0 + 250.0 * (5.0 * x.x).sin())
+        .collect();
+    let mut solver = ThicknessSolver::new(&base, &t, &topo).unwrap();
+    let v0 = volume(&h, &base, &t, &topo);
+    let params = ThicknessParams {
+        drainage: 0.5,
+        swirl_strength: 0.3,
+        swirl_scale: 0.3,
+        swirl_speed: 2.0,
+        diffusion: 1e-4,
+        ..quiet()
+    };
+    let moved = |step: usize| -> Vec<DVec3> {
+        let breathe = 1.0 + 0.05 * (step as f64 * 0.07).sin();
+        jitter(&base, step, 0.002)
+            .into_iter()
+            .map(|x| DVec3::new(x.x, x.y, x.z * breathe))
+            .collect()
+    };
+    let (mut single, mut multi) = (0, 0);
+    for step in 0..1000 {
+        let p = moved(step);
+        let info = solver
+            .step(
+                &mut h,
+                &p,
+                &t,
+                &topo,
+                DVec3::new(0.0, -9.81, 0.0),
+                0.01,
+                step as f64 * 0.01,
+                &params,
+            )
+            .unwrap();
+        if info.substeps == 1 {
+            single += 1;
+        } else {
+            multi += 1;
+        }
+        assert!(h.iter().all(|&v| v >= 0.0 && v.is_finite()), "step {step}");
+    }
+    let v1 = volume(&h, &moved(999), &t, &topo);
+    let rel = ((v1 - v0) / v0).abs();
+    assert!(rel < 1e-9, "relative volume drift {rel:e}");
+    // Both the plain explicit step and the substepped, limited one were exercised.
+    assert!(
+        single > 0 && multi > 0,
+        "{single} single, {multi} substepped"
+    );
+    // Liquid drained down and piled up on the lower rim instead of leaving.
+    let mean_where = |pred: &dyn Fn(DVec3) -> bool| {
+        let v: Vec<f64> = base
+            .iter()
+            .zip(&h)
+            .filter(|(x, _)| pred(**x))
+            .map(|(_, &h)| h)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let top = mean_where(&|x| x.y > 0.7);
+    let bottom_rim = mean_where(&|x| x.y < -0.7 && x.length_squared() > 0.95);
+    assert!(top < 300.0, "top {top}");
+    assert!(bottom_rim > 1500.0, "bottom rim {bottom_rim}");
+}
+
+/// The face-circulation swirl is divergence-free on an open mesh too: the rim's
+/// edges have one face each, and still no vertex gains or loses net liquid from a
+/// uniform film.
+#[test]
+fn uniform_film_stays_uniform_under_swirl_on_an_open_disc() {
+    let (p, t) = disc(10);
+    let topo = Topology::new(p.len(), &t).unwrap();
+    let mut h = vec![400.0; p.len()];
+    let mut solver = ThicknessSolver::new(&p, &t, &topo).unwrap();
+    let params = ThicknessParams {
+        swirl_strength: 2.0,
+        swirl_scale: 0.2,
+        swirl_speed: 3.0,
+        ..quiet()
+    };
+    let step = |solver: &mut ThicknessSolver, h: &mut Vec<f64>, k: usize| {
+        solver
+            .step(
+                h,
+                &p,
+                &t,
+                &topo,
+                DVec3::ZERO,
+                0.01,
+                k as f64 * 0.01,
+                &params,
+            )
+            .unwrap();
+    };
+    for k in 0..200 {
+        step(&mut solver, &mut h, k);
+    }
+    let dev = h.iter().map(|v| (v - 400.0).abs()).fold(0.0, f64::max);
+    assert!(dev < 1e-9, "max deviation {dev} nm");
+    // ...while a gradient is stirred, including along the rim.
+    let mut g: Vec<f64> = p.iter().map(|x| 400.0 + 300.0 * x.y).collect();
+    let g0 = g.clone();
+    for k in 0..200 {
+        step(&mut solver, &mut g, k);
+    }
+    let rim_moved = p
+        .iter()
+        .zip(g.iter().zip(&g0))
+        .filter(|(x, _)| x.length_squared() > 0.99)
+        .map(|(_, (a, b))| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(rim_moved > 20.0, "rim stirred by only {rim_moved} nm");
+}
+
+/// The swirl's noise is cached between steps and resampled only once the surface
+/// has moved by 2 % of the swirl scale: a film carried along by a slow translation
+/// (0.005, under the 0.006 threshold) ends up where one with the noise sampled
+/// afresh at every step does, and larger moves, parameter changes and renumbered
+/// vertices do bring a resample.
+#[test]
+fn swirl_noise_cache_follows_the_surface() {
+    let s = icosphere(3);
+    let topo = Topology::new(s.positions.len(), &s.triangles).unwrap();
+    let params = ThicknessParams {
+        swirl_strength: 1.0,
+        swirl_scale: 0.3,
+        swirl_speed: 1.0,
+        ..quiet()
+    };
+    let h0: Vec<f64> = s.positions.iter().map(|x| 500.0 + 300.0 * x.x).collect();
+    let at = |k: usize| -> Vec<DVec3> {
+        let shift = DVec3::new(5e-5 * k as f64, 0.0, 0.0);
+        s.positions.iter().map(|&x| x + shift).collect()
+    };
+    let mut cached = ThicknessSolver::new(&s.positions, &s.triangles, &topo).unwrap();
+    let (mut h_cached, mut h_fresh) = (h0.clone(), h0.clone());
+    for k in 0..100 {
+        let p = at(k);
+        let (t, dt, g) = (k as f64 * 0.01, 0.01, DVec3::ZERO);
+        cached
+            .step(&mut h_cached, &p, &s.triangles, &topo, g, dt, t, &params)
+            .unwrap();
+        // A new solver samples the noise where the vertices are now; translation
+        // leaves the areas alone, so only the noise differs.
+        let mut fresh = ThicknessSolver::new(&p, &s.triangles, &topo).unwrap();
+        fresh
+            .step(&mut h_fresh, &p, &s.triangles, &topo, g, dt, t, &params)
+            .unwrap();
+    }
+    assert_eq!(cached.swirl_resamples(), 1);
+    let change: f64 = h_fresh.iter().zip(&h0).map(|(a, b)| (a - b).abs()).sum();
+    let error: f64 = h_fresh
+        .iter()
+        .zip(&h_cached)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(change > 1000.0, "the swirl barely acted: {change}");
+    assert!(
+        error < 0.05 * change,
+        "cache error {error} vs change {change}"
+    );
+
+    let step = |solver: &mut ThicknessSolver, p: &[DVec3], params: &ThicknessParams| {
+        let mut h = h0.clone();
+        solver
+            .step(
+                &mut h,
+                p,
+                &s.triangles,
+                &topo,
+                DVec3::ZERO,
+                0.01,
+                0.0,
+                params,
+            )
+            .unwrap();
+    };
+    // A jump past the threshold: seen in that step, resampled in the next.
+    let far = at(200);
+    step(&mut cached, &far, &params);
+    step(&mut cached, &far, &params);
+    assert_eq!(cached.swirl_resamples(), 2);
+    step(&mut cached, &far, &params);
+    assert_eq!(cached.swirl_resamples(), 2);
+    // A new seed or scale is a new field.
+    let reseeded = ThicknessParams {
+        seed: 9,
+        ..params.clone()
+    };
+    step(&mut cached, &far, &reseeded);
+    assert_eq!(cached.swirl_resamples(), 3);
+    // Renumbered vertices (same count, same surface): stale after the rebuild.
+    let n = s.positions.len();
+    let perm = |i: usize| (i * 7 + 3) % n;
+    let mut inv = vec![0u32; n];
+    let mut moved = vec![DVec3::ZERO; n];
+    for (i, &x) in far.iter().enumerate() {
+        moved[perm(i)] = x;
+        inv[i] = perm(i) as u32;
+    }
+    let tris: Vec<[u32; 3]> = s
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| inv[v as usize]))
+        .collect();
+    let topo2 = Topology::new(n, &tris).unwrap();
+    cached.on_topology_change(&moved, &tris, &topo2).unwrap();
+    let mut h = vec![100.0; n];
+    cached
+        .step(
+            &mut h,
+            &moved,
+            &tris,
+            &topo2,
+            DVec3::ZERO,
+            0.01,
+            0.0,
+            &reseeded,
+        )
+        .unwrap();
+    assert_eq!(cached.swirl_resamples(), 4);
 }

@@ -211,12 +211,15 @@ pub fn film_model(name: &str, scene: &str) -> Result<FilmModel> {
     })
 }
 
-/// The bubbles of the running simulation as the tracer's meshes (one per component).
+/// The bubbles of the running simulation as the tracer's meshes (one per component),
+/// plus the films of popped bubbles whose rupture hole is still opening. A popped bubble
+/// is simply absent: its pop bumped `topology_version`, so the caller rebuilds the BVH.
 pub fn bubble_geometry(run: &SimRun) -> Vec<BubbleMesh> {
-    let pos = run.sim.positions();
-    let comp = run.sim.component_of_vertex();
-    let n_comp = run.sim.num_components();
-    let mut meshes: Vec<BubbleMesh> = (0..n_comp).map(|_| BubbleMesh::default()).collect();
+    let pos = run.positions();
+    let comp = run.component_of_vertex();
+    let mut meshes: Vec<BubbleMesh> = (0..run.bubble_ids().len())
+        .map(|_| BubbleMesh::default())
+        .collect();
     let mut local = vec![0u32; pos.len()];
     for (i, p) in pos.iter().enumerate() {
         let m = &mut meshes[comp[i] as usize];
@@ -224,10 +227,17 @@ pub fn bubble_geometry(run: &SimRun) -> Vec<BubbleMesh> {
         m.positions.push(p.as_vec3());
         m.thickness_nm.push(run.thickness_nm[i] as f32);
     }
-    for t in run.sim.triangles() {
+    for t in run.triangles() {
         meshes[comp[t[0] as usize] as usize]
             .triangles
             .push(t.map(|v| local[v as usize]));
+    }
+    for h in run.hole_meshes() {
+        meshes.push(BubbleMesh {
+            positions: h.positions.iter().map(|p| p.as_vec3()).collect(),
+            triangles: h.triangles,
+            thickness_nm: h.thickness_nm.iter().map(|&h| h as f32).collect(),
+        });
     }
     meshes
 }
@@ -249,7 +259,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let (props, ground) = load_props(&scene)?;
     let camera = camera(&scene);
     let model = film_model(&r.film_model, &scene.name)?;
-    let ior = scene.file.bubbles.first().map_or(1.33, |b| b.ior);
+    // One colour table for all films: the first bubble's IOR.
+    let ior = sim.bubble_ior().first().copied().unwrap_or(1.33);
     let lut = FilmLut::build(ior, 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
 
     let ctx = GpuContext::new()?;
@@ -353,7 +364,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "mrays_per_s": if gpu_seconds > 0.0 { rays as f64 / gpu_seconds / 1e6 } else { 0.0 },
             "bvh_update_ms": bvh_ms,
             "simulation_ms": sim_ms,
-            "triangles": sim.sim.triangles().len(),
+            "triangles": sim.triangles().len(),
             "adapter": renderer.adapter(),
         });
         write_json(spec, &json)?;
@@ -368,9 +379,7 @@ pub fn write_json(spec: &str, json: &serde_json::Value) -> Result<()> {
         return Ok(());
     }
     let dest = PathBuf::from(spec);
-    let tmp = super::simulate::tmp_path(&dest);
-    std::fs::write(&tmp, format!("{json}\n"))
-        .and_then(|_| std::fs::rename(&tmp, &dest))
+    bubble_sim::io::atomic::write_bytes(&dest, format!("{json}\n").as_bytes())
         .with_context(|| format!("{}: cannot write stats", dest.display()))
 }
 

@@ -5,7 +5,7 @@ use crate::scene::{DtValue, Scene};
 use crate::sim_setup::{self, SimRun};
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SimulateArgs {
@@ -110,7 +110,7 @@ impl StatsSink {
             return Ok(Self::Stdout);
         }
         let dest = PathBuf::from(spec);
-        let tmp = tmp_path(&dest);
+        let tmp = bubble_sim::io::atomic::temp_path(&dest);
         let f = std::fs::File::create(&tmp)
             .with_context(|| format!("{}: cannot create stats file", dest.display()))?;
         Ok(Self::File {
@@ -149,15 +149,6 @@ impl StatsSink {
             let _ = std::fs::remove_file(tmp);
         }
     }
-}
-
-pub fn tmp_path(dest: &Path) -> PathBuf {
-    let mut name = dest
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(format!(".tmp{}", std::process::id()));
-    dest.with_file_name(name)
 }
 
 pub fn run(args: &SimulateArgs) -> Result<()> {

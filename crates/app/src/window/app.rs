@@ -5,9 +5,10 @@
 use super::autotest::Autotest;
 use super::camera::OrbitCamera;
 use super::panel::{self, Action, PanelState, Stats};
+use super::pick;
 use super::settings::Settings;
 use super::trace::{TraceCmd, TraceWorker};
-use super::worker::{Command, SimWorker};
+use super::worker::{Command, Recipe, SimWorker};
 use super::{png, Options};
 use crate::scene::Scene;
 use crate::world;
@@ -23,7 +24,8 @@ use std::time::Instant;
 
 const SETTINGS_KEY: &str = "bubble-settings";
 const CAMERA_KEY: &str = "bubble-camera";
-/// The raster target's format: egui samples it as sRGB-encoded colour.
+/// The raster target's format: blending happens in linear light, and egui is shown the
+/// stored sRGB bytes through `preview::raw_view`.
 const TARGET_FORMAT: egui_wgpu::wgpu::TextureFormat =
     egui_wgpu::wgpu::TextureFormat::Rgba8UnormSrgb;
 
@@ -50,7 +52,8 @@ impl Raster {
             .is_none_or(|(t, _)| (t.width(), t.height()) != size);
         if stale {
             let tex = preview::create_target(&self.device, TARGET_FORMAT, size.0, size.1);
-            let view = tex.create_view(&Default::default());
+            // egui takes texture bytes as gamma-encoded: show it the stored sRGB bytes.
+            let view = preview::raw_view(&tex);
             let mut r = self.egui_renderer.write();
             let id = match self.target.take() {
                 Some((_, id)) => {
@@ -105,7 +108,12 @@ pub struct BubbleApp {
     positions: Vec<Vec3>,
     triangles: Arc<Vec<[u32; 3]>>,
     thickness: Vec<f32>,
-    component: Vec<u32>,
+    /// Simulation component of each vertex (`pick::NO_BUBBLE` for hole films).
+    component: Arc<Vec<u32>>,
+    /// Scene index of each live bubble, by component.
+    bubble_ids: Vec<usize>,
+    /// Where the viewport was last drawn, for picking under the cursor.
+    viewport_rect: Option<egui::Rect>,
     raster: Option<Raster>,
     lut_ior: Option<f64>,
     env: Arc<Environment>,
@@ -183,7 +191,9 @@ impl BubbleApp {
             positions: Vec::new(),
             triangles: Arc::new(Vec::new()),
             thickness: Vec::new(),
-            component: Vec::new(),
+            component: Arc::new(Vec::new()),
+            bubble_ids: Vec::new(),
+            viewport_rect: None,
             raster,
             lut_ior: None,
             env: Arc::new(Environment::uniform(Vec3::splat(0.5))),
@@ -228,24 +238,27 @@ impl BubbleApp {
         if let Some(&ior) = b.ior.first() {
             self.s.ior = ior;
         }
-        self.start_sim(b.soup, b.component, b.thickness_nm)
+        self.start_sim(self.recipe(scene, b))
     }
 
-    fn start_sim(
-        &mut self,
-        soup: TriangleSoup,
-        component: Vec<u32>,
-        thickness: Vec<f64>,
-    ) -> Result<(), String> {
-        let worker = SimWorker::spawn(
-            soup,
-            component.clone(),
-            thickness,
-            self.s.sim_params(),
-            self.wake(),
-        )?;
+    /// The scene with the panel's remeshing choice, which the simulation (its initial
+    /// remesh included) follows instead of the file's.
+    fn recipe(&self, scene: &Scene, bubbles: world::Bubbles) -> Recipe {
+        let mut scene = scene.clone();
+        let sim = &mut scene.file.simulation;
+        sim.remesh_every = if self.s.remesh {
+            self.s.remesh_every as usize
+        } else {
+            0
+        };
+        sim.remesh_iterations = self.s.remesh_iterations as usize;
+        sim.target_edge = (self.s.target_edge > 0.0).then_some(self.s.target_edge);
+        Recipe { scene, bubbles }
+    }
+
+    fn start_sim(&mut self, recipe: Recipe) -> Result<(), String> {
+        let worker = SimWorker::spawn(recipe, self.s.sim_params(), self.wake())?;
         self.sim = Some(worker);
-        self.component = component;
         self.stats.playing = false;
         self.send_remesh();
         Ok(())
@@ -314,11 +327,27 @@ impl BubbleApp {
         if let Some(e) = snap.error {
             self.error = Some(e);
         }
+        for e in &snap.events {
+            self.status = format!(
+                "bubble {} popped ({}) at step {}, thinnest film {:.1} nm",
+                e.bubble,
+                e.reason.as_str(),
+                e.step,
+                e.min_thickness_nm
+            );
+        }
+        self.stats.bursts += snap.events.len();
+        self.bubble_ids = snap.bubble_ids;
+        self.stats.bubbles = self.bubble_ids.len();
         self.positions = snap.positions;
         let topology = snap.triangles.is_some();
         if let Some(t) = snap.triangles {
             self.triangles = t;
         }
+        if let Some(c) = snap.component {
+            self.component = c;
+        }
+        let new_thickness = snap.thickness_nm.is_some();
         if let Some(t) = snap.thickness_nm {
             self.thickness = t;
         }
@@ -332,10 +361,19 @@ impl BubbleApp {
                 r.renderer
                     .set_mesh(&self.positions, &self.triangles, &self.thickness)
             } else {
-                r.renderer.update_positions(&self.positions).or_else(|_| {
-                    r.renderer
-                        .set_mesh(&self.positions, &self.triangles, &self.thickness)
-                })
+                r.renderer
+                    .update_positions(&self.positions)
+                    .and_then(|()| {
+                        if new_thickness {
+                            r.renderer.update_thickness(&self.thickness)
+                        } else {
+                            Ok(())
+                        }
+                    })
+                    .or_else(|_| {
+                        r.renderer
+                            .set_mesh(&self.positions, &self.triangles, &self.thickness)
+                    })
             };
             if let Err(e) = res {
                 self.error = Some(e.to_string());
@@ -350,8 +388,17 @@ impl BubbleApp {
             let _ = r.renderer.update_thickness(&self.thickness);
         }
         if let Some(w) = &self.sim {
+            // Hole films (after the simulated vertices) are not simulated.
+            let live = self
+                .component
+                .iter()
+                .take_while(|&&c| c != pick::NO_BUBBLE)
+                .count();
             w.send(Command::Thickness(
-                self.thickness.iter().map(|&t| t as f64).collect(),
+                self.thickness[..live.min(self.thickness.len())]
+                    .iter()
+                    .map(|&t| t as f64)
+                    .collect(),
             ));
         }
         self.trace_geometry_pending = Some(true);
@@ -359,11 +406,16 @@ impl BubbleApp {
 
     fn scene_geometry(&self) -> SceneGeometry {
         SceneGeometry {
-            bubbles: vec![BubbleMesh {
-                positions: self.positions.clone(),
-                triangles: self.triangles.to_vec(),
-                thickness_nm: self.thickness.clone(),
-            }],
+            // Once every bubble popped there is only the environment.
+            bubbles: if self.triangles.is_empty() {
+                Vec::new()
+            } else {
+                vec![BubbleMesh {
+                    positions: self.positions.clone(),
+                    triangles: self.triangles.to_vec(),
+                    thickness_nm: self.thickness.clone(),
+                }]
+            },
             props: Vec::new(),
             ground: None,
         }
@@ -419,6 +471,34 @@ impl BubbleApp {
                 }
             }
             Action::Screenshot => self.export_frame(false),
+            Action::PopBubble => self.pop_bubble(None),
+        }
+    }
+
+    /// Pops the bubble under `cursor` (a point in the viewport), else the one nearest the
+    /// camera: the one in front, which is what a finger would poke.
+    fn pop_bubble(&mut self, cursor: Option<egui::Pos2>) {
+        let camera = self.camera.camera();
+        let under = cursor
+            .zip(self.viewport_rect)
+            .filter(|(c, r)| r.contains(*c))
+            .and_then(|(c, r)| {
+                let (o, d) = pick::cursor_ray(
+                    &camera,
+                    glam::Vec2::new(r.min.x, r.min.y),
+                    glam::Vec2::new(r.width(), r.height()),
+                    glam::Vec2::new(c.x, c.y),
+                );
+                pick::pick_component(&self.positions, &self.triangles, &self.component, o, d)
+            });
+        let component = under
+            .or_else(|| pick::nearest_component(&self.positions, &self.component, camera.position));
+        let Some(&bubble) = component.and_then(|c| self.bubble_ids.get(c as usize)) else {
+            self.status = "no bubble left to pop".into();
+            return;
+        };
+        if let Some(w) = &self.sim {
+            w.send(Command::Pop(bubble));
         }
     }
 
@@ -465,14 +545,11 @@ impl BubbleApp {
                 }
                 self.s.scene = Some(path.to_string());
                 let sim_params = self.s.sim_params();
+                let recipe = self.recipe(&self.scene, b);
                 if let Some(w) = &self.sim {
                     w.send(Command::Params(sim_params));
-                    w.send(Command::Load {
-                        soup: b.soup,
-                        component: b.component,
-                        thickness_nm: b.thickness_nm,
-                    });
-                } else if let Err(e) = self.start_sim(b.soup, b.component, b.thickness_nm) {
+                    w.send(Command::Load(Box::new(recipe)));
+                } else if let Err(e) = self.start_sim(recipe) {
                     self.error = Some(e);
                     return;
                 }
@@ -662,6 +739,10 @@ impl BubbleApp {
         if pressed(Key::F12) {
             self.apply(Action::Screenshot);
         }
+        if pressed(Key::B) {
+            let cursor = ctx.input(|i| i.pointer.hover_pos());
+            self.pop_bubble(cursor);
+        }
     }
 
     fn handle_drops(&mut self, ctx: &egui::Context) {
@@ -702,14 +783,10 @@ impl BubbleApp {
         }
         let t = self.trace.as_ref().expect("spawned");
         if let Some(topology) = self.trace_geometry_pending.take() {
-            if !self.positions.is_empty() {
-                t.send(TraceCmd::Geometry {
-                    scene: Arc::new(self.scene_geometry()),
-                    topology,
-                });
-            } else {
-                self.trace_geometry_pending = Some(topology);
-            }
+            t.send(TraceCmd::Geometry {
+                scene: Arc::new(self.scene_geometry()),
+                topology,
+            });
         }
         let view = (self.camera.camera(), self.trace_settings(size));
         if self.trace_sent_view != Some(view) {
@@ -756,6 +833,7 @@ impl BubbleApp {
 
     fn viewport(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
+        self.viewport_rect = Some(rect);
         let resp = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         let d = resp.drag_delta();
         if resp.dragged_by(egui::PointerButton::Primary) {
@@ -838,7 +916,7 @@ impl BubbleApp {
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 ui.label(
-                    "Space play · s step · r reset · m wireframe · p path tracing · F12 screenshot",
+                    "Space play · s step · r reset · b pop · m wireframe · p path tracing · F12 screenshot",
                 );
             });
         });
@@ -877,6 +955,19 @@ impl BubbleApp {
 
     pub(super) fn error(&self) -> Option<&str> {
         self.error.as_deref()
+    }
+
+    /// Scene index of each live bubble, as the UI last heard from the worker.
+    #[cfg(test)]
+    pub(super) fn bubble_ids(&self) -> &[usize] {
+        &self.bubble_ids
+    }
+
+    #[cfg(test)]
+    pub(super) fn viewport_and_camera(
+        &self,
+    ) -> Option<(egui::Rect, bubble_render::tracer::Camera)> {
+        self.viewport_rect.map(|r| (r, self.camera.camera()))
     }
 }
 

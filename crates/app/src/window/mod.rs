@@ -9,6 +9,7 @@ mod app;
 mod autotest;
 pub mod camera;
 pub mod panel;
+mod pick;
 mod png;
 pub mod settings;
 mod trace;
@@ -74,5 +75,7 @@ pub fn run(opts: Options) -> Result<()> {
     Ok(())
 }
 
+#[cfg(test)]
+mod app_tests;
 #[cfg(test)]
 mod panel_tests;

@@ -30,6 +30,8 @@ pub enum Action {
     RenderSequence,
     CancelSequence,
     Screenshot,
+    /// Pop the bubble nearest the camera (the `b` key pops the one under the cursor).
+    PopBubble,
 }
 
 /// What the panel displays but does not edit.
@@ -49,6 +51,9 @@ pub struct Stats {
     pub remesh_available: bool,
     /// 0..1 while a sequence renders.
     pub sequence_progress: Option<f32>,
+    /// Bubbles left, and pops so far.
+    pub bubbles: usize,
+    pub bursts: usize,
 }
 
 /// Panel-local text state (the path field).
@@ -90,6 +95,23 @@ fn simulation(ui: &mut Ui, s: &mut Settings, stats: &Stats, a: &mut Vec<Action>)
                 if ui.button("Reset").clicked() {
                     a.push(Action::Reset);
                 }
+            });
+            ui.horizontal(|ui| {
+                let pop = ui.add_enabled(stats.bubbles > 0, egui::Button::new("Pop bubble (b)"));
+                if pop
+                    .on_hover_text(
+                        "pops the bubble nearest the camera; b pops the one under the cursor",
+                    )
+                    .clicked()
+                {
+                    a.push(Action::PopBubble);
+                }
+                ui.label(format!(
+                    "{} bubble{} left, {} popped",
+                    stats.bubbles,
+                    if stats.bubbles == 1 { "" } else { "s" },
+                    stats.bursts
+                ));
             });
             let before = (
                 s.dt_auto,

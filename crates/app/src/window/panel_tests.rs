@@ -67,6 +67,27 @@ fn step_and_reset_buttons() {
 }
 
 #[test]
+fn pop_button_asks_to_pop_and_is_disabled_without_bubbles() {
+    let mut h = harness(Stats {
+        bubbles: 2,
+        ..Stats::default()
+    });
+    h.get_by_label("2 bubbles left, 0 popped");
+    h.get_by_label("Pop bubble (b)").click();
+    h.run();
+    assert_eq!(h.state().actions, [Action::PopBubble]);
+
+    let mut h = harness(Stats {
+        bubbles: 0,
+        bursts: 2,
+        ..Stats::default()
+    });
+    h.get_by_label("Pop bubble (b)").click();
+    h.run();
+    assert!(h.state().actions.is_empty(), "{:?}", h.state().actions);
+}
+
+#[test]
 fn toggles_edit_the_settings_and_simulation_edits_are_reported() {
     let mut h = harness(Stats::default());
     h.get_by_label("wireframe (m)").click();

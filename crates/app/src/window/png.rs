@@ -4,21 +4,21 @@
 use std::path::Path;
 
 pub fn save_rgba(path: &Path, width: u32, height: u32, rgba: &[u8]) -> std::io::Result<()> {
-    let tmp = crate::cmd::simulate::tmp_path(path);
-    let result = image::save_buffer_with_format(
-        &tmp,
-        rgba,
-        width,
-        height,
-        image::ExtendedColorType::Rgba8,
-        image::ImageFormat::Png,
-    )
-    .map_err(std::io::Error::other)
-    .and_then(|_| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    use bubble_sim::io::atomic::{write_via, AtomicWriteError};
+    write_via(path, |tmp| {
+        image::save_buffer_with_format(
+            tmp,
+            rgba,
+            width,
+            height,
+            image::ExtendedColorType::Rgba8,
+            image::ImageFormat::Png,
+        )
+        .map_err(std::io::Error::other)
+    })
+    .map_err(|e| match e {
+        AtomicWriteError::Io(e) | AtomicWriteError::Write(e) => e,
+    })
 }
 
 #[cfg(test)]

@@ -1,15 +1,18 @@
 //! The simulation on its own thread, so the UI never waits for a step.
 //!
-//! The UI sends [`Command`]s; the worker answers with [`Snapshot`]s, at most one in flight
-//! (a bounded channel, newer state replaces unsent state). A snapshot carries the triangles
-//! only when the topology changed since the last snapshot the UI received, the seed's
-//! `topologyUpdated` flag; otherwise only positions (`verticesUpdated`).
+//! The thread drives a [`SimRun`], the same driver as `bubble simulate` and `bubble
+//! render`, so the window gets the initial remesh, the film flow and bursting exactly as
+//! the command line does. The UI sends [`Command`]s; the worker answers with
+//! [`Snapshot`]s, at most one in flight (a bounded channel, newer state replaces unsent
+//! state). A snapshot carries the triangles only when the topology changed since the last
+//! snapshot the UI received, the seed's `topologyUpdated` flag; otherwise only positions
+//! (`verticesUpdated`).
 
-use crate::remeshing::Remesher;
-use bubble_sim::dynamics::{SimParams, Simulation, StepReport};
-use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::remesh::RemeshParams;
-use bubble_sim::TriangleSoup;
+use super::pick::NO_BUBBLE;
+use crate::scene::Scene;
+use crate::sim_setup::{BurstEvent, BurstReason, SimRun};
+use crate::world::Bubbles;
+use bubble_sim::dynamics::{SimParams, StepReport};
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
@@ -20,14 +23,11 @@ pub enum Command {
     Play(bool),
     /// Take this many steps, then pause.
     Step(u32),
-    /// Back to the mesh the worker was started (or last loaded) with.
+    /// Back to the scene the worker was started (or last loaded) with: every bubble back.
     Reset,
     Params(SimParams),
-    Load {
-        soup: TriangleSoup,
-        component: Vec<u32>,
-        thickness_nm: Vec<f64>,
-    },
+    /// A new scene, built on the worker thread (an error comes back in the snapshot).
+    Load(Box<Recipe>),
     /// A new film thickness field on the current vertices.
     Thickness(Vec<f64>),
     /// Remesh every `every` steps (`None`: never).
@@ -36,15 +36,41 @@ pub enum Command {
         iterations: usize,
         target_edge: Option<f64>,
     },
+    /// Pop the bubble with this scene index now (the `b` key and the panel button).
+    Pop(usize),
+}
+
+/// What a simulation is built from: the scene (its remeshing settings, `[film]`,
+/// `[bursting]` and `[[burst]]` tables) and its loaded bubbles, kept for resets.
+#[derive(Clone, Debug)]
+pub struct Recipe {
+    pub scene: Scene,
+    pub bubbles: Bubbles,
+}
+
+impl Recipe {
+    fn build(&self, params: SimParams) -> Result<SimRun, String> {
+        SimRun::from_bubbles(&self.scene, self.bubbles.clone(), params)
+            .map_err(|e| format!("{e:#}"))
+    }
 }
 
 /// The state after some steps. `triangles` is `Some` exactly when the topology changed.
 #[derive(Clone, Debug)]
 pub struct Snapshot {
+    /// The live bubbles, then the films of popped bubbles whose hole is still opening.
     pub positions: Vec<Vec3>,
     pub triangles: Option<Arc<Vec<[u32; 3]>>>,
-    /// Per-vertex film thickness, sent with every topology change.
+    /// Per-vertex film thickness, sent with every topology change and whenever the
+    /// film flow changed it.
     pub thickness_nm: Option<Vec<f32>>,
+    /// Simulation component of each vertex ([`NO_BUBBLE`] for hole films), with every
+    /// topology change.
+    pub component: Option<Arc<Vec<u32>>>,
+    /// Scene index of each live bubble, by component.
+    pub bubble_ids: Vec<usize>,
+    /// Pops since the previous snapshot.
+    pub events: Vec<BurstEvent>,
     pub step: u64,
     pub time: f64,
     pub playing: bool,
@@ -60,44 +86,33 @@ pub struct SimWorker {
 }
 
 impl SimWorker {
-    /// Starts the thread; `wake` is called after each snapshot (egui's request_repaint).
+    /// Builds the simulation here (so a bad scene is an error at once, not a panic on the
+    /// thread), then starts the thread; `wake` is called after each snapshot (egui's
+    /// request_repaint).
     pub fn spawn(
-        soup: TriangleSoup,
-        component: Vec<u32>,
-        thickness_nm: Vec<f64>,
+        recipe: Recipe,
         params: SimParams,
         wake: impl Fn() + Send + 'static,
     ) -> Result<Self, String> {
-        if thickness_nm.len() != soup.positions.len() {
-            return Err(format!(
-                "{} thickness values for {} vertices",
-                thickness_nm.len(),
-                soup.positions.len()
-            ));
-        }
-        let sim = Simulation::with_params(soup.clone(), component.clone(), params)
-            .map_err(|e| e.to_string())?;
-        let auto_edge = mean_edge(&soup);
+        let run = recipe.build(params)?;
         let (tx, cmd_rx) = mpsc::channel();
         let (snap_tx, rx) = mpsc::sync_channel(1);
         let handle = std::thread::Builder::new()
             .name("bubble-sim".into())
             .spawn(move || {
                 Worker {
-                    sim,
-                    initial: (soup, component, thickness_nm.clone()),
-                    thickness: thickness_nm,
-                    remesher: Remesher::with_params(RemeshParams::default()),
-                    auto_edge,
-                    user_edge: None,
-                    remesh_every: None,
-                    last_remesh_ms: None,
+                    seen_version: run.topology_version,
+                    run,
+                    recipe,
                     params,
+                    last_remesh_ms: None,
                     playing: false,
                     pending_steps: 0,
                     topology_pending: true,
+                    thickness_pending: true,
                     dirty: true,
                     last_report: None,
+                    events: Vec::new(),
                     error: None,
                     out: snap_tx,
                     wake: Box::new(wake),
@@ -116,22 +131,30 @@ impl SimWorker {
         let _ = self.tx.send(c);
     }
 
-    /// The newest snapshot, if any arrived (older ones are folded in: a topology change in
-    /// any of them is kept).
+    /// The newest snapshot, if any arrived (older ones are folded in: a topology change
+    /// or a thickness field in any of them is kept, and their events are all kept).
     pub fn latest(&self) -> Option<Snapshot> {
         let mut last: Option<Snapshot> = None;
         while let Ok(s) = self.rx.try_recv() {
-            let (tris, thick) = match last {
-                Some(l) if s.triangles.is_none() => (l.triangles, l.thickness_nm),
-                _ => (s.triangles.clone(), s.thickness_nm.clone()),
-            };
-            last = Some(Snapshot {
-                triangles: tris,
-                thickness_nm: thick,
-                ..s
+            last = Some(match last {
+                None => s,
+                Some(l) => merge(l, s),
             });
         }
         last
+    }
+}
+
+/// `newer` with what only `older` carried.
+fn merge(older: Snapshot, newer: Snapshot) -> Snapshot {
+    let mut events = older.events;
+    events.extend(newer.events);
+    Snapshot {
+        triangles: newer.triangles.or(older.triangles),
+        component: newer.component.or(older.component),
+        thickness_nm: newer.thickness_nm.or(older.thickness_nm),
+        events,
+        ..newer
     }
 }
 
@@ -145,31 +168,28 @@ impl Drop for SimWorker {
     }
 }
 
-fn mean_edge(soup: &TriangleSoup) -> f64 {
-    MeshQuality::measure(&soup.positions, &soup.triangles).edge_length_mean
-}
-
 struct Worker {
-    sim: Simulation,
-    initial: (TriangleSoup, Vec<u32>, Vec<f64>),
-    thickness: Vec<f64>,
-    remesher: Remesher,
-    /// The loaded mesh's mean edge length: the seed's default target, fixed at load so
-    /// a growing bubble keeps its resolution per unit area.
-    auto_edge: f64,
-    user_edge: Option<f64>,
-    remesh_every: Option<u32>,
-    last_remesh_ms: Option<f64>,
+    run: SimRun,
+    recipe: Recipe,
     params: SimParams,
+    /// The run's topology version the UI has (or is about to get) triangles for.
+    seen_version: u64,
+    last_remesh_ms: Option<f64>,
     playing: bool,
     pending_steps: u32,
     topology_pending: bool,
+    thickness_pending: bool,
     dirty: bool,
     last_report: Option<StepReport>,
+    events: Vec<BurstEvent>,
     error: Option<String>,
     out: SyncSender<Snapshot>,
     wake: Box<dyn Fn() + Send>,
 }
+
+/// Simulation time per displayed frame at most: a fast mesh takes several steps a frame,
+/// a slow one one step, and the renderer keeps the rest of the frame.
+const STEP_BUDGET_MS: u64 = 10;
 
 impl Worker {
     fn run(mut self, cmds: Receiver<Command>) {
@@ -192,12 +212,17 @@ impl Worker {
                 self.handle(c);
                 continue;
             }
-            if self.playing || self.pending_steps > 0 {
-                self.step_for(Duration::from_millis(12));
+            // Backpressure: while the UI still holds the last snapshot the worker waits
+            // instead of stepping on. Stepping flat out would take every core from the
+            // renderer (on lavapipe the rasteriser runs on the same CPUs), so the
+            // simulation advances at most one batch per displayed frame.
+            if self.dirty && !self.publish() {
+                std::thread::sleep(Duration::from_millis(1));
+                continue;
             }
-            if self.dirty && !self.publish() && !busy {
-                // The UI has not taken the last snapshot yet: don't spin.
-                std::thread::sleep(Duration::from_millis(2));
+            if self.playing || self.pending_steps > 0 {
+                self.step_for(Duration::from_millis(STEP_BUDGET_MS));
+                self.publish();
             }
         }
     }
@@ -213,27 +238,23 @@ impl Worker {
                 self.pending_steps = n;
             }
             Command::Reset => {
-                let (soup, comp, t) = self.initial.clone();
-                self.rebuild(soup, comp, t);
+                self.rebuild();
             }
             Command::Params(p) => {
                 self.params = p;
-                if let Err(e) = self.sim.set_params(p) {
-                    self.error = Some(e.to_string());
+                if let Err(e) = self.run.set_params(p) {
+                    self.error = Some(format!("{e:#}"));
                 }
             }
-            Command::Load {
-                soup,
-                component,
-                thickness_nm,
-            } => {
-                self.initial = (soup.clone(), component.clone(), thickness_nm.clone());
-                self.rebuild(soup, component, thickness_nm);
+            Command::Load(recipe) => {
+                let old = std::mem::replace(&mut self.recipe, *recipe);
+                // A scene that does not build leaves the old one running.
+                if !self.rebuild() {
+                    self.recipe = old;
+                }
             }
             Command::Thickness(t) => {
-                if t.len() == self.sim.positions().len() {
-                    self.thickness = t;
-                }
+                self.run.set_thickness(t);
                 // Not a topology change: the UI already shows the new field.
                 return;
             }
@@ -242,30 +263,45 @@ impl Worker {
                 iterations,
                 target_edge,
             } => {
-                self.remesh_every = every.filter(|&k| k > 0);
-                self.remesher.params.iterations = iterations;
-                self.remesher.params.target_edge = target_edge;
+                let every = every.map_or(0, |k| k as usize);
+                self.run.set_remesh(every, iterations, target_edge);
+                // A reset starts from the same choice, initial remesh included.
+                let s = &mut self.recipe.scene.file.simulation;
+                s.remesh_every = every;
+                s.remesh_iterations = iterations;
+                s.target_edge = target_edge;
                 return;
             }
+            Command::Pop(bubble) => match self.run.pop(bubble, BurstReason::User) {
+                Ok(_) => self.events.extend(self.run.take_events()),
+                Err(e) => self.error = Some(format!("{e:#}")),
+            },
         }
         self.dirty = true;
     }
 
-    fn rebuild(&mut self, soup: TriangleSoup, comp: Vec<u32>, thickness: Vec<f64>) {
-        self.auto_edge = mean_edge(&soup);
-        self.remesher.params.target_edge = Some(self.user_edge.unwrap_or(self.auto_edge));
-        match Simulation::with_params(soup, comp, self.params) {
-            Ok(sim) => {
-                self.sim = sim;
-                self.thickness = thickness;
+    /// A fresh run from the recipe; false (with the error shown) when it does not build.
+    fn rebuild(&mut self) -> bool {
+        let ok = match self.recipe.build(self.params) {
+            Ok(run) => {
+                self.run = run;
+                self.seen_version = self.run.topology_version;
                 self.error = None;
+                true
             }
-            Err(e) => self.error = Some(e.to_string()),
-        }
+            Err(e) => {
+                self.error = Some(e);
+                false
+            }
+        };
         self.playing = false;
         self.pending_steps = 0;
         self.last_report = None;
+        self.last_remesh_ms = None;
+        self.events.clear();
         self.topology_pending = true;
+        self.thickness_pending = true;
+        ok
     }
 
     /// Steps until the budget is spent, so a fast mesh is not throttled to one step a frame.
@@ -274,8 +310,8 @@ impl Worker {
         loop {
             // A bug in a step must not take the window down: it becomes an error message.
             let step =
-                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.sim.step())) {
-                    Ok(r) => r.map_err(|e| e.to_string()),
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run.step())) {
+                    Ok(r) => r.map_err(|e| format!("{e:#}")),
                     Err(p) => {
                         let why = p
                             .downcast_ref::<String>()
@@ -288,9 +324,13 @@ impl Worker {
                     }
                 };
             match step {
-                Ok(r) => {
-                    self.last_report = Some(r);
-                    self.maybe_remesh();
+                Ok(rec) => {
+                    if rec.remesh_ms > 0.0 {
+                        self.last_remesh_ms = Some(rec.remesh_ms);
+                    }
+                    self.events.extend(rec.events);
+                    self.last_report = Some(rec.report);
+                    self.thickness_pending |= self.run.has_film_flow();
                 }
                 Err(e) => {
                     self.error = Some(e);
@@ -315,31 +355,51 @@ impl Worker {
         }
     }
 
-    fn maybe_remesh(&mut self) {
-        let Some(k) = self.remesh_every else { return };
-        if !self.sim.step_count().is_multiple_of(k as u64) {
-            return;
-        }
-        let start = Instant::now();
-        match self.remesher.run(&mut self.sim, &mut self.thickness) {
-            Ok(changed) => self.topology_pending |= changed,
-            Err(e) => self.error = Some(format!("remeshing: {e:#}")),
-        }
-        self.last_remesh_ms = Some(start.elapsed().as_secs_f64() * 1e3);
-    }
-
     /// Offers the current state to the UI; false when the UI still holds the previous one.
     fn publish(&mut self) -> bool {
+        // Remeshing, pops and opening holes all bump the run's version.
+        if self.run.topology_version != self.seen_version {
+            self.seen_version = self.run.topology_version;
+            self.topology_pending = true;
+        }
+        let run = &self.run;
+        // Popped films still opening their hole are drawn after the live bubbles.
+        let holes = run.hole_meshes();
+        let mut positions: Vec<Vec3> = run.positions().iter().map(|p| p.as_vec3()).collect();
+        for h in &holes {
+            positions.extend(h.positions.iter().map(|p| p.as_vec3()));
+        }
+        let topology = self.topology_pending;
+        let triangles = topology.then(|| {
+            let mut t = run.triangles().to_vec();
+            let mut base = run.positions().len() as u32;
+            for h in &holes {
+                t.extend(h.triangles.iter().map(|t| t.map(|v| v + base)));
+                base += h.positions.len() as u32;
+            }
+            Arc::new(t)
+        });
+        let component = topology.then(|| {
+            let mut c = run.component_of_vertex().to_vec();
+            c.resize(positions.len(), NO_BUBBLE);
+            Arc::new(c)
+        });
+        let thickness_nm = (topology || self.thickness_pending).then(|| {
+            let mut h: Vec<f32> = run.thickness_nm.iter().map(|&t| t as f32).collect();
+            for hole in &holes {
+                h.extend(hole.thickness_nm.iter().map(|&t| t as f32));
+            }
+            h
+        });
         let snap = Snapshot {
-            positions: self.sim.positions().iter().map(|p| p.as_vec3()).collect(),
-            triangles: self
-                .topology_pending
-                .then(|| Arc::new(self.sim.triangles().to_vec())),
-            thickness_nm: self
-                .topology_pending
-                .then(|| self.thickness.iter().map(|&t| t as f32).collect()),
-            step: self.sim.step_count(),
-            time: self.sim.time(),
+            positions,
+            triangles,
+            thickness_nm,
+            component,
+            bubble_ids: run.bubble_ids().to_vec(),
+            events: self.events.clone(),
+            step: run.steps_done(),
+            time: run.time(),
             playing: self.playing || self.pending_steps > 0,
             report: self.last_report.clone(),
             remesh_ms: self.last_remesh_ms,
@@ -348,6 +408,8 @@ impl Worker {
         match self.out.try_send(snap) {
             Ok(()) => {
                 self.topology_pending = false;
+                self.thickness_pending = false;
+                self.events.clear();
                 self.dirty = false;
                 (self.wake)();
                 true
@@ -361,17 +423,28 @@ impl Worker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bubble_sim::shapes::icosphere;
+    use crate::scene::parse_scene_text;
+    use bubble_sim::TriangleSoup;
+    use std::path::PathBuf;
+
+    fn recipe(text: &str) -> Recipe {
+        let scene = Scene {
+            file: parse_scene_text(text, "test.toml").unwrap(),
+            base_dir: PathBuf::from("."),
+            name: "test.toml".into(),
+        };
+        let bubbles = crate::world::load_bubbles(&scene).unwrap();
+        Recipe { scene, bubbles }
+    }
 
     fn wait_for(w: &SimWorker, mut pred: impl FnMut(&Snapshot) -> bool) -> Snapshot {
         let start = Instant::now();
         let mut merged: Option<Snapshot> = None;
         loop {
             if let Some(s) = w.latest() {
-                let tris = s.triangles.clone().or(merged.and_then(|m| m.triangles));
-                let s = Snapshot {
-                    triangles: tris,
-                    ..s
+                let s = match merged.take() {
+                    Some(m) => merge(m, s),
+                    None => s,
                 };
                 if pred(&s) {
                     return s;
@@ -388,28 +461,23 @@ mod tests {
 
     #[test]
     fn steps_reset_and_topology_flag() {
-        let soup = icosphere(2);
-        let n = soup.positions.len();
-        let w = SimWorker::spawn(
-            soup.clone(),
-            vec![0; n],
-            vec![500.0; n],
-            SimParams::default(),
-            || {},
-        )
-        .unwrap();
+        let r = recipe("[simulation]\nremesh_every = 0\n[[bubble]]\nmesh = \"icosphere:2\"\n");
+        let (n, f) = (
+            r.bubbles.soup.positions.len(),
+            r.bubbles.soup.triangles.len(),
+        );
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
         // The first snapshot carries the topology.
         let first = wait_for(&w, |_| true);
-        assert_eq!(
-            first.triangles.as_ref().map(|t| t.len()),
-            Some(soup.triangles.len())
-        );
+        assert_eq!(first.triangles.as_ref().map(|t| t.len()), Some(f));
         assert_eq!(first.thickness_nm.as_ref().map(|t| t.len()), Some(n));
+        assert_eq!(first.component.as_ref().map(|c| c.len()), Some(n));
+        assert_eq!(first.bubble_ids, [0]);
         assert_eq!(first.step, 0);
         w.send(Command::Step(3));
-        let s = wait_for(&w, |s| s.step == 3 && !s.playing);
-        // Moved vertices, same topology: no triangles resent.
-        assert!(s.triangles.is_none());
+        let s = w_latest_fresh(&w, |s| s.step == 3 && !s.playing);
+        // Moved vertices, same topology, no film flow: no triangles or thickness resent.
+        assert!(s.triangles.is_none() && s.thickness_nm.is_none());
         assert!(s.report.is_some());
         w.send(Command::Reset);
         let r = wait_for(&w, |s| s.step == 0);
@@ -421,11 +489,114 @@ mod tests {
         assert!(p.step >= 5);
     }
 
+    /// Like `wait_for`, without folding in older snapshots.
+    fn w_latest_fresh(w: &SimWorker, mut pred: impl FnMut(&Snapshot) -> bool) -> Snapshot {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = w.latest() {
+                if pred(&s) {
+                    return s;
+                }
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "worker timed out"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    #[test]
+    fn the_worker_remeshes_first_and_sends_the_flowing_film() {
+        let r = recipe(
+            "[simulation]\nremesh_every = 5\n[[bubble]]\nmesh = \"cube:4\"\nthickness_variation_nm = 300\n[film]\nswirl_strength = 0.5\n",
+        );
+        let input = r.bubbles.soup.triangles.clone();
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
+        let first = wait_for(&w, |_| true);
+        // The cube's input triangles were remeshed before the first step.
+        assert_ne!(first.triangles.as_deref(), Some(&input));
+        let h0 = first.thickness_nm.clone().unwrap();
+        w.send(Command::Step(2));
+        let s = w_latest_fresh(&w, |s| s.step == 2 && !s.playing);
+        let h = s.thickness_nm.expect("the flow changed the film");
+        assert_eq!(h.len(), h0.len());
+        assert_ne!(h, h0);
+    }
+
+    #[test]
+    fn pop_removes_one_bubble_and_reset_brings_it_back() {
+        let r = recipe(
+            "[simulation]\nremesh_every = 0\n\
+             [[bubble]]\nmesh = \"icosphere:2\"\ntranslate = [-1.5, 0, 0]\n\
+             [[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [1.5, 0, 0]\n",
+        );
+        let n1 = bubble_sim::shapes::icosphere(1).positions.len();
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
+        let first = wait_for(&w, |_| true);
+        let n = first.positions.len();
+        assert_eq!(first.bubble_ids, [0, 1]);
+        w.send(Command::Pop(1));
+        let s = wait_for(&w, |s| !s.events.is_empty());
+        assert_eq!(s.bubble_ids, [0]);
+        assert_eq!(s.positions.len(), n - n1);
+        assert_eq!(s.events.len(), 1);
+        let e = &s.events[0];
+        assert_eq!((e.bubble, e.reason, e.vertices), (1, BurstReason::User, n1));
+        let tris = s.triangles.as_ref().expect("a pop is a topology change");
+        assert!(tris
+            .iter()
+            .flatten()
+            .all(|&v| (v as usize) < s.positions.len()));
+        assert!(s.component.as_ref().unwrap().iter().all(|&c| c == 0));
+        // Steps after the pop do not report it again.
+        w.send(Command::Step(2));
+        let s = w_latest_fresh(&w, |s| s.step == 2 && !s.playing);
+        assert!(s.events.is_empty());
+        w.send(Command::Reset);
+        let r = wait_for(&w, |s| s.step == 0 && s.bubble_ids.len() == 2);
+        assert_eq!(r.positions.len(), n);
+    }
+
+    #[test]
+    fn an_opening_hole_is_drawn_after_the_live_bubbles_until_it_is_gone() {
+        let r = recipe(
+            "[simulation]\nremesh_every = 0\ndt = 0.002\n[bursting]\nhole_duration = 0.004\n\
+             [[bubble]]\nmesh = \"icosphere:2\"\ntranslate = [-1.5, 0, 0]\n\
+             [[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [1.5, 0, 0]\n",
+        );
+        let n0 = bubble_sim::shapes::icosphere(2).positions.len();
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
+        wait_for(&w, |_| true);
+        w.send(Command::Pop(1));
+        let s = wait_for(&w, |s| !s.events.is_empty());
+        let comp = s.component.as_ref().unwrap();
+        let hole = comp.iter().filter(|&&c| c == NO_BUBBLE).count();
+        assert!(hole > 0 && comp[..n0].iter().all(|&c| c == 0));
+        assert_eq!(s.positions.len(), n0 + hole);
+        assert_eq!(s.thickness_nm.as_ref().unwrap().len(), n0 + hole);
+        let tris = s.triangles.as_ref().unwrap();
+        assert!(tris
+            .iter()
+            .flatten()
+            .all(|&v| (v as usize) < s.positions.len()));
+        // Two steps of 0.002 s close a 0.004 s hole.
+        w.send(Command::Step(2));
+        let s = wait_for(&w, |s| s.step == 2 && !s.playing);
+        assert_eq!(s.positions.len(), n0);
+        assert_eq!(s.component.as_ref().unwrap().len(), n0);
+    }
+
     #[test]
     fn a_bad_mesh_is_an_error_not_a_panic() {
-        let soup = TriangleSoup::new(vec![Vec3::ZERO.as_dvec3(); 3], vec![[0, 1, 2]]);
-        assert!(
-            SimWorker::spawn(soup, vec![0; 3], vec![0.0; 3], SimParams::default(), || {}).is_err()
-        );
+        let mut r = recipe("[[bubble]]\nmesh = \"icosphere:1\"\n");
+        // A face that names a vertex the mesh does not have.
+        r.bubbles.soup = TriangleSoup::new(vec![Vec3::ZERO.as_dvec3(); 3], vec![[0, 1, 7]]);
+        r.bubbles.component = vec![0; 3];
+        r.bubbles.thickness_nm = vec![0.0; 3];
+        match SimWorker::spawn(r, SimParams::default(), || {}) {
+            Ok(_) => panic!("a bad mesh started a simulation"),
+            Err(e) => assert!(e.contains("test.toml"), "{e}"),
+        }
     }
 }

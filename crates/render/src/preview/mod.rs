@@ -16,7 +16,7 @@ pub use renderer::{
     view_matrices, PreviewRenderer, PreviewSettings, Shading, UploadCounters,
     PER_VERTEX_MIN_VERTICES, PREVIEW_WGSL,
 };
-pub use target::{create_target, read_rgba8, TARGET_USAGE};
+pub use target::{create_target, raw_view, read_rgba8, TARGET_USAGE};
 
 use thiserror::Error;
 

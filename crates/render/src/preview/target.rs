@@ -8,12 +8,18 @@ pub const TARGET_USAGE: wgpu::TextureUsages = wgpu::TextureUsages::RENDER_ATTACH
     .union(wgpu::TextureUsages::COPY_SRC)
     .union(wgpu::TextureUsages::COPY_DST);
 
+/// The texture may also be viewed as its non-sRGB twin ([`raw_view`]): a UI toolkit that
+/// treats textures as already gamma-encoded (egui) then samples the stored bytes as they
+/// are, which both shows the right colours and skips a per-texel sRGB decode that costs
+/// a software rasteriser more than the whole preview.
 pub fn create_target(
     device: &wgpu::Device,
     format: wgpu::TextureFormat,
     width: u32,
     height: u32,
 ) -> wgpu::Texture {
+    let raw = [format.remove_srgb_suffix()];
+    let view_formats: &[wgpu::TextureFormat] = if raw[0] != format { &raw } else { &[] };
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some("preview target"),
         size: wgpu::Extent3d {
@@ -26,7 +32,16 @@ pub fn create_target(
         dimension: wgpu::TextureDimension::D2,
         format,
         usage: TARGET_USAGE,
-        view_formats: &[],
+        view_formats,
+    })
+}
+
+/// A view of a [`create_target`] texture that reads its stored (sRGB-encoded) bytes
+/// without decoding them.
+pub fn raw_view(texture: &wgpu::Texture) -> wgpu::TextureView {
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        format: Some(texture.format().remove_srgb_suffix()),
+        ..Default::default()
     })
 }
 

@@ -23,6 +23,8 @@ pub enum SimError {
     EmptyMesh,
     #[error("simulation: bad parameters: {0}")]
     InvalidParams(String),
+    #[error("simulation: pinned vertex {vertex} was moved to a non-finite position")]
+    NonFinitePinned { vertex: u32 },
     #[error("simulation: blew up at step {step}: {reason}")]
     BlowUp { step: u64, reason: String },
 }

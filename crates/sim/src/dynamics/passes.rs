@@ -16,6 +16,17 @@ pub(crate) struct MeshView<'a> {
     /// scales with the bubble's size rather than its distance from the origin.
     pub anchors: &'a [u32],
     pub num_components: usize,
+    /// Per vertex: held in place (an open film's wire). Empty when nothing is
+    /// pinned, which selects pass variants without the per-vertex test, so closed
+    /// bubbles run exactly the code they ran before pins existed.
+    pub pinned: &'a [bool],
+}
+
+impl MeshView<'_> {
+    #[inline(always)]
+    fn is_pinned<const PINS: bool>(&self, i: usize) -> bool {
+        PINS && self.pinned[i]
+    }
 }
 
 /// Constants of one step.
@@ -71,12 +82,17 @@ fn flag_bad(fl: &mut ChunkFlags, i: usize) {
     fl.first_bad = fl.first_bad.min(i);
 }
 
-/// Largest Gershgorin bound of `M⁻¹ L` over the vertices.
+/// Largest Gershgorin bound of `M⁻¹ L` over the free vertices (pinned rows are
+/// not integrated, so they do not limit the step; their columns still count in
+/// the free rows, which keeps the bound conservative).
 pub(crate) fn lambda_max(positions: &[DVec3], mesh: &MeshView) -> f64 {
     (0..positions.len())
         .into_par_iter()
         .with_min_len(1024)
         .map(|i| {
+            if !mesh.pinned.is_empty() && mesh.pinned[i] {
+                return 0.0;
+            }
             gershgorin(&VertexGeometry::gather(
                 i,
                 positions,
@@ -91,9 +107,30 @@ pub(crate) fn lambda_max(positions: &[DVec3], mesh: &MeshView) -> f64 {
 /// normal, then `v' = (v + dt (σ M⁻¹ L x + g)) e^{−γ dt}` and `x' = x + dt v'` are
 /// written to `xn` (the committed velocity is recomputed from `x'` after the
 /// volume correction) and the correction direction `d` to `normals`. Accumulates
-/// per-component position sums (for the centroid) in blocks of 4.
+/// per-component position sums (for the centroid) in blocks of 4. Pinned vertices
+/// keep `xn = x` exactly with `d = 0`, and count in neither the stability bound
+/// nor the displacement limit.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate_semi_implicit(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    x: &[DVec3],
+    v: &[DVec3],
+    xn: &mut [DVec3],
+    normals: &mut [DVec3],
+    acc: &mut [f64],
+    flags: &mut [ChunkFlags],
+) -> Chunking {
+    if mesh.pinned.is_empty() {
+        integrate_semi_implicit_impl::<false>(mesh, k, x, v, xn, normals, acc, flags)
+    } else {
+        integrate_semi_implicit_impl::<true>(mesh, k, x, v, xn, normals, acc, flags)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn integrate_semi_implicit_impl<const PINS: bool>(
     mesh: &MeshView,
     k: StepCoeffs,
     x: &[DVec3],
@@ -119,6 +156,19 @@ pub(crate) fn integrate_semi_implicit(
             let base = c * ch.len;
             for (o, (xo, no)) in xn.iter_mut().zip(normals.iter_mut()).enumerate() {
                 let i = base + o;
+                if mesh.is_pinned::<PINS>(i) {
+                    let s = mesh.component_of_vertex[i] as usize * 4;
+                    let p = x[i];
+                    if !p.is_finite() {
+                        flag_bad(fl, i);
+                    }
+                    *xo = p;
+                    *no = DVec3::ZERO;
+                    acc[s] += p.x;
+                    acc[s + 1] += p.y;
+                    acc[s + 2] += p.z;
+                    continue;
+                }
                 let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
                 let mut a = k.gravity;
                 if g.mass > 0.0 {
@@ -272,7 +322,27 @@ pub(crate) struct CgVectors<'a> {
 /// Sets up `A V' = b` with `A = (1+γdt) M − dt² σ L`, `b = M V + dt σ L X + dt M g`:
 /// `x₀ = V`, `r₀ = b − A x₀`, `p₀ = z₀ = D⁻¹ r₀`. Returns flags with
 /// `sums = [r·z, b·b, 0]`.
+///
+/// Pinned rows become the identity with `b = 0` (`V' = 0`): `x₀ = r₀ = p₀ = 0`
+/// there, and [`cg_matvec`] writes 0 to their rows, so CG never moves them and the
+/// free rows see the pinned velocities as the fixed zero they are.
 pub(crate) fn cg_setup(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    xs: &[DVec3],
+    vs: &[DVec3],
+    cg: &mut CgVectors,
+    flags: &mut [ChunkFlags],
+) -> ChunkFlags {
+    if mesh.pinned.is_empty() {
+        cg_setup_impl::<false>(mesh, k, xs, vs, cg, flags)
+    } else {
+        cg_setup_impl::<true>(mesh, k, xs, vs, cg, flags)
+    }
+}
+
+#[inline(always)]
+fn cg_setup_impl<const PINS: bool>(
     mesh: &MeshView,
     k: StepCoeffs,
     xs: &[DVec3],
@@ -297,6 +367,13 @@ pub(crate) fn cg_setup(
             let base = c * ch.len;
             for o in 0..x.len() {
                 let i = base + o;
+                if mesh.is_pinned::<PINS>(i) {
+                    x[o] = DVec3::ZERO;
+                    r[o] = DVec3::ZERO;
+                    p[o] = DVec3::ZERO;
+                    d[o] = 1.0;
+                    continue;
+                }
                 let (g, lv) = gather_two(i, xs, vs, mesh);
                 fl.lambda_max = fl.lambda_max.max(gershgorin(&g));
                 let vi = vs[i];
@@ -327,8 +404,24 @@ pub(crate) fn cg_setup(
     ChunkFlags::merge(&flags[..ch.count])
 }
 
-/// `ap = A p`; returns `p · A p`.
+/// `ap = A p`; returns `p · A p`. Pinned rows are zero (see [`cg_setup`]).
 pub(crate) fn cg_matvec(
+    mesh: &MeshView,
+    k: StepCoeffs,
+    xs: &[DVec3],
+    p: &[DVec3],
+    ap: &mut [DVec3],
+    flags: &mut [ChunkFlags],
+) -> f64 {
+    if mesh.pinned.is_empty() {
+        cg_matvec_impl::<false>(mesh, k, xs, p, ap, flags)
+    } else {
+        cg_matvec_impl::<true>(mesh, k, xs, p, ap, flags)
+    }
+}
+
+#[inline(always)]
+fn cg_matvec_impl<const PINS: bool>(
     mesh: &MeshView,
     k: StepCoeffs,
     xs: &[DVec3],
@@ -347,6 +440,10 @@ pub(crate) fn cg_matvec(
             let mut dot = 0.0;
             for (o, out) in ap.iter_mut().enumerate() {
                 let i = base + o;
+                if mesh.is_pinned::<PINS>(i) {
+                    *out = DVec3::ZERO;
+                    continue;
+                }
                 let (g, lp) = gather_two(i, xs, p, mesh);
                 let v = p[i] * (a_m * g.mass) - lp * h2s;
                 dot += v.dot(p[i]);
@@ -428,7 +525,8 @@ pub(crate) fn implicit_positions(
                 }
                 *xo = p;
                 let s = mesh.component_of_vertex[i] as usize * 4;
-                if want_normals {
+                // A pinned vertex solved to V' = 0 exactly, so p == x[i] already.
+                if want_normals && (mesh.pinned.is_empty() || !mesh.pinned[i]) {
                     let g = VertexGeometry::gather(i, x, mesh.triangles, mesh.topology);
                     let d = correction_direction(&g);
                     *no = d;

@@ -5,9 +5,10 @@ use super::error::SimError;
 use super::params::{Dt, Integrator, SimParams, VolumeCorrection};
 use super::passes::{self, CgVectors, MeshView, StepCoeffs, FACE_STRIDE};
 use super::report::StepReport;
-use crate::geometry::{component_volumes, Topology};
+use crate::geometry::{component_volumes, Topology, NEXT};
 use crate::soup::TriangleSoup;
 use glam::DVec3;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Most Newton iterations the normal volume correction may take (it needs 2–3).
@@ -32,7 +33,12 @@ const AUTO_RETRIES: u32 = 8;
 const AUTO_GROWTH: f64 = 1.25;
 
 /// Soap-film dynamics on compact arrays: `M ẍ = σ L x + M g − γ M ẋ` with the
-/// enclosed volume of every component held at its target.
+/// enclosed volume of every closed component held at its target.
+///
+/// A component with boundary edges (an edge of one triangle) is an open film
+/// spanning a wire: it encloses nothing, so it has no volume constraint (its target
+/// volume is 0 and ignored), and its boundary vertices are pinned — velocity 0,
+/// position held bit for bit — until [`Simulation::move_pinned`] moves the wire.
 ///
 /// A step writes the new positions into a scratch buffer and commits them only
 /// after they passed the blow-up checks, so a failed step leaves the state exactly
@@ -44,6 +50,13 @@ pub struct Simulation {
     triangles: Vec<[u32; 3]>,
     component_of_vertex: Vec<u32>,
     num_components: usize,
+    /// Per component: has boundary edges (an open film, no volume constraint).
+    open: Vec<bool>,
+    /// Boundary vertices, ascending.
+    pinned: Vec<u32>,
+    /// Per vertex: in `pinned`. Empty when nothing is pinned (closed bubbles pay
+    /// neither the byte per vertex nor the test in the passes).
+    pinned_mask: Vec<bool>,
     target_volumes: Vec<f64>,
     params: SimParams,
     time: f64,
@@ -92,6 +105,9 @@ struct Scratch {
 struct Validated {
     topology: Topology,
     num_components: usize,
+    open: Vec<bool>,
+    pinned: Vec<u32>,
+    pinned_mask: Vec<bool>,
     anchors: Vec<u32>,
     vertex_counts: Vec<f64>,
     volumes: Vec<f64>,
@@ -137,10 +153,27 @@ fn validate(
         }
         vertex_counts[c as usize] += 1.0;
     }
-    let volumes = component_volumes(positions, triangles, component_of_vertex, num_components);
-    for (component, &volume) in volumes.iter().enumerate() {
-        if !(volume > 0.0 && volume.is_finite()) {
-            return Err(SimError::NonPositiveVolume { component, volume });
+    let pinned = boundary_vertices(triangles, &topology);
+    let mut open = vec![false; num_components];
+    for &v in &pinned {
+        open[component_of_vertex[v as usize] as usize] = true;
+    }
+    let mut pinned_mask = Vec::new();
+    if !pinned.is_empty() {
+        pinned_mask = vec![false; n];
+        for &v in &pinned {
+            pinned_mask[v as usize] = true;
+        }
+    }
+    let mut volumes = component_volumes(positions, triangles, component_of_vertex, num_components);
+    for (component, volume) in volumes.iter_mut().enumerate() {
+        if open[component] {
+            *volume = 0.0;
+        } else if !(*volume > 0.0 && volume.is_finite()) {
+            return Err(SimError::NonPositiveVolume {
+                component,
+                volume: *volume,
+            });
         }
     }
     let mut areas = vec![0.0; num_components];
@@ -151,6 +184,9 @@ fn validate(
     Ok(Validated {
         topology,
         num_components,
+        open,
+        pinned,
+        pinned_mask,
         anchors,
         vertex_counts,
         volumes,
@@ -179,6 +215,9 @@ impl Simulation {
             triangles: soup.triangles,
             component_of_vertex,
             num_components: v.num_components,
+            open: v.open,
+            pinned: v.pinned,
+            pinned_mask: v.pinned_mask,
             target_volumes: v.volumes.clone(),
             params,
             time: 0.0,
@@ -198,7 +237,9 @@ impl Simulation {
 
     /// Swaps in a new mesh (after remeshing) and rebuilds the topology cache.
     /// Target volumes are kept when `target_volumes` is `None` and the number of
-    /// components did not change.
+    /// components did not change. Open films and their pinned boundary vertices
+    /// are found afresh from the new triangles (velocities of pinned vertices are
+    /// zeroed), so whatever the remesher put on the boundary is held from now on.
     pub fn replace_mesh(
         &mut self,
         soup: TriangleSoup,
@@ -219,12 +260,18 @@ impl Simulation {
             Some(t) => t,
             None => self.target_volumes.clone(),
         };
-        check_targets(&targets, v.num_components)?;
+        check_targets(&targets, &v.open)?;
         self.positions = soup.positions;
         self.triangles = soup.triangles;
         self.velocities = velocities;
+        for &i in &v.pinned {
+            self.velocities[i as usize] = DVec3::ZERO;
+        }
         self.component_of_vertex = component_of_vertex;
         self.num_components = v.num_components;
+        self.open = v.open;
+        self.pinned = v.pinned;
+        self.pinned_mask = v.pinned_mask;
         self.target_volumes = targets;
         self.topology = v.topology;
         self.anchors = v.anchors;
@@ -242,6 +289,8 @@ impl Simulation {
         self.velocities.shrink_to_fit();
         self.triangles.shrink_to_fit();
         self.component_of_vertex.shrink_to_fit();
+        self.pinned.shrink_to_fit();
+        self.pinned_mask.shrink_to_fit();
         let n = self.positions.len();
         let nc = self.num_components.max(1);
         let s = &mut self.scratch;
@@ -289,10 +338,53 @@ impl Simulation {
     pub fn num_components(&self) -> usize {
         self.num_components
     }
+    /// Per component; 0 (and ignored) for open films.
     pub fn target_volumes(&self) -> &[f64] {
         &self.target_volumes
     }
-    /// Volume per component at the committed state.
+    /// Whether `component` is an open film (has boundary edges): no volume
+    /// constraint, boundary pinned. `false` for ids past the last component.
+    pub fn is_open(&self, component: usize) -> bool {
+        self.open.get(component).copied().unwrap_or(false)
+    }
+    /// [`Simulation::is_open`] for every component.
+    pub fn open_components(&self) -> &[bool] {
+        &self.open
+    }
+    /// The pinned vertices (the boundary vertices of open films), ascending.
+    pub fn pinned(&self) -> &[u32] {
+        &self.pinned
+    }
+    pub fn is_pinned(&self, vertex: usize) -> bool {
+        self.pinned_mask.get(vertex).copied().unwrap_or(false)
+    }
+
+    /// Moves the pinned vertices (a scripted wire): vertex `v` goes to
+    /// `f(v, position)`, velocities stay 0. The film follows through the next
+    /// steps; to keep them stable, move the wire by a small fraction of the edge
+    /// length per step (a jump of a whole edge can fold the triangles at the wire
+    /// before the film has had a step to respond). `Err` if `f` returns a
+    /// non-finite position, leaving everything as it was. Carry the remesher's
+    /// wires along with the same map ([`crate::wire::Wire::transformed`]).
+    pub fn move_pinned(&mut self, mut f: impl FnMut(u32, DVec3) -> DVec3) -> Result<(), SimError> {
+        let moved: Vec<DVec3> = self
+            .pinned
+            .iter()
+            .map(|&v| f(v, self.positions[v as usize]))
+            .collect();
+        if let Some(k) = moved.iter().position(|p| !p.is_finite()) {
+            return Err(SimError::NonFinitePinned {
+                vertex: self.pinned[k],
+            });
+        }
+        for (&v, p) in self.pinned.iter().zip(moved) {
+            self.positions[v as usize] = p;
+        }
+        self.lambda_max = None;
+        Ok(())
+    }
+
+    /// Volume per component at the committed state (0 for open films).
     pub fn volumes(&self) -> &[f64] {
         &self.volumes
     }
@@ -325,8 +417,9 @@ impl Simulation {
         Ok(())
     }
 
+    /// One per component; entries of open films are ignored (any value).
     pub fn set_target_volumes(&mut self, targets: Vec<f64>) -> Result<(), SimError> {
-        check_targets(&targets, self.num_components)?;
+        check_targets(&targets, &self.open)?;
         self.target_volumes = targets;
         Ok(())
     }
@@ -349,6 +442,7 @@ impl Simulation {
             component_of_vertex: &self.component_of_vertex,
             anchors: &self.anchors,
             num_components: self.num_components,
+            pinned: &self.pinned_mask,
         }
     }
 
@@ -405,6 +499,9 @@ impl Simulation {
                 + self.areas.capacity())
                 * 8
             + self.anchors.capacity() * 4
+            + self.open.capacity()
+            + self.pinned.capacity() * 4
+            + self.pinned_mask.capacity()
             + self.topology.heap_bytes()
             + (s.xn.capacity() + s.normals.capacity() + s.p.capacity() + s.ap.capacity())
                 * size_of::<DVec3>()
@@ -499,6 +596,7 @@ impl Simulation {
             component_of_vertex: &self.component_of_vertex,
             anchors: &self.anchors,
             num_components: nc,
+            pinned: &self.pinned_mask,
         };
         let s = &mut self.scratch;
         let (ch, lambda) = match p.integrator {
@@ -560,7 +658,9 @@ impl Simulation {
         for c in 0..nc {
             let inv = 1.0 / self.vertex_counts[c];
             let q = &s.comp_sums[c * 4..c * 4 + 3];
-            s.comp_corr[c] = if normal {
+            // An open film is committed as integrated: x' = 0 + (xn − 0)·1 + d·0 is
+            // xn bit for bit, so its pinned vertices stay exactly where they were.
+            s.comp_corr[c] = if normal || self.open[c] {
                 [0.0, 0.0, 0.0, 1.0, 0.0]
             } else {
                 [q[0] * inv, q[1] * inv, q[2] * inv, 1.0, 0.0]
@@ -596,6 +696,11 @@ impl Simulation {
             let q = &s.comp_sums[c * FACE_STRIDE..(c + 1) * FACE_STRIDE];
             let target = self.target_volumes[c];
             let (v0, area) = (q[0], q[4]);
+            if self.open[c] {
+                s.comp_volumes[c] = 0.0;
+                s.comp_areas[c] = area;
+                continue;
+            }
             if !(v0 > 0.0 && v0.is_finite()) {
                 return Err(blow_up(format!("component {c} volume {v0} collapsed")));
             }
@@ -653,21 +758,59 @@ impl Simulation {
         report.component_volumes = self.volumes.clone();
         report.area = self.areas.iter().sum();
         report.volume_error = (0..nc)
+            .filter(|&c| !self.open[c])
             .map(|c| ((self.volumes[c] - self.target_volumes[c]) / self.target_volumes[c]).abs())
             .fold(0.0, f64::max);
         Ok(report)
     }
 }
 
-fn check_targets(targets: &[f64], num_components: usize) -> Result<(), SimError> {
-    if targets.len() != num_components {
+/// Vertices on an edge that only one triangle uses, ascending.
+fn boundary_vertices(triangles: &[[u32; 3]], topology: &Topology) -> Vec<u32> {
+    (0..topology.num_vertices())
+        .into_par_iter()
+        .with_min_len(4096)
+        .filter(|&i| on_boundary(i, triangles, topology))
+        .map(|i| i as u32)
+        .collect()
+}
+
+/// Each edge `(i, j)` puts `j` once into the neighbour list of `i` per triangle
+/// that has it, so `i` is on a boundary edge iff some neighbour occurs exactly
+/// once (this also holds for inconsistently oriented input, unlike pairing
+/// directed edges). Sorting the short list on the stack keeps this to a few
+/// hundred instructions per vertex: it runs on every `replace_mesh`.
+#[inline]
+fn on_boundary(i: usize, triangles: &[[u32; 3]], topology: &Topology) -> bool {
+    let corners = topology.corners(i);
+    let mut stack = [0u32; 32];
+    let mut heap = Vec::new();
+    let list: &mut [u32] = if corners.len() * 2 <= stack.len() {
+        &mut stack[..corners.len() * 2]
+    } else {
+        heap.resize(corners.len() * 2, 0);
+        &mut heap
+    };
+    for (pair, &c) in list.chunks_exact_mut(2).zip(corners) {
+        let (face, k) = Topology::unpack(c);
+        let t = triangles[face];
+        pair[0] = t[NEXT[k]];
+        pair[1] = t[NEXT[NEXT[k]]];
+    }
+    list.sort_unstable();
+    list.chunk_by(|a, b| a == b).any(|run| run.len() == 1)
+}
+
+fn check_targets(targets: &[f64], open: &[bool]) -> Result<(), SimError> {
+    if targets.len() != open.len() {
         return Err(SimError::TargetVolumeCount {
-            expected: num_components,
+            expected: open.len(),
             got: targets.len(),
         });
     }
     for (component, &volume) in targets.iter().enumerate() {
-        if !(volume > 0.0 && volume.is_finite()) {
+        let usable = volume > 0.0 && volume.is_finite();
+        if !(open[component] || usable) {
             return Err(SimError::NonPositiveVolume { component, volume });
         }
     }

@@ -18,6 +18,7 @@ pub use crate::mesh::{AttributeChannel, AttributeData, TransferRule, VertexAttri
 pub use quality::MeshQuality;
 
 use crate::mesh::{EdgeId, FaceId, HalfedgeId, HalfedgeMesh, MeshError, VertexId};
+use crate::wire::{nearest_wire, Wire};
 use glam::DVec3;
 use std::time::Instant;
 
@@ -43,6 +44,13 @@ pub struct RemeshParams {
     /// they slide along the boundary). Collapses never pull a boundary vertex
     /// inward either way, and boundary edges are split along the boundary.
     pub pin_boundary: bool,
+    /// The wires open films span. A split boundary edge puts its new vertex on the
+    /// nearest wire rather than on the chord, so refining never pulls the boundary
+    /// off a curved ring; with `pin_boundary` false, sliding boundary vertices are
+    /// projected back onto it too. A wire is used only where both ends of the edge
+    /// lie within [`WIRE_SNAP`] edge lengths of it (a boundary with no wire near it
+    /// keeps chord midpoints). Empty: chord midpoints everywhere.
+    pub wires: Vec<Wire>,
     /// Largest change of a triangle's normal a collapse, flip or smoothing move
     /// may cause (degrees); also the largest crease a flip may act across.
     pub max_normal_change_deg: f64,
@@ -59,10 +67,17 @@ impl Default for RemeshParams {
             adaptive_error: 0.05,
             adaptive_range: (0.5, 2.0),
             pin_boundary: true,
+            wires: Vec::new(),
             max_normal_change_deg: 40.0,
         }
     }
 }
+
+/// How far (in lengths of the edge being split) both ends of a boundary edge may
+/// be from a wire for the split to snap onto it: generous enough for a wire that
+/// moved a little since the vertices were placed, tight enough that a boundary
+/// far from every wire is never dragged across the film.
+pub const WIRE_SNAP: f64 = 0.25;
 
 /// What remeshing did; the two flags are the seed's `topologyUpdated` /
 /// `verticesUpdated` (rebuild connectivity-dependent data vs refresh positions).
@@ -90,6 +105,10 @@ pub fn remesh(
 ) -> Result<RemeshReport, MeshError> {
     let start = Instant::now();
     attrs.check_len(mesh.vertex_capacity())?;
+    for (i, w) in params.wires.iter().enumerate() {
+        w.validate()
+            .map_err(|e| MeshError::Invalid(format!("remesh wire {i}: {e}")))?;
+    }
     let target = params
         .target_edge
         .unwrap_or_else(|| mesh.mean_edge_length());
@@ -319,7 +338,15 @@ impl Remesher<'_> {
                 let id = EdgeId(e);
                 let [a, b] = self.mesh.edge_vertices(id);
                 let w = self.mass_weights(a, b);
-                self.mesh.split_edge(id);
+                let on_wire = if self.mesh.is_boundary_edge(id) {
+                    self.wire_point(self.mesh.position(a), self.mesh.position(b))
+                } else {
+                    None
+                };
+                let m = self.mesh.split_edge(id);
+                if let Some(q) = on_wire {
+                    self.move_split_vertex(m, q);
+                }
                 self.attrs.push_blend(a.0, b.0, (0.5, 0.5), w);
                 if !self.size.is_empty() {
                     let s = 0.5 * (self.size[a.idx()] + self.size[b.idx()]);
@@ -330,6 +357,41 @@ impl Remesher<'_> {
         }
         self.scratch = long;
         n
+    }
+
+    /// Where a split of boundary edge `a`–`b` should put its vertex: the point of
+    /// the nearest wire closest to the chord midpoint, if that wire runs through
+    /// both ends (see [`WIRE_SNAP`]).
+    fn wire_point(&self, a: DVec3, b: DVec3) -> Option<DVec3> {
+        let len = a.distance(b);
+        let (wire, d) = nearest_wire(&self.params.wires, a, b)?;
+        if d > WIRE_SNAP * len {
+            return None;
+        }
+        let mid = 0.5 * (a + b);
+        let q = wire.closest_point(mid);
+        (q.is_finite() && q.distance(mid) <= 0.5 * len).then_some(q)
+    }
+
+    /// Moves the fresh split vertex `m` (at its chord midpoint) to `q` on the wire
+    /// unless that would fold one of its triangles; the few it cannot move stay on
+    /// the chord, which is still on the film.
+    fn move_split_vertex(&mut self, m: VertexId, q: DVec3) {
+        let mesh = &*self.mesh;
+        let p = mesh.position(m);
+        let ok = mesh.outgoing(m).all(|g| {
+            if mesh.is_boundary_halfedge(g) {
+                return true;
+            }
+            let (pw, px) = (
+                mesh.position(mesh.head(g)),
+                mesh.position(mesh.head(mesh.next(g))),
+            );
+            self.normal_ok((pw - p).cross(px - p), (pw - q).cross(px - q))
+        });
+        if ok {
+            self.mesh.set_position(m, q);
+        }
     }
 
     fn collapse_short(&mut self) -> usize {
@@ -522,7 +584,14 @@ impl Remesher<'_> {
                 let (q0, q1) = (m.position(prev), m.position(next));
                 let tangent = (q1 - q0).normalize_or_zero();
                 let d = 0.5 * (q0 + q1) - p;
-                tangent * tangent.dot(d)
+                let slide = tangent * (tangent.dot(d) * step);
+                // Back onto the wire the boundary is meant to follow.
+                match nearest_wire(&self.params.wires, p, p) {
+                    Some((w, dist)) if dist <= WIRE_SNAP * self.target => {
+                        w.closest_point(p + slide) - p
+                    }
+                    _ => slide,
+                }
             } else {
                 let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
                 for w in m.neighbors(v) {
@@ -537,7 +606,9 @@ impl Remesher<'_> {
                 let n = vertex_normal.normalize_or_zero();
                 d - n * n.dot(d)
             };
-            delta *= step;
+            if !boundary {
+                delta *= step;
+            }
             if delta.length_squared() <= 1e-30 * self.target * self.target {
                 continue;
             }

@@ -10,6 +10,14 @@
 //! discretely divergence-free), Marangoni-like smoothing (diffusion) and uniform
 //! evaporation (the one term that removes liquid). A per-vertex limiter keeps
 //! `h ≥ 0`. Where `h` drops below [`BLACK_FILM_NM`] the film renders black.
+//!
+//! Open films (meshes with boundary edges, e.g. on a wire frame) need nothing
+//! special: every flux runs between two vertices of the film, so none crosses the
+//! rim, and a boundary edge simply has one face where an interior edge has two.
+//!
+//! The update has to stay a small fraction of a simulation step (issue 7), so it
+//! is three flat parallel passes per step (see `transport`), and the swirl's noise
+//! is resampled only when the surface has moved by a fraction of its feature size.
 
 mod edges;
 mod noise;
@@ -183,8 +191,15 @@ impl ThicknessInit {
     }
 }
 
+/// Runs every step over every vertex, so the common all-valid case is one
+/// parallel `all`; only a failure pays for finding the first bad vertex.
 pub(crate) fn validate_thickness(h: &[f64]) -> Result<(), ThicknessError> {
-    match h.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    use rayon::prelude::*;
+    let valid = |v: &f64| v.is_finite() && *v >= 0.0;
+    if h.par_iter().with_min_len(16384).all(valid) {
+        return Ok(());
+    }
+    match h.iter().position(|v| !valid(v)) {
         Some(vertex) => Err(ThicknessError::InvalidThickness {
             vertex,
             value: h[vertex],

@@ -1,0 +1,137 @@
+//! Which bubble the `b` key pops: the one under the mouse cursor, else the one nearest
+//! the camera (the panel button always takes that one, the cursor being on the button).
+//! Picking runs on the UI's f32 copy of the mesh; one ray against every triangle is a
+//! few milliseconds even at 300k faces, and happens once per key press.
+
+use bubble_render::preview::view_matrices;
+use bubble_render::tracer::Camera;
+use glam::{Vec2, Vec3};
+
+/// Marks vertices that belong to no live bubble (the film of a popped bubble whose hole
+/// is still opening): never picked.
+pub const NO_BUBBLE: u32 = u32::MAX;
+
+/// The world-space ray through `cursor` (in the same units as `rect_min`/`rect_size`,
+/// the viewport's rectangle), with the preview's projection.
+pub fn cursor_ray(camera: &Camera, rect_min: Vec2, rect_size: Vec2, cursor: Vec2) -> (Vec3, Vec3) {
+    let aspect = rect_size.x / rect_size.y.max(1e-6);
+    let (pv, _) = view_matrices(camera, aspect);
+    let inv = pv.inverse();
+    let uv = (cursor - rect_min) / rect_size.max(Vec2::splat(1e-6));
+    // Screen y grows downwards, clip y upwards.
+    let ndc = Vec2::new(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+    let near = inv.project_point3(ndc.extend(0.0));
+    let far = inv.project_point3(ndc.extend(1.0));
+    (near, (far - near).normalize_or_zero())
+}
+
+/// Component of the first triangle the ray hits (Möller–Trumbore), if any.
+pub fn pick_component(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    component: &[u32],
+    origin: Vec3,
+    dir: Vec3,
+) -> Option<u32> {
+    let mut best: Option<(f32, u32)> = None;
+    for t in triangles {
+        let Some(&c) = component.get(t[0] as usize) else {
+            continue;
+        };
+        if c == NO_BUBBLE || t.iter().any(|&v| v as usize >= positions.len()) {
+            continue;
+        }
+        let [a, b, cc] = t.map(|v| positions[v as usize]);
+        let (e1, e2) = (b - a, cc - a);
+        let p = dir.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let s = origin - a;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = dir.dot(q) / det;
+        let d = e2.dot(q) / det;
+        if u < 0.0 || v < 0.0 || u + v > 1.0 || d <= 0.0 {
+            continue;
+        }
+        if best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// Component of the vertex nearest to `eye`.
+pub fn nearest_component(positions: &[Vec3], component: &[u32], eye: Vec3) -> Option<u32> {
+    positions
+        .iter()
+        .zip(component)
+        .filter(|(_, &c)| c != NO_BUBBLE)
+        .map(|(p, &c)| (p.distance_squared(eye), c))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bubble_sim::shapes::icosphere;
+
+    /// Two unit spheres at x = ±1.5 (components 0 and 1), the second one nearer +Z.
+    fn two_spheres() -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>) {
+        let s = icosphere(2);
+        let n = s.positions.len() as u32;
+        let mut pos = Vec::new();
+        let mut comp = Vec::new();
+        for (k, offset) in [Vec3::new(-1.5, 0.0, 0.0), Vec3::new(1.5, 0.0, 0.5)]
+            .into_iter()
+            .enumerate()
+        {
+            pos.extend(s.positions.iter().map(|p| p.as_vec3() + offset));
+            comp.extend(std::iter::repeat_n(k as u32, s.positions.len()));
+        }
+        let mut tris = s.triangles.clone();
+        tris.extend(s.triangles.iter().map(|t| t.map(|v| v + n)));
+        (pos, tris, comp)
+    }
+
+    #[test]
+    fn the_cursor_over_a_bubble_picks_it() {
+        let (pos, tris, comp) = two_spheres();
+        let camera = Camera::default(); // at +4 Z looking at the origin
+        let (min, size) = (Vec2::new(10.0, 20.0), Vec2::new(800.0, 600.0));
+        // Where each sphere's centre lands on screen, by the preview's own projection.
+        let (pv, _) = view_matrices(&camera, size.x / size.y);
+        for (c, centre) in [
+            (0, Vec3::new(-1.5, 0.0, 0.0)),
+            (1, Vec3::new(1.5, 0.0, 0.5)),
+        ] {
+            let ndc = pv.project_point3(centre);
+            let px = min + Vec2::new((ndc.x + 1.0) / 2.0, (1.0 - ndc.y) / 2.0) * size;
+            let (o, d) = cursor_ray(&camera, min, size, px);
+            // The ray passes through the centre.
+            let miss = (centre - o).cross(d).length();
+            assert!(miss < 1e-3, "ray misses the centre by {miss}");
+            assert_eq!(pick_component(&pos, &tris, &comp, o, d), Some(c));
+        }
+        // The top-left corner sees only the environment.
+        let (o, d) = cursor_ray(&camera, min, size, min);
+        assert_eq!(pick_component(&pos, &tris, &comp, o, d), None);
+    }
+
+    #[test]
+    fn nearest_to_the_camera_and_hole_films_are_skipped() {
+        let (pos, tris, mut comp) = two_spheres();
+        let eye = Vec3::new(0.0, 0.0, 4.0);
+        assert_eq!(nearest_component(&pos, &comp, eye), Some(1));
+        for c in comp.iter_mut().filter(|c| **c == 1) {
+            *c = NO_BUBBLE;
+        }
+        assert_eq!(nearest_component(&pos, &comp, eye), Some(0));
+        let (o, d) = (Vec3::new(1.5, 0.0, 4.0), -Vec3::Z);
+        assert_eq!(pick_component(&pos, &tris, &comp, o, d), None);
+        assert_eq!(nearest_component(&[], &[], eye), None);
+    }
+}
