@@ -126,6 +126,16 @@ pub struct BubbleSection {
     pub thickness_nm: f64,
     #[serde(default)]
     pub thickness_variation_nm: f64,
+    /// Amplitude (nm) of smooth gradient noise added to the initial thickness, so a
+    /// film starts with blotches of colour rather than bands; 0 = none.
+    #[serde(default)]
+    pub thickness_noise_nm: f64,
+    /// Feature size of that noise (scene units).
+    #[serde(default = "default_noise_scale")]
+    pub thickness_noise_scale: f64,
+    /// Seed of that noise.
+    #[serde(default)]
+    pub thickness_noise_seed: u64,
     /// Film refractive index.
     #[serde(default = "default_ior")]
     pub ior: f64,
@@ -133,6 +143,9 @@ pub struct BubbleSection {
 
 fn one_scale() -> Scale {
     Scale::Uniform(1.0)
+}
+fn default_noise_scale() -> f64 {
+    0.3
 }
 fn default_thickness() -> f64 {
     500.0
@@ -334,6 +347,9 @@ impl Scene {
             translate: [0.0; 3],
             thickness_nm: default_thickness(),
             thickness_variation_nm: 0.0,
+            thickness_noise_nm: 0.0,
+            thickness_noise_scale: default_noise_scale(),
+            thickness_noise_seed: 0,
             ior: default_ior(),
         };
         let file = if is_wire_shape(mesh) {
@@ -441,6 +457,12 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         if !(b.thickness_nm.is_finite() && b.thickness_nm >= 0.0) {
             bail!("{name}: {kind} {i}: thickness_nm must be >= 0");
         }
+        if !(b.thickness_noise_nm.is_finite() && b.thickness_noise_nm >= 0.0) {
+            bail!("{name}: {kind} {i}: thickness_noise_nm must be >= 0");
+        }
+        if !(b.thickness_noise_scale.is_finite() && b.thickness_noise_scale > 0.0) {
+            bail!("{name}: {kind} {i}: thickness_noise_scale must be positive");
+        }
     }
     if let Some(film) = &f.film {
         film.validate()
@@ -491,6 +513,13 @@ fn validate_bursting(f: &SceneFile, name: &str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Built-in open films (their wires come with the shape): a bare name or `name:args`,
+/// unless a file of that name exists.
+pub fn is_wire_shape(mesh: &str) -> bool {
+    let kind = mesh.split_once(':').map_or(mesh, |(k, _)| k);
+    matches!(kind, "rings" | "wand") && !Path::new(mesh).exists()
 }
 
 #[cfg(test)]
@@ -550,11 +579,4 @@ mod tests {
             assert!(!msg.contains('\n'), "{msg}");
         }
     }
-}
-
-/// Built-in open films (their wires come with the shape): a bare name or `name:args`,
-/// unless a file of that name exists.
-pub fn is_wire_shape(mesh: &str) -> bool {
-    let kind = mesh.split_once(':').map_or(mesh, |(k, _)| k);
-    matches!(kind, "rings" | "wand") && !Path::new(mesh).exists()
 }

@@ -496,7 +496,9 @@ impl SimRun {
                     sim.positions(),
                     sim.triangles(),
                     sim.topology(),
-                    sim.params().gravity,
+                    params
+                        .gravity
+                        .map_or(sim.params().gravity, glam::DVec3::from),
                     report.dt,
                     sim.time(),
                     params,

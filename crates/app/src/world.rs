@@ -6,6 +6,7 @@
 use crate::scene::{is_wire_shape, BubbleSection, Scene};
 use anyhow::{anyhow, Result};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
+use bubble_sim::thickness::gradient_noise;
 use bubble_sim::wire::Wire;
 use bubble_sim::{shapes, TriangleSoup};
 use glam::DVec3;
@@ -180,11 +181,49 @@ fn append(out: &mut Bubbles, b: &BubbleSection, soup: TriangleSoup, comp: Vec<u3
         .map(|(lo, hi)| (lo.y, hi.y))
         .unwrap_or((0.0, 1.0));
     let span = (hi - lo).max(1e-12);
-    out.thickness_nm.extend(soup.positions.iter().map(|p| {
+    out.thickness_nm.extend(soup.positions.iter().map(|&p| {
         let h = (p.y - lo) / span; // 0 at the bottom, 1 at the top
-        (b.thickness_nm + b.thickness_variation_nm * (0.5 - h)).max(0.0)
+        let noise = if b.thickness_noise_nm > 0.0 {
+            b.thickness_noise_nm
+                * gradient_noise(b.thickness_noise_seed, p / b.thickness_noise_scale)
+        } else {
+            0.0
+        };
+        (b.thickness_nm + b.thickness_variation_nm * (0.5 - h) + noise).max(0.0)
     }));
     out.component.extend(comp.iter().map(|c| c + base_comp));
     out.ior.extend(std::iter::repeat_n(b.ior, n_comp as usize));
     out.soup.append(&soup);
+}
+
+#[cfg(test)]
+mod noise_tests {
+    use crate::scene::{parse_scene_text, Scene};
+
+    fn thickness(text: &str) -> Vec<f64> {
+        let scene = Scene {
+            file: parse_scene_text(text, "t.toml").unwrap(),
+            base_dir: ".".into(),
+            name: "t.toml".into(),
+        };
+        super::load_bubbles(&scene).unwrap().thickness_nm
+    }
+
+    #[test]
+    fn noise_init_varies_the_film_around_its_mean_reproducibly() {
+        let plain = thickness("[[bubble]]\nmesh = \"icosphere:4\"\nthickness_nm = 500\n");
+        assert!(plain.iter().all(|&h| h == 500.0));
+        let text = "[[bubble]]\nmesh = \"icosphere:4\"\nthickness_nm = 500\nthickness_noise_nm = 200\nthickness_noise_scale = 0.3\n";
+        let h = thickness(text);
+        let n = h.len() as f64;
+        let mean = h.iter().sum::<f64>() / n;
+        let sd = (h.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!((mean - 500.0).abs() < 30.0, "mean {mean}");
+        assert!(sd > 20.0 && sd < 200.0, "spread {sd}");
+        assert!(h.iter().all(|&x| (0.0..=700.0).contains(&x)));
+        assert_eq!(h, thickness(text), "the same seed gives the same film");
+        let bad = "[[bubble]]\nmesh = \"icosphere:1\"\nthickness_noise_scale = 0\n";
+        let e = parse_scene_text(bad, "t.toml").unwrap_err().to_string();
+        assert!(e.contains("thickness_noise_scale"), "{e}");
+    }
 }

@@ -89,6 +89,10 @@ pub struct ThicknessParams {
     pub seed: u64,
     /// Upper bound on explicit substeps per step (chosen from a CFL estimate).
     pub max_substeps: u32,
+    /// Gravity that drains the film (scene units/s²); `None`: the simulation's. Real
+    /// films are far too light for gravity to bend them, yet it drains them: a film on
+    /// a wire wants drainage without the mesh sagging under the dynamics' gravity.
+    pub gravity: Option<[f64; 3]>,
 }
 
 impl Default for ThicknessParams {
@@ -102,6 +106,7 @@ impl Default for ThicknessParams {
             evaporation_rate: 0.0,
             seed: 1,
             max_substeps: 8,
+            gravity: None,
         }
     }
 }
@@ -123,6 +128,11 @@ impl ThicknessParams {
         }
         if self.drainage < 0.0 {
             return bad("drainage", self.drainage, "must be ≥ 0");
+        }
+        if let Some(g) = self.gravity {
+            if let Some(&v) = g.iter().find(|v| !v.is_finite()) {
+                return bad("gravity", v, "not finite");
+            }
         }
         if self.diffusion < 0.0 {
             return bad("diffusion", self.diffusion, "must be ≥ 0");
