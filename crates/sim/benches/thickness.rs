@@ -4,8 +4,8 @@
 //! `all_terms` keeps the surface still, so the swirl noise stays cached, as it does
 //! in a simulation between moves of more than 2 % of the swirl scale;
 //! `all_terms_moving` shifts the whole surface back and forth by more than that
-//! every step, the worst case: a move seen in one step is resampled in the next,
-//! so every other step pays for resampling the noise at all 163,842 vertices.
+//! every step, the worst case: every step pays for resampling the noise at all
+//! 163,842 vertices.
 //! `on_topology_change` is what each remesh costs on top.
 
 use bubble_sim::geometry::{reorder_for_locality, Topology};

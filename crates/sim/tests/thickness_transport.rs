@@ -447,6 +447,42 @@ fn bad_input_is_an_error_not_a_panic() {
         ),
         Err(ThicknessError::StaleTopology { .. })
     ));
+    // A vertex in no triangle is never on an edge, and still checked (and kept).
+    let mut loose = s.positions.clone();
+    loose.push(DVec3::new(3.0, 0.0, 0.0));
+    let topo_loose = Topology::new(loose.len(), &s.triangles).unwrap();
+    let mut solver_loose = ThicknessSolver::new(&loose, &s.triangles, &topo_loose).unwrap();
+    let mut h = vec![1.0; loose.len()];
+    let last = loose.len() - 1;
+    h[last] = -2.0;
+    let e = solver_loose
+        .step(
+            &mut h,
+            &loose,
+            &s.triangles,
+            &topo_loose,
+            DVec3::ZERO,
+            0.1,
+            0.0,
+            &p,
+        )
+        .unwrap_err();
+    assert!(matches!(e, ThicknessError::InvalidThickness { vertex, .. } if vertex == last));
+    assert!(h[..last].iter().all(|&v| v == 1.0));
+    h[last] = 7.0;
+    solver_loose
+        .step(
+            &mut h,
+            &loose,
+            &s.triangles,
+            &topo_loose,
+            DVec3::ZERO,
+            0.1,
+            0.0,
+            &p,
+        )
+        .unwrap();
+    assert_eq!(h[last], 7.0);
     // Bad indices behind a topology of the right size: an error, not a panic.
     let mut wild = s.triangles.clone();
     wild[7][1] = s.positions.len() as u32;
@@ -673,7 +709,7 @@ fn uniform_film_stays_uniform_under_swirl_on_an_open_disc() {
 }
 
 /// The swirl's noise is cached between steps and resampled only once the surface
-/// has moved by 2 % of the swirl scale: a film carried along by a slow translation
+/// has moved by 2 % of the swirl scale (a quarter of the vertices checked per step): a film carried along by a slow translation
 /// (0.005, under the 0.006 threshold) ends up where one with the noise sampled
 /// afresh at every step does, and larger moves, parameter changes and renumbered
 /// vertices do bring a resample.
@@ -735,20 +771,32 @@ fn swirl_noise_cache_follows_the_surface() {
             )
             .unwrap();
     };
-    // A jump past the threshold: seen in that step, resampled in the next.
+    // A jump past the threshold: a quarter of the vertices is compared each step,
+    // so it is resampled within four, and then left alone.
     let far = at(200);
-    step(&mut cached, &far, &params);
-    step(&mut cached, &far, &params);
+    for _ in 0..4 {
+        step(&mut cached, &far, &params);
+    }
     assert_eq!(cached.swirl_resamples(), 2);
-    step(&mut cached, &far, &params);
+    for _ in 0..8 {
+        step(&mut cached, &far, &params);
+    }
     assert_eq!(cached.swirl_resamples(), 2);
+    // Shaking back and forth every step cannot hide from the rotating check.
+    let near = at(0);
+    let before = cached.swirl_resamples();
+    for k in 0..8 {
+        step(&mut cached, if k % 2 == 0 { &near } else { &far }, &params);
+    }
+    assert!(cached.swirl_resamples() >= before + 4);
     // A new seed or scale is a new field.
     let reseeded = ThicknessParams {
         seed: 9,
         ..params.clone()
     };
+    let before = cached.swirl_resamples();
     step(&mut cached, &far, &reseeded);
-    assert_eq!(cached.swirl_resamples(), 3);
+    assert_eq!(cached.swirl_resamples(), before + 1);
     // Renumbered vertices (same count, same surface): stale after the rebuild.
     let n = s.positions.len();
     let perm = |i: usize| (i * 7 + 3) % n;
@@ -778,5 +826,5 @@ fn swirl_noise_cache_follows_the_surface() {
             &reseeded,
         )
         .unwrap();
-    assert_eq!(cached.swirl_resamples(), 4);
+    assert_eq!(cached.swirl_resamples(), before + 2);
 }

@@ -16,7 +16,7 @@ pub(crate) struct EdgeGraph {
     /// The same as two slots per edge when no edge has more than two faces (then
     /// the per-step edge pass needs no offsets and no inner loop); see
     /// [`EdgeGraph::pairs`] for the missing face of a boundary edge.
-    pairs: Option<Vec<[u32; 2]>>,
+    pairs: Option<Vec<[u32; 4]>>,
     vertex_offsets: Vec<u32>,
     /// `edge << 1 | is_second_end`.
     vertex_edges: Vec<u32>,
@@ -130,10 +130,11 @@ impl EdgeGraph {
             pairs
                 .par_iter_mut()
                 .zip(face_offsets.par_windows(2))
+                .zip(self.edges.par_iter())
                 .with_min_len(8192)
-                .for_each(|(p, w)| {
+                .for_each(|((p, w), e)| {
                     let f = &faces[w[0] as usize..w[1] as usize];
-                    *p = [f[0], f.get(1).copied().unwrap_or(no_face)];
+                    *p = [e[0], e[1], f[0], f.get(1).copied().unwrap_or(no_face)];
                 });
             self.pairs = Some(pairs);
         }
@@ -180,11 +181,13 @@ impl EdgeGraph {
         &self.faces[self.face_offsets[e] as usize..self.face_offsets[e + 1] as usize]
     }
 
-    /// Both faces of every edge, packed, when no edge has more than two; the slot
-    /// of a boundary edge's missing face holds face `num_faces` (not reversed), so
-    /// callers give their per-face data one zero entry more instead of branching.
+    /// `[i, j, face, face]` for every edge (its ends, then both faces packed) when
+    /// no edge has more than two faces: one stream for the per-step edge pass. The
+    /// slot of a boundary edge's missing face holds face `num_faces` (not
+    /// reversed), so callers give their per-face data one zero entry more instead
+    /// of branching.
     #[inline]
-    pub fn pairs(&self) -> Option<&[[u32; 2]]> {
+    pub fn pairs(&self) -> Option<&[[u32; 4]]> {
         self.pairs.as_deref()
     }
 
@@ -344,7 +347,8 @@ mod tests {
         assert_eq!(degree, 2 * g.edges.len());
         let pairs = g.pairs().expect("a closed manifold has two faces per edge");
         for (e, p) in pairs.iter().enumerate() {
-            assert_eq!(&p[..], g.faces_packed(e));
+            assert_eq!(&p[2..], g.faces_packed(e));
+            assert_eq!(&p[..2], &g.edges[e]);
         }
         for v in 0..g.num_vertices {
             for (e, second, other) in g.vertex_edges_with_others(v) {
@@ -371,7 +375,7 @@ mod tests {
         // A boundary edge's empty slot points at the extra zero face.
         let pairs = g.pairs().unwrap();
         let rim = g.edges.iter().position(|&e| e == [1, 2]).unwrap();
-        assert_eq!(pairs[rim][1], 4 << 1);
+        assert_eq!(pairs[rim][3], 4 << 1);
     }
 
     #[test]

@@ -126,7 +126,10 @@ pub fn gradient_noise(seed: u64, p: DVec3) -> f64 {
 pub(crate) struct NoisePair {
     seeds: [u64; 2],
     cell: Option<[i64; 3]>,
-    gradients: [[u8; 8]; 2],
+    /// Per corner, per axis, the gradient component of both fields side by side,
+    /// so the two fields are interpolated as pairs (two-lane SIMD where the
+    /// compiler sees it) with the offsets and weights shared.
+    gradients: [[[f64; 2]; 3]; 8],
 }
 
 impl NoisePair {
@@ -134,7 +137,7 @@ impl NoisePair {
         Self {
             seeds: [a, b],
             cell: None,
-            gradients: [[0; 8]; 2],
+            gradients: [[[0.0; 2]; 3]; 8],
         }
     }
 
@@ -143,12 +146,32 @@ impl NoisePair {
         let (ix, f, w) = cell(p);
         if self.cell != Some(ix) {
             self.cell = Some(ix);
-            self.gradients = self.seeds.map(|s| corner_gradients(s, ix));
+            let [ga, gb] = self.seeds.map(|s| corner_gradients(s, ix));
+            for c in 0..8 {
+                let (a, b) = (&GRADS[ga[c] as usize % 12], &GRADS[gb[c] as usize % 12]);
+                self.gradients[c] = [[a[0], b[0]], [a[1], b[1]], [a[2], b[2]]];
+            }
         }
-        (
-            in_cell(&self.gradients[0], f, w),
-            in_cell(&self.gradients[1], f, w),
-        )
+        // The same operations, in the same order, as `in_cell` for each field.
+        let mut corner = [[0.0; 2]; 8];
+        for (c, value) in corner.iter_mut().enumerate() {
+            let d = [
+                f[0] - (c & 1) as f64,
+                f[1] - (c >> 1 & 1) as f64,
+                f[2] - (c >> 2) as f64,
+            ];
+            let g = &self.gradients[c];
+            for s in 0..2 {
+                value[s] = g[0][s] * d[0] + g[1][s] * d[1] + g[2][s] * d[2];
+            }
+        }
+        let lerp2 = |a: [f64; 2], b: [f64; 2], t: f64| [lerp(a[0], b[0], t), lerp(a[1], b[1], t)];
+        let x00 = lerp2(corner[0], corner[1], w[0]);
+        let x10 = lerp2(corner[2], corner[3], w[0]);
+        let x01 = lerp2(corner[4], corner[5], w[0]);
+        let x11 = lerp2(corner[6], corner[7], w[0]);
+        let n = lerp2(lerp2(x00, x10, w[1]), lerp2(x01, x11, w[1]), w[2]);
+        (n[0], n[1])
     }
 }
 

@@ -1,17 +1,17 @@
 //! The conservative edge-flux update of the liquid amount `q = h·A`.
 //!
 //! Cost is the point of this layout (issue 7: the update must add at most 30 % to a
-//! simulation step on icosphere:7). A step is three flat parallel passes, each a
-//! map over faces or edges or a gather over a vertex's edges, so there are no
-//! atomics and, once the buffers have grown, no allocation:
+//! simulation step on icosphere:7). After a check of the input, a step is three
+//! flat parallel passes, each a map over faces or edges or a gather over a
+//! vertex's edges, so there are no atomics and, once the buffers have grown, no
+//! allocation:
 //!
 //! 1. faces: area and stream function ψ_f;
 //! 2. edges: flux rate, and the sum of the incident face areas;
-//! 3. vertices: new lumped area, explicit update, evaporation, CFL rate, and the
-//!    input check (the caller's thickness is only written once all is known good).
+//! 3. vertices: new lumped area, explicit update, evaporation, CFL check.
 //!
 //! When pass 3 finds the CFL number above [`CFL`] somewhere (rare at simulation
-//! time steps) its result is dropped and the step is redone in substeps with the
+//! time steps) the step is redone from the liquid it kept, in substeps with the
 //! flux limiter, which needs a fourth pass per substep. The expensive part of the
 //! swirl, two 3D gradient noises per vertex, is cached (see [`SwirlCache`]); the
 //! dual-edge width comes from the face areas already needed for the lumped areas,
@@ -41,6 +41,12 @@ const SECOND_FIELD: u64 = 0x5EED;
 /// The swirl noise is resampled at every vertex once any vertex has moved this
 /// fraction of `swirl_scale` from where it was last sampled (see [`SwirlCache`]).
 const RESAMPLE_FRACTION: f64 = 0.02;
+/// ...which is checked for one of this many contiguous parts of the vertices per
+/// step, in turn (and for all after a topology change): checking all positions
+/// every step cost a twentieth of the update, and vertices move far less than the
+/// threshold per step. Parts, not every n-th step, so that no periodic motion can
+/// hide by always being back in place when it is looked at.
+const CHECK_PARTS: usize = 4;
 
 /// `-x` if `c`, else `x`, by flipping the sign bit: the signs this is used for
 /// (edge orientation against a face, which end of an edge a vertex is) follow no
@@ -94,10 +100,6 @@ fn edge_flux(
 struct VertexPass {
     /// Every vertex gave away at most [`CFL`] of its liquid.
     within_cfl: bool,
-    /// Every input thickness was finite and ≥ 0.
-    valid: bool,
-    /// Some vertex is too far from where the swirl noise was sampled.
-    moved: bool,
     evaporated: f64,
 }
 
@@ -105,8 +107,6 @@ impl Default for VertexPass {
     fn default() -> Self {
         Self {
             within_cfl: true,
-            valid: true,
-            moved: false,
             evaporated: 0.0,
         }
     }
@@ -122,11 +122,12 @@ pub struct StepInfo {
 
 /// The two noise fields of the swirl, sampled at the vertices.
 ///
-/// Evaluating them costs more than the whole rest of the update, yet they only
-/// depend on position (time enters through two scalar weights), and vertices move
+/// Evaluating them costs half as much as the whole rest of the update (it was
+/// most of the update before this cache), yet they only depend on position (time enters through two scalar weights), and vertices move
 /// a small fraction of the swirl's feature size per step. So they are resampled
 /// all at once, only when some vertex has moved more than [`RESAMPLE_FRACTION`] of
-/// `swirl_scale` (or the seed, scale or vertex count changed). Between resamples the
+/// `swirl_scale` (or the seed, scale or vertex count changed); a quarter of the
+/// vertices is compared each step, in turn (see [`CHECK_PARTS`]). Between resamples the
 /// pattern rides with the surface; because every vertex is resampled together (not
 /// one by one), the stale field is the true field shifted by a smooth displacement,
 /// so the velocity error stays a smooth few per cent instead of vertex-to-vertex
@@ -141,10 +142,9 @@ struct SwirlCache {
     noise: Vec<[f32; 2]>,
     /// Set when some vertex was seen too far from where it was sampled, or when
     /// a step ran without swirl (and so without looking): resample before use.
-    /// The check rides along in the vertex pass of each step, which reads the
-    /// positions anyway, so a move is acted on from the next step: ψ is then at
-    /// most one step's motion staler than the threshold.
     stale: bool,
+    /// The part of the vertices (of [`CHECK_PARTS`]) to check next.
+    next_part: usize,
     /// Number of resamples (for tests of the cache policy).
     resamples: u64,
 }
@@ -155,11 +155,25 @@ impl SwirlCache {
         (RESAMPLE_FRACTION * self.scale).powi(2)
     }
 
-    /// Makes `noise` valid for `positions`; returns whether it had to resample.
-    fn refresh(&mut self, positions: &[DVec3], p: &ThicknessParams) -> bool {
+    /// Makes `noise` valid for `positions`, comparing the next part of them with
+    /// their sample points and resampling everything if stale.
+    fn refresh(&mut self, positions: &[DVec3], p: &ThicknessParams) {
         let n = positions.len();
-        if !self.stale && self.seed == p.seed && self.scale == p.swirl_scale && self.at.len() == n {
-            return false;
+        if self.seed != p.seed || self.scale != p.swirl_scale || self.at.len() != n {
+            self.stale = true;
+        }
+        if !self.stale {
+            let part = n.div_ceil(CHECK_PARTS);
+            let range = (self.next_part * part).min(n)..((self.next_part + 1) * part).min(n);
+            self.next_part = (self.next_part + 1) % CHECK_PARTS;
+            self.stale |= any_moved(
+                &positions[range.clone()],
+                &self.at[range],
+                self.tolerance2(),
+            );
+        }
+        if !self.stale {
+            return;
         }
         self.seed = p.seed;
         self.scale = p.swirl_scale;
@@ -181,23 +195,26 @@ impl SwirlCache {
                 }
             });
         self.resamples += 1;
-        true
     }
 
     /// Marks the cache stale if any of `positions` is too far from its sample
-    /// point (for callers outside the step's vertex pass).
+    /// point.
     fn check(&mut self, positions: &[DVec3]) {
         if self.at.len() != positions.len() {
             self.stale = true;
             return;
         }
-        let tol2 = self.tolerance2();
-        self.stale |= positions
-            .par_iter()
-            .with_min_len(MIN_LEN)
-            .zip(self.at.par_iter())
-            .any(|(x, a)| moved2(*x, a) > tol2);
+        self.stale |= any_moved(positions, &self.at, self.tolerance2());
     }
+}
+
+/// Whether any of `positions` is more than `√tol2` from its sample point in `at`.
+fn any_moved(positions: &[DVec3], at: &[[f32; 3]], tol2: f64) -> bool {
+    positions
+        .par_iter()
+        .with_min_len(MIN_LEN)
+        .zip(at.par_iter())
+        .any(|(x, a)| moved2(*x, a) > tol2)
 }
 
 /// Squared distance of `x` from the f32 sample point `a`.
@@ -225,9 +242,6 @@ pub struct ThicknessSolver {
     edge: Vec<[f64; 2]>,
     /// Per vertex: liquid amount at the start of the step (or substep).
     q: Vec<f64>,
-    /// Per vertex: the caller's thickness as it came in, so that bad input can be
-    /// put back untouched after the update pass wrote over it.
-    h_prev: Vec<f64>,
     /// Per vertex: the longest substep for which its outflows stay below
     /// [`LIMIT`] of its liquid (∞ without outflow).
     cap: Vec<f64>,
@@ -358,6 +372,7 @@ impl ThicknessSolver {
                 why: "must be finite",
             });
         }
+        validate_thickness(thickness)?;
         let swirl = params.swirl_strength != 0.0;
         if swirl {
             self.swirl.refresh(positions, params);
@@ -367,20 +382,14 @@ impl ThicknessSolver {
         self.face_terms(positions, triangles, time, params, swirl);
         self.edge_fluxes(thickness, positions, gravity, params);
         let evaporate = params.evaporation_rate * dt;
-        let pass = self.explicit_update(thickness, positions, dt, evaporate, swirl);
-        self.swirl.stale |= pass.moved;
-        if !pass.valid {
-            thickness.copy_from_slice(&self.h_prev);
-            validate_thickness(thickness)?;
-        }
+        let pass = self.explicit_update(thickness, dt, evaporate);
         let mut info = StepInfo {
             substeps: if dt > 0.0 { 1 } else { 0 },
             evaporated_volume: pass.evaporated,
         };
         // Within the CFL bound no vertex gives away more than half its liquid, so the
-        // plain explicit update already written is the limited one. (`!valid` cannot
-        // get here; were it to, the redo rewrites every thickness from the liquid.)
-        if !pass.within_cfl || !pass.valid {
+        // plain explicit update already written is the limited one.
+        if !pass.within_cfl {
             (info.substeps, info.evaporated_volume) =
                 self.limited_substeps(thickness, positions, gravity, params, dt);
         }
@@ -534,12 +543,7 @@ impl ThicknessSolver {
         match graph.pairs() {
             Some(pairs) => chunks.for_each(|(chunk, out)| {
                 let first = chunk * CHUNK;
-                let range = first..first + out.len();
-                for ((out, &[i, j]), &[f, g]) in out
-                    .iter_mut()
-                    .zip(&graph.edges[range.clone()])
-                    .zip(&pairs[range])
-                {
+                for (out, &[i, j, f, g]) in out.iter_mut().zip(&pairs[first..]) {
                     let ([af, pf], [ag, pg]) = (face[(f >> 1) as usize], face[(g >> 1) as usize]);
                     let swirl = neg_if(pf, f & 1 == 1) + neg_if(pg, g & 1 == 1);
                     *out = flux(i, j, af + ag, swirl);
@@ -568,35 +572,20 @@ impl ThicknessSolver {
 
     /// The whole explicit update in one gather per vertex: liquid at the old areas,
     /// new area, net flux over `dt`, thickness thinned by `evaporate` nm, written
-    /// over `h` (the old value kept in `h_prev`). A redo in limited substeps
-    /// needs only the liquid and areas kept here. With `swirl`, also checks the
-    /// vertices against the swirl cache's sample points.
-    fn explicit_update(
-        &mut self,
-        h: &mut [f64],
-        positions: &[DVec3],
-        dt: f64,
-        evaporate: f64,
-        swirl: bool,
-    ) -> VertexPass {
+    /// over `h`. A redo in limited substeps needs only the liquid and areas kept
+    /// here.
+    fn explicit_update(&mut self, h: &mut [f64], dt: f64, evaporate: f64) -> VertexPass {
         let graph = &self.graph;
         let (edge, old_areas) = (&self.edge, &self.areas);
         let n = h.len();
         self.q.resize(n, 0.0);
         self.new_areas.resize(n, 0.0);
-        self.h_prev.resize(n, 0.0);
-        let (at, tol2): (&[[f32; 3]], f64) = if swirl {
-            (&self.swirl.at, self.swirl.tolerance2())
-        } else {
-            (&[], 0.0)
-        };
         self.q
             .par_chunks_mut(CHUNK)
             .zip(self.new_areas.par_chunks_mut(CHUNK))
-            .zip(self.h_prev.par_chunks_mut(CHUNK))
             .zip(h.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(chunk, (((q, new_area), h_prev), h))| {
+            .map(|(chunk, ((q, new_area), h))| {
                 let first = chunk * CHUNK;
                 let mut r = VertexPass::default();
                 for k in 0..q.len() {
@@ -613,7 +602,6 @@ impl ThicknessSolver {
                         area += a;
                     }
                     let hv = h[k];
-                    h_prev[k] = hv;
                     let qv = hv * old_areas[v];
                     q[k] = qv;
                     let a = area * (1.0 / 6.0);
@@ -630,17 +618,11 @@ impl ThicknessSolver {
                     // No division: also false for outflow from a vertex without
                     // liquid, and for NaN.
                     r.within_cfl &= out * dt <= CFL * qv;
-                    r.valid &= hv.is_finite() && hv >= 0.0;
-                    if swirl {
-                        r.moved |= moved2(positions[v], &at[v]) > tol2;
-                    }
                 }
                 r
             })
             .reduce(VertexPass::default, |a, b| VertexPass {
                 within_cfl: a.within_cfl && b.within_cfl,
-                valid: a.valid && b.valid,
-                moved: a.moved || b.moved,
                 evaporated: a.evaporated + b.evaporated,
             })
     }
