@@ -383,19 +383,13 @@ impl Scene {
     /// Resolves a path or built-in name from the scene against its directory.
     pub fn resolve(&self, s: &str) -> String {
         // Built-in shapes and environments are names, not paths.
-        let named = s == "sky"
-            || s == "uniform"
-            || [
-                "sky:",
-                "uniform:",
-                "icosphere",
-                "cube:",
-                "cube",
-                "rings",
-                "wand",
-            ]
-            .iter()
-            .any(|k| s.starts_with(k) && !Path::new(s).exists());
+        // A file beside the scene called e.g. `rings_wire.glb` is still a file.
+        let named = !Path::new(s).exists()
+            && (s == "sky"
+                || s == "uniform"
+                || s.starts_with("sky:")
+                || s.starts_with("uniform:")
+                || bubble_sim::shapes::parse_builtin(s).is_some());
         if named {
             return s.to_string();
         }
