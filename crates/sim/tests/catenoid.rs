@@ -4,11 +4,14 @@
 //! rings, the way the app runs it.
 
 use bubble_sim::dynamics::{Dt, SimParams, Simulation};
-use bubble_sim::mesh::{AttributeChannel, AttributeData, HalfedgeMesh, TransferRule};
-use bubble_sim::remesh::{remesh_compact, RemeshParams};
+use bubble_sim::mesh::HalfedgeMesh;
+use bubble_sim::remesh::RemeshParams;
 use bubble_sim::shapes::{parse_builtin, rings, rings_wires};
 use bubble_sim::wire::Wire;
 use glam::DVec3;
+
+mod common;
+use common::remesh_sim;
 
 /// `h/a` at the minimum of `a cosh(h/a)`: the root of `t tanh t = 1`.
 const T_CRITICAL: f64 = 1.199_678_640_257_734;
@@ -68,32 +71,6 @@ fn relax(
         }
     }
     max_steps
-}
-
-fn remesh_sim(sim: &mut Simulation, params: &RemeshParams) {
-    let mut soup = sim.to_soup();
-    let mut component = sim.component_of_vertex().to_vec();
-    let mut channels = [AttributeChannel::vector(
-        "velocity",
-        sim.velocities().to_vec(),
-        TransferRule::MassWeighted,
-    )];
-    let report = remesh_compact(
-        &mut soup.positions,
-        &mut soup.triangles,
-        &mut component,
-        &mut channels,
-        params,
-    )
-    .expect("remeshing");
-    let [vel] = channels;
-    let AttributeData::Vector(velocities) = vel.data else {
-        panic!("velocity is a vector channel")
-    };
-    if report.positions_changed {
-        sim.replace_mesh(soup, component, velocities, None)
-            .expect("remeshed mesh");
-    }
 }
 
 /// Largest distance of a pinned vertex from its nearest wire.

@@ -3,35 +3,13 @@
 //! (Moving wires are tested with the catenoid, whose shape is known.)
 
 use bubble_sim::dynamics::{Dt, Integrator, SimError, SimParams, Simulation, VolumeCorrection};
-use bubble_sim::mesh::{AttributeChannel, AttributeData, TransferRule};
 use bubble_sim::remesh::{remesh_compact, RemeshParams};
 use bubble_sim::shapes::{icosphere, parse_builtin, wand};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
 
-/// Remeshes the simulation's mesh with the velocities carried along.
-fn remesh_sim(sim: &mut Simulation, params: &RemeshParams) {
-    let mut soup = sim.to_soup();
-    let mut component = sim.component_of_vertex().to_vec();
-    let mut channels = [AttributeChannel::vector(
-        "velocity",
-        sim.velocities().to_vec(),
-        TransferRule::MassWeighted,
-    )];
-    remesh_compact(
-        &mut soup.positions,
-        &mut soup.triangles,
-        &mut component,
-        &mut channels,
-        params,
-    )
-    .unwrap();
-    let [vel] = channels;
-    let AttributeData::Vector(v) = vel.data else {
-        panic!("velocity is a vector channel")
-    };
-    sim.replace_mesh(soup, component, v, None).unwrap();
-}
+mod common;
+use common::remesh_sim;
 
 /// A wand (open, component 0) and a bubble beside it (closed, component 1).
 fn wand_and_bubble() -> (TriangleSoup, Vec<u32>) {
