@@ -35,6 +35,17 @@ pub fn load_soup(source: &str) -> Result<TriangleSoup> {
     Ok(bubble_sim::io::load_mesh(Path::new(source))?)
 }
 
+/// Loads a mesh or built-in shape and applies a scene entry's scale and translation.
+fn load_placed(source: &str, scale: [f64; 3], translate: [f64; 3]) -> Result<TriangleSoup> {
+    let mut soup = load_soup(source)?;
+    let s = DVec3::from(scale);
+    let t = DVec3::from(translate);
+    for p in &mut soup.positions {
+        *p = *p * s + t;
+    }
+    Ok(soup)
+}
+
 /// Loads and validates one closed surface (a bubble, or a prop): welded, manifold,
 /// outward. Returns the compact soup and per-vertex component ids (from 0).
 pub fn load_closed(
@@ -42,12 +53,7 @@ pub fn load_closed(
     scale: [f64; 3],
     translate: [f64; 3],
 ) -> Result<(TriangleSoup, Vec<u32>)> {
-    let mut soup = load_soup(source)?;
-    let s = DVec3::from(scale);
-    let t = DVec3::from(translate);
-    for p in &mut soup.positions {
-        *p = *p * s + t;
-    }
+    let soup = load_placed(source, scale, translate)?;
     let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::closed())
         .map_err(|e| anyhow!("{source}: {e}"))?;
     Ok(built.mesh.to_compact())
@@ -89,86 +95,34 @@ pub fn load_wire_film(
     scale: [f64; 3],
     translate: [f64; 3],
 ) -> Result<(TriangleSoup, Vec<u32>, Vec<Wire>)> {
-    let mut soup = load_soup(source)?;
-    let s = DVec3::from(scale);
-    let t = DVec3::from(translate);
-    for p in &mut soup.positions {
-        *p = *p * s + t;
-    }
+    let soup = load_placed(source, scale, translate)?;
+    let (s, t) = (DVec3::from(scale), DVec3::from(translate));
     let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::default())
         .map_err(|e| anyhow!("{source}: {e}"))?;
-    let (soup, comp) = built.mesh.to_compact();
-    let loops = boundary_loops(&soup.triangles);
-    let n_comp = comp.iter().copied().max().map_or(0, |m| m as usize + 1);
-    let mut open = vec![false; n_comp];
-    for l in &loops {
-        open[comp[l[0] as usize] as usize] = true;
-    }
-    if let Some(c) = open.iter().position(|o| !o) {
+    if let Some(c) = built.report.components.iter().position(|c| c.closed) {
         return Err(anyhow!(
             "{source}: component {c} of a wire film is closed (it has no rim to span a wire; use [[bubble]] for closed surfaces)"
         ));
     }
+    let mesh = &built.mesh;
     let wires: Vec<Wire> = if is_wire_shape(source) {
         shapes::builtin_wires(source)
             .iter()
             .map(|w| w.transformed(|p| p * s + t))
             .collect()
     } else {
-        loops
+        mesh.boundary_loops()
             .iter()
             .map(|l| Wire::Polyline {
-                points: l.iter().map(|&v| soup.positions[v as usize]).collect(),
+                points: l.iter().map(|&h| mesh.position(mesh.tail(h))).collect(),
             })
             .collect()
     };
     for w in &wires {
         w.validate().map_err(|e| anyhow!("{source}: wire: {e}"))?;
     }
+    let (soup, comp) = mesh.to_compact();
     Ok((soup, comp, wires))
-}
-
-/// The boundary loops of a triangle list as vertex cycles: edges used by one triangle,
-/// chained tail to head. Assumes a manifold mesh (one outgoing boundary edge per vertex).
-fn boundary_loops(triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    use std::collections::HashMap;
-    let mut count: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            *count.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
-    let mut next: HashMap<u32, u32> = HashMap::new();
-    for t in triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if count[&(a.min(b), a.max(b))] == 1 {
-                next.insert(a, b);
-            }
-        }
-    }
-    let mut starts: Vec<u32> = next.keys().copied().collect();
-    starts.sort_unstable();
-    let mut seen = std::collections::HashSet::new();
-    let mut loops = Vec::new();
-    for s in starts {
-        if seen.contains(&s) {
-            continue;
-        }
-        let mut l = vec![s];
-        seen.insert(s);
-        let mut v = next[&s];
-        while v != s && seen.insert(v) {
-            l.push(v);
-            match next.get(&v) {
-                Some(&w) => v = w,
-                None => break,
-            }
-        }
-        loops.push(l);
-    }
-    loops
 }
 
 fn append(out: &mut Bubbles, b: &BubbleSection, soup: TriangleSoup, comp: Vec<u32>) {
