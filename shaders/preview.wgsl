@@ -1,5 +1,6 @@
 // Real-time raster preview of soap films: the environment behind (a full-screen pass with a
-// translation-free view, as the seed's skybox), then the film as Fresnel/thin-film weighted
+// translation-free view, as the seed's skybox) with the scene's opaque props and ground plane
+// (depth-tested, lit by the environment's hemisphere averages), then the film as Fresnel/thin-film weighted
 // reflection of the environment plus transmission of what is already in the target, then an
 // optional wireframe. Colours are linear and scaled by the exposure; the target's format does
 // any sRGB encoding.
@@ -18,6 +19,14 @@ struct Globals {
     wire: vec4f,
     // Film LUT: x = path-thickness columns, y = cos θ rows, z = the LUT's max thickness (nm).
     lut: vec4f,
+    // Cosine-weighted mean radiance (rgb, intensity applied) about +Y and about −Y: the
+    // irradiance / π of an upward and a downward facing surface.
+    env_up: vec4f,
+    env_down: vec4f,
+    // Ground plane: x = height, y = 1 when there is one; z = roughness, w = metallic.
+    ground: vec4f,
+    // Ground albedo (rgb); w = 1 for the GGX material, 0 for Lambertian.
+    ground_albedo: vec4f,
 }
 
 @group(0) @binding(0) var<uniform> g: Globals;
@@ -63,6 +72,101 @@ fn fs_sky(in: SkyOut) -> @location(0) vec4f {
     let near = g.sky_inv_view_proj * vec4f(in.ndc, 0.0, 1.0);
     let dir = far.xyz / far.w - near.xyz / near.w;
     return vec4f(env_lookup(dir) * g.cam_pos.w, 1.0);
+}
+
+// ---- opaque props and the ground ------------------------------------------------------------
+
+// Lambertian irradiance / π for normal n, between the two hemisphere means: exact for a
+// uniform environment (radiance = albedo × L, as the path tracer converges to) and a smooth
+// sky-above, ground-below look otherwise. No shadows: this is a preview.
+fn ambient(n: vec3f) -> vec3f {
+    return mix(g.env_down.rgb, g.env_up.rgb, clamp(0.5 + 0.5 * n.y, 0.0, 1.0));
+}
+
+// Linear radiance (exposure applied) of an opaque surface point. `ggx` 0: Lambertian;
+// 1: Lambertian base under a Schlick-Fresnel specular that reflects the environment,
+// blurred toward the hemisphere mean as the roughness grows.
+fn shade_opaque(p: vec3f, n_in: vec3f, albedo: vec3f, roughness: f32, metallic: f32, ggx: f32) -> vec3f {
+    let v = normalize(g.cam_pos.xyz - p);
+    var n = normalize(n_in);
+    if dot(n, v) < 0.0 {
+        n = -n; // props are shaded from whichever side the camera sees
+    }
+    let base = albedo * ambient(n);
+    if ggx < 0.5 {
+        return base * g.cam_pos.w;
+    }
+    let f0 = mix(vec3f(0.04), albedo, metallic);
+    let nv = clamp(dot(n, v), 0.0, 1.0);
+    let f = f0 + (max(vec3f(1.0 - roughness), f0) - f0) * pow(1.0 - nv, 5.0);
+    let r = reflect(-v, n);
+    let rough = clamp(roughness, 0.0, 1.0);
+    let spec = mix(env_lookup(r), ambient(r), rough * rough);
+    return (base * (1.0 - metallic) * (1.0 - f) + f * spec) * g.cam_pos.w;
+}
+
+struct SkyDepthOut {
+    @location(0) colour: vec4f,
+    @builtin(frag_depth) depth: f32,
+}
+
+// The background pass when the scene has props or a ground: the environment, or the ground
+// where the view ray meets the plane y = height, with its depth so props in front hide it.
+@fragment
+fn fs_sky_ground(in: SkyOut) -> SkyDepthOut {
+    let far = g.sky_inv_view_proj * vec4f(in.ndc, 1.0, 1.0);
+    let near = g.sky_inv_view_proj * vec4f(in.ndc, 0.0, 1.0);
+    let dir = far.xyz / far.w - near.xyz / near.w;
+    var out: SkyDepthOut;
+    out.colour = vec4f(env_lookup(dir) * g.cam_pos.w, 1.0);
+    out.depth = 1.0;
+    let o = g.cam_pos.xyz;
+    if g.ground.y > 0.5 && abs(dir.y) > 1e-12 {
+        let t = (g.ground.x - o.y) / dir.y;
+        if t > 0.0 {
+            let p = o + t * dir;
+            let clip = g.view_proj * vec4f(p, 1.0);
+            let c = shade_opaque(p, vec3f(0.0, 1.0, 0.0), g.ground_albedo.rgb, g.ground.z, g.ground.w, g.ground_albedo.w);
+            out.colour = vec4f(c, 1.0);
+            // Beyond the far plane the plane still covers the sky, up to the horizon.
+            out.depth = clamp(clip.z / clip.w, 0.0, 1.0);
+        }
+    }
+    return out;
+}
+
+struct PropIn {
+    @location(0) position: vec3f,
+    @location(1) normal: vec3f,
+    // rgb albedo, w = 1 for GGX.
+    @location(3) albedo: vec4f,
+    // x = roughness, y = metallic.
+    @location(4) params: vec2f,
+}
+
+struct PropOut {
+    @builtin(position) pos: vec4f,
+    @location(0) world: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) albedo: vec4f,
+    @location(3) params: vec2f,
+}
+
+@vertex
+fn vs_prop(v: PropIn) -> PropOut {
+    var out: PropOut;
+    out.pos = g.view_proj * vec4f(v.position, 1.0);
+    out.world = v.position;
+    out.normal = v.normal;
+    out.albedo = v.albedo;
+    out.params = v.params;
+    return out;
+}
+
+@fragment
+fn fs_prop(in: PropOut) -> @location(0) vec4f {
+    let c = shade_opaque(in.world, in.normal, in.albedo.rgb, in.params.x, in.params.y, in.albedo.w);
+    return vec4f(c, 1.0);
 }
 
 // The background as last drawn into the cache (linear, exposure applied), copied texel for

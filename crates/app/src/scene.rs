@@ -139,6 +139,36 @@ pub struct BubbleSection {
     /// Film refractive index.
     #[serde(default = "default_ior")]
     pub ior: f64,
+    /// Initial thickness per vertex from a file instead of `thickness_nm`, variation
+    /// and noise: a .glb/.gltf with a `_THICKNESS` vertex attribute (what `bubble
+    /// simulate --export glb` writes, so a run can resume a film) or a CSV of
+    /// `x,y,z,thickness_nm` rows, in the same coordinates as `mesh` (the entry's
+    /// scale and translate apply to both). Each vertex takes the nearest sample.
+    #[serde(default)]
+    pub thickness_file: Option<String>,
+    /// Wire films only: radius of the wire drawn in renders (scene units); default
+    /// 1.5% of the wire's own radius, 0 hides it.
+    #[serde(default)]
+    pub wire_radius: Option<f64>,
+    /// Wire films only: the wire's material; default polished steel.
+    #[serde(default)]
+    pub wire_material: Option<MaterialSection>,
+    /// Wire films only: scripted motion, the velocity (scene units/s) of each wire,
+    /// in order (one entry moves them all alike).
+    #[serde(default)]
+    pub wire_velocity: Vec<[f64; 3]>,
+}
+
+impl BubbleSection {
+    /// Steel: the usual bubble wand and frame.
+    pub fn default_wire_material() -> MaterialSection {
+        MaterialSection {
+            kind: "ggx".into(),
+            albedo: [0.78, 0.78, 0.8],
+            roughness: 0.25,
+            metallic: 1.0,
+        }
+    }
 }
 
 fn one_scale() -> Scale {
@@ -351,6 +381,10 @@ impl Scene {
             thickness_noise_scale: default_noise_scale(),
             thickness_noise_seed: 0,
             ior: default_ior(),
+            thickness_file: None,
+            wire_radius: None,
+            wire_material: None,
+            wire_velocity: Vec::new(),
         };
         let file = if is_wire_shape(mesh) {
             SceneFile {
@@ -456,6 +490,19 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         }
         if !(b.thickness_noise_scale.is_finite() && b.thickness_noise_scale > 0.0) {
             bail!("{name}: {kind} {i}: thickness_noise_scale must be positive");
+        }
+        let wire_fields =
+            b.wire_radius.is_some() || b.wire_material.is_some() || !b.wire_velocity.is_empty();
+        if kind == "bubble" && wire_fields {
+            bail!("{name}: bubble {i}: wire_radius, wire_material and wire_velocity belong to [[wire_film]] entries");
+        }
+        if let Some(r) = b.wire_radius {
+            if !(r.is_finite() && r >= 0.0) {
+                bail!("{name}: {kind} {i}: wire_radius must be >= 0");
+            }
+        }
+        if b.wire_velocity.iter().flatten().any(|v| !v.is_finite()) {
+            bail!("{name}: {kind} {i}: wire_velocity must be finite");
         }
     }
     if let Some(film) = &f.film {

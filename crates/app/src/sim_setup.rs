@@ -8,7 +8,7 @@ use crate::world;
 use anyhow::{anyhow, bail, Result};
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, Simulation, StepReport, VolumeCorrection};
 use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::thickness::{ThicknessParams, ThicknessSolver, ThicknessStats};
+use bubble_sim::thickness::{FilmCadence, ThicknessParams, ThicknessSolver, ThicknessStats};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -122,6 +122,8 @@ pub struct StepRecord {
     pub remesh_ms: f64,
     pub topology_changed: bool,
     pub thickness: ThicknessStats,
+    /// Liquid (nm × area) the open films have given their wires since the start.
+    pub wire_absorbed_volume: f64,
     pub thickness_ms: f64,
     /// Pops since the previous line (this step's, and user pops made between steps).
     pub events: Vec<BurstEvent>,
@@ -149,6 +151,7 @@ impl StepRecord {
             "remesh_ms": self.remesh_ms,
             "topology_changed": self.topology_changed,
             "liquid_volume": self.thickness.liquid_volume,
+            "wire_absorbed_volume": self.wire_absorbed_volume,
             "thickness_min_nm": self.thickness.min_nm,
             "thickness_mean_nm": self.thickness.mean_nm,
             "thickness_max_nm": self.thickness.max_nm,
@@ -304,6 +307,55 @@ fn edge_path_distances(positions: &[DVec3], triangles: &[[u32; 3]], seed: usize)
     dist
 }
 
+/// The film flow of a run: its solver, advanced every few steps (see
+/// [`FilmCadence`]) and always before anything measures the liquid on the current
+/// areas (a remesh, a pop).
+struct Flow {
+    params: ThicknessParams,
+    solver: ThicknessSolver,
+    cadence: FilmCadence,
+    /// Liquid the open films' rims have given their wires so far.
+    absorbed: f64,
+}
+
+impl Flow {
+    /// Advances the film over `interval` seconds ending now, then sizes the next
+    /// interval for steps of `dt`.
+    fn advance(
+        &mut self,
+        thickness_nm: &mut [f64],
+        sim: &Simulation,
+        interval: f64,
+        dt: f64,
+    ) -> std::result::Result<(), bubble_sim::thickness::ThicknessError> {
+        let p = &self.params;
+        let gravity = p.gravity.map_or(sim.params().gravity, glam::DVec3::from);
+        let info = self.solver.step(
+            thickness_nm,
+            sim.positions(),
+            sim.triangles(),
+            sim.topology(),
+            gravity,
+            interval,
+            sim.time(),
+            p,
+        )?;
+        self.cadence.advanced(&info, interval, dt, p);
+        self.absorbed += info.absorbed_volume;
+        Ok(())
+    }
+
+    /// Applies the interval still pending, so the thickness belongs to the current
+    /// surface (`dt`: the dynamics' step size).
+    fn flush(&mut self, thickness_nm: &mut [f64], sim: &Simulation, dt: f64) -> Result<()> {
+        if let Some(interval) = self.cadence.take_pending() {
+            self.advance(thickness_nm, sim, interval, dt)
+                .map_err(|e| anyhow!("film thickness flow: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
 /// A running simulation of a scene's bubbles.
 pub struct SimRun {
     /// `None` once every bubble has popped.
@@ -323,14 +375,29 @@ pub struct SimRun {
     pub topology_version: u64,
     /// The film flow, when the scene asks for one; the solver's edge lists follow
     /// the mesh through remeshing.
-    flow: Option<(ThicknessParams, ThicknessSolver)>,
+    flow: Option<Flow>,
     threshold_nm: Option<f64>,
     hole_duration: f64,
     schedule: Vec<Scheduled>,
     /// Pops not yet reported in a stats line.
     pending: Vec<BurstEvent>,
     holes: Vec<Hole>,
+    /// Scripted velocity of each wire (scene units/s), by wire.
+    wire_velocity: Vec<DVec3>,
+    /// Displacement asked for (by the window's keys) and not yet applied, by wire.
+    wire_nudge: Vec<DVec3>,
+    /// Which `[[wire_film]]` each wire belongs to.
+    wire_film: Vec<usize>,
+    /// Bumped whenever a wire moved, so renderers redraw it.
+    pub wires_version: u64,
+    /// Advance the film at the next step whatever the cadence says.
+    film_due: bool,
 }
+
+/// Largest part of a nudge applied in one step, in target edge lengths: the film
+/// needs a step to follow its wire, and a jump of a whole edge can fold the
+/// triangles along it first.
+const NUDGE_PER_STEP: f64 = 0.05;
 
 impl SimRun {
     pub fn from_scene(scene: &Scene) -> Result<Self> {
@@ -380,11 +447,13 @@ impl SimRun {
             remesh.run(&mut sim, &mut thickness_nm)?;
         }
         let flow = match &scene.file.film {
-            Some(p) => Some((
-                p.clone(),
-                ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology())
+            Some(p) => Some(Flow {
+                params: p.clone(),
+                solver: ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology())
                     .map_err(|e| anyhow!("{}: {e}", scene.name))?,
-            )),
+                cadence: FilmCadence::default(),
+                absorbed: 0.0,
+            }),
             None => None,
         };
         let clock = Clock {
@@ -393,7 +462,27 @@ impl SimRun {
             dt: sim.next_dt(),
         };
         let bursting = scene.file.bursting.as_ref();
+        let wire_velocity = bubbles
+            .wire_film
+            .iter()
+            .enumerate()
+            .map(|(w, &f)| {
+                let v = &scene.file.wire_films[f].wire_velocity;
+                // The film's wires are numbered from its first one.
+                let first = bubbles.wire_film.iter().position(|&g| g == f).unwrap_or(0);
+                match v.len() {
+                    0 => DVec3::ZERO,
+                    1 => DVec3::from(v[0]),
+                    _ => DVec3::from(v[w - first]),
+                }
+            })
+            .collect::<Vec<_>>();
         Ok(Self {
+            wire_nudge: vec![DVec3::ZERO; wire_velocity.len()],
+            wire_velocity,
+            wire_film: bubbles.wire_film,
+            wires_version: 0,
+            film_due: false,
             flow,
             sim: Some(sim),
             thickness_nm,
@@ -488,27 +577,29 @@ impl SimRun {
             return Ok(self.step_empty());
         };
         let mut report = sim.step()?;
+        Self::move_wires(
+            sim,
+            &mut self.remesh.params,
+            &self.wire_velocity,
+            &mut self.wire_nudge,
+            report.dt,
+            &mut self.wires_version,
+        )?;
+        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
         let t = Instant::now();
-        if let Some((params, solver)) = &mut self.flow {
-            solver
-                .step(
-                    &mut self.thickness_nm,
-                    sim.positions(),
-                    sim.triangles(),
-                    sim.topology(),
-                    params
-                        .gravity
-                        .map_or(sim.params().gravity, glam::DVec3::from),
-                    report.dt,
-                    sim.time(),
-                    params,
-                )
-                .map_err(|e| anyhow!("film thickness flow at step {}: {e}", report.step))?;
+        if let Some(flow) = &mut self.flow {
+            // The remesher measures the liquid on the current areas: no interval may
+            // be pending then.
+            let force = remesh_due || std::mem::take(&mut self.film_due);
+            if let Some(interval) = flow.cadence.tick(report.dt, force) {
+                flow.advance(&mut self.thickness_nm, sim, interval, report.dt)
+                    .map_err(|e| anyhow!("film thickness flow at step {}: {e}", report.step))?;
+            }
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut remesh_ms = 0.0;
         let mut topology_changed = false;
-        if self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0 {
+        if remesh_due {
             let t = Instant::now();
             topology_changed = self.remesh.run(sim, &mut self.thickness_nm)?;
             remesh_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -518,8 +609,8 @@ impl SimRun {
             if topology_changed {
                 self.topology_version += 1;
             }
-            if let Some((_, solver)) = &mut self.flow {
-                solver
+            if let Some(flow) = &mut self.flow {
+                flow.solver
                     .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
                     .map_err(|e| anyhow!("after remeshing: {e}"))?;
             }
@@ -536,6 +627,111 @@ impl SimRun {
         }
         self.advance_holes();
         Ok(self.record(report, remesh_ms, topology_changed, thickness_ms))
+    }
+
+    /// Makes the next step advance the film even if the cadence would wait, so
+    /// that step's thickness (and stats) belong to its surface exactly: for a step
+    /// that is exported or shown.
+    pub fn advance_film_next_step(&mut self) {
+        self.film_due = true;
+    }
+
+    /// The wires the open films span, where they are now.
+    pub fn wires(&self) -> &[bubble_sim::wire::Wire] {
+        &self.remesh.params.wires
+    }
+
+    /// Which `[[wire_film]]` entry each of [`Self::wires`] belongs to.
+    pub fn wire_films(&self) -> &[usize] {
+        &self.wire_film
+    }
+
+    /// Moves wire `wire` by `by` over the next steps (a few hundredths of an edge
+    /// per step); false when there is no such wire.
+    pub fn nudge_wire(&mut self, wire: usize, by: DVec3) -> bool {
+        match self.wire_nudge.get_mut(wire) {
+            Some(n) if by.is_finite() => {
+                *n += by;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The window's `l` key (Shift+L: `apart` false): every wire moves along its
+    /// axis by 2.5% of its size, away from the other wires' centres (a lone wire:
+    /// along its axis), or towards them. Pulls a catenoid's rings apart. False when
+    /// there are no wires.
+    pub fn spread_wires(&mut self, apart: bool) -> bool {
+        let frames: Vec<_> = self.wires().iter().map(|w| w.frame()).collect();
+        for (i, &(center, axis, size)) in frames.iter().enumerate() {
+            let others: Vec<DVec3> = frames
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, f)| f.0)
+                .collect();
+            let mut dir = axis;
+            if !others.is_empty() {
+                let mid = others.iter().sum::<DVec3>() / others.len() as f64;
+                if axis.dot(center - mid) < 0.0 {
+                    dir = -axis;
+                }
+            }
+            if !apart {
+                dir = -dir;
+            }
+            self.nudge_wire(i, dir * (0.025 * size));
+        }
+        !frames.is_empty()
+    }
+
+    /// This step's share of each wire's motion (its velocity over `dt` plus part of
+    /// any nudge): the wire and the film vertices pinned to it move together.
+    fn move_wires(
+        sim: &mut Simulation,
+        remesh: &mut bubble_sim::remesh::RemeshParams,
+        velocity: &[DVec3],
+        nudge: &mut [DVec3],
+        dt: f64,
+        version: &mut u64,
+    ) -> Result<()> {
+        let max_nudge = NUDGE_PER_STEP * remesh.target_edge.unwrap_or(0.0);
+        let moves: Vec<DVec3> = velocity
+            .iter()
+            .zip(nudge.iter_mut())
+            .map(|(&v, n)| {
+                let part = if n.length() <= max_nudge {
+                    *n
+                } else {
+                    *n * (max_nudge / n.length())
+                };
+                *n -= part;
+                v * dt + part
+            })
+            .collect();
+        if moves.iter().all(|m| *m == DVec3::ZERO) {
+            return Ok(());
+        }
+        let wires = &remesh.wires;
+        sim.move_pinned(|_, p| {
+            let nearest = wires
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.distance(p).total_cmp(&b.1.distance(p)));
+            match nearest {
+                Some((w, _)) => p + moves[w],
+                None => p,
+            }
+        })
+        .map_err(|e| anyhow!("moving the wires: {e}"))?;
+        for (w, m) in remesh.wires.iter_mut().zip(&moves) {
+            if *m != DVec3::ZERO {
+                *w = w.transformed(|p| p + *m);
+            }
+        }
+        *version += 1;
+        Ok(())
     }
 
     /// Rupture and schedule; true when anything popped.
@@ -657,6 +853,7 @@ impl SimRun {
             remesh_ms,
             topology_changed,
             thickness,
+            wire_absorbed_volume: self.flow.as_ref().map_or(0.0, |f| f.absorbed),
             thickness_ms,
             events: std::mem::take(&mut self.pending),
             bubbles,
@@ -674,6 +871,10 @@ impl SimRun {
         let Some(sim) = self.sim.as_mut() else {
             return Ok(None);
         };
+        // The survivors keep their liquid, measured on the areas they have now.
+        if let Some(flow) = &mut self.flow {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
         let c = c as u32;
         let comp = sim.component_of_vertex();
         let (pos, vel) = (sim.positions(), sim.velocities());
@@ -741,8 +942,8 @@ impl SimRun {
                 Some(targets),
             )
             .map_err(|e| anyhow!("popping bubble {bubble}: {e}"))?;
-            if let Some((_, solver)) = &mut self.flow {
-                solver
+            if let Some(flow) = &mut self.flow {
+                flow.solver
                     .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
                     .map_err(|e| anyhow!("popping bubble {bubble}: {e}"))?;
             }
@@ -788,14 +989,23 @@ impl SimRun {
         let Some(sim) = &self.sim else {
             return Ok(ThicknessStats::default());
         };
-        let areas =
-            bubble_sim::geometry::lumped_mass(sim.positions(), sim.triangles(), sim.topology());
-        bubble_sim::thickness::thickness_stats(
-            &self.thickness_nm,
-            &areas,
-            sim.component_of_vertex(),
-        )
-        .map_err(|e| anyhow!("thickness stats: {e}"))
+        let stats = match &self.flow {
+            // The areas of the last update: the liquid the flow holds, exactly, also
+            // while an interval is pending (and no extra pass over the mesh).
+            Some(flow) => flow
+                .solver
+                .stats(&self.thickness_nm, sim.component_of_vertex()),
+            None => bubble_sim::thickness::thickness_stats(
+                &self.thickness_nm,
+                &bubble_sim::geometry::lumped_mass(
+                    sim.positions(),
+                    sim.triangles(),
+                    sim.topology(),
+                ),
+                sim.component_of_vertex(),
+            ),
+        };
+        stats.map_err(|e| anyhow!("thickness stats: {e}"))
     }
 
     pub fn soup(&self) -> TriangleSoup {
@@ -805,10 +1015,15 @@ impl SimRun {
     /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
     /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. Once
     /// every bubble has popped there is no mesh to write: returns false, writes nothing.
-    pub fn export(&self, dir: &Path, format: &str) -> Result<bool> {
+    pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool> {
         let Some(sim) = &self.sim else {
             return Ok(false);
         };
+        // The exported film belongs to the exported surface (a run resumed from it
+        // with `thickness_file` starts where this one stopped).
+        if let Some(flow) = &mut self.flow {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
         let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
         let normals =
             bubble_sim::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology());
@@ -864,6 +1079,81 @@ mod tests {
         let a = comp.iter().position(|&x| x == c).unwrap();
         let b = comp.iter().rposition(|&x| x == c).unwrap() + 1;
         a..b
+    }
+
+    /// Scripted wires: the rings of a catenoid pulled apart at ±v carry their rim
+    /// vertices exactly (and stay circles), and a nudge lands in full over a few
+    /// steps, never more than a small part of an edge per step.
+    #[test]
+    fn scripted_and_nudged_wires_carry_the_film_rim() {
+        let text = "[simulation]\ndt = 0.001\nremesh_every = 5\n\n\
+            [[wire_film]]\nmesh = \"rings:1,0.6,24\"\nwire_velocity = [[0, -0.1, 0], [0, 0.1, 0]]\n";
+        let mut run = SimRun::from_scene(&scene(text)).unwrap();
+        let y = |run: &SimRun| -> Vec<f64> {
+            run.wires()
+                .iter()
+                .map(|w| match w {
+                    bubble_sim::wire::Wire::Circle { center, .. } => center.y,
+                    other => panic!("a translated ring stays a circle: {other:?}"),
+                })
+                .collect()
+        };
+        let y0 = y(&run);
+        let steps = 20;
+        for _ in 0..steps {
+            run.step().unwrap();
+        }
+        let t = run.time();
+        let y1 = y(&run);
+        // Which ring is lower is the shape's business; each moved by its velocity.
+        let lower = if y0[0] < y0[1] { 0 } else { 1 };
+        assert!(
+            (y1[lower] - (y0[lower] - 0.1 * t)).abs() < 1e-12,
+            "{y0:?} → {y1:?}"
+        );
+        assert!((y1[1 - lower] - (y0[1 - lower] + 0.1 * t)).abs() < 1e-12);
+        assert!(run.wires_version >= steps);
+        let sim = run.sim.as_ref().unwrap();
+        for &v in sim.pinned() {
+            let p = sim.positions()[v as usize];
+            let d = run
+                .wires()
+                .iter()
+                .map(|w| w.distance(p))
+                .fold(f64::MAX, f64::min);
+            assert!(d < 1e-9, "rim vertex {v} is {d} off its wire");
+        }
+
+        // A nudge of a tenth of a unit: applied in parts of at most 5% of an edge.
+        let mut still = SimRun::from_scene(&scene(
+            "[simulation]\ndt = 0.001\nremesh_every = 0\n\n[[wire_film]]\nmesh = \"wand:1,24\"\n",
+        ))
+        .unwrap();
+        assert!(!still.nudge_wire(1, DVec3::X));
+        assert!(still.nudge_wire(0, DVec3::new(0.0, 0.0, 0.1)));
+        let edge = still.remesh.params.target_edge.unwrap();
+        let z = |run: &SimRun| match &run.wires()[0] {
+            bubble_sim::wire::Wire::Circle { center, .. } => center.z,
+            _ => unreachable!(),
+        };
+        let mut last = z(&still);
+        let mut n = 0;
+        while (z(&still) - 0.1).abs() > 1e-12 {
+            still.step().unwrap();
+            let now = z(&still);
+            assert!(
+                now - last <= NUDGE_PER_STEP * edge * (1.0 + 1e-9),
+                "{}",
+                now - last
+            );
+            last = now;
+            n += 1;
+            assert!(n < 10_000, "the nudge never completed");
+        }
+        assert!(
+            n > 1,
+            "a nudge of 0.1 should take several steps at edge {edge}"
+        );
     }
 
     #[test]

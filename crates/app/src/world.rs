@@ -25,6 +25,8 @@ pub struct Bubbles {
     /// The wires the open films span, in world space (what the remesher keeps their
     /// boundary vertices on).
     pub wires: Vec<Wire>,
+    /// Which `[[wire_film]]` entry each wire belongs to.
+    pub wire_film: Vec<usize>,
 }
 
 /// Loads a mesh file or built-in shape as raw triangles; errors name the source.
@@ -72,19 +74,108 @@ pub fn load_bubbles(scene: &Scene) -> Result<Bubbles> {
         thickness_nm: Vec::new(),
         ior: Vec::new(),
         wires: Vec::new(),
+        wire_film: Vec::new(),
     };
     for b in &scene.file.bubbles {
         let source = scene.resolve(&b.mesh);
         let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
-        append(&mut out, b, soup, comp);
+        append(scene, &mut out, b, soup, comp)?;
     }
-    for f in &scene.file.wire_films {
+    for (i, f) in scene.file.wire_films.iter().enumerate() {
         let source = scene.resolve(&f.mesh);
         let (soup, comp, wires) = load_wire_film(&source, f.scale.axes(), f.translate)?;
-        append(&mut out, f, soup, comp);
+        append(scene, &mut out, f, soup, comp)?;
+        if f.wire_velocity.len() > 1 && f.wire_velocity.len() != wires.len() {
+            return Err(anyhow!(
+                "{}: wire_film {i}: wire_velocity has {} entries but the film has {} wire{} (give one per wire, or one for all)",
+                scene.name,
+                f.wire_velocity.len(),
+                wires.len(),
+                if wires.len() == 1 { "" } else { "s" }
+            ));
+        }
+        out.wire_film.extend(std::iter::repeat_n(i, wires.len()));
         out.wires.extend(wires);
     }
     Ok(out)
+}
+
+/// Thickness samples (positions placed like the mesh, values in nm) from a
+/// `thickness_file`: a glTF with a `_THICKNESS` attribute or an `x,y,z,thickness_nm`
+/// CSV.
+pub fn load_thickness_samples(
+    source: &str,
+    scale: [f64; 3],
+    translate: [f64; 3],
+) -> Result<(Vec<DVec3>, Vec<f64>)> {
+    let path = Path::new(source);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let (mut points, values) = match ext.as_str() {
+        "glb" | "gltf" => {
+            let (soup, values) = bubble_sim::io::load_mesh_with_attribute(path, "thickness")?;
+            (soup.positions, values)
+        }
+        "csv" | "txt" => read_thickness_csv(path)?,
+        _ => {
+            return Err(anyhow!(
+                "{source}: a thickness_file is a .glb/.gltf with a _THICKNESS vertex attribute or a .csv of x,y,z,thickness_nm rows"
+            ))
+        }
+    };
+    if let Some((i, v)) = values
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(anyhow!(
+            "{source}: sample {i} has thickness {v} nm (must be finite and >= 0)"
+        ));
+    }
+    if points.is_empty() {
+        return Err(anyhow!("{source}: no thickness samples"));
+    }
+    let (s, t) = (DVec3::from(scale), DVec3::from(translate));
+    for p in &mut points {
+        *p = *p * s + t;
+    }
+    Ok((points, values))
+}
+
+/// `x,y,z,thickness_nm` per line; blank lines, `#` comments and a header line (the
+/// first line, when it is not numbers) are skipped.
+fn read_thickness_csv(path: &Path) -> Result<(Vec<DVec3>, Vec<f64>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let (mut points, mut values) = (Vec::new(), Vec::new());
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let nums: Result<Vec<f64>, _> = line
+            .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+            .filter(|f| !f.is_empty())
+            .map(str::parse::<f64>)
+            .collect();
+        match nums {
+            Ok(v) if v.len() == 4 => {
+                points.push(DVec3::new(v[0], v[1], v[2]));
+                values.push(v[3]);
+            }
+            Err(_) if points.is_empty() && n == 0 => {} // a header
+            _ => {
+                return Err(anyhow!(
+                    "{}: line {}: expected x,y,z,thickness_nm",
+                    path.display(),
+                    n + 1
+                ))
+            }
+        }
+    }
+    Ok((points, values))
 }
 
 /// Loads an open film: welded, manifold, every component with a boundary. Its wires are
@@ -125,29 +216,53 @@ pub fn load_wire_film(
     Ok((soup, comp, wires))
 }
 
-fn append(out: &mut Bubbles, b: &BubbleSection, soup: TriangleSoup, comp: Vec<u32>) {
+fn append(
+    scene: &Scene,
+    out: &mut Bubbles,
+    b: &BubbleSection,
+    soup: TriangleSoup,
+    comp: Vec<u32>,
+) -> Result<()> {
     let base_comp = out.ior.len() as u32;
     let n_comp = comp.iter().copied().max().map_or(0, |m| m + 1);
-    // A smooth, deterministic variation so films show bands from the first frame;
-    // the living-film issue replaces this with an evolving thickness field.
-    let (lo, hi) = soup
-        .bounds()
-        .map(|(lo, hi)| (lo.y, hi.y))
-        .unwrap_or((0.0, 1.0));
-    let span = (hi - lo).max(1e-12);
-    out.thickness_nm.extend(soup.positions.iter().map(|&p| {
-        let h = (p.y - lo) / span; // 0 at the bottom, 1 at the top
-        let noise = if b.thickness_noise_nm > 0.0 {
-            b.thickness_noise_nm
-                * gradient_noise(b.thickness_noise_seed, p / b.thickness_noise_scale)
-        } else {
-            0.0
-        };
-        (b.thickness_nm + b.thickness_variation_nm * (0.5 - h) + noise).max(0.0)
-    }));
+    let h = match &b.thickness_file {
+        Some(file) => {
+            let source = scene.resolve(file);
+            let (points, values) = load_thickness_samples(&source, b.scale.axes(), b.translate)?;
+            bubble_sim::thickness::nearest_values(&points, &values, &soup.positions)
+                .ok_or_else(|| anyhow!("{source}: no thickness samples"))?
+        }
+        None => initial_thickness(b, &soup.positions),
+    };
+    out.thickness_nm.extend(h);
     out.component.extend(comp.iter().map(|c| c + base_comp));
     out.ior.extend(std::iter::repeat_n(b.ior, n_comp as usize));
     out.soup.append(&soup);
+    Ok(())
+}
+
+/// The entry's analytic film: mean, a vertical gradient (thinner at the top, as a
+/// drained film is) and smooth noise, so films show colour from the first frame.
+fn initial_thickness(b: &BubbleSection, positions: &[DVec3]) -> Vec<f64> {
+    let (lo, hi) = positions
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    let span = (hi - lo).max(1e-12);
+    positions
+        .iter()
+        .map(|&p| {
+            let h = (p.y - lo) / span; // 0 at the bottom, 1 at the top
+            let noise = if b.thickness_noise_nm > 0.0 {
+                b.thickness_noise_nm
+                    * gradient_noise(b.thickness_noise_seed, p / b.thickness_noise_scale)
+            } else {
+                0.0
+            };
+            (b.thickness_nm + b.thickness_variation_nm * (0.5 - h) + noise).max(0.0)
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! Raster preview speed on whatever adapter `GpuContext::new` finds (lavapipe here): the
 //! issue-6 case, a 20,480-triangle bubble (icosphere:5) at 1280×720, drawn and finished
 //! on the GPU (submit + wait), with and without the wireframe, plus the per-step
-//! position upload the window makes while the simulation runs.
+//! position upload the window makes while the simulation runs, and with a scene's ground
+//! and an opaque prop (cached with the background; the film is depth-tested against them).
 //!
 //! `cargo bench -p bubble-render --bench preview`; to compare variants set
 //! `PREVIEW_LEVEL=N` (icosphere level, default 5), `PREVIEW_SHADING=pixel|vertex` (default
@@ -12,7 +13,7 @@ use bubble_render::env::Environment;
 use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
 use bubble_render::preview::{create_target, PreviewRenderer, PreviewSettings, Shading};
-use bubble_render::tracer::Camera;
+use bubble_render::tracer::{Camera, GroundPlane, Material, PropMesh};
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
 
@@ -55,6 +56,35 @@ fn bench(c: &mut Criterion) {
         Ok("vertex") => r.set_shading(Shading::PerVertex),
         _ => {}
     }
+    let mut with_props = PreviewRenderer::new(&ctx.device, &ctx.queue, format).expect("pipelines");
+    if let Ok(env) = Environment::load_equirect(studio) {
+        with_props.set_environment(&env);
+    }
+    with_props.set_film(&FilmLut::build(1.33, 1.0).expect("film table"));
+    with_props
+        .set_mesh(&positions, &s.triangles, &thickness)
+        .expect("mesh");
+    let ball = bubble_render::bubble_sim::shapes::icosphere(4);
+    let prop = PropMesh {
+        positions: ball
+            .positions
+            .iter()
+            .map(|p| p.as_vec3() * 0.5 + Vec3::new(0.6, -0.5, -1.0))
+            .collect(),
+        triangles: ball.triangles.clone(),
+        material: Material::Ggx {
+            albedo: Vec3::new(0.8, 0.3, 0.2),
+            roughness: 0.4,
+            metallic: 0.0,
+        },
+    };
+    let ground = GroundPlane {
+        height: -1.0,
+        material: Material::Diffuse {
+            albedo: Vec3::splat(0.6),
+        },
+    };
+    with_props.set_props(&[prop], Some(ground)).expect("props");
     let target = create_target(&ctx.device, format, W, H);
     let view = target.create_view(&Default::default());
     let camera = Camera {
@@ -85,13 +115,19 @@ fn bench(c: &mut Criterion) {
     group.bench_function("icosphere5_1280x720_wireframe", |b| {
         b.iter(|| frame(&r, &wire))
     });
+    group.bench_function("icosphere5_1280x720_props_ground", |b| {
+        b.iter(|| frame(&with_props, &PreviewSettings::default()))
+    });
+    let rest = positions.clone();
     let mut t = 0.0f32;
     group.bench_function("icosphere5_1280x720_moving", |b| {
         b.iter(|| {
             t += 0.01;
+            // Breathing about the rest shape (not compounding, which drifts the bubble
+            // out of the view and times a different picture).
             let k = 1.0 + 0.01 * t.sin();
-            for p in &mut positions {
-                *p *= k;
+            for (p, p0) in positions.iter_mut().zip(&rest) {
+                *p = *p0 * k;
             }
             r.update_positions(&positions).expect("upload");
             frame(&r, &PreviewSettings::default())

@@ -3,7 +3,9 @@
 //! 2. seed choice vs split bounces: RMSE against a high-spp reference at equal time;
 //! 3. raw traversal: GPU ray queries vs obvhs CPU traversal of the same rays (Mrays/s).
 //!
-//! `cargo bench -p bubble-render --bench tracer` (set `BUBBLE_BENCH_QUICK=1` for a short run)
+//! `cargo bench -p bubble-render --bench tracer` (set `BUBBLE_BENCH_QUICK=1` for a short run).
+//! Without a GPU: `BUBBLE_BENCH_ONLY=cpu` renders the frame on the CPU tracer, and
+//! `BUBBLE_BENCH_ONLY=cpu-traversal` compares CPU BVH layouts on the traversal rays.
 
 use bubble_render::bvh::SceneBvh;
 use bubble_render::env::Environment;
@@ -11,7 +13,8 @@ use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
 use bubble_render::tracer::raycast::{GpuRaycaster, QueryRay};
 use bubble_render::tracer::{
-    BubbleMesh, Camera, EnvBinding, FilmBinding, HdrImage, RenderSettings, Renderer, SceneGeometry,
+    BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, HdrImage, RenderSettings, Renderer,
+    SceneGeometry,
 };
 use glam::Vec3;
 use rayon::prelude::*;
@@ -53,6 +56,16 @@ fn rmse(a: &HdrImage, b: &HdrImage) -> f64 {
 
 fn main() {
     let quick = std::env::var_os("BUBBLE_BENCH_QUICK").is_some();
+    let only_cpu = std::env::var("BUBBLE_BENCH_ONLY").unwrap_or_default();
+    if only_cpu == "cpu" {
+        cpu_frame();
+        return;
+    }
+    if only_cpu == "cpu-traversal" {
+        let bvh = SceneBvh::build(&flat_tris(&scene())).expect("bvh");
+        cpu_traversal(&bvh, &camera());
+        return;
+    }
     let ctx = match GpuContext::new() {
         Ok(c) => c,
         Err(e) => {
@@ -157,8 +170,77 @@ fn main() {
     }
 }
 
-/// 3. traversal only: camera rays and rays from inside the bubble in random directions.
-fn traversal(ctx: &GpuContext, bvh: &SceneBvh, cam: &Camera) {
+/// The frame on the CPU tracer (rayon over all cores):
+/// `BUBBLE_BENCH_ONLY=cpu cargo bench -p bubble-render --bench tracer`.
+fn cpu_frame() {
+    let studio = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/hdri/studio.exr");
+    let env = Environment::load_equirect(studio).expect("assets/hdri/studio.exr");
+    let lut = FilmLut::build(1.33, 1.0).expect("film LUT");
+    let frame = RenderSettings {
+        width: 480,
+        height: 360,
+        spp: 32,
+        max_depth: 12,
+        ..Default::default()
+    };
+    let mut r = CpuRenderer::new(env, lut);
+    let t = Instant::now();
+    r.set_geometry(&scene()).expect("geometry");
+    println!(
+        "cpu BVH build (20,480 triangles): {:.1} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    let cam = camera();
+    let runs = if std::env::var_os("BUBBLE_BENCH_QUICK").is_some() {
+        1
+    } else {
+        3
+    };
+    for _ in 0..runs {
+        let cpu0 = process_cpu_seconds();
+        let (_, st) = r.render(&cam, &frame).unwrap();
+        println!(
+            "cpu frame 480x360 32spp depth 12 ({}): {:.2} s, {:.1} Mrays ({:.2} Mrays/s), {:.2} CPU-s",
+            r.adapter(),
+            st.seconds,
+            st.rays as f64 / 1e6,
+            st.mrays_per_s,
+            process_cpu_seconds() - cpu0
+        );
+    }
+}
+
+/// User + system time of this process so far (Linux; 0 elsewhere): on a shared machine
+/// the CPU time per frame moves less with other people's load than the wall time.
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // fields after the parenthesised command name; utime and stime are the 12th and 13th
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    // clock ticks; USER_HZ is 100 on every mainstream Linux configuration
+    f.iter().sum::<f64>() / 100.0
+}
+
+fn flat_tris(s: &SceneGeometry) -> Vec<[Vec3; 3]> {
+    s.bubbles
+        .iter()
+        .flat_map(|b| {
+            b.triangles
+                .iter()
+                .map(|t| t.map(|i| b.positions[i as usize]))
+        })
+        .collect()
+}
+
+/// The traversal rays of [`traversal`]: camera rays, then rays from inside the bubble.
+fn traversal_rays(cam: &Camera) -> Vec<QueryRay> {
     let mut rays = Vec::new();
     let f = (20f32.to_radians()).tan();
     for y in 0..360 {
@@ -188,6 +270,71 @@ fn traversal(ctx: &GpuContext, bvh: &SceneBvh, cam: &Camera) {
             tmax: f32::INFINITY,
         });
     }
+    rays
+}
+
+/// CPU traversal only, the same rays through three layouts of the same scene: obvhs's
+/// BVH2 and CWBVH (its own build, leaves of at most 3) traversals and the CPU tracer's
+/// four-wide BVH. Single-threaded, so the
+/// figures do not depend on what else the machine runs as much.
+fn cpu_traversal(bvh: &SceneBvh, cam: &Camera) {
+    use obvhs::ray::{Ray, RayHit};
+    let rays = traversal_rays(cam);
+    let n = rays.len() as f64 / 1e6;
+    let time = |name: &str, f: &dyn Fn(&QueryRay) -> bool| {
+        let mut best = f64::INFINITY;
+        let mut hits = 0;
+        for _ in 0..3 {
+            let t = Instant::now();
+            hits = rays.iter().filter(|q| f(q)).count();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!("{name}: {:.2} Mrays/s ({hits} hits, 1 thread)", n / best);
+    };
+    time("obvhs BVH2", &|q| {
+        bvh.intersect(q.origin, q.dir, q.tmin, q.tmax).is_some()
+    });
+    let tris = flat_tris(&scene());
+    let otris: Vec<obvhs::triangle::Triangle> = tris
+        .iter()
+        .map(|t| obvhs::triangle::Triangle {
+            v0: t[0].into(),
+            v1: t[1].into(),
+            v2: t[2].into(),
+        })
+        .collect();
+    let mut params = obvhs::BvhBuildParams::medium_build();
+    params.pre_split = false;
+    params.max_prims_per_leaf = 3;
+    let cw = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+        &otris,
+        params,
+        &mut std::time::Duration::default(),
+    );
+    let cw_tris: Vec<bubble_render::bvh::GpuTriangle> = cw
+        .primitive_indices
+        .iter()
+        .map(|&i| bubble_render::bvh::GpuTriangle::new(&tris[i as usize]))
+        .collect();
+    time("obvhs CWBVH", &|q| {
+        let ray = Ray::new(q.origin.into(), q.dir.into(), q.tmin, q.tmax);
+        let mut hit = RayHit::none();
+        cw.ray_traverse(ray, &mut hit, |r, i| {
+            cw_tris[i].intersect(r.origin.into(), r.direction.into(), r.tmin, r.tmax)
+        })
+    });
+    let b4 = bubble_render::tracer::cpu_bvh::CpuBvh::from_scene_bvh(bvh);
+    time("bubble BVH4", &|q| {
+        b4.intersect(q.origin, q.dir, q.tmin, q.tmax).is_some()
+    });
+    time("bubble BVH4 occlusion", &|q| {
+        b4.occluded(q.origin, q.dir, q.tmin, q.tmax)
+    });
+}
+
+/// 3. traversal only: camera rays and rays from inside the bubble in random directions.
+fn traversal(ctx: &GpuContext, bvh: &SceneBvh, cam: &Camera) {
+    let rays = traversal_rays(cam);
     let gpu = GpuRaycaster::new(ctx, bvh).unwrap();
     gpu.trace(&rays).unwrap();
     let (_, t_gpu) = gpu.trace(&rays).unwrap();

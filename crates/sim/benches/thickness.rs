@@ -6,11 +6,13 @@
 //! `all_terms_moving` shifts the whole surface back and forth by more than that
 //! every step, the worst case: every step pays for resampling the noise at all
 //! 163,842 vertices.
-//! `on_topology_change` is what each remesh costs on top.
+//! `on_topology_change` is what each remesh costs on top. `coupled` measures the
+//! film's share of a step the way a run pays it (see [`bench_coupled`]).
 
+use bubble_sim::dynamics::{SimParams, Simulation};
 use bubble_sim::geometry::{reorder_for_locality, Topology};
 use bubble_sim::shapes::icosphere;
-use bubble_sim::thickness::{ThicknessInit, ThicknessParams, ThicknessSolver};
+use bubble_sim::thickness::{FilmCadence, ThicknessInit, ThicknessParams, ThicknessSolver};
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 
@@ -99,5 +101,66 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// What the film adds to a simulation step in a run: the coupled loop of
+/// `bubble simulate` (dynamics step, then the film when [`FilmCadence`] says it is
+/// due) against the dynamics alone, both on Morton-ordered icosphere:7 with the
+/// default parameters. `(with_film − step_only) / step_only` is the issue-7 figure.
+fn bench_coupled(c: &mut Criterion) {
+    let mut soup = icosphere(7);
+    let mut comp = vec![0u32; soup.positions.len()];
+    reorder_for_locality(&mut soup.positions, &mut soup.triangles, &mut [&mut comp]);
+    let make =
+        || Simulation::with_params(soup.clone(), comp.clone(), SimParams::default()).unwrap();
+    let mut group = c.benchmark_group("coupled");
+    group.sample_size(20);
+    let mut sim = make();
+    group.bench_function("icosphere7_step_only", |b| b.iter(|| sim.step().unwrap()));
+    let mut sim = make();
+    let params = ThicknessParams::default();
+    let mut h = ThicknessInit::Noise {
+        mean: 500.0,
+        amplitude: 200.0,
+        scale: 0.3,
+        seed: 1,
+    }
+    .build(sim.positions())
+    .unwrap();
+    let mut solver =
+        ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology()).unwrap();
+    let mut cadence = FilmCadence::default();
+    let g = DVec3::new(0.0, -9.81, 0.0);
+    let (mut steps, mut updates) = (0u64, 0u64);
+    let (mut last_dt, mut max_cfl) = (0.0f64, 0.0f64);
+    group.bench_function("icosphere7_step_with_film", |b| {
+        b.iter(|| {
+            let r = sim.step().unwrap();
+            steps += 1;
+            if let Some(interval) = cadence.tick(r.dt, false) {
+                let info = solver
+                    .step(
+                        &mut h,
+                        sim.positions(),
+                        sim.triangles(),
+                        sim.topology(),
+                        g,
+                        interval,
+                        sim.time(),
+                        &params,
+                    )
+                    .unwrap();
+                cadence.advanced(&info, interval, r.dt, &params);
+                updates += 1;
+                last_dt = r.dt;
+                max_cfl = max_cfl.max(info.cfl / interval * r.dt);
+            }
+        })
+    });
+    eprintln!(
+        "coupled: {updates} film updates in {steps} steps ({:.2} steps per update), dt {last_dt:.3e} s, CFL number per step up to {max_cfl:.3e}",
+        steps as f64 / updates.max(1) as f64
+    );
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_coupled);
 criterion_main!(benches);

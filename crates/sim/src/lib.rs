@@ -12,6 +12,7 @@ pub mod shapes;
 pub mod soup;
 pub mod thickness;
 pub mod wire;
+pub mod wire_tube;
 
 pub use soup::TriangleSoup;
 

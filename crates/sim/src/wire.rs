@@ -107,6 +107,33 @@ impl Wire {
         }
     }
 
+    /// Centre, unit axis and radius: a circle's own; for a polyline its centroid,
+    /// Newell normal (Z when it has none) and half its bounding-box diagonal. What
+    /// moving a wire "along its axis" and sizing its drawn tube need.
+    pub fn frame(&self) -> (DVec3, DVec3, f64) {
+        match self {
+            Wire::Circle {
+                center,
+                axis,
+                radius,
+            } => (*center, *axis, *radius),
+            Wire::Polyline { points } => {
+                let c = points.iter().sum::<DVec3>() / points.len().max(1) as f64;
+                let mut normal = DVec3::ZERO;
+                for (k, &a) in points.iter().enumerate() {
+                    let b = points[(k + 1) % points.len()];
+                    normal += (a - c).cross(b - c);
+                }
+                let (lo, hi) = points
+                    .iter()
+                    .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| {
+                        (lo.min(p), hi.max(p))
+                    });
+                (c, normal.normalize_or(DVec3::Z), 0.5 * (hi - lo).length())
+            }
+        }
+    }
+
     /// Distance from `p` to the wire.
     pub fn distance(&self, p: DVec3) -> f64 {
         self.closest_point(p).distance(p)
@@ -219,6 +246,19 @@ mod tests {
         );
         assert!(w.validate().is_ok());
         assert!(Wire::Polyline { points: vec![] }.validate().is_err());
+    }
+
+    #[test]
+    fn frames_of_a_circle_and_a_square() {
+        let w = Wire::circle(DVec3::X, DVec3::Y * 3.0, 2.0);
+        assert_eq!(w.frame(), (DVec3::X, DVec3::Y, 2.0));
+        let sq = Wire::Polyline {
+            points: vec![DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y],
+        };
+        let (c, n, r) = sq.frame();
+        assert_eq!(c, DVec3::new(0.5, 0.5, 0.0));
+        assert_eq!(n, DVec3::Z);
+        assert!((r - 0.5f64.sqrt()).abs() < 1e-15);
     }
 
     #[test]

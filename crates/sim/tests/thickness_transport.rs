@@ -584,8 +584,9 @@ fn disc_builder_makes_an_oriented_open_disc() {
     }
 }
 
-/// Open films: every flux runs between two vertices of the film, so liquid that
-/// drains to the rim stays on the film; the volume is conserved to round-off with
+/// Open films: every flux runs between two vertices of the film, so with the wire
+/// taking nothing (`wire_thickness_nm = None`) liquid that drains to the rim stays
+/// on the film; the volume is conserved to round-off with
 /// drainage (strong enough to need substeps and the limiter), swirl and smoothing
 /// while the wire-framed film breathes and jitters.
 #[test]
@@ -604,6 +605,7 @@ fn open_disc_conserves_liquid_and_stays_non_negative() {
         swirl_scale: 0.3,
         swirl_speed: 2.0,
         diffusion: 1e-4,
+        wire_thickness_nm: None,
         ..quiet()
     };
     let moved = |step: usize| -> Vec<DVec3> {
@@ -827,4 +829,176 @@ fn swirl_noise_cache_follows_the_surface() {
         )
         .unwrap();
     assert_eq!(cached.swirl_resamples(), before + 2);
+}
+
+/// The multirate film (advanced every few steps over their summed dt, as
+/// [`FilmCadence`] allows) follows the film advanced every step closely, on a
+/// surface that breathes and jitters between updates, and conserves the liquid
+/// just as exactly.
+#[test]
+fn film_advanced_every_few_steps_tracks_the_every_step_film() {
+    use bubble_sim::thickness::FilmCadence;
+    let s = icosphere(3);
+    let topo = Topology::new(s.positions.len(), &s.triangles).unwrap();
+    let init = ThicknessInit::Noise {
+        mean: 600.0,
+        amplitude: 300.0,
+        scale: 0.4,
+        seed: 3,
+    }
+    .build(&s.positions)
+    .unwrap();
+    let weak = ThicknessParams {
+        drainage: 0.05,
+        swirl_strength: 0.3,
+        swirl_scale: 0.3,
+        swirl_speed: 2.0,
+        diffusion: 1e-3,
+        max_steps_per_update: 8,
+        ..Default::default()
+    };
+    // Breathing and a travelling bulge: areas change every step, smoothly, as a
+    // simulated film's do.
+    let surface = |step: usize| -> Vec<DVec3> {
+        let t = step as f64 * 0.02;
+        let breathe = 1.0 + 0.1 * t.sin();
+        s.positions
+            .iter()
+            .map(|&x| x * (breathe + 0.05 * (3.0 * x.x + t).sin()))
+            .collect()
+    };
+    let g = DVec3::new(0.0, -9.81, 0.0);
+    let dt = 1e-3;
+    let steps = 400;
+    // Ten times the swirl: each step trades ~4% of a vertex's liquid, so the CFL
+    // bound, not the step cap, sets the interval (about 6 steps).
+    let strong = ThicknessParams {
+        swirl_strength: 3.0,
+        ..weak.clone()
+    };
+    let run = |multirate: bool, params: &ThicknessParams| {
+        let mut h = init.clone();
+        let mut solver = ThicknessSolver::new(&s.positions, &s.triangles, &topo).unwrap();
+        let mut cadence = FilmCadence::default();
+        let mut updates = 0;
+        for step in 1..=steps {
+            let p = surface(step);
+            let interval = if multirate {
+                cadence.tick(dt, step == steps)
+            } else {
+                Some(dt)
+            };
+            if let Some(interval) = interval {
+                let t = step as f64 * dt;
+                let info = solver
+                    .step(&mut h, &p, &s.triangles, &topo, g, interval, t, params)
+                    .unwrap();
+                cadence.advanced(&info, interval, dt, params);
+                updates += 1;
+            }
+        }
+        (h, updates)
+    };
+    for (params, fewest, most) in [(&weak, 50, 60), (&strong, 55, 150)] {
+        let (every, n_every) = run(false, params);
+        let (multi, n_multi) = run(true, params);
+        assert_eq!(n_every, steps);
+        assert!(
+            (fewest..=most).contains(&n_multi),
+            "{n_multi} updates in {steps} steps"
+        );
+        let last = surface(steps);
+        let v0 = volume(&init, &s.positions, &s.triangles, &topo);
+        for h in [&every, &multi] {
+            let rel = ((volume(h, &last, &s.triangles, &topo) - v0) / v0).abs();
+            assert!(rel < 1e-12, "relative volume drift {rel:e}");
+        }
+        // Against how far the field moved, the multirate film is off by under 1%
+        // (0.5% measured).
+        let l1 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f64>();
+        let (moved, off) = (l1(&every, &init), l1(&every, &multi));
+        assert!(
+            moved > 20.0 * init.len() as f64,
+            "the field barely moved: {moved}"
+        );
+        eprintln!("{n_multi} updates; off {off:.1} vs motion {moved:.1}");
+        assert!(
+            off < 0.01 * moved,
+            "multirate off by {off} vs motion {moved}"
+        );
+    }
+}
+
+/// A vertical wand film drains towards its lowest rim point. The wire takes what
+/// the rim cannot hold, so no vertex grows past the cap, and film liquid plus what
+/// the wire took is the start's liquid. Without the cap the lowest rim vertex keeps
+/// swelling (the artefact this guards against).
+#[test]
+fn a_draining_wand_gives_its_excess_liquid_to_the_wire() {
+    let s = bubble_sim::shapes::wand(1.0, 16);
+    // The wand lies in the XY plane; gravity along −Y drains it top to bottom.
+    let topo = Topology::new(s.positions.len(), &s.triangles).unwrap();
+    let g = DVec3::new(0.0, -9.81, 0.0);
+    let run = |cap: Option<f64>| {
+        let params = ThicknessParams {
+            drainage: 0.05,
+            swirl_strength: 0.0,
+            diffusion: 0.0,
+            wire_thickness_nm: cap,
+            ..Default::default()
+        };
+        let mut h = vec![1500.0; s.positions.len()];
+        let mut solver = ThicknessSolver::new(&s.positions, &s.triangles, &topo).unwrap();
+        let v0 = volume(&h, &s.positions, &s.triangles, &topo);
+        let mut absorbed = 0.0;
+        for step in 0..400 {
+            let info = solver
+                .step(
+                    &mut h,
+                    &s.positions,
+                    &s.triangles,
+                    &topo,
+                    g,
+                    0.01,
+                    step as f64 * 0.01,
+                    &params,
+                )
+                .unwrap();
+            absorbed += info.absorbed_volume;
+        }
+        let v1 = volume(&h, &s.positions, &s.triangles, &topo);
+        (h, v0, v1, absorbed)
+    };
+    let (h, v0, v1, absorbed) = run(Some(3000.0));
+    let max = h.iter().cloned().fold(0.0, f64::max);
+    assert!(max <= 3000.0, "rim thickness {max} nm over the cap");
+    assert!(
+        absorbed > 0.01 * v0,
+        "the wire took only {absorbed} of {v0}"
+    );
+    let rel = ((v1 + absorbed - v0) / v0).abs();
+    assert!(rel < 1e-9, "film + wire liquid drifted by {rel:e}");
+    // Still drained: the top of the disc thinner than the bottom.
+    let (top, bottom) = s
+        .positions
+        .iter()
+        .zip(&h)
+        .fold((0.0f64, f64::MAX), |(t, b), (p, &h)| {
+            if p.y > 0.5 {
+                (t.max(h), b)
+            } else if p.y < -0.5 {
+                (t, b.min(h))
+            } else {
+                (t, b)
+            }
+        });
+    assert!(top < bottom, "top {top} nm vs bottom {bottom} nm");
+    let (h_free, v0, v1, absorbed) = run(None);
+    assert_eq!(absorbed, 0.0);
+    assert!(((v1 - v0) / v0).abs() < 1e-9);
+    let max_free = h_free.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        max_free > 2.0 * 3000.0,
+        "uncapped rim only reached {max_free} nm"
+    );
 }

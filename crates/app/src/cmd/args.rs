@@ -41,3 +41,23 @@ pub fn ensure_dir(dir: &std::path::Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow!("{}: cannot create directory: {e}", dir.display()))
 }
+
+/// Which path tracer `bubble render` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendArg {
+    /// The GPU tracer on a real GPU, the CPU tracer where the only adapter is a software
+    /// rasteriser (lavapipe runs the WGSL tracer several times slower than the same cores
+    /// run the CPU tracer).
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+pub fn parse_backend(s: &str) -> Result<BackendArg, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "auto" => Ok(BackendArg::Auto),
+        "gpu" => Ok(BackendArg::Gpu),
+        "cpu" => Ok(BackendArg::Cpu),
+        _ => Err(format!("'{s}' is not a backend (auto, gpu or cpu)")),
+    }
+}

@@ -5,7 +5,7 @@
 //! A without rendering: the dynamics are deterministic, so machines that split one job
 //! by frame ranges produce the same frames a single machine would.
 
-use super::args::parse_vec3;
+use super::args::{parse_backend, parse_vec3, BackendArg};
 use crate::scene::Scene;
 use crate::sim_setup::{self, SimRun};
 use anyhow::{anyhow, bail, Context, Result};
@@ -14,8 +14,8 @@ use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
 use bubble_render::tracer::{
-    BubbleMesh, Camera, EnvBinding, FilmBinding, FilmModel, GroundPlane, Material, PropMesh,
-    RenderSettings, Renderer, SceneGeometry,
+    is_software_adapter, BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, FilmModel,
+    GroundPlane, Material, PropMesh, RenderSettings, Renderer, SceneGeometry, TracerBackend,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -73,6 +73,10 @@ pub struct RenderArgs {
     /// Camera position as X,Y,Z (overrides the scene).
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     pub camera: Option<[f64; 3]>,
+    /// Path tracer: auto (the GPU, or the CPU tracer when the only adapter is a software
+    /// one such as lavapipe), gpu or cpu (needs no adapter). Same estimator either way.
+    #[arg(long, value_parser = parse_backend, default_value = "auto")]
+    pub backend: BackendArg,
 }
 
 fn parse_range(s: &str) -> Result<(usize, usize), String> {
@@ -140,7 +144,7 @@ pub fn frame_path(dir: &Path, frame: usize, ext: &str) -> PathBuf {
 }
 
 /// Opaque props and the ground plane of a scene, loaded once.
-fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)> {
+pub(crate) fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)> {
     let mut props = Vec::new();
     for p in &scene.file.props {
         let source = scene.resolve(&p.mesh);
@@ -164,6 +168,29 @@ fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)> {
         None => None,
     };
     Ok((props, ground))
+}
+
+/// The wires of the scene's films as tube props, where the simulation has them now.
+pub fn wire_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
+    let mut props = Vec::new();
+    for (wire, &f) in sim.wires().iter().zip(sim.wire_films()) {
+        let film = &scene.file.wire_films[f];
+        let radius = film.wire_radius.unwrap_or_else(|| 0.015 * wire.frame().2);
+        let soup = bubble_sim::wire_tube::tube(wire, radius, 12);
+        if soup.triangles.is_empty() {
+            continue;
+        }
+        let m = film
+            .wire_material
+            .clone()
+            .unwrap_or_else(crate::scene::BubbleSection::default_wire_material);
+        props.push(PropMesh {
+            positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
+            triangles: soup.triangles,
+            material: material(&m, &scene.name)?,
+        });
+    }
+    Ok(props)
 }
 
 fn material(m: &crate::scene::MaterialSection, name: &str) -> Result<Material> {
@@ -263,12 +290,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let ior = sim.bubble_ior().first().copied().unwrap_or(1.33);
     let lut = FilmLut::build(ior, 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
 
-    let ctx = GpuContext::new()?;
-    let mut renderer = Renderer::new(
-        &ctx,
-        EnvBinding::from_environment(&ctx, &env),
-        FilmBinding::from_lut(&ctx, &lut),
-    )?;
+    let mut renderer = tracer(args.backend, env, lut)?;
     super::args::ensure_dir(&args.out)?;
 
     let frames_to_render = end - first;
@@ -277,14 +299,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         "rendering",
         args.stats.as_deref() == Some("-"),
     );
+    let static_props = props.len();
     let mut geometry = SceneGeometry {
         bubbles: Vec::new(),
         props,
         ground,
     };
-    // The topology version the renderer's BVH was built for; None before the first frame.
-    let mut built_for: Option<u64> = None;
-    let (mut rays, mut gpu_seconds, mut rendered) = (0u64, 0.0f64, 0usize);
+    // The topology and wire versions the renderer's BVH was built for; None before
+    // the first frame.
+    let mut built_for: Option<(u64, u64)> = None;
+    let (mut rays, mut render_seconds, mut rendered) = (0u64, 0.0f64, 0usize);
     let (mut bvh_ms, mut sim_ms) = (0.0f64, 0.0f64);
     let started = Instant::now();
     for frame in 0..end {
@@ -306,12 +330,18 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         let t = Instant::now();
         geometry.bubbles = bubble_geometry(&sim);
-        // Rebuild only when remeshing changed the triangles; otherwise refit.
-        if built_for == Some(sim.topology_version) {
+        // Rebuild only when remeshing changed the triangles or a wire moved;
+        // otherwise refit.
+        let version = (sim.topology_version, sim.wires_version);
+        if built_for == Some(version) {
             renderer.update_positions(&geometry)?;
         } else {
+            if built_for.is_none_or(|b| b.1 != version.1) {
+                geometry.props.truncate(static_props);
+                geometry.props.extend(wire_props(&scene, &sim)?);
+            }
             renderer.set_geometry(&geometry)?;
-            built_for = Some(sim.topology_version);
+            built_for = Some(version);
         }
         bvh_ms += t.elapsed().as_secs_f64() * 1e3;
         let settings = RenderSettings {
@@ -333,7 +363,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             let n = chunk.min(r.spp - done);
             let s = renderer.accumulate_stats(&camera, &settings, n)?;
             rays += s.rays;
-            gpu_seconds += s.seconds;
+            render_seconds += s.seconds;
             done += n;
             pb.inc(n as u64);
         }
@@ -358,18 +388,40 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "height": r.height,
             "spp": r.spp,
             "seconds": seconds,
-            "render_seconds": gpu_seconds,
-            "seconds_per_frame": if rendered > 0 { gpu_seconds / rendered as f64 } else { 0.0 },
+            "render_seconds": render_seconds,
+            "seconds_per_frame": if rendered > 0 { render_seconds / rendered as f64 } else { 0.0 },
             "rays": rays,
-            "mrays_per_s": if gpu_seconds > 0.0 { rays as f64 / gpu_seconds / 1e6 } else { 0.0 },
+            "mrays_per_s": if render_seconds > 0.0 { rays as f64 / render_seconds / 1e6 } else { 0.0 },
             "bvh_update_ms": bvh_ms,
             "simulation_ms": sim_ms,
             "triangles": sim.triangles().len(),
             "adapter": renderer.adapter(),
+            "backend": renderer.kind(),
         });
         write_json(spec, &json)?;
     }
     Ok(())
+}
+
+/// The tracer `--backend` asks for. `auto` and `gpu` need an adapter (without one the
+/// error says how to install Mesa's Vulkan driver); `auto` takes the CPU tracer when the
+/// adapter is a software rasteriser, which runs the WGSL tracer slower than the CPU
+/// tracer runs on the same cores.
+fn tracer(choice: BackendArg, env: Environment, lut: FilmLut) -> Result<TracerBackend> {
+    let ctx = match choice {
+        BackendArg::Cpu => None,
+        BackendArg::Gpu | BackendArg::Auto => Some(GpuContext::new()?),
+    };
+    Ok(match ctx {
+        Some(ctx) if choice == BackendArg::Gpu || !is_software_adapter(&ctx) => {
+            TracerBackend::Gpu(Box::new(Renderer::new(
+                &ctx,
+                EnvBinding::from_environment(&ctx, &env),
+                FilmBinding::from_lut(&ctx, &lut),
+            )?))
+        }
+        _ => TracerBackend::Cpu(Box::new(CpuRenderer::new(env, lut))),
+    })
 }
 
 /// Writes a JSON document to FILE (atomically) or stdout (`-`).
@@ -409,4 +461,55 @@ fn encode_video(dir: &Path, video: &Path, have_png: bool) -> Result<()> {
         bail!("{}: ffmpeg failed ({status})", video.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::parse_scene_text;
+
+    fn scene(text: &str) -> Scene {
+        Scene {
+            file: parse_scene_text(text, "t.toml").unwrap(),
+            base_dir: ".".into(),
+            name: "t.toml".into(),
+        }
+    }
+
+    /// Each wire of a film is drawn as a steel tube around it, of the default or the
+    /// given radius; radius 0 hides it.
+    #[test]
+    fn wires_are_drawn_as_tubes_around_them() {
+        let s = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"rings:1,0.8,24\"\n");
+        let sim = SimRun::from_scene(&s).unwrap();
+        let props = wire_props(&s, &sim).unwrap();
+        assert_eq!(props.len(), 2);
+        for (prop, wire) in props.iter().zip(sim.wires()) {
+            assert!(matches!(prop.material, Material::Ggx { .. }));
+            for p in &prop.positions {
+                let d = wire.distance(p.as_dvec3());
+                assert!((d - 0.015).abs() < 1e-3 * 0.015 + 1e-6, "{d}");
+            }
+        }
+        let thick = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:2,24\"\nwire_radius = 0.1\nwire_material = { kind = \"diffuse\", albedo = [1, 0, 0] }\n");
+        let sim = SimRun::from_scene(&thick).unwrap();
+        let props = wire_props(&thick, &sim).unwrap();
+        assert_eq!(props.len(), 1);
+        assert!(matches!(props[0].material, Material::Diffuse { .. }));
+        let d = sim.wires()[0].distance(props[0].positions[0].as_dvec3());
+        assert!((d - 0.1).abs() < 1e-5, "{d}");
+        let hidden = scene(
+            "[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:1\"\nwire_radius = 0\n",
+        );
+        let sim = SimRun::from_scene(&hidden).unwrap();
+        assert!(wire_props(&hidden, &sim).unwrap().is_empty());
+        // Only films have wires to draw.
+        let e = parse_scene_text(
+            "[[bubble]]\nmesh = \"icosphere:1\"\nwire_radius = 0.1\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("belong to [[wire_film]]"), "{e}");
+    }
 }

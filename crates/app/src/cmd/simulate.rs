@@ -172,6 +172,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let export_every = args.export_every.max(1);
     let mut failure = None;
     for i in 0..steps {
+        // An exported step's film belongs to its surface, and so does its stats line.
+        if args.export.is_some() && ((i + 1) % export_every == 0 || i + 1 == steps) {
+            run.advance_film_next_step();
+        }
         match run.step() {
             Ok(record) => {
                 if let Some(s) = stats.as_mut() {

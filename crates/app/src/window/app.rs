@@ -3,6 +3,7 @@
 //! this thread only uploads what changed and draws.
 
 use super::autotest::Autotest;
+use super::blit::{self, Blit, Fit, ViewportBlit};
 use super::camera::OrbitCamera;
 use super::panel::{self, Action, PanelState, Stats};
 use super::pick;
@@ -15,7 +16,9 @@ use crate::world;
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
 use bubble_render::preview::{self, PreviewRenderer, PreviewSettings};
-use bubble_render::tracer::{BubbleMesh, Camera, RenderSettings, SceneGeometry};
+use bubble_render::tracer::{
+    BubbleMesh, Camera, GroundPlane, PropMesh, RenderSettings, SceneGeometry,
+};
 use bubble_sim::TriangleSoup;
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
@@ -24,63 +27,46 @@ use std::time::Instant;
 
 const SETTINGS_KEY: &str = "bubble-settings";
 const CAMERA_KEY: &str = "bubble-camera";
-/// The raster target's format: blending happens in linear light, and egui is shown the
-/// stored sRGB bytes through `preview::raw_view`.
+/// The raster target's format: blending happens in linear light; the blit shows the
+/// stored sRGB bytes (see `blit`).
 const TARGET_FORMAT: egui_wgpu::wgpu::TextureFormat =
     egui_wgpu::wgpu::TextureFormat::Rgba8UnormSrgb;
 
-/// The raster preview on eframe's own device, drawn into a texture egui displays.
+/// The raster preview on eframe's own device, drawn into a texture of its own (linear-light
+/// blending, screenshots read back) that a paint callback then copies into egui's frame.
 struct Raster {
     renderer: PreviewRenderer,
     device: egui_wgpu::wgpu::Device,
     queue: egui_wgpu::wgpu::Queue,
-    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
-    target: Option<(egui_wgpu::wgpu::Texture, egui::TextureId)>,
+    target: Option<(egui_wgpu::wgpu::Texture, Blit)>,
 }
 
 impl Raster {
-    /// Draws a frame at `size` pixels and returns the egui texture showing it.
+    /// Draws a frame at `size` pixels and returns what shows it.
     fn draw(
         &mut self,
+        blit: &ViewportBlit,
         size: (u32, u32),
         camera: &Camera,
         settings: &PreviewSettings,
-    ) -> Result<egui::TextureId, String> {
+    ) -> Result<Blit, String> {
         let stale = self
             .target
             .as_ref()
             .is_none_or(|(t, _)| (t.width(), t.height()) != size);
         if stale {
             let tex = preview::create_target(&self.device, TARGET_FORMAT, size.0, size.1);
-            // egui takes texture bytes as gamma-encoded: show it the stored sRGB bytes.
-            let view = preview::raw_view(&tex);
-            let mut r = self.egui_renderer.write();
-            let id = match self.target.take() {
-                Some((_, id)) => {
-                    r.update_egui_texture_from_wgpu_texture(
-                        &self.device,
-                        &view,
-                        egui_wgpu::wgpu::FilterMode::Linear,
-                        id,
-                    );
-                    id
-                }
-                None => r.register_native_texture(
-                    &self.device,
-                    &view,
-                    egui_wgpu::wgpu::FilterMode::Linear,
-                ),
-            };
-            self.target = Some((tex, id));
+            let b = blit.bind(&tex, Fit::Exact);
+            self.target = Some((tex, b));
         }
-        let (tex, id) = self.target.as_ref().expect("just made");
+        let (tex, b) = self.target.as_ref().expect("just made");
         let view = tex.create_view(&Default::default());
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.renderer
             .render(&mut enc, &view, size, camera, settings)
             .map_err(|e| e.to_string())?;
         self.queue.submit([enc.finish()]);
-        Ok(*id)
+        Ok(b.clone())
     }
 
     fn read_back(&self) -> Option<(u32, u32, Vec<u8>)> {
@@ -114,11 +100,18 @@ pub struct BubbleApp {
     bubble_ids: Vec<usize>,
     /// Where the viewport was last drawn, for picking under the cursor.
     viewport_rect: Option<egui::Rect>,
+    /// The scene's opaque props (placed) and ground plane...
+    props: Arc<Vec<PropMesh>>,
+    /// ...and the tubes of the films' wires, where the simulation has them now.
+    wire_props: Arc<Vec<PropMesh>>,
+    ground: Option<GroundPlane>,
     raster: Option<Raster>,
+    /// Draws images into egui's frame; `None` without a wgpu renderer (headless tests).
+    blit: Option<ViewportBlit>,
     lut_ior: Option<f64>,
     env: Arc<Environment>,
     trace: Option<TraceWorker>,
-    trace_tex: Option<egui::TextureHandle>,
+    trace_tex: Option<(egui_wgpu::wgpu::Texture, Blit)>,
     trace_rgba: Option<(u32, u32, Vec<u8>)>,
     trace_sent_view: Option<(Camera, RenderSettings)>,
     /// Geometry the tracer has not seen yet: `Some(true)` for a topology change.
@@ -129,6 +122,8 @@ pub struct BubbleApp {
     fps_frames: u32,
     fps_since: Instant,
     sequence: Option<Sequence>,
+    /// The file dialog's answer while it is open (`None` inside: cancelled).
+    browse: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
     autotest: Option<Autotest>,
     ctx: egui::Context,
 }
@@ -169,7 +164,6 @@ impl BubbleApp {
                     renderer,
                     device: rs.device.clone(),
                     queue: rs.queue.clone(),
-                    egui_renderer: rs.renderer.clone(),
                     target: None,
                 }),
                 Err(e) => {
@@ -178,6 +172,10 @@ impl BubbleApp {
                 }
             }
         });
+        let blit = cc
+            .wgpu_render_state
+            .as_ref()
+            .map(|rs| ViewportBlit::new(&rs.device, &rs.queue, rs.target_format));
         let adapter = cc.wgpu_render_state.as_ref().map_or(String::new(), |rs| {
             let i = rs.adapter.get_info();
             format!("{} ({:?})", i.name, i.backend)
@@ -194,7 +192,11 @@ impl BubbleApp {
             component: Arc::new(Vec::new()),
             bubble_ids: Vec::new(),
             viewport_rect: None,
+            props: Arc::new(Vec::new()),
+            wire_props: Arc::new(Vec::new()),
+            ground: None,
             raster,
+            blit,
             lut_ior: None,
             env: Arc::new(Environment::uniform(Vec3::splat(0.5))),
             trace: None,
@@ -211,12 +213,14 @@ impl BubbleApp {
             fps_frames: 0,
             fps_since: Instant::now(),
             sequence: None,
+            browse: None,
             autotest: opts
                 .autotest
                 .map(|secs| Autotest::new(secs, opts.screenshot.clone())),
             ctx: cc.egui_ctx.clone(),
         };
         app.load_environment();
+        app.load_props();
         if let Err(e) = app.load_scene_bubbles(&scene) {
             app.error = Some(e);
             // Keep a usable window: a plain sphere.
@@ -295,6 +299,40 @@ impl BubbleApp {
         }
     }
 
+    /// The scene's props and ground, for the raster preview and the path tracer. A prop
+    /// that fails to load is reported and the scene shows without props.
+    fn load_props(&mut self) {
+        let (props, ground) = match crate::cmd::render::load_props(&self.scene) {
+            Ok(pg) => pg,
+            Err(e) => {
+                self.error = Some(format!("{e:#}"));
+                (Vec::new(), None)
+            }
+        };
+        self.props = Arc::new(props);
+        self.ground = ground;
+        self.upload_props();
+    }
+
+    /// Scene props, then wire tubes.
+    fn all_props(&self) -> Vec<PropMesh> {
+        let mut all = self.props.to_vec();
+        all.extend(self.wire_props.iter().cloned());
+        all
+    }
+
+    /// Hands the props and wires to the raster preview and marks the path tracer's
+    /// geometry stale.
+    fn upload_props(&mut self) {
+        let all = self.all_props();
+        if let Some(r) = &mut self.raster {
+            if let Err(e) = r.renderer.set_props(&all, self.ground) {
+                self.error = Some(e.to_string());
+            }
+        }
+        self.trace_geometry_pending = Some(true);
+    }
+
     fn rebuild_lut(&mut self) {
         if self.lut_ior == Some(self.s.ior) {
             return;
@@ -326,6 +364,10 @@ impl BubbleApp {
         self.stats.remesh_ms = snap.remesh_ms;
         if let Some(e) = snap.error {
             self.error = Some(e);
+        }
+        if let Some(w) = snap.wires {
+            self.wire_props = w;
+            self.upload_props();
         }
         for e in &snap.events {
             self.status = format!(
@@ -416,8 +458,8 @@ impl BubbleApp {
                     thickness_nm: self.thickness.clone(),
                 }]
             },
-            props: Vec::new(),
-            ground: None,
+            props: self.all_props(),
+            ground: self.ground,
         }
     }
 
@@ -460,6 +502,7 @@ impl BubbleApp {
             Action::Render => self.trace_sent_view = None,
             Action::Environment => self.load_environment(),
             Action::Open(path) => self.open(&path),
+            Action::Browse => self.browse(),
             Action::ExportFrame { exr } => self.export_frame(exr),
             Action::ExportMesh { glb } => self.export_mesh(glb),
             Action::RenderSequence => self.start_sequence(),
@@ -556,8 +599,66 @@ impl BubbleApp {
                 self.rebuild_lut();
                 self.error = None;
                 self.status = format!("opened {path}");
+                self.load_props();
             }
             Err(e) => self.error = Some(format!("{e:#}")),
+        }
+    }
+
+    /// Shows the system's file dialog on a thread of its own (it blocks until the user
+    /// chooses), so the window keeps drawing; the choice is opened by `poll_browse`.
+    fn browse(&mut self) {
+        if self.browse.is_some() {
+            return;
+        }
+        // On Linux the dialog is the desktop portal's, reached over the D-Bus session bus;
+        // without one (a bare X server, CI) rfd could only answer "cancelled".
+        if cfg!(all(unix, not(target_os = "macos")))
+            && std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_none()
+        {
+            self.error = Some(
+                "no file dialog here (it needs a desktop portal on the D-Bus session bus): \
+                 type the path above, or drop the file on the window"
+                    .into(),
+            );
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let wake = self.wake();
+        let dir = self.export_dir();
+        let spawned = std::thread::Builder::new()
+            .name("bubble-file-dialog".into())
+            .spawn(move || {
+                let pick = rfd::FileDialog::new()
+                    .set_title("Open a scene, mesh or environment")
+                    .set_directory(dir)
+                    .add_filter(
+                        "scene, mesh or environment",
+                        &["toml", "glb", "gltf", "dae", "obj", "exr", "hdr"],
+                    )
+                    .pick_file();
+                let _ = tx.send(pick);
+                wake();
+            });
+        match spawned {
+            Ok(_) => self.browse = Some(rx),
+            Err(e) => self.error = Some(format!("cannot open the file dialog: {e}")),
+        }
+    }
+
+    fn poll_browse(&mut self) {
+        let Some(rx) = &self.browse else {
+            return;
+        };
+        match rx.try_recv() {
+            Ok(pick) => {
+                self.browse = None;
+                if let Some(p) = pick {
+                    self.open(&p.display().to_string());
+                }
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => self.browse = None,
         }
     }
 
@@ -743,6 +844,12 @@ impl BubbleApp {
             let cursor = ctx.input(|i| i.pointer.hover_pos());
             self.pop_bubble(cursor);
         }
+        if pressed(Key::L) {
+            let apart = !ctx.input(|i| i.modifiers.shift);
+            if let Some(w) = &self.sim {
+                w.send(Command::SpreadWires { apart });
+            }
+        }
     }
 
     fn handle_drops(&mut self, ctx: &egui::Context) {
@@ -773,7 +880,7 @@ impl BubbleApp {
     }
 
     /// Path-traced mode: keeps the trace thread told about changes and shows its image.
-    fn drive_trace(&mut self, size: (u32, u32)) -> Option<egui::TextureId> {
+    fn drive_trace(&mut self, size: (u32, u32)) -> Option<Blit> {
         if self.trace.is_none() {
             let t = TraceWorker::spawn(self.wake());
             t.send(TraceCmd::Environment(self.env.clone()));
@@ -811,24 +918,14 @@ impl BubbleApp {
                         [c(p[0]), c(p[1]), c(p[2]), 255]
                     })
                     .collect();
-                let img = egui::ColorImage::from_rgba_unmultiplied(
-                    [f.image.width, f.image.height],
-                    &rgba,
-                );
-                match &mut self.trace_tex {
-                    Some(tex) => tex.set(img, egui::TextureOptions::LINEAR),
-                    None => {
-                        self.trace_tex = Some(self.ctx.load_texture(
-                            "path-traced",
-                            img,
-                            egui::TextureOptions::LINEAR,
-                        ))
-                    }
+                let (w, h) = (f.image.width as u32, f.image.height as u32);
+                if let Some(b) = &self.blit {
+                    b.upload(&mut self.trace_tex, w, h, &rgba);
                 }
-                self.trace_rgba = Some((f.image.width as u32, f.image.height as u32, rgba));
+                self.trace_rgba = Some((w, h, rgba));
             }
         }
-        self.trace_tex.as_ref().map(|t| t.id())
+        self.trace_tex.as_ref().map(|(_, b)| b.clone())
     }
 
     fn viewport(&mut self, ui: &mut egui::Ui) {
@@ -849,11 +946,11 @@ impl BubbleApp {
                 self.camera.zoom(scroll);
             }
         }
-        let ppp = ui.ctx().pixels_per_point();
-        let size = (
-            ((rect.width() * ppp) as u32).max(1),
-            ((rect.height() * ppp) as u32).max(1),
-        );
+        let px = blit::viewport_pixels(rect, ui.ctx().pixels_per_point());
+        let size = (px.width_px.max(1) as u32, px.height_px.max(1) as u32);
+        if let Some(b) = &self.blit {
+            b.set_origin(px.left_px, px.top_px);
+        }
         let camera = self.camera.camera();
         let texture = if self.s.path_tracing {
             self.drive_trace(size)
@@ -862,22 +959,26 @@ impl BubbleApp {
         };
         let texture = match texture {
             Some(t) => Some(t),
-            None => self.raster.as_mut().and_then(|r| {
-                r.draw(
-                    size,
-                    &camera,
-                    &PreviewSettings {
-                        wireframe: self.s.wireframe,
-                        exposure: self.s.exposure,
-                    },
-                )
-                .ok()
-            }),
+            None => self
+                .raster
+                .as_mut()
+                .zip(self.blit.as_ref())
+                .and_then(|(r, b)| {
+                    r.draw(
+                        b,
+                        size,
+                        &camera,
+                        &PreviewSettings {
+                            wireframe: self.s.wireframe,
+                            exposure: self.s.exposure,
+                        },
+                    )
+                    .ok()
+                }),
         };
-        let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
         match texture {
-            Some(id) => {
-                ui.painter().image(id, rect, uv, egui::Color32::WHITE);
+            Some(b) => {
+                ui.painter().add(blit::shape(rect, b));
             }
             None => {
                 ui.painter()
@@ -997,14 +1098,23 @@ impl eframe::App for BubbleApp {
         self.handle_keys(&ctx);
         self.handle_drops(&ctx);
         self.poll_sequence();
+        self.poll_browse();
         if let Some(mut at) = self.autotest.take() {
             at.drive(self, &ctx);
             self.autotest = Some(at);
         }
         self.stats.remesh_available = true;
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        // The panels' background is the frame's clear colour (`clear_color`), not a filled
+        // rectangle: on a software rasteriser every pixel egui shades costs as much as the
+        // whole 3D view (an egui fill of the 300-pixel side panel alone held a 1280×720
+        // window to ~30 fps on lavapipe).
+        let panel_frame = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::bottom("status")
+            .frame(panel_frame)
+            .show(ui, |ui| self.status_bar(ui));
         let mut actions = Vec::new();
         egui::Panel::right("panel")
+            .frame(panel_frame)
             .default_size(300.0)
             .show(ui, |ui| {
                 actions = panel::panel(ui, &mut self.s, &self.stats, &mut self.panel);
@@ -1020,6 +1130,11 @@ impl eframe::App for BubbleApp {
         if self.stats.playing || tracing || self.autotest.is_some() || self.sequence.is_some() {
             ctx.request_repaint();
         }
+    }
+
+    /// The panels' fill (see `ui`): the viewport covers the rest of the frame.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

@@ -1,6 +1,6 @@
 //! `bubble view --autotest SECONDS --screenshot FILE`: a scripted session for the
 //! end-to-end test and for measuring frame rates. It plays the simulation, measures raster
-//! fps, toggles the wireframe, switches to path tracing and measures again, then saves a
+//! fps, toggles the wireframe and measures it, switches to path tracing and measures again, then saves a
 //! screenshot of the whole window and closes.
 
 use super::app::BubbleApp;
@@ -20,6 +20,7 @@ pub struct Autotest {
     screenshot: Option<PathBuf>,
     start: Option<Instant>,
     raster: Counter,
+    wire: Counter,
     traced: Counter,
     wire_done: bool,
     trace_on: bool,
@@ -34,6 +35,9 @@ struct Counter {
     frames: u32,
     first: Option<Instant>,
     last: Option<Instant>,
+    /// CPU time of the drawing threads at the first and the last frame.
+    cpu_first: Option<f64>,
+    cpu_last: Option<f64>,
 }
 
 impl Counter {
@@ -42,6 +46,23 @@ impl Counter {
         self.first.get_or_insert(now);
         self.last = Some(now);
         self.frames += 1;
+        let cpu = drawing_cpu_ms();
+        if self.cpu_first.is_none() {
+            self.cpu_first = cpu;
+        }
+        self.cpu_last = cpu;
+    }
+
+    /// Milliseconds of CPU the UI and rasteriser threads spent per frame: unlike the frame
+    /// rate, this barely depends on what else the machine is running.
+    fn cpu_per_frame(&self) -> Option<f64> {
+        let (a, b) = (self.cpu_first?, self.cpu_last?);
+        (self.frames > 1).then(|| (b - a) / (self.frames - 1) as f64)
+    }
+
+    fn cpu_note(&self) -> String {
+        self.cpu_per_frame()
+            .map_or(String::new(), |ms| format!(" ({ms:.1} ms CPU a frame)"))
     }
     /// Frames per second over the counted interval (the first frame opens it).
     fn fps(&self) -> (u32, f64, f64) {
@@ -62,6 +83,7 @@ impl Autotest {
             screenshot,
             start: None,
             raster: Counter::default(),
+            wire: Counter::default(),
             traced: Counter::default(),
             wire_done: false,
             trace_on: false,
@@ -83,8 +105,13 @@ impl Autotest {
             Instant::now()
         });
         let t = start.elapsed().as_secs_f32() / self.secs;
-        if (0.1..0.5).contains(&t) {
+        // Plain raster and wireframe are counted apart: the wireframe's lines cost a
+        // software rasteriser about as much as the film itself.
+        if (0.1..0.3).contains(&t) {
             self.raster.tick();
+        }
+        if (0.32..0.5).contains(&t) {
+            self.wire.tick();
         }
         if t >= 0.3 && !self.wire_done {
             app.settings_mut().wireframe = true;
@@ -127,10 +154,18 @@ impl Autotest {
         let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
         let st = app.stats();
         let (rf, rs, rfps) = self.raster.fps();
+        let (wf, ws, wfps) = self.wire.fps();
         let (tf, ts, tfps) = self.traced.fps();
         let mut report = format!(
-            "autotest: raster {rf} frames in {rs:.2} s = {rfps:.1} fps; path-traced {tf} frames in {ts:.2} s = {tfps:.1} fps, {} spp reached; {} vertices, {} faces, {} steps; adapter {}; {}",
-            st.spp, st.vertices, st.faces, st.step, st.adapter, self.viewport_note
+            "autotest: raster {rf} frames in {rs:.2} s = {rfps:.1} fps{}; wireframe {wf} frames in {ws:.2} s = {wfps:.1} fps{}; path-traced {tf} frames in {ts:.2} s = {tfps:.1} fps, {} spp reached; {} vertices, {} faces, {} steps; adapter {}; {}",
+            self.raster.cpu_note(),
+            self.wire.cpu_note(),
+            st.spp,
+            st.vertices,
+            st.faces,
+            st.step,
+            st.adapter,
+            self.viewport_note
         );
         if let Some(e) = app.error() {
             report.push_str(&format!("; window error: {e}"));
@@ -147,6 +182,34 @@ impl Autotest {
         }
         Ok(report)
     }
+}
+
+/// CPU time (ms) used so far by this process's threads other than the simulation's and
+/// the path tracer's: the UI thread and the software rasteriser's workers (which the
+/// path tracer's device also starts, so this is only meaningful before path tracing).
+/// Linux only (`/proc`); `None` elsewhere.
+fn drawing_cpu_ms() -> Option<f64> {
+    const TICK_MS: f64 = 10.0; // USER_HZ is 100 on every Linux platform
+    let tasks = std::fs::read_dir("/proc/self/task").ok()?;
+    let mut ticks = 0u64;
+    for t in tasks.flatten() {
+        let Ok(stat) = std::fs::read_to_string(t.path().join("stat")) else {
+            continue;
+        };
+        // "tid (comm) state ..." where comm may hold spaces or parentheses.
+        let (Some(open), Some(close)) = (stat.find('('), stat.rfind(')')) else {
+            continue;
+        };
+        let comm = &stat[open + 1..close];
+        if comm.starts_with("bubble-sim") || comm.starts_with("bubble-trace") {
+            continue;
+        }
+        // After the comm: state is field 3, utime and stime fields 14 and 15.
+        let fields: Vec<&str> = stat[close + 1..].split_whitespace().collect();
+        let field = |n: usize| fields.get(n - 3).and_then(|f| f.parse::<u64>().ok());
+        ticks += field(14)? + field(15)?;
+    }
+    Some(ticks as f64 * TICK_MS)
 }
 
 pub fn distinct_colours(rgba: &[u8]) -> usize {

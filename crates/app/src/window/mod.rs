@@ -4,9 +4,11 @@
 //! * [`worker`]: the simulation thread; [`trace`]: the path-tracer thread.
 //! * [`panel`]: the egui side panel over [`settings::Settings`] (persisted).
 //! * [`camera`]: orbit/pan/zoom. [`autotest`]: the scripted session the e2e test runs.
+//! * [`blit`]: puts the viewport's image into egui's frame (a paint callback).
 
 mod app;
 mod autotest;
+mod blit;
 pub mod camera;
 pub mod panel;
 mod pick;

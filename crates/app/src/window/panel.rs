@@ -21,6 +21,8 @@ pub enum Action {
     Environment,
     /// Open a mesh, environment or scene file.
     Open(String),
+    /// Choose a file to open in the system's file dialog.
+    Browse,
     ExportFrame {
         exr: bool,
     },
@@ -336,10 +338,16 @@ fn files(ui: &mut Ui, s: &mut Settings, stats: &Stats, st: &mut PanelState, a: &
         .show(ui, |ui| {
             let l = ui.label("open (mesh, .exr/.hdr environment, .toml scene) or drop a file:");
             ui.horizontal(|ui| {
-                let r = ui.text_edit_singleline(&mut st.open_path).labelled_by(l.id);
+                // Leave room for both buttons so the row does not widen the panel.
+                let field = egui::TextEdit::singleline(&mut st.open_path)
+                    .desired_width((ui.available_width() - 110.0).max(60.0));
+                let r = ui.add(field).labelled_by(l.id);
                 let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if (ui.button("Open").clicked() || enter) && !st.open_path.trim().is_empty() {
                     a.push(Action::Open(st.open_path.trim().to_string()));
+                }
+                if ui.button("Browse…").clicked() {
+                    a.push(Action::Browse);
                 }
             });
             ui.horizontal(|ui| {

@@ -134,6 +134,9 @@ fn export_buttons_and_open_field() {
         .state()
         .actions
         .contains(&Action::Open("icosphere:2".into())));
+    h.get_by_label("Browse…").click();
+    h.run();
+    assert!(h.state().actions.contains(&Action::Browse));
 }
 
 #[test]

@@ -12,6 +12,7 @@ use super::pick::NO_BUBBLE;
 use crate::scene::Scene;
 use crate::sim_setup::{BurstEvent, BurstReason, SimRun};
 use crate::world::Bubbles;
+use bubble_render::tracer::PropMesh;
 use bubble_sim::dynamics::{SimParams, StepReport};
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
@@ -38,6 +39,10 @@ pub enum Command {
     },
     /// Pop the bubble with this scene index now (the `b` key and the panel button).
     Pop(usize),
+    /// Move the wires apart along their axes, or together (the `l` key, Shift+L).
+    SpreadWires {
+        apart: bool,
+    },
 }
 
 /// What a simulation is built from: the scene (its remeshing settings, `[film]`,
@@ -77,6 +82,9 @@ pub struct Snapshot {
     pub report: Option<StepReport>,
     pub remesh_ms: Option<f64>,
     pub error: Option<String>,
+    /// The wires of open films as tubes to draw, whenever they moved (and at the
+    /// start).
+    pub wires: Option<Arc<Vec<PropMesh>>>,
 }
 
 pub struct SimWorker {
@@ -97,11 +105,13 @@ impl SimWorker {
         let run = recipe.build(params)?;
         let (tx, cmd_rx) = mpsc::channel();
         let (snap_tx, rx) = mpsc::sync_channel(1);
+        let pool = background_pool();
         let handle = std::thread::Builder::new()
             .name("bubble-sim".into())
             .spawn(move || {
-                Worker {
+                let worker = Worker {
                     seen_version: run.topology_version,
+                    seen_wires: None,
                     run,
                     recipe,
                     params,
@@ -116,8 +126,11 @@ impl SimWorker {
                     error: None,
                     out: snap_tx,
                     wake: Box::new(wake),
+                };
+                match pool {
+                    Some(pool) => pool.install(|| worker.run(cmd_rx)),
+                    None => worker.run(cmd_rx),
                 }
-                .run(cmd_rx)
             })
             .map_err(|e| e.to_string())?;
         Ok(Self {
@@ -153,6 +166,7 @@ fn merge(older: Snapshot, newer: Snapshot) -> Snapshot {
         triangles: newer.triangles.or(older.triangles),
         component: newer.component.or(older.component),
         thickness_nm: newer.thickness_nm.or(older.thickness_nm),
+        wires: newer.wires.or(older.wires),
         events,
         ..newer
     }
@@ -174,6 +188,8 @@ struct Worker {
     params: SimParams,
     /// The run's topology version the UI has (or is about to get) triangles for.
     seen_version: u64,
+    /// The run's wire version the UI has tubes for; `None`: none sent yet.
+    seen_wires: Option<u64>,
     last_remesh_ms: Option<f64>,
     playing: bool,
     pending_steps: u32,
@@ -185,6 +201,31 @@ struct Worker {
     error: Option<String>,
     out: SyncSender<Snapshot>,
     wake: Box<dyn Fn() + Send>,
+}
+
+/// The simulation's nice value (Linux; 0 is normal, 19 the lowest priority).
+const SIM_NICE: i32 = 10;
+
+/// The threads the simulation steps on (its rayon work included), at a lower priority
+/// than the UI: on a software rasteriser the renderer needs the same cores, and a step
+/// that outlasts a frame (icosphere:5 with remeshing) would otherwise take a core from
+/// every frame. The simulation still gets whatever the renderer leaves, the whole
+/// machine when the window idles. `None` (the global pool) if the pool cannot be built.
+fn background_pool() -> Option<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("bubble-sim-{i}"))
+        .start_handler(|_| lower_priority())
+        .build()
+        .ok()
+}
+
+fn lower_priority() {
+    // Linux keeps a nice value per thread: `who = 0` is the calling thread alone.
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its integer arguments.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, SIM_NICE);
+    }
 }
 
 /// Simulation time per displayed frame at most: a fast mesh takes several steps a frame,
@@ -276,6 +317,9 @@ impl Worker {
                 Ok(_) => self.events.extend(self.run.take_events()),
                 Err(e) => self.error = Some(format!("{e:#}")),
             },
+            Command::SpreadWires { apart } => {
+                self.run.spread_wires(apart);
+            }
         }
         self.dirty = true;
     }
@@ -286,6 +330,7 @@ impl Worker {
             Ok(run) => {
                 self.run = run;
                 self.seen_version = self.run.topology_version;
+                self.seen_wires = None;
                 self.error = None;
                 true
             }
@@ -391,7 +436,20 @@ impl Worker {
             }
             h
         });
+        let wires_changed = self.seen_wires != Some(run.wires_version);
+        let wires = if wires_changed {
+            match crate::cmd::render::wire_props(&self.recipe.scene, run) {
+                Ok(w) => Some(Arc::new(w)),
+                Err(e) => {
+                    self.error = Some(format!("{e:#}"));
+                    None
+                }
+            }
+        } else {
+            None
+        };
         let snap = Snapshot {
+            wires,
             positions,
             triangles,
             thickness_nm,
@@ -407,6 +465,7 @@ impl Worker {
         };
         match self.out.try_send(snap) {
             Ok(()) => {
+                self.seen_wires = Some(self.run.wires_version);
                 self.topology_pending = false;
                 self.thickness_pending = false;
                 self.events.clear();
@@ -522,6 +581,32 @@ mod tests {
         let h = s.thickness_nm.expect("the flow changed the film");
         assert_eq!(h.len(), h0.len());
         assert_ne!(h, h0);
+    }
+
+    /// The wires arrive as tubes with the first snapshot; `l` pulls the catenoid's
+    /// rings apart and the moved tubes follow.
+    #[test]
+    fn wires_are_sent_as_tubes_and_spread_apart_on_request() {
+        let r =
+            recipe("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"rings:1,0.8,24\"\n");
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
+        let first = wait_for(&w, |s| s.wires.is_some());
+        let tubes = first.wires.unwrap();
+        assert_eq!(tubes.len(), 2);
+        let span = |t: &[PropMesh]| {
+            let ys = |m: &PropMesh| {
+                m.positions.iter().map(|p| p.y).sum::<f32>() / m.positions.len() as f32
+            };
+            (ys(&t[0]) - ys(&t[1])).abs()
+        };
+        let before = span(&tubes);
+        assert!((before - 0.8).abs() < 1e-3, "{before}");
+        w.send(Command::SpreadWires { apart: true });
+        w.send(Command::Step(40));
+        let moved = wait_for(&w, |s| s.wires.is_some() && s.step >= 40 && !s.playing);
+        let after = span(moved.wires.as_ref().unwrap());
+        // Each ring moves 2.5% of its radius outward: the gap grows by 0.05.
+        assert!((after - before - 0.05).abs() < 1e-3, "{before} → {after}");
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! The real-time raster preview the window shows while the simulation runs: the environment
-//! behind, the film shaded with the thin-film colour table (Fresnel-weighted reflection of
+//! behind with the scene's opaque props and ground (simply lit, depth-tested), the film shaded with the thin-film colour table (Fresnel-weighted reflection of
 //! the environment plus straight-through transmission), and an optional wireframe.
 //!
 //! Independent of egui: it draws into any texture the caller owns, on any device, so the
@@ -13,7 +13,7 @@ mod renderer;
 mod target;
 
 pub use renderer::{
-    view_matrices, PreviewRenderer, PreviewSettings, Shading, UploadCounters,
+    hemisphere_means, view_matrices, PreviewRenderer, PreviewSettings, Shading, UploadCounters,
     PER_VERTEX_MIN_VERTICES, PREVIEW_WGSL,
 };
 pub use target::{create_target, raw_view, read_rgba8, TARGET_USAGE};
@@ -40,6 +40,8 @@ pub enum PreviewError {
         "preview: {got} thickness values for {expected} vertices (give one per vertex, or one)"
     )]
     ThicknessCount { expected: usize, got: usize },
+    #[error("preview: prop {prop}: {problem}")]
+    Prop { prop: usize, problem: String },
     #[error("preview: no mesh yet (call set_mesh first)")]
     NoMesh,
     #[error("preview: bad camera: {0}")]

@@ -1,13 +1,13 @@
-//! The raster preview on the GPU: three pipelines (environment, film, wireframe) drawing into
-//! any colour target the caller owns, so the window can show it as an egui texture and the
-//! tests can read it back.
+//! The raster preview on the GPU: pipelines for the environment, the scene's opaque props
+//! and ground, the film and its wireframe, drawing into any colour target the caller owns,
+//! so the window can show it and the tests can read it back.
 
 use super::half::f32_to_f16;
 use super::mesh::{interleave, unique_edges, vertex_normals};
 use super::PreviewError;
 use crate::env::Environment;
 use crate::film::{FilmLut, LUT_MAX_THICKNESS_NM};
-use crate::tracer::Camera;
+use crate::tracer::{Camera, GroundPlane, Material, PropMesh};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 use wgpu::util::DeviceExt;
@@ -63,27 +63,113 @@ struct Globals {
     env: [f32; 4],
     wire: [f32; 4],
     lut: [f32; 4],
+    env_up: [f32; 4],
+    env_down: [f32; 4],
+    ground: [f32; 4],
+    ground_albedo: [f32; 4],
 }
 
-/// Buffers for one topology. `vertices` (position + normal) is rewritten in place when only
-/// the vertices move; everything is reallocated when the topology changes.
-/// The background drawn once into an offscreen texture of the target's format and copied
-/// into every frame until the view, the target size, the environment or the exposure
-/// changes: a plain texture copy when the target allows it (`COPY_DST`, as
-/// [`super::create_target`] makes them), else a texel-for-texel blit.
+/// Depth of the opaque props and ground, which the film is tested against (read-only).
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A prop vertex: position, normal, albedo + GGX flag, roughness + metallic (48 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct PropVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    albedo: [f32; 4],
+    params: [f32; 2],
+}
+
+/// All props in one vertex and one index buffer, the material in every vertex: one draw.
+struct GpuProps {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+/// Albedo + GGX flag, and roughness + metallic, as the shader takes them.
+fn material_params(m: &Material) -> ([f32; 4], [f32; 2]) {
+    match *m {
+        Material::Diffuse { albedo } => (albedo.extend(0.0).into(), [1.0, 0.0]),
+        Material::Ggx {
+            albedo,
+            roughness,
+            metallic,
+        } => (albedo.extend(1.0).into(), [roughness, metallic]),
+    }
+}
+
+/// Cosine-weighted mean radiance of `env` about +Y and about −Y (its rotation is about Y,
+/// so it does not matter), intensity applied: the irradiance / π of a surface facing up
+/// or down. A hemisphere with no weight (a 1×1 image) takes the plain mean.
+pub fn hemisphere_means(env: &Environment) -> (Vec3, Vec3) {
+    let (w, h) = (env.width(), env.height());
+    let texels = env.texels();
+    let (mut up, mut down, mut all) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+    let (mut wu, mut wd) = (0.0f64, 0.0f64);
+    for y in 0..h {
+        // Row y covers polar angles around θ, measured from +Y.
+        let theta = (y as f64 + 0.5) / h as f64 * std::f64::consts::PI;
+        let (sin, cos) = theta.sin_cos();
+        let weight = sin * cos.abs();
+        let row = texels[y * w..(y + 1) * w]
+            .iter()
+            .fold(Vec3::ZERO, |a, &t| a + t)
+            / w as f32;
+        all += row * sin as f32;
+        if cos > 0.0 {
+            up += row * weight as f32;
+            wu += weight;
+        } else {
+            down += row * weight as f32;
+            wd += weight;
+        }
+    }
+    let total: f64 = (0..h)
+        .map(|y| ((y as f64 + 0.5) / h as f64 * std::f64::consts::PI).sin())
+        .sum();
+    let mean = if total > 0.0 {
+        all / total as f32
+    } else {
+        Vec3::ZERO
+    };
+    let pick = |v: Vec3, wt: f64| {
+        if wt > 1e-9 {
+            v / wt as f32
+        } else {
+            mean
+        }
+    };
+    let k = env.intensity();
+    (pick(up, wu) * k, pick(down, wd) * k)
+}
+
+/// The background (environment, props, ground) drawn once into an offscreen texture of the
+/// target's format and copied into every frame until the view, the target size, the
+/// environment, the props or the exposure change: a plain texture copy when the target
+/// allows it (`COPY_DST`, as [`super::create_target`] makes them), else a texel-for-texel
+/// blit. With props or a ground it keeps their depth, which the film is tested against.
 struct SkyCache {
     key: SkyKey,
     view: wgpu::TextureView,
     group: wgpu::BindGroup,
+    depth: Option<wgpu::TextureView>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
 struct SkyKey {
     size: (u32, u32),
     sky_inv_view_proj: [[f32; 4]; 4],
+    /// The full view-projection when there are props or a ground (they move with the
+    /// camera, unlike the environment); zero otherwise, so panning keeps the cache.
+    solid_view_proj: [[f32; 4]; 4],
     exposure: f32,
 }
 
+/// Buffers for one topology. `vertices` (position + normal) is rewritten in place when only
+/// the vertices move; everything is reallocated when the topology changes.
 struct GpuMesh {
     vertices: wgpu::Buffer,
     thickness: wgpu::Buffer,
@@ -111,6 +197,11 @@ pub struct PreviewRenderer {
     env_params: [f32; 3],
     /// Columns, rows, and outer/film IOR of the current LUT.
     lut_params: [f32; 3],
+    /// Cosine-weighted hemisphere means of the environment, about +Y and −Y.
+    env_up: Vec3,
+    env_down: Vec3,
+    ground: Option<GroundPlane>,
+    props: Option<GpuProps>,
     /// Environment into the cache, and the cache into the target.
     sky: wgpu::RenderPipeline,
     sky_blit: wgpu::RenderPipeline,
@@ -121,6 +212,13 @@ pub struct PreviewRenderer {
     film: wgpu::RenderPipeline,
     film_lit: wgpu::RenderPipeline,
     wire: wgpu::RenderPipeline,
+    /// With props or a ground: the background with depth, the props, and the film and
+    /// wireframe tested against that depth.
+    sky_ground: wgpu::RenderPipeline,
+    prop: wgpu::RenderPipeline,
+    film_depth: wgpu::RenderPipeline,
+    film_lit_depth: wgpu::RenderPipeline,
+    wire_depth: wgpu::RenderPipeline,
     shading: Shading,
     mesh: Option<GpuMesh>,
     /// How many full rebuilds and in-place position updates happened (for tests and stats).
@@ -299,7 +397,8 @@ impl PreviewRenderer {
                         fs: &str,
                         buffers: &[Option<wgpu::VertexBufferLayout>],
                         topology: wgpu::PrimitiveTopology,
-                        blend: Option<wgpu::BlendState>| {
+                        blend: Option<wgpu::BlendState>,
+                        depth: Option<(bool, wgpu::CompareFunction)>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
@@ -314,7 +413,13 @@ impl PreviewRenderer {
                     cull_mode: None,
                     ..Default::default()
                 },
-                depth_stencil: None,
+                depth_stencil: depth.map(|(write, compare)| wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(write),
+                    depth_compare: Some(compare),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
@@ -335,7 +440,8 @@ impl PreviewRenderer {
                     fs: &str,
                     buffers: &[Option<wgpu::VertexBufferLayout>],
                     topology: wgpu::PrimitiveTopology,
-                    blend: Option<wgpu::BlendState>| {
+                    blend: Option<wgpu::BlendState>,
+                    depth: Option<(bool, wgpu::CompareFunction)>| {
             make_for(
                 &pipeline_layout,
                 target_format,
@@ -345,6 +451,7 @@ impl PreviewRenderer {
                 buffers,
                 topology,
                 blend,
+                depth,
             )
         };
         // Alpha is left at the background's 1 so the image stays opaque.
@@ -378,6 +485,7 @@ impl PreviewRenderer {
             &[],
             wgpu::PrimitiveTopology::TriangleList,
             None,
+            None,
         );
         let sky_blit = make_for(
             &blit_layout,
@@ -388,30 +496,89 @@ impl PreviewRenderer {
             &[],
             wgpu::PrimitiveTopology::TriangleList,
             None,
+            None,
         );
+        // The film and wireframe only test against the props' depth, never write it.
+        let test = Some((false, wgpu::CompareFunction::LessEqual));
+        let film_buffers = [Some(pos_normal.clone()), Some(thickness.clone())];
         let film_lit = make(
             "preview film (per vertex)",
             "vs_film_lit",
             "fs_film_lit",
-            &[Some(pos_normal.clone()), Some(thickness.clone())],
+            &film_buffers,
             wgpu::PrimitiveTopology::TriangleList,
             Some(film_blend),
+            None,
+        );
+        let film_lit_depth = make(
+            "preview film (per vertex, depth-tested)",
+            "vs_film_lit",
+            "fs_film_lit",
+            &film_buffers,
+            wgpu::PrimitiveTopology::TriangleList,
+            Some(film_blend),
+            test,
         );
         let film = make(
             "preview film",
             "vs_film",
             "fs_film",
-            &[Some(pos_normal), Some(thickness)],
+            &film_buffers,
             wgpu::PrimitiveTopology::TriangleList,
             Some(film_blend),
+            None,
+        );
+        let film_depth = make(
+            "preview film (depth-tested)",
+            "vs_film",
+            "fs_film",
+            &film_buffers,
+            wgpu::PrimitiveTopology::TriangleList,
+            Some(film_blend),
+            test,
         );
         let wire = make(
             "preview wire",
             "vs_wire",
             "fs_wire",
+            &[Some(pos_only.clone())],
+            wgpu::PrimitiveTopology::LineList,
+            Some(wire_blend),
+            None,
+        );
+        let wire_depth = make(
+            "preview wire (depth-tested)",
+            "vs_wire",
+            "fs_wire",
             &[Some(pos_only)],
             wgpu::PrimitiveTopology::LineList,
             Some(wire_blend),
+            test,
+        );
+        let sky_ground = make(
+            "preview sky and ground",
+            "vs_sky",
+            "fs_sky_ground",
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            Some((true, wgpu::CompareFunction::Always)),
+        );
+        let prop_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<PropVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![
+                0 => Float32x3, 1 => Float32x3, 3 => Float32x4, 4 => Float32x2
+            ],
+        };
+        let prop = make(
+            "preview props",
+            "vs_prop",
+            "fs_prop",
+            &[Some(prop_layout)],
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            Some((true, wgpu::CompareFunction::Less)),
         );
         Ok(Self {
             target_format,
@@ -427,6 +594,10 @@ impl PreviewRenderer {
             lut_sampler,
             env_params: [1.0, 0.0, 1.0],
             lut_params: [2.0, 2.0, 1.0 / 1.33],
+            env_up: Vec3::splat(0.5),
+            env_down: Vec3::splat(0.5),
+            ground: None,
+            props: None,
             sky,
             sky_blit,
             cache_layout,
@@ -434,6 +605,11 @@ impl PreviewRenderer {
             film,
             film_lit,
             wire,
+            sky_ground,
+            prop,
+            film_depth,
+            film_lit_depth,
+            wire_depth,
             shading: Shading::Auto,
             mesh: None,
             counters: UploadCounters::default(),
@@ -503,8 +679,92 @@ impl PreviewRenderer {
         );
         let (s, c) = env.rotation_deg().to_radians().sin_cos();
         self.env_params = [c, s, env.intensity()];
+        (self.env_up, self.env_down) = hemisphere_means(env);
         self.rebuild_group();
         self.invalidate_sky();
+    }
+
+    /// The scene's opaque props (positions already placed in the scene) and its ground
+    /// plane, drawn behind and in front of the film with depth; empty and `None` for none.
+    /// They are part of the cached background, so they cost a frame only when the view
+    /// changes.
+    pub fn set_props(
+        &mut self,
+        props: &[PropMesh],
+        ground: Option<GroundPlane>,
+    ) -> Result<(), PreviewError> {
+        let mut vertices: Vec<PropVertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        for (k, p) in props.iter().enumerate() {
+            let bad = |problem: String| PreviewError::Prop { prop: k, problem };
+            if let Some(i) = p.positions.iter().position(|v| !v.is_finite()) {
+                return Err(bad(format!("vertex {i} is not finite")));
+            }
+            let n = p.positions.len();
+            if let Some((t, tri)) = p
+                .triangles
+                .iter()
+                .enumerate()
+                .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+            {
+                return Err(bad(format!(
+                    "triangle {t} uses vertex {} but the mesh has {n} vertices",
+                    tri.iter().copied().max().unwrap_or(0)
+                )));
+            }
+            let base = u32::try_from(vertices.len())
+                .ok()
+                .filter(|b| b.checked_add(n as u32).is_some())
+                .ok_or_else(|| bad("too many vertices".into()))?;
+            let (albedo, params) = material_params(&p.material);
+            let normals = vertex_normals(&p.positions, &p.triangles);
+            vertices.extend(p.positions.iter().zip(&normals).map(|(q, nn)| PropVertex {
+                position: q.to_array(),
+                normal: nn.to_array(),
+                albedo,
+                params,
+            }));
+            indices.extend(p.triangles.iter().flatten().map(|&i| base + i));
+        }
+        if let Some(gp) = &ground {
+            if !gp.height.is_finite() {
+                return Err(PreviewError::Prop {
+                    prop: props.len(),
+                    problem: format!("the ground height {} is not finite", gp.height),
+                });
+            }
+        }
+        self.props = (!indices.is_empty()).then(|| {
+            let make = |label, bytes: &[u8], usage| {
+                self.device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: bytes,
+                        usage,
+                    })
+            };
+            GpuProps {
+                vertices: make(
+                    "preview prop vertices",
+                    bytemuck::cast_slice(&vertices),
+                    wgpu::BufferUsages::VERTEX,
+                ),
+                indices: make(
+                    "preview prop indices",
+                    bytemuck::cast_slice(&indices),
+                    wgpu::BufferUsages::INDEX,
+                ),
+                index_count: indices.len() as u32,
+            }
+        });
+        self.ground = ground;
+        self.invalidate_sky();
+        Ok(())
+    }
+
+    /// Whether anything opaque (props, a ground) is drawn, and the film depth-tested.
+    fn has_solids(&self) -> bool {
+        self.props.is_some() || self.ground.is_some()
     }
 
     /// Uploads the film colour table (reflected and transmitted colour per cos θ and path
@@ -668,19 +928,26 @@ impl PreviewRenderer {
         cache: &mut Option<SkyCache>,
         key: SkyKey,
     ) {
-        if cache.as_ref().is_some_and(|c| c.key == key) {
+        let solids = self.has_solids();
+        if cache
+            .as_ref()
+            .is_some_and(|c| c.key == key && c.depth.is_some() == solids)
+        {
             return;
         }
+        let extent = wgpu::Extent3d {
+            width: key.size.0,
+            height: key.size.1,
+            depth_or_array_layers: 1,
+        };
         let c = match cache.take() {
-            Some(c) if c.key.size == key.size => SkyCache { key, ..c },
+            Some(c) if c.key.size == key.size && c.depth.is_some() == solids => {
+                SkyCache { key, ..c }
+            }
             _ => {
                 let tex = self.device.create_texture(&wgpu::TextureDescriptor {
                     label: Some("preview sky cache"),
-                    size: wgpu::Extent3d {
-                        width: key.size.0,
-                        height: key.size.1,
-                        depth_or_array_layers: 1,
-                    },
+                    size: extent,
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
@@ -699,7 +966,26 @@ impl PreviewRenderer {
                         resource: wgpu::BindingResource::TextureView(&view),
                     }],
                 });
-                SkyCache { key, view, group }
+                let depth = solids.then(|| {
+                    self.device
+                        .create_texture(&wgpu::TextureDescriptor {
+                            label: Some("preview depth"),
+                            size: extent,
+                            mip_level_count: 1,
+                            sample_count: 1,
+                            dimension: wgpu::TextureDimension::D2,
+                            format: DEPTH_FORMAT,
+                            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                            view_formats: &[],
+                        })
+                        .create_view(&Default::default())
+                });
+                SkyCache {
+                    key,
+                    view,
+                    group,
+                    depth,
+                }
             }
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -713,14 +999,34 @@ impl PreviewRenderer {
                     store: wgpu::StoreOp::Store,
                 },
             })],
-            depth_stencil_attachment: None,
+            depth_stencil_attachment: c.depth.as_ref().map(|view| {
+                wgpu::RenderPassDepthStencilAttachment {
+                    view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }
+            }),
             timestamp_writes: None,
             occlusion_query_set: None,
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.group, &[]);
-        pass.set_pipeline(&self.sky);
-        pass.draw(0..3, 0..1);
+        if solids {
+            pass.set_pipeline(&self.sky_ground);
+            pass.draw(0..3, 0..1);
+            if let Some(p) = &self.props {
+                pass.set_pipeline(&self.prop);
+                pass.set_vertex_buffer(0, p.vertices.slice(..));
+                pass.set_index_buffer(p.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..p.index_count, 0, 0..1);
+            }
+        } else {
+            pass.set_pipeline(&self.sky);
+            pass.draw(0..3, 0..1);
+        }
         drop(pass);
         *cache = Some(c);
     }
@@ -736,8 +1042,9 @@ impl PreviewRenderer {
         self.counters
     }
 
-    /// Records the frame into `encoder`: the environment, then the film, then the optional
-    /// wireframe, into `target` (of the format given to `new`, `width`×`height`).
+    /// Records the frame into `encoder`: the environment with the props and ground, then
+    /// the film, then the optional wireframe, into `target` (of the format given to `new`,
+    /// `width`×`height`).
     pub fn render(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -753,6 +1060,11 @@ impl PreviewRenderer {
         let key = SkyKey {
             size: (width, height),
             sky_inv_view_proj: globals.sky_inv_view_proj,
+            solid_view_proj: if self.has_solids() {
+                globals.view_proj
+            } else {
+                [[0.0; 4]; 4]
+            },
             exposure: globals.cam_pos[3],
         };
         self.refresh_sky(encoder, &mut cache, key);
@@ -764,57 +1076,76 @@ impl PreviewRenderer {
             && (tex.width(), tex.height()) == (width, height)
             && tex.mip_level_count() == 1
             && tex.depth_or_array_layers() == 1;
+        let colour = |load| {
+            [Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })]
+        };
         if copy {
             encoder.copy_texture_to_texture(
                 sky.view.texture().as_image_copy(),
                 tex.as_image_copy(),
                 tex.size(),
             );
+        } else {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("preview sky blit"),
+                color_attachments: &colour(wgpu::LoadOp::Clear(wgpu::Color::BLACK)),
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.group, &[]);
+            pass.set_bind_group(1, &sky.group, &[]);
+            pass.set_pipeline(&self.sky_blit);
+            pass.draw(0..3, 0..1);
         }
+        let Some(m) = &self.mesh else {
+            return Ok(());
+        };
+        // The props' depth, read-only: the film behind a prop is hidden, in front blends over.
+        let depth = sky
+            .depth
+            .as_ref()
+            .map(|view| wgpu::RenderPassDepthStencilAttachment {
+                view,
+                depth_ops: None,
+                stencil_ops: None,
+            });
+        let tested = depth.is_some();
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("preview"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: if copy {
-                        wgpu::LoadOp::Load
-                    } else {
-                        wgpu::LoadOp::Clear(wgpu::Color::BLACK)
-                    },
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
+            label: Some("preview film"),
+            color_attachments: &colour(wgpu::LoadOp::Load),
+            depth_stencil_attachment: depth,
             timestamp_writes: None,
             occlusion_query_set: None,
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.group, &[]);
-        if !copy {
-            pass.set_bind_group(1, &sky.group, &[]);
-            pass.set_pipeline(&self.sky_blit);
-            pass.draw(0..3, 0..1);
+        if m.index_count > 0 {
+            pass.set_pipeline(match (self.shades_per_vertex(), tested) {
+                (true, false) => &self.film_lit,
+                (true, true) => &self.film_lit_depth,
+                (false, false) => &self.film,
+                (false, true) => &self.film_depth,
+            });
+            pass.set_vertex_buffer(0, m.vertices.slice(..));
+            pass.set_vertex_buffer(1, m.thickness.slice(..));
+            pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..m.index_count, 0, 0..1);
         }
-        if let Some(m) = &self.mesh {
-            if m.index_count > 0 {
-                pass.set_pipeline(if self.shades_per_vertex() {
-                    &self.film_lit
-                } else {
-                    &self.film
-                });
-                pass.set_vertex_buffer(0, m.vertices.slice(..));
-                pass.set_vertex_buffer(1, m.thickness.slice(..));
-                pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..m.index_count, 0, 0..1);
-            }
-            if settings.wireframe && m.edge_index_count > 0 {
-                pass.set_pipeline(&self.wire);
-                pass.set_vertex_buffer(0, m.vertices.slice(..));
-                pass.set_index_buffer(m.edges.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..m.edge_index_count, 0, 0..1);
-            }
+        if settings.wireframe && m.edge_index_count > 0 {
+            pass.set_pipeline(if tested { &self.wire_depth } else { &self.wire });
+            pass.set_vertex_buffer(0, m.vertices.slice(..));
+            pass.set_index_buffer(m.edges.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..m.edge_index_count, 0, 0..1);
         }
         Ok(())
     }
@@ -850,6 +1181,19 @@ impl PreviewRenderer {
                 LUT_MAX_THICKNESS_NM as f32,
                 0.0,
             ],
+            env_up: self.env_up.extend(0.0).into(),
+            env_down: self.env_down.extend(0.0).into(),
+            ground: match &self.ground {
+                Some(gp) => {
+                    let (_, [rough, metal]) = material_params(&gp.material);
+                    [gp.height, 1.0, rough, metal]
+                }
+                None => [0.0; 4],
+            },
+            ground_albedo: self
+                .ground
+                .as_ref()
+                .map_or([0.0; 4], |gp| material_params(&gp.material).0),
         })
     }
 }

@@ -375,3 +375,202 @@ fn per_vertex_shading_matches_per_pixel_on_a_dense_bubble() {
         diffs.len()
     );
 }
+
+/// A camera-facing square of half-size `half` at depth `z`, centred on the view axis.
+fn square_at(z: f32, half: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let (p, t) = square(z);
+    let p = p
+        .into_iter()
+        .map(|v| Vec3::new(v.x / 10.0 * half, v.y / 10.0 * half, z))
+        .collect();
+    (p, t)
+}
+
+fn close(got: Vec3, want: Vec3, tol: f32, what: &str) {
+    assert!(
+        (got - want).abs().max_element() < tol,
+        "{what}: got {got}, expected {want}"
+    );
+}
+
+/// Where the ray through pixel (x, y) of `cam` meets the plane z = `z`.
+fn hit_z(cam: &Camera, x: u32, y: u32, z: f32) -> Vec3 {
+    let d = pixel_dir(cam, x, y);
+    cam.position + d * ((z - cam.position.z) / d.z)
+}
+
+#[test]
+fn props_and_ground_are_albedo_times_a_uniform_sky_and_hide_the_film_behind_them() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let sky = 0.5;
+    r.set_environment(&Environment::uniform(Vec3::splat(sky)));
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    r.set_film(&lut);
+    let prop_albedo = Vec3::new(0.8, 0.4, 0.1);
+    let ground_albedo = Vec3::new(0.2, 0.6, 0.9);
+    let (qp, qt) = square_at(0.0, 0.5);
+    let prop = crate::tracer::PropMesh {
+        positions: qp,
+        triangles: qt,
+        material: crate::tracer::Material::Diffuse {
+            albedo: prop_albedo,
+        },
+    };
+    let ground = crate::tracer::GroundPlane {
+        height: -1.0,
+        material: crate::tracer::Material::Diffuse {
+            albedo: ground_albedo,
+        },
+    };
+    r.set_props(std::slice::from_ref(&prop), Some(ground))
+        .unwrap();
+    let cam = Camera::default();
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let (cx, cy) = (W / 2, H / 2);
+    // A Lambertian surface under a uniform sky L has radiance albedo × L (what the path
+    // tracer converges to).
+    close(pixel(&img, cx, cy), prop_albedo * sky, 0.01, "prop");
+    let mut ground_px = 0;
+    for y in (1..H).step_by(3) {
+        for x in (1..W).step_by(5) {
+            let d = pixel_dir(&cam, x, y);
+            let q = hit_z(&cam, x, y, 0.0);
+            if d.y.abs() < 0.03 || (q.x.abs() < 0.56 && q.y.abs() < 0.56) {
+                continue; // the horizon's and the prop's edges
+            }
+            let want = if d.y < 0.0 {
+                ground_px += 1;
+                ground_albedo * sky
+            } else {
+                Vec3::splat(sky)
+            };
+            close(pixel(&img, x, y), want, 0.01, &format!("pixel {x},{y}"));
+        }
+    }
+    assert!(ground_px > 50, "only {ground_px} ground pixels checked");
+
+    // A film behind the prop: hidden by it, seen over the sky beside it.
+    let d_nm = 450.0;
+    let (fp, ft) = square_at(-0.5, 2.0);
+    r.set_mesh(&fp, &ft, &[d_nm]).unwrap();
+    let img2 = render(&ctx, &r, &cam, &PreviewSettings::default());
+    close(
+        pixel(&img2, cx, cy),
+        prop_albedo * sky,
+        0.01,
+        "prop over film",
+    );
+    let film_over = |x: u32, y: u32, behind: Vec3| {
+        let cos = pixel_dir(&cam, x, y).dot(Vec3::Z).abs() as f64;
+        let f = lut.lookup(cos, d_nm as f64);
+        let yt = (0.2126 * f.t[0] + 0.7152 * f.t[1] + 0.0722 * f.t[2]) as f32;
+        Vec3::new(f.r[0] as f32, f.r[1] as f32, f.r[2] as f32) * sky + behind * yt
+    };
+    // Above the prop, below the film's top edge, in the sky.
+    let (sx, sy) = (
+        cx,
+        (0..cy)
+            .rev()
+            .find(|&y| hit_z(&cam, cx, y, 0.0).y > 0.6)
+            .unwrap(),
+    );
+    assert!(hit_z(&cam, sx, sy, -0.5).y < 1.9);
+    let want = film_over(sx, sy, Vec3::splat(sky));
+    assert!((want - Vec3::splat(sky)).abs().max_element() > 0.02);
+    close(pixel(&img2, sx, sy), want, 0.015, "film over sky");
+
+    // Moved in front of the prop: the film blends over it.
+    let front: Vec<Vec3> = fp.iter().map(|p| Vec3::new(p.x, p.y, 0.5)).collect();
+    r.update_positions(&front).unwrap();
+    let img3 = render(&ctx, &r, &cam, &PreviewSettings::default());
+    close(
+        pixel(&img3, cx, cy),
+        film_over(cx, cy, prop_albedo * sky),
+        0.015,
+        "film over prop",
+    );
+}
+
+#[test]
+fn opaque_surfaces_are_lit_by_their_own_hemisphere() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    // Upper half of the sphere of directions one colour, lower half another.
+    let (w, h) = (8, 8);
+    let (top, bottom) = (Vec3::new(0.6, 0.5, 0.4), Vec3::new(0.1, 0.2, 0.05));
+    let texels = (0..w * h)
+        .map(|k| if k / w < h / 2 { top } else { bottom })
+        .collect();
+    let env = Environment::from_equirect(w, h, texels)
+        .unwrap()
+        .with_rotation_deg(70.0)
+        .with_intensity(0.8);
+    let (up, down) = hemisphere_means(&env);
+    close(up, top * 0.8, 1e-5, "upper mean");
+    close(down, bottom * 0.8, 1e-5, "lower mean");
+    let uniform = hemisphere_means(&Environment::uniform(Vec3::new(0.3, 0.2, 0.1)));
+    close(uniform.0, Vec3::new(0.3, 0.2, 0.1), 1e-6, "1×1 image");
+
+    // A ground seen from above is lit by the sky half, not by the half below it.
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    r.set_environment(&env);
+    let albedo = Vec3::new(0.9, 0.5, 0.7);
+    r.set_props(
+        &[],
+        Some(crate::tracer::GroundPlane {
+            height: -1.0,
+            material: crate::tracer::Material::Diffuse { albedo },
+        }),
+    )
+    .unwrap();
+    let cam = Camera {
+        position: Vec3::new(0.0, 3.0, 0.5),
+        target: Vec3::new(0.0, -1.0, 0.0),
+        ..Camera::default()
+    };
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    close(
+        pixel(&img, W / 2, H / 2),
+        albedo * top * 0.8,
+        0.01,
+        "ground",
+    );
+}
+
+#[test]
+fn bad_props_are_errors_naming_the_prop() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let (p, t) = square_at(0.0, 1.0);
+    let good = crate::tracer::PropMesh {
+        positions: p.clone(),
+        triangles: t.clone(),
+        material: Default::default(),
+    };
+    let bad_index = crate::tracer::PropMesh {
+        triangles: vec![[0, 1, 9]],
+        ..good.clone()
+    };
+    let e = r.set_props(&[good.clone(), bad_index], None).unwrap_err();
+    assert!(
+        e.to_string().contains("prop 1") && e.to_string().contains("vertex 9"),
+        "{e}"
+    );
+    let mut nan = good.clone();
+    nan.positions[2].x = f32::NAN;
+    let e = r.set_props(&[nan], None).unwrap_err();
+    assert!(
+        e.to_string().contains("prop 0: vertex 2 is not finite"),
+        "{e}"
+    );
+    assert!(r.set_props(&[good], None).is_ok());
+}

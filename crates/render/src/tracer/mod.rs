@@ -1,8 +1,11 @@
 //! The path tracer: a WGSL compute shader that accumulates samples progressively on the
-//! GPU ([`Renderer`]), and a small CPU reference tracer with the same estimator
-//! ([`cpu::render_reference`]) that the GPU images are tested against.
+//! GPU ([`Renderer`]), and a CPU tracer with the same estimator and random streams
+//! ([`CpuRenderer`], [`cpu::render_reference`]) that the GPU images are tested against and
+//! that replaces the GPU on machines with only a software Vulkan driver ([`TracerBackend`]).
 
+mod backend;
 pub mod cpu;
+pub mod cpu_bvh;
 mod image;
 pub mod raycast;
 mod renderer;
@@ -10,6 +13,8 @@ mod rng;
 mod scene;
 mod shaders;
 
+pub use backend::{is_software_adapter, TracerBackend};
+pub use cpu::CpuRenderer;
 pub use renderer::{EnvBinding, FilmBinding, HdrImage, RenderStats, Renderer};
 pub use scene::{
     BubbleMesh, Camera, FilmModel, GroundPlane, Material, PropMesh, RenderSettings, SceneGeometry,

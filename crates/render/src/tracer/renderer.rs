@@ -147,7 +147,7 @@ pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLay
 /// Throughput of one `render`/`accumulate` call.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderStats {
-    /// Rays traced (camera, bounce and shadow rays), counted on the GPU.
+    /// Rays traced (camera, bounce and shadow rays), counted by the tracer that ran.
     pub rays: u64,
     pub seconds: f64,
     pub mrays_per_s: f64,

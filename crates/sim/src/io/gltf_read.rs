@@ -43,6 +43,16 @@ struct ExtensionLists {
 }
 
 pub(crate) fn read(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoError> {
+    Ok(read_with(path, bytes, None)?.0)
+}
+
+/// Like [`read`], also returning the per-vertex scalar attribute `attribute` (its
+/// glTF name, e.g. `_THICKNESS`), which every triangle primitive must have.
+pub(crate) fn read_with(
+    path: &Path,
+    bytes: &[u8],
+    attribute: Option<&str>,
+) -> Result<(TriangleSoup, Vec<f64>), MeshIoError> {
     let is_glb_ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -127,6 +137,8 @@ pub(crate) fn read(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoErro
         buffers: &buffers,
         soup: TriangleSoup::default(),
         visited: vec![false; document.nodes().len()],
+        attribute,
+        values: Vec::new(),
     };
     let scenes: Vec<gltf::Scene> = match document.default_scene() {
         Some(scene) => vec![scene],
@@ -138,7 +150,7 @@ pub(crate) fn read(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoErro
             reader.node(&node, DMat4::IDENTITY, 0)?;
         }
     }
-    Ok(reader.soup)
+    Ok((reader.soup, reader.values))
 }
 
 fn validation_message(e: gltf::Error) -> String {
@@ -229,6 +241,10 @@ struct SceneReader<'a> {
     /// The spec makes the node graph a forest; a node seen twice means a cycle or a
     /// shared child, either of which could make traversal unbounded.
     visited: Vec<bool>,
+    /// The extra per-vertex attribute to read alongside the positions, if any...
+    attribute: Option<&'a str>,
+    /// ...and its values, one per soup vertex.
+    values: Vec<f64>,
 }
 
 impl SceneReader<'_> {
@@ -297,6 +313,22 @@ impl SceneReader<'_> {
             .read_positions(&positions)
             .map_err(|d| self.err(format!("{what} POSITION: {d}")))?;
         let vertex_count = local.len();
+        if let Some(name) = self.attribute {
+            let Some((_, accessor)) = primitive.attributes().find(|(s, _)| s.to_string() == name)
+            else {
+                return Err(self.err(format!("{what} has no {name} vertex attribute")));
+            };
+            let values = self
+                .read_scalars(&accessor)
+                .map_err(|d| self.err(format!("{what} {name}: {d}")))?;
+            if values.len() != vertex_count {
+                return Err(self.err(format!(
+                    "{what} {name}: {} values for {vertex_count} vertices",
+                    values.len()
+                )));
+            }
+            self.values.extend(values);
+        }
         let corners: Vec<u32> = match primitive.indices() {
             Some(indices) => self
                 .read_indices(&indices)
@@ -424,6 +456,24 @@ impl SceneReader<'_> {
                     component(ty, normalized, &e[2 * size..3 * size]),
                 )
             })
+            .collect())
+    }
+
+    fn read_scalars(&self, accessor: &gltf::Accessor) -> Result<Vec<f64>, String> {
+        if accessor.dimensions() != Dimensions::Scalar {
+            return Err(format!(
+                "expected SCALAR, found {:?}",
+                accessor.dimensions()
+            ));
+        }
+        let ty = accessor.data_type();
+        let normalized = accessor.normalized();
+        let Some(elements) = self.elements(accessor, ty.size())? else {
+            return Ok(vec![0.0; accessor.count()]);
+        };
+        Ok(elements
+            .iter()
+            .map(|e| component(ty, normalized, e))
             .collect())
     }
 

@@ -75,6 +75,34 @@ pub fn load_mesh(path: &Path) -> Result<TriangleSoup, MeshIoError> {
     Ok(soup)
 }
 
+/// Reads a glTF mesh with one per-vertex scalar field stored as the custom attribute
+/// [`custom_attribute_name`]`(name)` (as [`save_glb`] writes it, e.g. the film
+/// thickness of `bubble simulate --export glb`): the soup and one value per soup
+/// vertex. Other formats cannot carry such a field and are an error.
+pub fn load_mesh_with_attribute(
+    path: &Path,
+    name: &str,
+) -> Result<(TriangleSoup, Vec<f64>), MeshIoError> {
+    if MeshFormat::from_path(path)? != MeshFormat::Gltf {
+        return Err(MeshIoError::Unsupported {
+            path: path.to_path_buf(),
+            detail: format!(
+                "a per-vertex {name} field can only be read from .glb/.gltf (write one with `bubble simulate --export glb`)"
+            ),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|e| MeshIoError::io(path, e))?;
+    if bytes.is_empty() {
+        return Err(MeshIoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let attr = custom_attribute_name(name);
+    let (soup, values) = gltf_read::read_with(path, &bytes, Some(&attr))?;
+    check_soup(path, &soup)?;
+    Ok((soup, values))
+}
+
 /// Writes `soup` in the format implied by the extension (`.obj` or `.glb`).
 pub fn save_mesh(
     path: &Path,

@@ -11,6 +11,7 @@
 //! Per-vertex data (velocity, film thickness, ...) travels through the single
 //! blending mechanism of [`VertexAttributes`].
 
+mod locality;
 pub mod quality;
 mod sizing;
 
@@ -96,8 +97,9 @@ pub struct RemeshReport {
 }
 
 /// Remeshes `mesh` in place and compacts it (dense ids, vertices ordered by
-/// component). `attrs` must have one value per vertex id (`vertex_capacity()`)
-/// and comes back remapped to the compacted ids.
+/// component; on large meshes, then along a Morton curve so that neighbours stay
+/// close in memory). `attrs` must have one value per vertex id
+/// (`vertex_capacity()`) and comes back remapped to the compacted ids.
 pub fn remesh(
     mesh: &mut HalfedgeMesh,
     attrs: &mut VertexAttributes,
@@ -121,6 +123,7 @@ pub fn remesh(
         return Ok(report);
     }
     let conserved_before = conserved_integrals(mesh, attrs);
+    let locality = mesh.n_vertices() >= LOCALITY_MIN_VERTICES;
     let mut r = Remesher {
         mesh,
         attrs,
@@ -130,12 +133,17 @@ pub fn remesh(
         target,
         need_mass: false,
         scratch: Vec::new(),
+        renumbered_at: 0,
+        locality,
+        vertex_sums: Default::default(),
     };
     r.need_mass = r.attrs.needs_mass();
     for _ in 0..params.iterations {
         r.update_sizes();
         report.splits += r.split_long();
+        r.renumber_if_split(report.splits);
         report.collapses += r.collapse_short();
+        r.squeeze_if_collapsed();
         report.flips += r.flip_to_valence();
         for _ in 0..params.smoothing_passes {
             let (moved, refused) = r.smooth();
@@ -143,10 +151,18 @@ pub fn remesh(
             report.smoothing_refused += refused;
         }
     }
+    let renumbered_at = r.renumbered_at;
     report.topology_changed = report.splits + report.collapses + report.flips > 0;
     report.positions_changed |= report.topology_changed;
     if !mesh.is_compact() || report.topology_changed {
-        let map = mesh.compact();
+        // Vertices appended by splits since the last renumbering would otherwise
+        // pile up at the end of the arrays over many remeshings of a large mesh.
+        let renumber = locality && report.splits > renumbered_at;
+        let map = if renumber {
+            locality::compact_for_locality(mesh)
+        } else {
+            mesh.compact()
+        };
         attrs.remap(&map, mesh.n_vertices());
     }
     restore_conserved(mesh, attrs, &conserved_before);
@@ -260,6 +276,17 @@ fn vertex_areas(mesh: &HalfedgeMesh) -> Vec<f64> {
     area
 }
 
+/// Renumber between phases once more than `1/RENUMBER_FRACTION` of the vertices
+/// were appended by splits: the first iteration on a coarse or stretched mesh
+/// splits a fifth of its edges, later ones usually well under one percent.
+const RENUMBER_FRACTION: usize = 32;
+
+/// Meshes with fewer vertices are never renumbered: at roughly 140 bytes per
+/// vertex (mesh plus smoothing sums) they fit in a 2 MiB L2 cache, where the
+/// order of the arrays costs nothing, and their remeshing stays exactly the
+/// id-order pipeline.
+const LOCALITY_MIN_VERTICES: usize = 16_384;
+
 struct Remesher<'a> {
     mesh: &'a mut HalfedgeMesh,
     attrs: &'a mut VertexAttributes,
@@ -271,9 +298,60 @@ struct Remesher<'a> {
     need_mass: bool,
     /// Reused list of (length² / limit², edge) for the split passes.
     scratch: Vec<(f64, u32)>,
+    /// Splits done when the mesh was last renumbered.
+    renumbered_at: usize,
+    /// The mesh is large enough for renumbering to pay (see [`LOCALITY_MIN_VERTICES`]).
+    locality: bool,
+    /// Smoothing's per-vertex (area, normal) sums, kept between passes.
+    vertex_sums: (Vec<f64>, Vec<DVec3>),
 }
 
 impl Remesher<'_> {
+    /// Renumbers the mesh for memory locality once the vertices splits appended
+    /// since the last renumbering (`splits` counts them cumulatively) are more than
+    /// a few percent of the mesh.
+    fn renumber_if_split(&mut self, splits: usize) {
+        if !self.locality
+            || (splits - self.renumbered_at) * RENUMBER_FRACTION <= self.mesh.n_vertices()
+        {
+            return;
+        }
+        let map = locality::compact_for_locality(self.mesh);
+        self.remap(&map);
+        self.renumbered_at = splits;
+    }
+
+    /// Squeezes out the holes collapses left once they are more than a few
+    /// percent of the arrays: the first iteration typically collapses a quarter
+    /// of the vertices, and flipping and every smoothing pass would otherwise
+    /// stream the dead slots through the cache. Collapses leave neighbours where
+    /// they were, so the order-preserving [`HalfedgeMesh::compact`] suffices. The
+    /// later phases depend only on the relative order of ids, which it keeps for
+    /// a single bubble, so this changes no result there and is done at every size.
+    fn squeeze_if_collapsed(&mut self) {
+        let dead = self.mesh.vertex_capacity() - self.mesh.n_vertices();
+        if dead * RENUMBER_FRACTION <= self.mesh.n_vertices() {
+            return;
+        }
+        let map = self.mesh.compact();
+        self.remap(&map);
+    }
+
+    /// Carries the attributes and sizes through a compaction (`map`: old → new).
+    fn remap(&mut self, map: &[u32]) {
+        let n = self.mesh.n_vertices();
+        self.attrs.remap(map, n);
+        if !self.size.is_empty() {
+            let mut size = vec![0.0; n];
+            for (old, &new) in map.iter().enumerate() {
+                if new != crate::mesh::INVALID {
+                    size[new as usize] = self.size[old];
+                }
+            }
+            self.size = size;
+        }
+    }
+
     fn update_sizes(&mut self) {
         if self.params.adaptive {
             self.size = sizing::vertex_sizes(
@@ -549,16 +627,23 @@ impl Remesher<'_> {
     /// moves refused because they would fold a triangle).
     fn smooth(&mut self) -> (bool, usize) {
         let nv = self.mesh.vertex_capacity();
-        let mut area = vec![0.0; nv];
-        let mut normal = vec![DVec3::ZERO; nv];
+        // Reused across passes: fresh multi-megabyte buffers would be page-faulted
+        // in on every pass of a large mesh.
+        let (mut area, mut normal) = std::mem::take(&mut self.vertex_sums);
+        area.clear();
+        area.resize(nv, 0.0);
+        normal.clear();
+        normal.resize(nv, DVec3::ZERO);
         for f in 0..self.mesh.face_capacity() {
             let f = FaceId(f as u32);
             if !self.mesh.face_is_live(f) {
                 continue;
             }
-            let n = self.mesh.face_area_vector(f);
+            let vs = self.mesh.face_vertices(f);
+            let [pa, pb, pc] = vs.map(|v| self.mesh.position(v));
+            let n = (pb - pa).cross(pc - pa);
             let a = n.length() / 6.0;
-            for v in self.mesh.face_vertices(f) {
+            for v in vs {
                 area[v.idx()] += a;
                 normal[v.idx()] += n;
             }
@@ -651,6 +736,7 @@ impl Remesher<'_> {
                 refused += 1;
             }
         }
+        self.vertex_sums = (area, normal);
         (moved, refused)
     }
 }

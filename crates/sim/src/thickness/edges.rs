@@ -191,6 +191,18 @@ impl EdgeGraph {
         self.pairs.as_deref()
     }
 
+    /// Ends of the edges with exactly one face (an open film's rim), sorted, once
+    /// each.
+    pub fn boundary_vertices(&self) -> Vec<u32> {
+        let mut rim: Vec<u32> = (0..self.edges.len())
+            .filter(|&e| self.face_offsets[e + 1] - self.face_offsets[e] == 1)
+            .flat_map(|e| self.edges[e])
+            .collect();
+        rim.sort_unstable();
+        rim.dedup();
+        rim
+    }
+
     /// Edges of vertex `v`, packed `edge << 1 | v_is_second_end`.
     #[inline]
     pub fn vertex_edges(&self, v: usize) -> &[u32] {
@@ -376,6 +388,11 @@ mod tests {
         let pairs = g.pairs().unwrap();
         let rim = g.edges.iter().position(|&e| e == [1, 2]).unwrap();
         assert_eq!(pairs[rim][3], 4 << 1);
+        // Every vertex of a notched fan is on its boundary, the centre included.
+        assert_eq!(g.boundary_vertices(), [0, 1, 2, 3, 4, 5]);
+        // A closed surface has none.
+        let tet = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+        assert!(EdgeGraph::new(4, &tet).boundary_vertices().is_empty());
     }
 
     #[test]

@@ -11,21 +11,27 @@
 //! evaporation (the one term that removes liquid). A per-vertex limiter keeps
 //! `h ≥ 0`. Where `h` drops below [`BLACK_FILM_NM`] the film renders black.
 //!
-//! Open films (meshes with boundary edges, e.g. on a wire frame) need nothing
+//! Open films (meshes with boundary edges, e.g. on a wire frame) need little
 //! special: every flux runs between two vertices of the film, so none crosses the
 //! rim, and a boundary edge simply has one face where an interior edge has two.
+//! What the rim cannot hold (beyond `wire_thickness_nm`) the wire's meniscus takes.
 //!
 //! The update has to stay a small fraction of a simulation step (issue 7), so it
-//! is three flat parallel passes per step (see `transport`), and the swirl's noise
-//! is resampled only when the surface has moved by a fraction of its feature size.
+//! is three flat parallel passes (see `transport`), the swirl's noise is resampled
+//! only when the surface has moved by a fraction of its feature size, and the film
+//! is advanced only every few steps while that still resolves it (`cadence`).
 
+mod cadence;
 mod edges;
 mod noise;
 mod stats;
+mod transfer;
 mod transport;
 
+pub use cadence::{FilmCadence, CADENCE_CFL, CADENCE_EVAPORATION, CADENCE_PHASE};
 pub use noise::gradient_noise;
 pub use stats::{thickness_stats, ThicknessStats};
+pub use transfer::nearest_values;
 pub use transport::{StepInfo, ThicknessSolver};
 
 use glam::DVec3;
@@ -93,6 +99,15 @@ pub struct ThicknessParams {
     /// films are far too light for gravity to bend them, yet it drains them: a film on
     /// a wire wants drainage without the mesh sagging under the dynamics' gravity.
     pub gravity: Option<[f64; 3]>,
+    /// Thickest an open film gets at its wire (nm): liquid beyond it drains into
+    /// the wire's meniscus (the Plateau border along the frame, a reservoir far
+    /// larger than the film) and leaves the film, as evaporation does; without it
+    /// drainage piles the liquid into the lowest rim vertex. `None`: the rim keeps
+    /// all liquid (∫h dA then conserved on open films too).
+    pub wire_thickness_nm: Option<f64>,
+    /// Most dynamics steps one film update may span (see [`FilmCadence`]: it waits
+    /// only while the flow stays resolved); 1 advances the film every step.
+    pub max_steps_per_update: u32,
 }
 
 impl Default for ThicknessParams {
@@ -107,6 +122,8 @@ impl Default for ThicknessParams {
             seed: 1,
             max_substeps: 8,
             gravity: None,
+            max_steps_per_update: 4,
+            wire_thickness_nm: Some(3000.0),
         }
     }
 }
@@ -133,6 +150,14 @@ impl ThicknessParams {
             if let Some(&v) = g.iter().find(|v| !v.is_finite()) {
                 return bad("gravity", v, "not finite");
             }
+        }
+        if let Some(w) = self.wire_thickness_nm {
+            if !(w.is_finite() && w >= 0.0) {
+                return bad("wire_thickness_nm", w, "must be finite and ≥ 0");
+            }
+        }
+        if self.max_steps_per_update == 0 {
+            return bad("max_steps_per_update", 0.0, "must be ≥ 1");
         }
         if self.diffusion < 0.0 {
             return bad("diffusion", self.diffusion, "must be ≥ 0");

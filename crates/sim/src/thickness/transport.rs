@@ -96,28 +96,30 @@ fn edge_flux(
 }
 
 /// What the vertex pass of a step found.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct VertexPass {
-    /// Every vertex gave away at most [`CFL`] of its liquid.
-    within_cfl: bool,
+    /// Largest `outflow·dt / liquid` over the vertices.
+    cfl: f64,
+    liquid: f64,
     evaporated: f64,
-}
-
-impl Default for VertexPass {
-    fn default() -> Self {
-        Self {
-            within_cfl: true,
-            evaporated: 0.0,
-        }
-    }
 }
 
 /// What one [`ThicknessSolver::step`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepInfo {
     pub substeps: u32,
+    /// CFL number of the step: the largest fraction of its liquid that any vertex
+    /// would give away over the whole `dt` (before limiting; ∞ where a vertex
+    /// without liquid has outflow). [`super::FilmCadence`] sizes the film's
+    /// interval from it.
+    pub cfl: f64,
+    /// Liquid held before the step (nm × scene units²).
+    pub liquid_volume: f64,
     /// Liquid removed by evaporation (nm × scene units²).
     pub evaporated_volume: f64,
+    /// Liquid an open film's rim gave to its wire (see
+    /// [`ThicknessParams::wire_thickness_nm`]), same units.
+    pub absorbed_volume: f64,
 }
 
 /// The two noise fields of the swirl, sampled at the vertices.
@@ -245,6 +247,8 @@ pub struct ThicknessSolver {
     /// Per vertex: the longest substep for which its outflows stay below
     /// [`LIMIT`] of its liquid (∞ without outflow).
     cap: Vec<f64>,
+    /// Vertices on an open film's rim (empty for closed surfaces).
+    rim: Vec<u32>,
 }
 
 impl ThicknessSolver {
@@ -284,6 +288,7 @@ impl ThicknessSolver {
             Topology::new(positions.len(), triangles)?;
         }
         self.graph.rebuild(positions.len(), triangles);
+        self.rim = self.graph.boundary_vertices();
         self.lumped_areas(positions, triangles, topo);
         // The swirl cache survives a remesh that only moved vertices a little;
         // renumbered or moved ones make it stale here, before the next step uses it.
@@ -343,7 +348,8 @@ impl ThicknessSolver {
     /// stretch), with gravity `gravity` and swirl evaluated at `time`.
     ///
     /// Every flux runs between two vertices of the mesh, so on an open film nothing
-    /// crosses the boundary: liquid that drains to a rim stays there.
+    /// crosses the boundary: liquid that drains to a rim stays there, up to
+    /// [`ThicknessParams::wire_thickness_nm`], beyond which the wire takes it.
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
@@ -385,13 +391,26 @@ impl ThicknessSolver {
         let pass = self.explicit_update(thickness, dt, evaporate);
         let mut info = StepInfo {
             substeps: if dt > 0.0 { 1 } else { 0 },
+            cfl: pass.cfl,
+            liquid_volume: pass.liquid,
             evaporated_volume: pass.evaporated,
+            absorbed_volume: 0.0,
         };
         // Within the CFL bound no vertex gives away more than half its liquid, so the
         // plain explicit update already written is the limited one.
-        if !pass.within_cfl {
+        // NaN also takes the limited path.
+        if pass.cfl.is_nan() || pass.cfl > CFL {
             (info.substeps, info.evaporated_volume) =
                 self.limited_substeps(thickness, positions, gravity, params, dt);
+        }
+        if let Some(cap) = params.wire_thickness_nm {
+            for &v in &self.rim {
+                let v = v as usize;
+                if thickness[v] > cap {
+                    info.absorbed_volume += (thickness[v] - cap) * self.new_areas[v];
+                    thickness[v] = cap;
+                }
+            }
         }
         std::mem::swap(&mut self.areas, &mut self.new_areas);
         Ok(info)
@@ -604,6 +623,7 @@ impl ThicknessSolver {
                     let hv = h[k];
                     let qv = hv * old_areas[v];
                     q[k] = qv;
+                    r.liquid += qv;
                     let a = area * (1.0 / 6.0);
                     new_area[k] = a;
                     h[k] = if a > 0.0 {
@@ -615,14 +635,23 @@ impl ThicknessSolver {
                         // No area, hence no flux (see `face_terms`): nothing moves.
                         hv
                     };
-                    // No division: also false for outflow from a vertex without
-                    // liquid, and for NaN.
-                    r.within_cfl &= out * dt <= CFL * qv;
+                    let moved = out * dt;
+                    if moved > r.cfl * qv {
+                        // Only here does it divide: ∞ for outflow without liquid.
+                        r.cfl = if qv > 0.0 { moved / qv } else { f64::INFINITY };
+                    } else if moved.is_nan() {
+                        r.cfl = f64::NAN;
+                    }
                 }
                 r
             })
             .reduce(VertexPass::default, |a, b| VertexPass {
-                within_cfl: a.within_cfl && b.within_cfl,
+                cfl: if a.cfl.is_nan() || b.cfl.is_nan() {
+                    f64::NAN
+                } else {
+                    a.cfl.max(b.cfl)
+                },
+                liquid: a.liquid + b.liquid,
                 evaporated: a.evaporated + b.evaporated,
             })
     }

@@ -1,0 +1,179 @@
+//! The wire itself as a closed tube mesh, so renders show what holds the film.
+//!
+//! Cross-sections follow the curve by parallel transport (rotation-minimising
+//! frames) rather than a fixed up vector, which would twist the tube wherever the
+//! tangent passes near it. A closed curve's transported frame comes back rotated by
+//! its holonomy; that angle is spread evenly along the loop so the last ring meets
+//! the first without a seam.
+
+use crate::wire::Wire;
+use crate::TriangleSoup;
+use glam::DVec3;
+
+/// Points a circle is sampled at for its tube: smooth at any screen size a film
+/// is usually rendered at, and cheap (`sides × 192 × 2` triangles).
+const CIRCLE_SEGMENTS: usize = 192;
+
+/// A closed tube of `radius` around `wire` with `sides` vertices per cross-section
+/// (at least 3), outward-facing triangles, watertight. Empty for a wire of fewer
+/// than 3 distinct points or a non-positive radius.
+pub fn tube(wire: &Wire, radius: f64, sides: usize) -> TriangleSoup {
+    let mut pts = match wire {
+        Wire::Circle { .. } => wire.sample(CIRCLE_SEGMENTS),
+        Wire::Polyline { points } => points.clone(),
+    };
+    pts.dedup_by(|a, b| a.distance_squared(*b) == 0.0);
+    if pts.len() > 1 && pts[0] == pts[pts.len() - 1] {
+        pts.pop();
+    }
+    let n = pts.len();
+    let sides = sides.max(3);
+    if n < 3 || !(radius > 0.0 && radius.is_finite()) {
+        return TriangleSoup::default();
+    }
+    // Tangents: central differences, which bisect the corners of a polyline.
+    let tangents: Vec<DVec3> = (0..n)
+        .map(|i| {
+            let d = pts[(i + 1) % n] - pts[(i + n - 1) % n];
+            d.try_normalize()
+                .unwrap_or_else(|| (pts[(i + 1) % n] - pts[i]).normalize_or_zero())
+        })
+        .collect();
+    // Parallel transport of a normal around the loop (double reflection, Wang et
+    // al. 2008), then once more onto the first tangent to measure the holonomy.
+    let mut normals = Vec::with_capacity(n + 1);
+    normals.push(tangents[0].any_orthonormal_vector());
+    for i in 0..n {
+        let (j, prev) = ((i + 1) % n, normals[i]);
+        normals.push(transport(prev, pts[i], pts[j], tangents[i], tangents[j]));
+    }
+    let back = normals[n];
+    let first = normals[0];
+    let t0 = tangents[0];
+    let holonomy = t0.dot(first.cross(back)).atan2(first.dot(back));
+    let mut soup = TriangleSoup::default();
+    soup.positions.reserve(n * sides);
+    for i in 0..n {
+        // Undo the share of the holonomy accumulated up to ring i.
+        let angle = -holonomy * i as f64 / n as f64;
+        let t = tangents[i];
+        let nrm = rotate(normals[i], t, angle);
+        let bin = t.cross(nrm);
+        for k in 0..sides {
+            let a = std::f64::consts::TAU * k as f64 / sides as f64;
+            soup.positions
+                .push(pts[i] + (nrm * a.cos() + bin * a.sin()) * radius);
+        }
+    }
+    let id = |ring: usize, k: usize| ((ring % n) * sides + k % sides) as u32;
+    for i in 0..n {
+        for k in 0..sides {
+            let (a, b, c, d) = (id(i, k), id(i, k + 1), id(i + 1, k), id(i + 1, k + 1));
+            // (nrm, bin, t) is right-handed, so this winding faces outward.
+            soup.triangles.push([a, b, c]);
+            soup.triangles.push([b, d, c]);
+        }
+    }
+    soup
+}
+
+/// `r` carried from the frame at `x0` (tangent `t0`) to `x1` (tangent `t1`).
+fn transport(r: DVec3, x0: DVec3, x1: DVec3, t0: DVec3, t1: DVec3) -> DVec3 {
+    let v1 = x1 - x0;
+    let c1 = v1.length_squared();
+    if c1 == 0.0 {
+        return r;
+    }
+    let rl = r - v1 * (2.0 / c1 * v1.dot(r));
+    let tl = t0 - v1 * (2.0 / c1 * v1.dot(t0));
+    let v2 = t1 - tl;
+    let c2 = v2.length_squared();
+    let out = if c2 == 0.0 {
+        rl
+    } else {
+        rl - v2 * (2.0 / c2 * v2.dot(rl))
+    };
+    // Keep it exactly normal to the tangent and unit, against drift over long loops.
+    (out - t1 * t1.dot(out))
+        .try_normalize()
+        .unwrap_or_else(|| t1.any_orthonormal_vector())
+}
+
+/// `v` rotated by `angle` about the unit `axis` (Rodrigues).
+fn rotate(v: DVec3, axis: DVec3, angle: f64) -> DVec3 {
+    let (s, c) = angle.sin_cos();
+    v * c + axis.cross(v) * s + axis * axis.dot(v) * (1.0 - c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{BuildOptions, HalfedgeMesh};
+
+    fn closed_volume(s: &TriangleSoup) -> f64 {
+        s.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| s.positions[i as usize]);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
+    #[test]
+    fn ring_tube_is_a_watertight_torus_of_the_right_size() {
+        let (big_r, r) = (1.0, 0.02);
+        let w = Wire::circle(DVec3::new(0.5, -1.0, 2.0), DVec3::new(1.0, 1.0, 0.0), big_r);
+        let s = tube(&w, r, 12);
+        assert_eq!(s.positions.len(), CIRCLE_SEGMENTS * 12);
+        let built = HalfedgeMesh::from_soup(&s, &BuildOptions::closed()).unwrap();
+        assert_eq!(built.report.components.len(), 1);
+        assert!(built.report.components[0].closed);
+        // A torus: V − E + F = 0.
+        let (v, f) = (s.positions.len() as i64, s.triangles.len() as i64);
+        assert_eq!(v - 3 * f / 2 + f, 0);
+        // Every vertex sits `r` from the wire, and the volume is 2π²Rr² (less the
+        // polygonal shortfall of 12 sides and 192 segments, under 5%).
+        for p in &s.positions {
+            assert!((w.distance(*p) - r).abs() < 1e-3 * r, "{}", w.distance(*p));
+        }
+        let exact = 2.0 * std::f64::consts::PI.powi(2) * big_r * r * r;
+        let v = closed_volume(&s);
+        assert!(v > 0.0, "inward-facing tube: volume {v}");
+        assert!((v - exact).abs() < 0.05 * exact, "{v} vs {exact}");
+    }
+
+    #[test]
+    fn polyline_tube_closes_without_a_twist_seam() {
+        // A non-planar square loop: its transported frame returns rotated, which the
+        // holonomy spread must absorb, so the last ring lines up with the first.
+        let pts = vec![
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.3),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.3),
+        ];
+        let w = Wire::Polyline { points: pts };
+        let s = tube(&w, 0.05, 8);
+        assert!(closed_volume(&s) > 0.0);
+        // The quad strip between the last ring and the first is not twisted: its
+        // edges along the curve are no longer than those elsewhere.
+        let len = |a: usize, b: usize| s.positions[a].distance(s.positions[b]);
+        let n = 4;
+        for k in 0..8 {
+            let seam = len((n - 1) * 8 + k, k);
+            let inner = len(k, 8 + k);
+            assert!(seam < inner * 1.05, "seam {seam} vs {inner}");
+        }
+        assert!(tube(
+            &Wire::Polyline {
+                points: vec![DVec3::ZERO, DVec3::X]
+            },
+            0.1,
+            8
+        )
+        .triangles
+        .is_empty());
+        assert!(tube(&w, 0.0, 8).triangles.is_empty());
+    }
+}
