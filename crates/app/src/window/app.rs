@@ -1116,6 +1116,8 @@ impl eframe::App for BubbleApp {
         egui::Panel::right("panel")
             .frame(panel_frame)
             .default_size(300.0)
+            // Whatever the contents ask for, the viewport keeps most of the window.
+            .size_range(220.0..=460.0)
             .show(ui, |ui| {
                 actions = panel::panel(ui, &mut self.s, &self.stats, &mut self.panel);
             });

@@ -90,3 +90,25 @@ fn b_pops_the_bubble_under_the_cursor() {
     assert_eq!(h.state().stats().vertices, 0);
     assert!(h.state().error().is_none(), "{:?}", h.state().error());
 }
+
+/// The side panel keeps its width frame after frame: a row asking for a little more than
+/// the panel had once widened it every frame until the viewport was 13 pixels wide.
+#[test]
+fn the_viewport_keeps_its_width_over_many_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(&dir);
+    let width = |h: &Harness<'static, BubbleApp>| {
+        h.state()
+            .viewport_and_camera()
+            .expect("the viewport was laid out")
+            .0
+            .width()
+    };
+    let first = width(&h);
+    for _ in 0..300 {
+        h.step();
+    }
+    let last = width(&h);
+    assert!(first >= 1000.0 - 470.0, "viewport only {first} wide");
+    assert_eq!(first, last, "the viewport shrank from {first} to {last}");
+}

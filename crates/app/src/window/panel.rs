@@ -314,9 +314,9 @@ fn render(ui: &mut Ui, s: &mut Settings, a: &mut Vec<Action>) {
             }
             ui.horizontal(|ui| {
                 let l = ui.label("environment");
-                let r = ui
-                    .text_edit_singleline(&mut s.environment)
-                    .labelled_by(l.id);
+                let field = egui::TextEdit::singleline(&mut s.environment)
+                    .desired_width(ui.available_width());
+                let r = ui.add(field).labelled_by(l.id);
                 if r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
                     a.push(Action::Environment);
                 }
@@ -337,17 +337,20 @@ fn files(ui: &mut Ui, s: &mut Settings, stats: &Stats, st: &mut PanelState, a: &
         .default_open(true)
         .show(ui, |ui| {
             let l = ui.label("open (mesh, .exr/.hdr environment, .toml scene) or drop a file:");
-            ui.horizontal(|ui| {
-                // Leave room for both buttons so the row does not widen the panel.
-                let field = egui::TextEdit::singleline(&mut st.open_path)
-                    .desired_width((ui.available_width() - 110.0).max(60.0));
-                let r = ui.add(field).labelled_by(l.id);
-                let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-                if (ui.button("Open").clicked() || enter) && !st.open_path.trim().is_empty() {
-                    a.push(Action::Open(st.open_path.trim().to_string()));
-                }
+            // Buttons first, from the right, and the field takes what is left: a field
+            // sized by guesswork widened a resizable panel a little every frame until it
+            // covered the viewport.
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 if ui.button("Browse…").clicked() {
                     a.push(Action::Browse);
+                }
+                let open = ui.button("Open").clicked();
+                let field = egui::TextEdit::singleline(&mut st.open_path)
+                    .desired_width(ui.available_width());
+                let r = ui.add(field).labelled_by(l.id);
+                let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                if (open || enter) && !st.open_path.trim().is_empty() {
+                    a.push(Action::Open(st.open_path.trim().to_string()));
                 }
             });
             ui.horizontal(|ui| {
