@@ -2,7 +2,8 @@
 //! issue-6 case, a 20,480-triangle bubble (icosphere:5) at 1280×720, drawn and finished
 //! on the GPU (submit + wait), with and without the wireframe, plus the per-step
 //! position upload the window makes while the simulation runs, and with a scene's ground
-//! and an opaque prop (cached with the background; the film is depth-tested against them).
+//! and an opaque prop (cached with the background; the film is depth-tested against them),
+//! and with the camera orbiting (the background redrawn every frame).
 //!
 //! `cargo bench -p bubble-render --bench preview`; to compare variants set
 //! `PREVIEW_LEVEL=N` (icosphere level, default 5), `PREVIEW_SHADING=pixel|vertex` (default
@@ -133,6 +134,27 @@ fn bench(c: &mut Criterion) {
             frame(&r, &PreviewSettings::default())
         })
     });
+    // The camera turning every frame, as under the mouse: the background cache is
+    // redrawn each time (the environment looked up per pixel).
+    let mut angle = 0.0f32;
+    let mut orbiting = |r: &PreviewRenderer| {
+        angle += 0.01;
+        let cam = Camera {
+            position: Vec3::new(3.2 * angle.sin(), 0.0, 3.2 * angle.cos()),
+            ..Default::default()
+        };
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        r.render(&mut enc, &view, (W, H), &cam, &PreviewSettings::default())
+            .expect("render");
+        ctx.queue.submit([enc.finish()]);
+        ctx.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .expect("poll");
+    };
+    group.bench_function("environment_only_1280x720_orbiting", |b| {
+        b.iter(|| orbiting(&sky_only))
+    });
+    group.bench_function("icosphere5_1280x720_orbiting", |b| b.iter(|| orbiting(&r)));
     group.finish();
 }
 

@@ -6,6 +6,7 @@ use super::autotest::Autotest;
 use super::blit::{self, Blit, Fit, ViewportBlit};
 use super::camera::OrbitCamera;
 use super::panel::{self, Action, PanelState, Stats};
+use super::panel_cache::PanelCache;
 use super::pick;
 use super::settings::Settings;
 use super::trace::{TraceCmd, TraceWorker};
@@ -26,6 +27,13 @@ use std::sync::Arc;
 use std::time::Instant;
 
 const SETTINGS_KEY: &str = "bubble-settings";
+/// How long after its last change the camera still counts as moving (see
+/// [`BubbleApp::raster_scale`]): long enough that a drag's pauses between mouse events do
+/// not flip the resolution back and forth.
+const MOVING_GRACE: std::time::Duration = std::time::Duration::from_millis(200);
+/// How often the panel's step counts, timings and fps change: four times a second is
+/// readable, and in between the panel is unchanged, so it is shown from its picture.
+const READINGS_EVERY: std::time::Duration = std::time::Duration::from_millis(250);
 const CAMERA_KEY: &str = "bubble-camera";
 /// The raster target's format: blending happens in linear light; the blit shows the
 /// stored sRGB bytes (see `blit`).
@@ -34,39 +42,95 @@ const TARGET_FORMAT: egui_wgpu::wgpu::TextureFormat =
 
 /// The raster preview on eframe's own device, drawn into a texture of its own (linear-light
 /// blending, screenshots read back) that a paint callback then copies into egui's frame.
-struct Raster {
+pub(super) struct Raster {
     renderer: PreviewRenderer,
     device: egui_wgpu::wgpu::Device,
     queue: egui_wgpu::wgpu::Queue,
     target: Option<(egui_wgpu::wgpu::Texture, Blit)>,
+    /// What the target shows, while nothing has changed since: `None` after any upload.
+    drawn: Option<(Camera, PreviewSettings)>,
+    /// Frames actually drawn, as against frames shown (the autotest reports both).
+    pub(super) draws: u64,
 }
 
 impl Raster {
-    /// Draws a frame at `size` pixels and returns what shows it.
-    fn draw(
+    pub(super) fn new(
+        renderer: PreviewRenderer,
+        device: egui_wgpu::wgpu::Device,
+        queue: egui_wgpu::wgpu::Queue,
+    ) -> Self {
+        Self {
+            renderer,
+            device,
+            queue,
+            target: None,
+            drawn: None,
+            draws: 0,
+        }
+    }
+
+    /// The renderer, to upload to: whatever is uploaded invalidates the last frame.
+    pub(super) fn renderer_mut(&mut self) -> &mut PreviewRenderer {
+        self.drawn = None;
+        &mut self.renderer
+    }
+
+    /// Returns what shows a frame at `size` pixels, drawing it only when the scene, the
+    /// camera, the settings or the size changed since the last one. The film is most of
+    /// a frame's cost on a software rasteriser, and between two simulation states (or
+    /// with the simulation paused) the picture is the same.
+    ///
+    /// `scale` below 1 draws that fraction of the size, shown filtered: while the camera
+    /// moves on a software rasteriser, where the environment and the film are redrawn
+    /// every frame.
+    pub(super) fn draw(
         &mut self,
         blit: &ViewportBlit,
-        size: (u32, u32),
+        full: (u32, u32),
+        scale: f32,
         camera: &Camera,
         settings: &PreviewSettings,
     ) -> Result<Blit, String> {
+        let size = if scale < 1.0 {
+            let s = |n: u32| ((n as f32 * scale).round() as u32).max(1);
+            (s(full.0), s(full.1))
+        } else {
+            full
+        };
         let stale = self
             .target
             .as_ref()
             .is_none_or(|(t, _)| (t.width(), t.height()) != size);
         if stale {
             let tex = preview::create_target(&self.device, TARGET_FORMAT, size.0, size.1);
-            let b = blit.bind(&tex, Fit::Exact);
+            let fit = if size == full {
+                Fit::Exact
+            } else {
+                Fit::Scaled
+            };
+            let b = blit.bind(&tex, fit);
             self.target = Some((tex, b));
+            self.drawn = None;
         }
         let (tex, b) = self.target.as_ref().expect("just made");
+        if self.drawn == Some((*camera, *settings)) {
+            return Ok(b.clone());
+        }
         let view = tex.create_view(&Default::default());
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.renderer
             .render(&mut enc, &view, size, camera, settings)
             .map_err(|e| e.to_string())?;
         self.queue.submit([enc.finish()]);
+        self.drawn = Some((*camera, *settings));
+        self.draws += 1;
         Ok(b.clone())
+    }
+
+    /// The size of the last picture drawn.
+    #[cfg(test)]
+    pub(super) fn drawn_size(&self) -> Option<(u32, u32)> {
+        self.target.as_ref().map(|(t, _)| (t.width(), t.height()))
     }
 
     fn read_back(&self) -> Option<(u32, u32, Vec<u8>)> {
@@ -108,6 +172,11 @@ pub struct BubbleApp {
     raster: Option<Raster>,
     /// Draws images into egui's frame; `None` without a wgpu renderer (headless tests).
     blit: Option<ViewportBlit>,
+    panel_cache: Option<PanelCache>,
+    /// The stats as the panel shows them, their readings refreshed every
+    /// [`READINGS_EVERY`] (see [`Self::refresh_shown_stats`]).
+    shown_stats: Stats,
+    shown_at: Instant,
     lut_ior: Option<f64>,
     env: Arc<Environment>,
     trace: Option<TraceWorker>,
@@ -121,6 +190,11 @@ pub struct BubbleApp {
     error: Option<String>,
     fps_frames: u32,
     fps_since: Instant,
+    /// Whether eframe draws on a software rasteriser (lavapipe, llvmpipe).
+    software: bool,
+    /// The camera of the last frame, and until when the view counts as moving.
+    last_camera: Option<Camera>,
+    moving_until: Instant,
     sequence: Option<Sequence>,
     /// The file dialog's answer while it is open (`None` inside: cancelled).
     browse: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
@@ -160,12 +234,7 @@ impl BubbleApp {
         };
         let raster = cc.wgpu_render_state.as_ref().and_then(|rs| {
             match PreviewRenderer::new(&rs.device, &rs.queue, TARGET_FORMAT) {
-                Ok(renderer) => Some(Raster {
-                    renderer,
-                    device: rs.device.clone(),
-                    queue: rs.queue.clone(),
-                    target: None,
-                }),
+                Ok(renderer) => Some(Raster::new(renderer, rs.device.clone(), rs.queue.clone())),
                 Err(e) => {
                     error = Some(e.to_string());
                     None
@@ -179,6 +248,9 @@ impl BubbleApp {
         let adapter = cc.wgpu_render_state.as_ref().map_or(String::new(), |rs| {
             let i = rs.adapter.get_info();
             format!("{} ({:?})", i.name, i.backend)
+        });
+        let software = cc.wgpu_render_state.as_ref().is_some_and(|rs| {
+            rs.adapter.get_info().device_type == egui_wgpu::wgpu::DeviceType::Cpu
         });
         let mut app = Self {
             s,
@@ -197,6 +269,9 @@ impl BubbleApp {
             ground: None,
             raster,
             blit,
+            panel_cache: cc.wgpu_render_state.as_ref().map(PanelCache::new),
+            shown_stats: Stats::default(),
+            shown_at: Instant::now(),
             lut_ior: None,
             env: Arc::new(Environment::uniform(Vec3::splat(0.5))),
             trace: None,
@@ -212,6 +287,9 @@ impl BubbleApp {
             error,
             fps_frames: 0,
             fps_since: Instant::now(),
+            software,
+            last_camera: None,
+            moving_until: Instant::now(),
             sequence: None,
             browse: None,
             autotest: opts
@@ -288,7 +366,7 @@ impl BubbleApp {
             Ok(env) => {
                 self.env = Arc::new(env);
                 if let Some(r) = &mut self.raster {
-                    r.renderer.set_environment(&self.env);
+                    r.renderer_mut().set_environment(&self.env);
                 }
                 if let Some(t) = &self.trace {
                     t.send(TraceCmd::Environment(self.env.clone()));
@@ -326,7 +404,7 @@ impl BubbleApp {
     fn upload_props(&mut self) {
         let all = self.all_props();
         if let Some(r) = &mut self.raster {
-            if let Err(e) = r.renderer.set_props(&all, self.ground) {
+            if let Err(e) = r.renderer_mut().set_props(&all, self.ground) {
                 self.error = Some(e.to_string());
             }
         }
@@ -340,7 +418,7 @@ impl BubbleApp {
         match FilmLut::build(self.s.ior, 1.0) {
             Ok(lut) => {
                 if let Some(r) = &mut self.raster {
-                    r.renderer.set_film(&lut);
+                    r.renderer_mut().set_film(&lut);
                 }
                 self.lut_ior = Some(self.s.ior);
             }
@@ -400,20 +478,20 @@ impl BubbleApp {
         self.stats.faces = self.triangles.len();
         if let Some(r) = &mut self.raster {
             let res = if topology {
-                r.renderer
+                r.renderer_mut()
                     .set_mesh(&self.positions, &self.triangles, &self.thickness)
             } else {
-                r.renderer
+                r.renderer_mut()
                     .update_positions(&self.positions)
                     .and_then(|()| {
                         if new_thickness {
-                            r.renderer.update_thickness(&self.thickness)
+                            r.renderer_mut().update_thickness(&self.thickness)
                         } else {
                             Ok(())
                         }
                     })
                     .or_else(|_| {
-                        r.renderer
+                        r.renderer_mut()
                             .set_mesh(&self.positions, &self.triangles, &self.thickness)
                     })
             };
@@ -427,7 +505,7 @@ impl BubbleApp {
     fn recompute_thickness(&mut self) {
         self.thickness = self.s.thickness_field(self.positions.iter().map(|p| p.y));
         if let Some(r) = &mut self.raster {
-            let _ = r.renderer.update_thickness(&self.thickness);
+            let _ = r.renderer_mut().update_thickness(&self.thickness);
         }
         if let Some(w) = &self.sim {
             // Hole films (after the simulated vertices) are not simulated.
@@ -952,6 +1030,7 @@ impl BubbleApp {
             b.set_origin(px.left_px, px.top_px);
         }
         let camera = self.camera.camera();
+        let scale = self.raster_scale(&camera);
         let texture = if self.s.path_tracing {
             self.drive_trace(size)
         } else {
@@ -967,6 +1046,7 @@ impl BubbleApp {
                     r.draw(
                         b,
                         size,
+                        scale,
                         &camera,
                         &PreviewSettings {
                             wireframe: self.s.wireframe,
@@ -1023,6 +1103,17 @@ impl BubbleApp {
         });
     }
 
+    /// What the panel shows this frame: everything as it is now, except that the readings
+    /// (steps, timings, fps) move on only every [`READINGS_EVERY`].
+    fn refresh_shown_stats(&mut self) {
+        if self.shown_at.elapsed() >= READINGS_EVERY {
+            self.shown_stats = self.stats.clone();
+            self.shown_at = Instant::now();
+        } else {
+            self.shown_stats = self.stats.clone().with_readings_of(&self.shown_stats);
+        }
+    }
+
     fn count_fps(&mut self) {
         self.fps_frames += 1;
         let el = self.fps_since.elapsed().as_secs_f64();
@@ -1040,6 +1131,39 @@ impl BubbleApp {
 
     pub(super) fn settings_mut(&mut self) -> &mut Settings {
         &mut self.s
+    }
+
+    /// Raster frames drawn so far (frames that reused the last picture not counted).
+    pub(super) fn raster_draws(&self) -> u64 {
+        self.raster.as_ref().map_or(0, |r| r.draws)
+    }
+
+    /// The fraction of the viewport's size the raster view is drawn at this frame: half
+    /// while the camera moves (and for a moment after) on a software rasteriser, where a
+    /// moving view redraws the environment and the film every frame (46.7 ms at
+    /// 1280×720, 17.7 ms at 640×360, `cargo bench -p bubble-render --bench preview --
+    /// orbiting`); the whole size once it rests. A real GPU always draws the whole size.
+    fn raster_scale(&mut self, camera: &Camera) -> f32 {
+        let now = Instant::now();
+        if self.last_camera.is_some_and(|c| c != *camera) {
+            self.moving_until = now + MOVING_GRACE;
+        }
+        self.last_camera = Some(*camera);
+        if self.software && now < self.moving_until {
+            0.5
+        } else {
+            1.0
+        }
+    }
+
+    /// Turns the camera as a horizontal mouse drag of `dx` points would.
+    pub(super) fn orbit_camera(&mut self, dx: f32) {
+        self.camera.orbit(dx, 0.0);
+    }
+
+    /// Pictures of the side panel drawn so far (see `panel_cache`).
+    pub(super) fn panel_renders(&self) -> u64 {
+        self.panel_cache.as_ref().map_or(0, |c| c.renders)
     }
 
     pub(super) fn stats(&self) -> &Stats {
@@ -1113,24 +1237,33 @@ impl eframe::App for BubbleApp {
             .frame(panel_frame)
             .show(ui, |ui| self.status_bar(ui));
         let mut actions = Vec::new();
+        self.refresh_shown_stats();
+        let mark = PanelCache::begin(ui);
         egui::Panel::right("panel")
             .frame(panel_frame)
             .default_size(300.0)
             // Whatever the contents ask for, the viewport keeps most of the window.
             .size_range(220.0..=460.0)
             .show(ui, |ui| {
-                actions = panel::panel(ui, &mut self.s, &self.stats, &mut self.panel);
+                actions = panel::panel(ui, &mut self.s, &self.shown_stats, &mut self.panel);
             });
+        if let (Some(cache), Some(blit)) = (&mut self.panel_cache, &self.blit) {
+            cache.finish(&ctx, mark, blit);
+        }
         for a in actions {
             self.apply(a);
         }
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.viewport(ui));
-        // Keep frames coming while something moves or accumulates; idle otherwise.
-        let tracing = self.s.path_tracing && self.stats.spp < self.s.spp_target;
-        if self.stats.playing || tracing || self.autotest.is_some() || self.sequence.is_some() {
+        // Keep frames coming while something moves; idle otherwise. The path tracer wakes
+        // the window with each batch it finishes: drawing frames in between would only
+        // take cores from it (on a software rasteriser they are the same cores).
+        let scripted = self.autotest.as_ref().is_some_and(Autotest::counts_frames);
+        if self.stats.playing || scripted || self.sequence.is_some() {
             ctx.request_repaint();
+        } else if self.autotest.is_some() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
     }
 

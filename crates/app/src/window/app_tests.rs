@@ -112,3 +112,57 @@ fn the_viewport_keeps_its_width_over_many_frames() {
     assert!(first >= 1000.0 - 470.0, "viewport only {first} wide");
     assert_eq!(first, last, "the viewport shrank from {first} to {last}");
 }
+
+/// The raster view is drawn only when something changed: the same camera and settings
+/// show the last picture again; an upload, a new camera or a smaller scale draw anew.
+#[test]
+fn the_raster_view_redraws_only_on_change() {
+    use super::app::Raster;
+    use super::blit::ViewportBlit;
+    use bubble_render::preview::{PreviewRenderer, PreviewSettings};
+    use bubble_render::tracer::Camera;
+    let Some(gpu) = bubble_render::gpu::GpuContext::for_tests() else {
+        return;
+    };
+    let format = egui_wgpu::wgpu::TextureFormat::Rgba8UnormSrgb;
+    let renderer = PreviewRenderer::new(&gpu.device, &gpu.queue, format).unwrap();
+    let blit = ViewportBlit::new(
+        &gpu.device,
+        &gpu.queue,
+        egui_wgpu::wgpu::TextureFormat::Bgra8Unorm,
+    );
+    let mut r = Raster::new(renderer, gpu.device.clone(), gpu.queue.clone());
+    let s = bubble_sim::shapes::icosphere(2);
+    let pos: Vec<glam::Vec3> = s.positions.iter().map(|p| p.as_vec3()).collect();
+    let h = vec![500.0; pos.len()];
+    r.renderer_mut().set_mesh(&pos, &s.triangles, &h).unwrap();
+    let cam = Camera::default();
+    let set = PreviewSettings::default();
+    let size = (64, 48);
+    r.draw(&blit, size, 1.0, &cam, &set).unwrap();
+    r.draw(&blit, size, 1.0, &cam, &set).unwrap();
+    assert_eq!(r.draws, 1, "nothing changed");
+    r.renderer_mut().update_positions(&pos).unwrap();
+    r.draw(&blit, size, 1.0, &cam, &set).unwrap();
+    assert_eq!(r.draws, 2, "the vertices were uploaded");
+    let turned = Camera {
+        position: cam.position + glam::Vec3::X,
+        ..cam
+    };
+    r.draw(&blit, size, 1.0, &turned, &set).unwrap();
+    assert_eq!(r.draws, 3, "the camera moved");
+    let wire = PreviewSettings {
+        wireframe: true,
+        ..set
+    };
+    r.draw(&blit, size, 1.0, &turned, &wire).unwrap();
+    assert_eq!(r.draws, 4, "the settings changed");
+    r.draw(&blit, size, 0.5, &turned, &wire).unwrap();
+    assert_eq!((r.draws, r.drawn_size()), (5, Some((32, 24))), "half size");
+    r.draw(&blit, size, 1.0, &turned, &wire).unwrap();
+    assert_eq!(
+        (r.draws, r.drawn_size()),
+        (6, Some(size)),
+        "whole size again"
+    );
+}

@@ -1,7 +1,9 @@
 //! `bubble view --autotest SECONDS --screenshot FILE`: a scripted session for the
-//! end-to-end test and for measuring frame rates. It plays the simulation, measures raster
-//! fps, toggles the wireframe and measures it, switches to path tracing and measures again, then saves a
-//! screenshot of the whole window and closes.
+//! end-to-end test and for measuring frame rates. It plays the simulation and measures,
+//! in turn: the raster view under a still camera, the raster view with the camera
+//! orbiting (every frame drawn anew), the wireframe, and path tracing while the
+//! simulation runs and then paused (samples accumulating). Then it saves a screenshot of
+//! the whole window and closes.
 
 use super::app::BubbleApp;
 use super::panel::Action;
@@ -20,10 +22,16 @@ pub struct Autotest {
     screenshot: Option<PathBuf>,
     start: Option<Instant>,
     raster: Counter,
+    orbit: Counter,
     wire: Counter,
     traced: Counter,
+    paused: Counter,
     wire_done: bool,
     trace_on: bool,
+    pause_done: bool,
+    /// Samples per pixel when the simulation was paused, and at the end of the phase.
+    spp_at_pause: u32,
+    paused_spp: u32,
     shot_requested: bool,
     shot: Shot,
     pub outcome: Outcome,
@@ -38,10 +46,15 @@ struct Counter {
     /// CPU time of the drawing threads at the first and the last frame.
     cpu_first: Option<f64>,
     cpu_last: Option<f64>,
+    /// Raster frames actually drawn (not reused) at the first and the last frame.
+    draws_first: Option<u64>,
+    draws_last: u64,
 }
 
 impl Counter {
-    fn tick(&mut self) {
+    fn tick(&mut self, draws: u64) {
+        self.draws_first.get_or_insert(draws);
+        self.draws_last = draws;
         let now = Instant::now();
         self.first.get_or_insert(now);
         self.last = Some(now);
@@ -64,6 +77,13 @@ impl Counter {
         self.cpu_per_frame()
             .map_or(String::new(), |ms| format!(" ({ms:.1} ms CPU a frame)"))
     }
+
+    /// How many of the counted frames drew the 3D view anew: the others showed the last
+    /// picture again, nothing having changed.
+    fn draws_note(&self) -> String {
+        let drawn = self.draws_last - self.draws_first.unwrap_or(self.draws_last);
+        format!(", {drawn} drawn anew")
+    }
     /// Frames per second over the counted interval (the first frame opens it).
     fn fps(&self) -> (u32, f64, f64) {
         match (self.first, self.last) {
@@ -83,10 +103,15 @@ impl Autotest {
             screenshot,
             start: None,
             raster: Counter::default(),
+            orbit: Counter::default(),
             wire: Counter::default(),
             traced: Counter::default(),
+            paused: Counter::default(),
             wire_done: false,
             trace_on: false,
+            pause_done: false,
+            spp_at_pause: 0,
+            paused_spp: 0,
             shot_requested: false,
             shot: Arc::new(Mutex::new(None)),
             outcome: Arc::new(Mutex::new(None)),
@@ -99,6 +124,13 @@ impl Autotest {
         self
     }
 
+    /// Whether the window should draw frames back to back (to measure frame rates); not
+    /// while the paused path tracer accumulates, when it draws as the tracer's batches
+    /// arrive, as it does outside the autotest.
+    pub fn counts_frames(&self) -> bool {
+        !self.pause_done || self.shot_requested
+    }
+
     pub fn drive(&mut self, app: &mut BubbleApp, ctx: &egui::Context) {
         let start = *self.start.get_or_insert_with(|| {
             app.apply(Action::Play(true));
@@ -107,22 +139,36 @@ impl Autotest {
         let t = start.elapsed().as_secs_f32() / self.secs;
         // Plain raster and wireframe are counted apart: the wireframe's lines cost a
         // software rasteriser about as much as the film itself.
-        if (0.1..0.3).contains(&t) {
-            self.raster.tick();
+        if (0.1..0.24).contains(&t) {
+            self.raster.tick(app.raster_draws());
         }
-        if (0.32..0.5).contains(&t) {
-            self.wire.tick();
+        if (0.25..0.4).contains(&t) {
+            // Half a degree a frame: the view changes every frame, as under the mouse.
+            app.orbit_camera(2.0);
+            self.orbit.tick(app.raster_draws());
         }
-        if t >= 0.3 && !self.wire_done {
+        if (0.42..0.54).contains(&t) {
+            self.wire.tick(app.raster_draws());
+        }
+        if t >= 0.41 && !self.wire_done {
             app.settings_mut().wireframe = true;
             self.wire_done = true;
         }
-        if t >= 0.5 && !self.trace_on {
+        if t >= 0.55 && !self.trace_on {
             app.settings_mut().path_tracing = true;
             self.trace_on = true;
         }
-        if (0.55..1.0).contains(&t) {
-            self.traced.tick();
+        if (0.58..0.78).contains(&t) {
+            self.traced.tick(app.raster_draws());
+        }
+        if t >= 0.78 && !self.pause_done {
+            app.apply(Action::Play(false));
+            self.spp_at_pause = app.stats().spp;
+            self.pause_done = true;
+        }
+        if (0.8..1.0).contains(&t) {
+            self.paused.tick(app.raster_draws());
+            self.paused_spp = app.stats().spp;
         }
         if t >= 1.0 && !self.shot_requested {
             self.shot_requested = true;
@@ -154,19 +200,30 @@ impl Autotest {
         let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
         let st = app.stats();
         let (rf, rs, rfps) = self.raster.fps();
+        let (of, os, ofps) = self.orbit.fps();
         let (wf, ws, wfps) = self.wire.fps();
         let (tf, ts, tfps) = self.traced.fps();
+        let (pf, ps, _) = self.paused.fps();
         let mut report = format!(
-            "autotest: raster {rf} frames in {rs:.2} s = {rfps:.1} fps{}; wireframe {wf} frames in {ws:.2} s = {wfps:.1} fps{}; path-traced {tf} frames in {ts:.2} s = {tfps:.1} fps, {} spp reached; {} vertices, {} faces, {} steps; adapter {}; {}",
+            "autotest: raster {rf} frames in {rs:.2} s = {rfps:.1} fps{}{}; orbiting {of} frames in {os:.2} s = {ofps:.1} fps{}{}; wireframe {wf} frames in {ws:.2} s = {wfps:.1} fps{}{}; path-traced {tf} frames in {ts:.2} s = {tfps:.1} fps, {} spp when paused; paused {pf} frames in {ps:.2} s, {} spp reached; {} vertices, {} faces, {} steps; adapter {}; {}",
             self.raster.cpu_note(),
+            self.raster.draws_note(),
+            self.orbit.cpu_note(),
+            self.orbit.draws_note(),
             self.wire.cpu_note(),
-            st.spp,
+            self.wire.draws_note(),
+            self.spp_at_pause,
+            self.paused_spp,
             st.vertices,
             st.faces,
             st.step,
             st.adapter,
             self.viewport_note
         );
+        report.push_str(&format!(
+            "; {} pictures of the panel drawn",
+            app.panel_renders()
+        ));
         if let Some(e) = app.error() {
             report.push_str(&format!("; window error: {e}"));
         }

@@ -29,8 +29,13 @@ pub struct ViewportBlit {
     sampler: wgpu::Sampler,
     /// The viewport's corner in framebuffer pixels, for [`Fit::Exact`]'s texel addressing.
     origin: wgpu::Buffer,
+    /// (0, 0): for images as big as the whole frame, addressed by framebuffer pixel.
+    frame_origin: wgpu::Buffer,
     exact: wgpu::RenderPipeline,
     scaled: wgpu::RenderPipeline,
+    /// Texel for pixel, composited over what is there (premultiplied alpha, as egui's own
+    /// blending): for [`super::panel_cache`]'s pictures of egui shapes.
+    over: wgpu::RenderPipeline,
     /// Whether egui's frame is an sRGB format: then the shader reads decoded (linear)
     /// texels and the target re-encodes them; otherwise it copies the stored sRGB bytes.
     srgb_target: bool,
@@ -106,6 +111,13 @@ impl ViewportBlit {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        // Zeroed at creation, never written.
+        let frame_origin = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame origin"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM,
+            mapped_at_creation: false,
+        });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("blit.wgsl"),
             source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
@@ -115,7 +127,7 @@ impl ViewportBlit {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let make = |fs: &str| {
+        let make = |fs: &str, blend: Option<wgpu::BlendState>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("viewport blit"),
                 layout: Some(&pipeline_layout),
@@ -134,7 +146,7 @@ impl ViewportBlit {
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format: target_format,
-                        blend: None,
+                        blend,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
                 }),
@@ -148,8 +160,20 @@ impl ViewportBlit {
             layout,
             sampler,
             origin,
-            exact: make("fs_load"),
-            scaled: make("fs_sample"),
+            frame_origin,
+            exact: make("fs_load", None),
+            scaled: make("fs_sample", None),
+            over: make(
+                "fs_load",
+                Some(wgpu::BlendState {
+                    color: wgpu::BlendComponent {
+                        src_factor: wgpu::BlendFactor::One,
+                        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                        operation: wgpu::BlendOperation::Add,
+                    },
+                    alpha: wgpu::BlendComponent::OVER,
+                }),
+            ),
             srgb_target: target_format.is_srgb(),
         }
     }
@@ -162,13 +186,33 @@ impl ViewportBlit {
         } else {
             bubble_render::preview::raw_view(texture)
         };
+        let pipeline = match fit {
+            Fit::Exact => self.exact.clone(),
+            Fit::Scaled => self.scaled.clone(),
+        };
+        self.bind_view(&view, &self.origin, pipeline)
+    }
+
+    /// What composites `texture` (the frame's own format, premultiplied alpha, covering
+    /// the whole frame) over the frame, wherever its callback rectangle lies.
+    pub fn bind_overlay(&self, texture: &wgpu::Texture) -> Blit {
+        let view = texture.create_view(&Default::default());
+        self.bind_view(&view, &self.frame_origin, self.over.clone())
+    }
+
+    fn bind_view(
+        &self,
+        view: &wgpu::TextureView,
+        origin: &wgpu::Buffer,
+        pipeline: wgpu::RenderPipeline,
+    ) -> Blit {
         let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("viewport blit"),
             layout: &self.layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&view),
+                    resource: wgpu::BindingResource::TextureView(view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -176,14 +220,10 @@ impl ViewportBlit {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: self.origin.as_entire_binding(),
+                    resource: origin.as_entire_binding(),
                 },
             ],
         });
-        let pipeline = match fit {
-            Fit::Exact => self.exact.clone(),
-            Fit::Scaled => self.scaled.clone(),
-        };
         Blit { pipeline, group }
     }
 

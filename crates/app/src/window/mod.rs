@@ -5,12 +5,14 @@
 //! * [`panel`]: the egui side panel over [`settings::Settings`] (persisted).
 //! * [`camera`]: orbit/pan/zoom. [`autotest`]: the scripted session the e2e test runs.
 //! * [`blit`]: puts the viewport's image into egui's frame (a paint callback).
+//! * [`panel_cache`]: shows the side panel from a picture of it while it is unchanged.
 
 mod app;
 mod autotest;
 mod blit;
 pub mod camera;
 pub mod panel;
+mod panel_cache;
 mod pick;
 mod png;
 pub mod settings;
@@ -79,5 +81,7 @@ pub fn run(opts: Options) -> Result<()> {
 
 #[cfg(test)]
 mod app_tests;
+#[cfg(test)]
+mod panel_cache_tests;
 #[cfg(test)]
 mod panel_tests;

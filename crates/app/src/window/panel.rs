@@ -37,7 +37,7 @@ pub enum Action {
 }
 
 /// What the panel displays but does not edit.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
     pub playing: bool,
     pub step: u64,
@@ -56,6 +56,23 @@ pub struct Stats {
     /// Bubbles left, and pops so far.
     pub bubbles: usize,
     pub bursts: usize,
+}
+
+impl Stats {
+    /// These stats with `from`'s readings: the numbers that change with every step or
+    /// frame, which the window refreshes a few times a second (see `app::shown_stats`).
+    pub fn with_readings_of(mut self, from: &Stats) -> Stats {
+        self.step = from.step;
+        self.time = from.time;
+        self.vertices = from.vertices;
+        self.faces = from.faces;
+        self.volume_error = from.volume_error;
+        self.step_ms = from.step_ms;
+        self.remesh_ms = from.remesh_ms;
+        self.fps = from.fps;
+        self.spp = from.spp;
+        self
+    }
 }
 
 /// Panel-local text state (the path field).
@@ -340,7 +357,9 @@ fn files(ui: &mut Ui, s: &mut Settings, stats: &Stats, st: &mut PanelState, a: &
             // Buttons first, from the right, and the field takes what is left: a field
             // sized by guesswork widened a resizable panel a little every frame until it
             // covered the viewport.
-            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            let row = egui::vec2(ui.available_width(), ui.spacing().interact_size.y);
+            let rtl = egui::Layout::right_to_left(egui::Align::Center);
+            ui.allocate_ui_with_layout(row, rtl, |ui| {
                 if ui.button("Browse…").clicked() {
                     a.push(Action::Browse);
                 }

@@ -1,11 +1,16 @@
 //! The path tracer on its own thread and its own device: it accumulates samples while
 //! nothing changes and restarts when the camera, the scene or the settings do, sending the
 //! running mean back after every batch. The UI thread never waits on the GPU for it.
+//!
+//! Where the device is a software rasteriser it traces on the CPU instead, as `bubble
+//! render --backend auto` does (the same estimator, several times faster on the same
+//! cores), in a pool of low-priority threads so the window keeps its frame rate.
 
 use bubble_render::env::{Environment, EnvironmentGpu, ENVIRONMENT_WGSL};
 use bubble_render::gpu::GpuContext;
 use bubble_render::tracer::{
-    Camera, EnvBinding, FilmBinding, HdrImage, RenderSettings, Renderer, SceneGeometry,
+    is_software_adapter, Camera, CpuRenderer, EnvBinding, FilmBinding, HdrImage, RenderSettings,
+    Renderer, SceneGeometry, TracerBackend,
 };
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::Arc;
@@ -74,7 +79,9 @@ impl Drop for TraceWorker {
 
 struct State {
     ctx: Option<GpuContext>,
-    renderer: Option<Renderer>,
+    renderer: Option<TracerBackend>,
+    /// Where the CPU tracer runs (the global pool if it could not be built).
+    pool: Option<rayon::ThreadPool>,
     env: Option<Arc<Environment>>,
     scene: Option<Arc<SceneGeometry>>,
     geometry_loaded: bool,
@@ -86,6 +93,7 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
     let mut st = State {
         ctx: None,
         renderer: None,
+        pool: None,
         env: None,
         scene: None,
         geometry_loaded: false,
@@ -150,9 +158,15 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         }
         let n = batch.min(settings.spp - r.spp_so_far());
         let start = Instant::now();
-        let result = r
-            .accumulate(camera, settings, n)
-            .and_then(|spp| Ok((spp, r.read_image()?)));
+        let on_cpu = matches!(r, TracerBackend::Cpu(_));
+        let mut trace = || {
+            r.accumulate_stats(camera, settings, n)
+                .and_then(|s| Ok((s.spp, r.read_image()?)))
+        };
+        let result = match &st.pool {
+            Some(pool) if on_cpu => pool.install(trace),
+            _ => trace(),
+        };
         match result {
             Ok((spp, image)) => {
                 // Aim for about a tenth of a second per batch: responsive, little overhead.
@@ -207,6 +221,20 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
         st.ctx = Some(GpuContext::new().map_err(|e| e.to_string())?);
     }
     let ctx = st.ctx.as_ref().expect("just set");
+    // The same thin-film table as `bubble render` (water film in air).
+    let lut = bubble_render::film::FilmLut::build(1.33, 1.0).map_err(|e| e.to_string())?;
+    if is_software_adapter(ctx) {
+        let env = st
+            .env
+            .as_deref()
+            .cloned()
+            .unwrap_or_else(|| Environment::uniform(glam::Vec3::splat(0.5)));
+        if st.pool.is_none() {
+            st.pool = super::worker::background_pool("bubble-trace");
+        }
+        st.renderer = Some(TracerBackend::Cpu(Box::new(CpuRenderer::new(env, lut))));
+        return Ok(());
+    }
     let env = match &st.env {
         Some(env) => {
             let gpu = EnvironmentGpu::upload(ctx, env);
@@ -218,12 +246,9 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
         }
         None => EnvBinding::uniform(ctx, glam::Vec3::splat(0.5)),
     };
-    // The same thin-film table as `bubble render` (water film in air).
-    let film = match bubble_render::film::FilmLut::build(1.33, 1.0) {
-        Ok(lut) => FilmBinding::from_lut(ctx, &lut),
-        Err(e) => return Err(e.to_string()),
-    };
-    st.renderer = Some(Renderer::new(ctx, env, film).map_err(|e| e.to_string())?);
+    let film = FilmBinding::from_lut(ctx, &lut);
+    let gpu = Renderer::new(ctx, env, film).map_err(|e| e.to_string())?;
+    st.renderer = Some(TracerBackend::Gpu(Box::new(gpu)));
     Ok(())
 }
 

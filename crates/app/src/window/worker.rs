@@ -105,7 +105,7 @@ impl SimWorker {
         let run = recipe.build(params)?;
         let (tx, cmd_rx) = mpsc::channel();
         let (snap_tx, rx) = mpsc::sync_channel(1);
-        let pool = background_pool();
+        let pool = background_pool("bubble-sim");
         let handle = std::thread::Builder::new()
             .name("bubble-sim".into())
             .spawn(move || {
@@ -203,17 +203,18 @@ struct Worker {
     wake: Box<dyn Fn() + Send>,
 }
 
-/// The simulation's nice value (Linux; 0 is normal, 19 the lowest priority).
-const SIM_NICE: i32 = 10;
+/// The background threads' nice value (Linux; 0 is normal, 19 the lowest priority).
+const BACKGROUND_NICE: i32 = 10;
 
-/// The threads the simulation steps on (its rayon work included), at a lower priority
-/// than the UI: on a software rasteriser the renderer needs the same cores, and a step
-/// that outlasts a frame (icosphere:5 with remeshing) would otherwise take a core from
-/// every frame. The simulation still gets whatever the renderer leaves, the whole
-/// machine when the window idles. `None` (the global pool) if the pool cannot be built.
-fn background_pool() -> Option<rayon::ThreadPool> {
+/// Threads for the simulation (its rayon work included) or the window's CPU path tracer,
+/// named `{name}-{i}`, at a lower priority than the UI: on a software rasteriser the
+/// renderer needs the same cores, and a step that outlasts a frame (icosphere:5 with
+/// remeshing) would otherwise take a core from every frame. The work still gets whatever
+/// the renderer leaves, the whole machine when the window idles. `None` (the global pool)
+/// if the pool cannot be built.
+pub(super) fn background_pool(name: &'static str) -> Option<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
-        .thread_name(|i| format!("bubble-sim-{i}"))
+        .thread_name(move |i| format!("{name}-{i}"))
         .start_handler(|_| lower_priority())
         .build()
         .ok()
@@ -224,7 +225,7 @@ fn lower_priority() {
     #[cfg(target_os = "linux")]
     // SAFETY: setpriority only reads its integer arguments.
     unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, SIM_NICE);
+        libc::setpriority(libc::PRIO_PROCESS, 0, BACKGROUND_NICE);
     }
 }
 

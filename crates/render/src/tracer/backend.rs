@@ -49,6 +49,14 @@ impl TracerBackend {
         }
     }
 
+    /// Samples accumulated since the last reset.
+    pub fn spp_so_far(&self) -> u32 {
+        match self {
+            TracerBackend::Gpu(r) => r.spp_so_far(),
+            TracerBackend::Cpu(r) => r.spp_so_far(),
+        }
+    }
+
     pub fn reset(&mut self) {
         match self {
             TracerBackend::Gpu(r) => r.reset(),
