@@ -575,7 +575,9 @@ impl BubbleApp {
             Action::Thickness => self.recompute_thickness(),
             Action::FilmIor => {
                 self.rebuild_lut();
-                self.trace_sent_view = None;
+                if let Some(t) = &self.trace {
+                    t.send(TraceCmd::FilmIor(self.s.ior));
+                }
             }
             Action::Render => self.trace_sent_view = None,
             Action::Environment => self.load_environment(),
@@ -961,6 +963,7 @@ impl BubbleApp {
     fn drive_trace(&mut self, size: (u32, u32)) -> Option<Blit> {
         if self.trace.is_none() {
             let t = TraceWorker::spawn(self.wake());
+            t.send(TraceCmd::FilmIor(self.s.ior));
             t.send(TraceCmd::Environment(self.env.clone()));
             self.trace = Some(t);
             self.trace_geometry_pending = Some(true);

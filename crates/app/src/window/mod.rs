@@ -85,3 +85,5 @@ mod app_tests;
 mod panel_cache_tests;
 #[cfg(test)]
 mod panel_tests;
+#[cfg(test)]
+mod trace_tests;

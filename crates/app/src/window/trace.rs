@@ -28,6 +28,8 @@ pub enum TraceCmd {
         settings: RenderSettings,
     },
     Environment(Arc<Environment>),
+    /// The film's refractive index (in air), as the panel sets it for the raster view.
+    FilmIor(f64),
 }
 
 pub struct TraceFrame {
@@ -83,6 +85,8 @@ struct State {
     /// Where the CPU tracer runs (the global pool if it could not be built).
     pool: Option<rayon::ThreadPool>,
     env: Option<Arc<Environment>>,
+    /// The film's index, from which the thin-film table is built.
+    ior: f64,
     scene: Option<Arc<SceneGeometry>>,
     geometry_loaded: bool,
     view: Option<(Camera, RenderSettings)>,
@@ -95,6 +99,7 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         renderer: None,
         pool: None,
         env: None,
+        ior: 1.33,
         scene: None,
         geometry_loaded: false,
         view: None,
@@ -203,6 +208,14 @@ fn apply(st: &mut State, c: TraceCmd) {
             }
             st.view = Some((camera, settings));
         }
+        TraceCmd::FilmIor(ior) if ior == st.ior => {}
+        TraceCmd::FilmIor(ior) => {
+            st.ior = ior;
+            st.renderer = None;
+            st.geometry_loaded = false;
+            st.error = None;
+            load_geometry(st, true);
+        }
         TraceCmd::Environment(env) => {
             st.env = Some(env);
             st.renderer = None;
@@ -221,8 +234,7 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
         st.ctx = Some(GpuContext::new().map_err(|e| e.to_string())?);
     }
     let ctx = st.ctx.as_ref().expect("just set");
-    // The same thin-film table as `bubble render` (water film in air).
-    let lut = bubble_render::film::FilmLut::build(1.33, 1.0).map_err(|e| e.to_string())?;
+    let lut = bubble_render::film::FilmLut::build(st.ior, 1.0).map_err(|e| e.to_string())?;
     if is_software_adapter(ctx) {
         let env = st
             .env
