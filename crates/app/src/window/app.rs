@@ -1034,6 +1034,11 @@ impl BubbleApp {
         }
         let camera = self.camera.camera();
         let scale = self.raster_scale(&camera);
+        if scale < 1.0 {
+            // Once the camera rests, the whole size is drawn even if nothing else happens.
+            let rest = self.moving_until.saturating_duration_since(Instant::now());
+            ui.ctx().request_repaint_after(rest);
+        }
         let texture = if self.s.path_tracing {
             self.drive_trace(size)
         } else {

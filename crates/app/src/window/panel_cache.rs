@@ -141,44 +141,55 @@ impl PanelCache {
             size_in_pixels: [w, h],
             pixels_per_point: ppp,
         };
-        let mut encoder = self.device.create_command_encoder(&Default::default());
         // eframe's renderer holds the font atlas and every texture the panel shows. Its
         // buffers are rewritten for eframe's own pass later this frame; ours is submitted
         // first, and wgpu applies each submission's buffer writes before it.
-        let mut renderer = self.renderer.write();
-        let extra = renderer.update_buffers(
-            &self.device,
-            &self.queue,
-            &mut encoder,
+        paint(
+            &mut self.renderer.write(),
+            (&self.device, &self.queue),
+            &view,
             &primitives,
             &screen,
+            wgpu::Color::TRANSPARENT,
         );
-        {
-            let mut pass = encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("panel picture"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            renderer.render(&mut pass, &primitives, &screen);
-        }
-        drop(renderer);
-        self.queue
-            .submit(extra.into_iter().chain([encoder.finish()]));
         self.renders += 1;
     }
+}
+
+/// Renders tessellated egui output into `view`, cleared to `clear`, and submits it: what
+/// eframe does with the window's frame.
+pub(super) fn paint(
+    renderer: &mut egui_wgpu::Renderer,
+    (device, queue): (&wgpu::Device, &wgpu::Queue),
+    view: &wgpu::TextureView,
+    primitives: &[egui::ClippedPrimitive],
+    screen: &egui_wgpu::ScreenDescriptor,
+    clear: wgpu::Color,
+) {
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let extra = renderer.update_buffers(device, queue, &mut encoder, primitives, screen);
+    {
+        let mut pass = encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui shapes"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(clear),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            })
+            .forget_lifetime();
+        renderer.render(&mut pass, primitives, screen);
+    }
+    queue.submit(extra.into_iter().chain([encoder.finish()]));
 }
 
 /// Empties `range` of `layer`'s paint list and puts one callback drawing `picture` over

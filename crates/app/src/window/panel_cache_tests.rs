@@ -4,7 +4,7 @@
 
 use super::blit::ViewportBlit;
 use super::panel::{panel, PanelState, Stats};
-use super::panel_cache::PanelCache;
+use super::panel_cache::{paint, PanelCache};
 use super::settings::Settings;
 use bubble_render::gpu::GpuContext;
 use egui_wgpu::wgpu;
@@ -99,35 +99,13 @@ impl Rig {
         };
         let target = bubble_render::preview::create_target(device, FORMAT, W, H);
         let view = target.create_view(&Default::default());
-        let mut enc = device.create_command_encoder(&Default::default());
-        let extra = renderer.update_buffers(device, queue, &mut enc, &prims, &screen);
-        {
-            let mut pass = enc
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: None,
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: 0.1,
-                                g: 0.1,
-                                b: 0.1,
-                                a: 1.0,
-                            }),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            renderer.render(&mut pass, &prims, &screen);
-        }
-        queue.submit(extra.into_iter().chain([enc.finish()]));
+        let grey = wgpu::Color {
+            r: 0.1,
+            g: 0.1,
+            b: 0.1,
+            a: 1.0,
+        };
+        paint(&mut renderer, (device, queue), &view, &prims, &screen, grey);
         drop(renderer);
         bubble_render::preview::read_rgba8(device, queue, &target).expect("readback")
     }
