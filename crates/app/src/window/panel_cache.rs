@@ -25,8 +25,10 @@ pub struct PanelCache {
     device: wgpu::Device,
     queue: wgpu::Queue,
     format: wgpu::TextureFormat,
-    /// The shapes of the last frame, compared against this frame's.
+    /// The shapes of the last frame and its pixels per point, compared against this
+    /// frame's (shapes are in points: the same shapes at another scale look different).
     last: Vec<ClippedShape>,
+    last_ppp: f32,
     /// Whether `picture` shows `last`.
     drawn: bool,
     picture: Option<(wgpu::Texture, blit::Blit)>,
@@ -53,6 +55,7 @@ impl PanelCache {
             queue: rs.queue.clone(),
             format: rs.target_format,
             last: Vec::new(),
+            last_ppp: 0.0,
             drawn: false,
             picture: None,
             renders: 0,
@@ -81,8 +84,10 @@ impl PanelCache {
                     .collect()
             })
         });
-        if shapes.is_empty() || shapes != self.last {
+        let ppp = ctx.pixels_per_point();
+        if shapes.is_empty() || shapes != self.last || ppp != self.last_ppp {
             self.last = shapes;
+            self.last_ppp = ppp;
             self.drawn = false;
             return;
         }
