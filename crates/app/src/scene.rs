@@ -434,7 +434,13 @@ impl Scene {
         if p.is_absolute() {
             s.to_string()
         } else {
-            self.base_dir.join(p).display().to_string()
+            // Shown in the window's panel and in error messages: `assets/hdri/x.exr`
+            // reads better than `crates/app/../../assets/scenes/../hdri/x.exr`.
+            let joined = self.base_dir.join(p);
+            std::fs::canonicalize(&joined)
+                .unwrap_or(joined)
+                .display()
+                .to_string()
         }
     }
 }
@@ -572,7 +578,9 @@ mod tests {
         let s = Scene::builtin_default();
         assert_eq!(s.file.bubbles.len(), 1);
         assert_eq!(s.file.render.width, 480);
-        assert!(Path::new(&s.resolve(&s.file.environment.source)).exists());
+        let env = s.resolve(&s.file.environment.source);
+        assert!(Path::new(&env).exists());
+        assert!(!env.contains(".."), "{env}");
     }
 
     #[test]
