@@ -434,8 +434,8 @@ impl Scene {
         if p.is_absolute() {
             s.to_string()
         } else {
-            // Shown in the window's panel and in error messages: `assets/hdri/x.exr`
-            // reads better than `crates/app/../../assets/scenes/../hdri/x.exr`.
+            // Shown in the window's panel and in error messages, where a plain absolute
+            // path reads better than `crates/app/../../assets/scenes/../hdri/x.exr`.
             let joined = self.base_dir.join(p);
             std::fs::canonicalize(&joined)
                 .unwrap_or(joined)
