@@ -1,6 +1,11 @@
 //! The interactive window (`bubble` / `bubble view`): eframe + egui + wgpu.
 //!
-//! * [`app`]: the eframe app: panel, viewport, input, files, exports.
+//! * [`app`]: the eframe app: holds the parts below and the worker threads, runs the frame.
+//! * [`scene_state`]: the scene and the mirror of the simulation's latest snapshot.
+//! * [`viewport`]: camera and mouse input, view mode, raster preview, the traced image.
+//! * [`exports`]: PNG frames, mesh files, the background sequence render.
+//! * [`diagnostics`]: the panel's stats and their cadence, fps, the status bar.
+//! * [`file_dialog`]: the system's file dialog on a thread of its own.
 //! * [`worker`]: the simulation thread; [`trace`]: the path-tracer thread.
 //! * [`panel`]: the egui side panel over [`settings::Settings`] (persisted).
 //! * [`camera`]: orbit/pan/zoom. [`autotest`]: the scripted session the e2e test runs.
@@ -11,12 +16,17 @@ mod app;
 mod autotest;
 mod blit;
 pub mod camera;
+mod diagnostics;
+mod exports;
+mod file_dialog;
 pub mod panel;
 mod panel_cache;
 mod pick;
 mod png;
+mod scene_state;
 pub mod settings;
 mod trace;
+mod viewport;
 pub mod worker;
 
 use anyhow::{anyhow, Result};
@@ -86,4 +96,8 @@ mod panel_cache_tests;
 #[cfg(test)]
 mod panel_tests;
 #[cfg(test)]
+mod scene_state_tests;
+#[cfg(test)]
 mod trace_tests;
+#[cfg(test)]
+mod viewport_tests;

@@ -60,7 +60,7 @@ pub struct Stats {
 
 impl Stats {
     /// These stats with `from`'s readings: the numbers that change with every step or
-    /// frame, which the window refreshes a few times a second (see `app::shown_stats`).
+    /// frame, which the window refreshes a few times a second (see `diagnostics::Diagnostics::shown_stats`).
     pub fn with_readings_of(mut self, from: &Stats) -> Stats {
         self.step = from.step;
         self.time = from.time;

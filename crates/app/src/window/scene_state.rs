@@ -1,0 +1,163 @@
+//! What the window knows of the scene and its simulation: the loaded scene file, the
+//! environment and props it names, and the mirror of the simulation worker's latest
+//! snapshot (the mesh, its film, which bubble each vertex belongs to, the wires). The
+//! simulation itself runs on the worker thread (`worker`); this copy is what the raster
+//! preview, the path tracer, picking and exports read.
+
+use super::pick;
+use super::worker::Snapshot;
+use crate::scene::Scene;
+use bubble_render::env::{EnvSpec, Environment};
+use bubble_render::tracer::{BubbleMesh, GroundPlane, PropMesh, SceneGeometry};
+use glam::Vec3;
+use std::sync::Arc;
+
+pub(super) struct SceneMirror {
+    pub(super) scene: Scene,
+    pub(super) positions: Vec<Vec3>,
+    pub(super) triangles: Arc<Vec<[u32; 3]>>,
+    pub(super) thickness: Vec<f32>,
+    /// Simulation component of each vertex (`pick::NO_BUBBLE` for hole films).
+    pub(super) component: Arc<Vec<u32>>,
+    /// Scene index of each live bubble, by component.
+    pub(super) bubble_ids: Vec<usize>,
+    /// The scene's opaque props (placed) and ground plane...
+    props: Arc<Vec<PropMesh>>,
+    /// ...and the tubes of the films' wires, where the simulation has them now.
+    wire_props: Arc<Vec<PropMesh>>,
+    pub(super) ground: Option<GroundPlane>,
+    pub(super) env: Arc<Environment>,
+}
+
+/// What a snapshot changed, for the uploads that follow it.
+pub(super) struct Absorbed {
+    /// New triangles: the mesh is uploaded whole.
+    pub(super) topology: bool,
+    /// A new film thickness field came with it.
+    pub(super) new_thickness: bool,
+    /// The wires moved: the props are uploaded again.
+    pub(super) wires: bool,
+}
+
+impl SceneMirror {
+    /// Nothing simulated yet, a mid-grey environment until the scene's is loaded.
+    pub(super) fn new(scene: Scene) -> Self {
+        Self {
+            scene,
+            positions: Vec::new(),
+            triangles: Arc::new(Vec::new()),
+            thickness: Vec::new(),
+            component: Arc::new(Vec::new()),
+            bubble_ids: Vec::new(),
+            props: Arc::new(Vec::new()),
+            wire_props: Arc::new(Vec::new()),
+            ground: None,
+            env: Arc::new(Environment::uniform(Vec3::splat(0.5))),
+        }
+    }
+
+    /// Takes the mesh, film and wires of a snapshot; parts it does not carry (triangles,
+    /// components, thickness between topology changes) stay as they were. A thickness
+    /// field that no longer fits the vertices becomes `film_nm` everywhere.
+    pub(super) fn absorb(&mut self, snap: Snapshot, film_nm: f64) -> Absorbed {
+        let wires = snap.wires.is_some();
+        if let Some(w) = snap.wires {
+            self.wire_props = w;
+        }
+        self.bubble_ids = snap.bubble_ids;
+        self.positions = snap.positions;
+        let topology = snap.triangles.is_some();
+        if let Some(t) = snap.triangles {
+            self.triangles = t;
+        }
+        if let Some(c) = snap.component {
+            self.component = c;
+        }
+        let new_thickness = snap.thickness_nm.is_some();
+        if let Some(t) = snap.thickness_nm {
+            self.thickness = t;
+        }
+        if self.thickness.len() != self.positions.len() {
+            self.thickness = vec![film_nm as f32; self.positions.len()];
+        }
+        Absorbed {
+            topology,
+            new_thickness,
+            wires,
+        }
+    }
+
+    /// The thickness of the simulated vertices, for the worker: hole films (after the
+    /// simulated vertices) are not simulated.
+    pub(super) fn simulated_thickness(&self) -> Vec<f64> {
+        let live = self
+            .component
+            .iter()
+            .take_while(|&&c| c != pick::NO_BUBBLE)
+            .count();
+        self.thickness[..live.min(self.thickness.len())]
+            .iter()
+            .map(|&t| t as f64)
+            .collect()
+    }
+
+    /// Loads the environment `spec` names, turned and scaled as the scene says. On an
+    /// error the last environment stays.
+    pub(super) fn load_environment(&mut self, spec: &str) -> Result<(), String> {
+        let rot = self.scene.file.environment.rotation_deg;
+        let intensity = self.scene.file.environment.intensity;
+        let env = EnvSpec::parse(spec)
+            .and_then(|sp| {
+                Environment::from_spec(&sp.with_rotation_deg(rot).with_intensity(intensity))
+            })
+            .map_err(|e| e.to_string())?;
+        self.env = Arc::new(env);
+        Ok(())
+    }
+
+    /// The scene's props and ground. A prop that fails to load is reported and the scene
+    /// shows without props.
+    pub(super) fn load_props(&mut self) -> Result<(), String> {
+        let (props, ground, res) = match crate::cmd::render::load_props(&self.scene) {
+            Ok((p, g)) => (p, g, Ok(())),
+            Err(e) => (Vec::new(), None, Err(format!("{e:#}"))),
+        };
+        self.props = Arc::new(props);
+        self.ground = ground;
+        res
+    }
+
+    /// Scene props, then wire tubes.
+    pub(super) fn all_props(&self) -> Vec<PropMesh> {
+        let mut all = self.props.to_vec();
+        all.extend(self.wire_props.iter().cloned());
+        all
+    }
+
+    /// Everything the path tracer draws.
+    pub(super) fn geometry(&self) -> SceneGeometry {
+        SceneGeometry {
+            // Once every bubble popped there is only the environment.
+            bubbles: if self.triangles.is_empty() {
+                Vec::new()
+            } else {
+                vec![BubbleMesh {
+                    positions: self.positions.clone(),
+                    triangles: self.triangles.to_vec(),
+                    thickness_nm: self.thickness.clone(),
+                }]
+            },
+            props: self.all_props(),
+            ground: self.ground,
+        }
+    }
+}
+
+/// Whether a dropped or typed path names an environment rather than a scene or a mesh.
+pub(super) fn is_environment(path: &str) -> bool {
+    let lower = path.to_ascii_lowercase();
+    [".exr", ".hdr"].iter().any(|e| lower.ends_with(e))
+        || lower.starts_with("skybox:")
+        || lower.starts_with("uniform")
+        || lower.starts_with("sky")
+}
