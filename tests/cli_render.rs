@@ -34,6 +34,8 @@ fn default_scene_renders_frames_stats_and_resumes() {
         "30",
         "--format",
         "both",
+        "--exposure",
+        "0.5",
         "--stats",
         stats.to_str().unwrap(),
     ];
@@ -67,6 +69,15 @@ fn default_scene_renders_frames_stats_and_resumes() {
     colours.dedup();
     assert!(colours.len() > 50, "only {} colours", colours.len());
 
+    // The EXR holds the radiance the PNG shows: exposed (+0.5 EV), tonemapped and
+    // sRGB-encoded as the PNG writer does, it gives the PNG's bytes up to the EXR's half
+    // floats (one level at most where a value sits on a rounding edge).
+    for f in 0..2 {
+        let exr = out.join(format!("frame_{f:05}.exr"));
+        let png = out.join(format!("frame_{f:05}.png"));
+        exr_matches_png(&exr, &png, 0.5);
+    }
+
     // --resume renders nothing new when every frame exists.
     let before = fs::metadata(out.join("frame_00001.png"))
         .unwrap()
@@ -85,41 +96,108 @@ fn default_scene_renders_frames_stats_and_resumes() {
     assert_eq!(s["frames"], 0);
 }
 
+/// Decodes `exr` (linear RGBA half floats), maps it to 8-bit sRGB as `bubble render`'s PNG
+/// writer does (`exposure_ev` stops, the default ACES tonemap, the sRGB curve) and compares
+/// it with `png`: at most one level apart, and on all but a few pixels identical.
+fn exr_matches_png(exr: &std::path::Path, png: &std::path::Path, exposure_ev: f32) {
+    use bubble_render::image_out::{tonemap_to_srgb8, HdrImage, Tonemap};
+    let hdr = image::open(exr)
+        .unwrap_or_else(|e| panic!("{}: {e}", exr.display()))
+        .to_rgba32f();
+    let ldr = image::open(png).unwrap().to_rgb8();
+    assert_eq!(hdr.dimensions(), ldr.dimensions(), "EXR and PNG sizes");
+    let (w, h) = hdr.dimensions();
+    let img = HdrImage {
+        width: w as usize,
+        height: h as usize,
+        pixels: hdr.pixels().map(|p| p.0).collect(),
+    };
+    assert!(
+        img.pixels.iter().all(|p| p[3] == 1.0),
+        "{}: alpha is not 1",
+        exr.display()
+    );
+    let mean = img.pixels.iter().map(|p| p[0] + p[1] + p[2]).sum::<f32>() / (3 * w * h) as f32;
+    assert!(mean > 0.01, "{}: black ({mean})", exr.display());
+    let want = tonemap_to_srgb8(&img, exposure_ev, Tonemap::default());
+    let got = ldr.into_raw();
+    let diffs: Vec<u8> = want.iter().zip(&got).map(|(a, b)| a.abs_diff(*b)).collect();
+    let worst = diffs.iter().copied().max().unwrap();
+    let off = diffs.iter().filter(|&&d| d > 0).count();
+    eprintln!(
+        "{}: worst {worst}/255, {off} of {} channels differ",
+        exr.display(),
+        diffs.len()
+    );
+    assert!(worst <= 1, "EXR and PNG differ by {worst}/255");
+    assert!(
+        off * 50 < diffs.len(),
+        "EXR and PNG differ on {off} of {} channels",
+        diffs.len()
+    );
+}
+
+/// A squashed bubble falling under gravity (0.46 and 1.0 down at frames 1 and 2 of 20
+/// steps each, still in view): it moves visibly from frame to frame, where a bubble
+/// only relaxing settles within the first frame.
+const FALLING: &str = "[simulation]\nremesh_every = 0\ngravity = [0, -3, 0]\n\n\
+    [[bubble]]\nmesh = \"icosphere:3\"\nscale = [1.3, 0.8, 1.0]\nthickness_nm = 450\n\
+    thickness_variation_nm = 250\n\n[camera]\nposition = [0.0, 0.3, 3.6]\n\n\
+    [render]\nspp = 16\nwidth = 32\nheight = 24\n";
+
+/// Mean absolute difference of the 4×4 block means of two 8-bit images, in levels.
+fn block_distance(a: &std::path::Path, b: &std::path::Path) -> f64 {
+    let (a, b) = (png_blocks(a), png_blocks(b));
+    a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f64>() / a.len() as f64
+}
+
 #[test]
-fn same_seed_same_bytes_and_frame_range() {
+fn frame_range_replays_a_visibly_moving_bubble() {
     let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("falling.toml");
+    fs::write(&scene, FALLING).unwrap();
     let render = |name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
         let mut a = vec![
             "render",
-            "icosphere:2",
+            scene.to_str().unwrap(),
+            "--backend",
+            "cpu",
             "--out",
             out.to_str().unwrap(),
-            "--spp",
-            "1",
-            "--width",
-            "24",
-            "--height",
-            "18",
-            "--steps-per-frame",
-            "2",
         ];
         a.extend_from_slice(extra);
-        (run(&a), out)
+        let o = run(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
     };
-    let (o, a) = render("a", &["--frames", "3"]);
-    if !gpu_available_or_skip(&o) {
-        return;
-    }
-    assert!(o.status.success(), "{}", stderr(&o));
-    let (o, b) = render("b", &["--frame-range", "2..3"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(!b.join("frame_00000.png").exists());
+    let whole = render("whole", &["--frames", "3", "--steps-per-frame", "20"]);
+    let ranged = render(
+        "ranged",
+        &["--frame-range", "2..3", "--steps-per-frame", "20"],
+    );
+    // The same frames with the simulation held still: frame i keeps its own random
+    // stream, so this measures what the noise alone changes between frames.
+    let still = render("still", &["--frames", "3", "--steps-per-frame", "0"]);
+    let frame = |dir: &std::path::Path, i: usize| dir.join(format!("frame_{i:05}.png"));
+    assert!(!ranged.join("frame_00000.png").exists());
+    assert!(!ranged.join("frame_00001.png").exists());
     // Frame 2 replayed from the start is byte-identical to frame 2 of the full run.
     assert_eq!(
-        fs::read(a.join("frame_00002.png")).unwrap(),
-        fs::read(b.join("frame_00002.png")).unwrap()
+        fs::read(frame(&whole, 2)).unwrap(),
+        fs::read(frame(&ranged, 2)).unwrap(),
+        "the ranged replay differs from the whole run"
     );
+    // ... and it shows a bubble that moved: frames differ by far more than noise.
+    let noise = block_distance(&frame(&still, 0), &frame(&still, 2));
+    for (i, j) in [(0, 1), (1, 2), (0, 2)] {
+        let d = block_distance(&frame(&whole, i), &frame(&whole, j));
+        eprintln!("frames {i} and {j}: {d:.2} levels apart (noise {noise:.2})");
+        assert!(
+            d > 3.0 * noise && d > 1.0,
+            "frames {i} and {j} differ by {d:.2} levels, noise alone by {noise:.2}: the bubble does not move"
+        );
+    }
 }
 
 #[test]
@@ -229,6 +307,31 @@ fn cpu_backend_is_deterministic_needs_no_adapter_and_reports_itself() {
         fs::read(&b).unwrap(),
         "same seed, other bytes"
     );
+    for backend in ["gpu", "auto"] {
+        let (o, png, stats) = render_backend_env(dir.path(), backend, backend, &[], &NO_VULKAN);
+        // The Vulkan loader's own complaints come first (wgpu logs them at error level);
+        // the last line is bubble's: no adapter, and how to install one.
+        let err = stderr(&o);
+        assert!(!o.status.success(), "--backend {backend} succeeded: {err}");
+        assert!(
+            !err.contains("panicked"),
+            "--backend {backend} panicked: {err}"
+        );
+        let last = err.lines().rfind(|l| !l.trim().is_empty()).unwrap_or("");
+        assert!(
+            last.contains("no GPU adapter found")
+                && last.contains("apt-get install mesa-vulkan-drivers"),
+            "--backend {backend}: the last line is not the install hint: {err}"
+        );
+        assert!(!png.exists(), "--backend {backend} wrote {}", png.display());
+        assert!(!stats.exists(), "--backend {backend} wrote its stats");
+        let out = png.parent().unwrap();
+        assert!(
+            !out.exists() || fs::read_dir(out).unwrap().next().is_none(),
+            "--backend {backend} left files in {}",
+            out.display()
+        );
+    }
     let (o, c, _) = render_backend(dir.path(), "c", "cpu", &["--seed", "7"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_ne!(

@@ -80,17 +80,21 @@ fn cube_relaxes_to_a_sphere_of_the_same_volume() {
         names,
         ["frame_00500.obj", "frame_01000.obj", "frame_01500.obj"]
     );
+    // The shared cube.glb is the cube [-0.8, 0.8]³ (its glTF accessor bounds): the run
+    // must keep that volume and end the sphere that holds it. Measuring the exported
+    // mesh's own volume instead would accept a run that lost volume.
+    let cube_volume = 1.6f64.powi(3);
+    for l in [&lines[0], last] {
+        let v = l["volume"].as_f64().unwrap();
+        assert!(
+            (v - cube_volume).abs() / cube_volume < 1e-6,
+            "volume {v} at step {}, the cube holds {cube_volume}",
+            l["step"]
+        );
+    }
     let soup = bubble_sim::io::load_mesh(&export.join("frame_01500.obj")).unwrap();
-    let volume: f64 = soup
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| soup.positions[i as usize]);
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum();
     let (spread, mean) = radius_spread(&soup.positions);
-    let expected = (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt();
+    let expected = (3.0 * cube_volume / (4.0 * std::f64::consts::PI)).cbrt();
     assert!(spread < 0.01, "radius spread {spread}");
     assert!(
         (mean - expected).abs() / expected < 0.01,
@@ -98,33 +102,85 @@ fn cube_relaxes_to_a_sphere_of_the_same_volume() {
     );
 }
 
+/// Vertex centroid: what the `scale` volume correction scales about, so the correction
+/// does not move it.
+fn centroid(positions: &[DVec3]) -> DVec3 {
+    positions.iter().copied().sum::<DVec3>() / positions.len() as f64
+}
+
 #[test]
 fn stats_to_stdout_and_glb_export() {
+    const STEPS: usize = 20;
+    const G: f64 = 2.0;
     let dir = tempfile::tempdir().unwrap();
     let o = run(&[
         "simulate",
         "icosphere:2",
         "--steps",
-        "5",
+        &STEPS.to_string(),
         "--stats",
         "-",
         "--export",
         dir.path().to_str().unwrap(),
+        "--export-every",
+        &STEPS.to_string(),
         "--export-format",
         "glb",
         "--integrator",
         "implicit",
         "--volume-correction",
         "scale",
+        "--damping",
+        "0",
+        "--remesh-every",
+        "0",
         "--gravity",
-        "0,-1,0",
+        &format!("0,-{G},0"),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8(o.stdout).unwrap();
-    assert_eq!(out.lines().count(), 5);
-    let p = dir.path().join("frame_00005.glb");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each stats line is JSON"))
+        .collect();
+    assert_eq!(lines.len(), STEPS);
+    let p = dir.path().join(format!("frame_{STEPS:05}.glb"));
     let soup = bubble_sim::io::load_mesh(&p).unwrap();
     assert_eq!(soup.triangles.len(), 320);
+
+    // Free fall of the whole bubble: surface tension is internal (its forces sum to zero)
+    // and scaling keeps the centroid, so the centroid falls as a point under g, ½gt².
+    // The implicit integrator updates v then x (backward Euler), which over n steps of dt
+    // falls g dt² n(n+1)/2: ½gt² (1 + 1/n), summed here step by step as dt may vary.
+    let start = centroid(&bubble_sim::shapes::icosphere(2).positions);
+    let fall = start - centroid(&soup.positions);
+    let t = lines.last().unwrap()["time"].as_f64().unwrap();
+    let (mut v, mut x) = (0.0, 0.0);
+    for l in &lines {
+        let dt = l["dt"].as_f64().unwrap();
+        v += G * dt;
+        x += v * dt;
+    }
+    let half_g_t2 = 0.5 * G * t * t;
+    eprintln!(
+        "fell {} in {t} s: ½gt² = {half_g_t2}, backward Euler {x}",
+        fall.y
+    );
+    assert!(t > 0.0, "no time passed");
+    assert!(
+        (fall.y - x).abs() < 0.01 * x,
+        "centroid fell {} in {t} s; backward Euler under g = {G} falls {x}",
+        fall.y
+    );
+    assert!(
+        (fall.y - half_g_t2).abs() < (1.5 / STEPS as f64) * half_g_t2,
+        "centroid fell {} in {t} s, ½gt² = {half_g_t2}",
+        fall.y
+    );
+    assert!(
+        fall.x.abs() < 1e-3 * fall.y && fall.z.abs() < 1e-3 * fall.y,
+        "the bubble drifted sideways: {fall}"
+    );
 }
 
 #[test]
@@ -149,10 +205,48 @@ fn scene_file_with_two_bubbles() {
     assert!(lines
         .iter()
         .all(|l| l["volume_error"].as_f64().unwrap() < 1e-6));
+    // Both bubbles live through the run, each keeping its own volume: the unit
+    // icosphere's, and the cube [-1, 1]³ scaled by 0.7, 1.4³. One bubble dropped would
+    // leave one entry and a total volume off by the other's.
+    let ico = bubble_sim::shapes::icosphere(3);
+    let ico_volume: f64 = ico
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| ico.positions[i as usize]);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    let cube_volume = 1.4f64.powi(3);
+    for l in &lines {
+        let step = l["step"].as_u64().unwrap();
+        let bubbles = l["bubbles"].as_array().expect("a bubbles array");
+        assert_eq!(bubbles.len(), 2, "step {step}: {bubbles:?}");
+        for (i, (b, want)) in bubbles.iter().zip([ico_volume, cube_volume]).enumerate() {
+            assert_eq!(b["bubble"], i);
+            let target = b["target_volume"].as_f64().unwrap();
+            assert!(
+                (target - want).abs() / want < 1e-9,
+                "step {step}: bubble {i} aims at {target}, not {want}"
+            );
+            // A bubble's volume is measured after the step's remeshing, before the next
+            // step corrects it: off by up to half a percent every 5th step.
+            let v = b["volume"].as_f64().unwrap();
+            let tol = if step % 5 == 0 { 1e-2 } else { 1e-6 };
+            assert!(
+                (v - want).abs() / want < tol,
+                "step {step}: bubble {i} holds {v}, not {want}"
+            );
+        }
+        let total = l["volume"].as_f64().unwrap();
+        assert!(
+            (total - ico_volume - cube_volume).abs() / total < 1e-6,
+            "step {step}: total volume {total}, the bubbles hold {}",
+            ico_volume + cube_volume
+        );
+    }
 }
 
-/// The remeshing issue's long run: the bunny relaxing to a sphere with remeshing every 10
-/// steps for 5,000 steps stays valid, keeps its volume and ends a sphere.
 #[test]
 fn bunny_relaxes_to_a_sphere_with_remeshing() {
     let dir = tempfile::tempdir().unwrap();

@@ -47,7 +47,78 @@ fn window_plays_toggles_and_saves_a_non_blank_screenshot() {
     println!("{stdout}");
     assert!(stdout.contains("autotest: raster"), "{stdout}");
     assert!(!stdout.contains("window error"), "{stdout}");
+    check_report(&stdout);
     check_screenshot(&shot);
+}
+
+/// The figure just after `prefix` in the autotest report (crates/app/src/window/
+/// autotest.rs, `Autotest::finish`), e.g. `after(r, "path-traced ")` for its frame count.
+fn after(report: &str, prefix: &str) -> f64 {
+    let at = report
+        .find(prefix)
+        .unwrap_or_else(|| panic!("report lacks {prefix:?}: {report}"));
+    let token = report[at + prefix.len()..]
+        .split_whitespace()
+        .next()
+        .unwrap_or("");
+    token
+        .trim_end_matches([',', ';'])
+        .parse()
+        .unwrap_or_else(|_| panic!("no number after {prefix:?}: {report}"))
+}
+
+/// The figure just before `suffix`, e.g. `before(r, " steps;")`.
+fn before(report: &str, suffix: &str) -> f64 {
+    let at = report
+        .find(suffix)
+        .unwrap_or_else(|| panic!("report lacks {suffix:?}: {report}"));
+    let token = report[..at].split_whitespace().last().unwrap_or("");
+    token
+        .parse()
+        .unwrap_or_else(|_| panic!("no number before {suffix:?}: {report}"))
+}
+
+/// The session really ran: the simulation stepped, the window drew frames, the path
+/// tracer drew frames and accumulated samples (and did not lose them once paused), and
+/// the mesh is the closed bubble it started as. Figures that a loaded machine can push
+/// to zero (the short raster phases, the samples reached by the moment of the pause)
+/// are not required one by one.
+fn check_report(report: &str) {
+    let report = report
+        .lines()
+        .find(|l| l.contains("autotest: raster"))
+        .expect("an autotest line");
+    let steps = before(report, " steps;");
+    assert!(steps > 0.0, "the simulation did not step: {report}");
+    let raster_frames: f64 = ["autotest: raster ", "; orbiting ", "; wireframe "]
+        .iter()
+        .map(|phase| after(report, phase))
+        .sum();
+    assert!(raster_frames > 0.0, "no raster frames: {report}");
+    let traced = after(report, "; path-traced ");
+    assert!(traced > 0.0, "no path-traced frames: {report}");
+    assert!(
+        after(report, "; paused ") > 0.0,
+        "no paused frames: {report}"
+    );
+    let spp_paused = before(report, " spp when paused");
+    let spp_reached = before(report, " spp reached");
+    assert!(
+        spp_reached > 0.0,
+        "the path tracer traced no samples: {report}"
+    );
+    assert!(
+        spp_reached >= spp_paused,
+        "samples were lost once paused: {report}"
+    );
+    let (v, f) = (before(report, " vertices,"), before(report, " faces,"));
+    assert!(v > 100.0, "{report}");
+    assert_eq!(
+        f,
+        2.0 * v - 4.0,
+        "not a closed sphere (F = 2V − 4): {report}"
+    );
+    assert!(before(report, " distinct colours") > 50.0, "{report}");
 }
 
 fn check_screenshot(path: &Path) {

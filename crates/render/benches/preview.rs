@@ -3,7 +3,8 @@
 //! on the GPU (submit + wait), with and without the wireframe, plus the per-step
 //! position upload the window makes while the simulation runs, and with a scene's ground
 //! and an opaque prop (cached with the background; the film is depth-tested against them),
-//! and with the camera orbiting (the background redrawn every frame).
+//! and with the camera orbiting (the background redrawn every frame), at full and at half
+//! size (640×360, README's "at half size").
 //!
 //! `cargo bench -p bubble-render --bench preview`; to compare variants set
 //! `PREVIEW_LEVEL=N` (icosphere level, default 5), `PREVIEW_SHADING=pixel|vertex` (default
@@ -136,15 +137,19 @@ fn bench(c: &mut Criterion) {
     });
     // The camera turning every frame, as under the mouse: the background cache is
     // redrawn each time (the environment looked up per pixel).
+    // README's "at half size" figure: the window's viewport when the panel and a
+    // smaller window leave it 640×360.
+    let half_target = create_target(&ctx.device, format, W / 2, H / 2);
+    let half_view = half_target.create_view(&Default::default());
     let mut angle = 0.0f32;
-    let mut orbiting = |r: &PreviewRenderer| {
+    let mut orbiting = |r: &PreviewRenderer, view: &wgpu::TextureView, size: (u32, u32)| {
         angle += 0.01;
         let cam = Camera {
             position: Vec3::new(3.2 * angle.sin(), 0.0, 3.2 * angle.cos()),
             ..Default::default()
         };
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        r.render(&mut enc, &view, (W, H), &cam, &PreviewSettings::default())
+        r.render(&mut enc, view, size, &cam, &PreviewSettings::default())
             .expect("render");
         ctx.queue.submit([enc.finish()]);
         ctx.device
@@ -152,9 +157,31 @@ fn bench(c: &mut Criterion) {
             .expect("poll");
     };
     group.bench_function("environment_only_1280x720_orbiting", |b| {
-        b.iter(|| orbiting(&sky_only))
+        b.iter(|| orbiting(&sky_only, &view, (W, H)))
     });
-    group.bench_function("icosphere5_1280x720_orbiting", |b| b.iter(|| orbiting(&r)));
+    group.bench_function("icosphere5_1280x720_orbiting", |b| {
+        b.iter(|| orbiting(&r, &view, (W, H)))
+    });
+    group.bench_function("icosphere5_640x360", |b| {
+        b.iter(|| {
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            r.render(
+                &mut enc,
+                &half_view,
+                (W / 2, H / 2),
+                &camera,
+                &PreviewSettings::default(),
+            )
+            .expect("render");
+            ctx.queue.submit([enc.finish()]);
+            ctx.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .expect("poll");
+        })
+    });
+    group.bench_function("icosphere5_640x360_orbiting", |b| {
+        b.iter(|| orbiting(&r, &half_view, (W / 2, H / 2)))
+    });
     group.finish();
 }
 

@@ -5,7 +5,8 @@
 
 use bubble_render::film::cie::{observer, xyz_to_linear_srgb, CIE_COUNT};
 use bubble_render::film::{
-    film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmLut, FilmStack, LUT_MAX_THICKNESS_NM,
+    film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmLut, FilmRgb, FilmStack,
+    LUT_MAX_THICKNESS_NM,
 };
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/");
@@ -160,8 +161,37 @@ fn film_lut_rejects_bad_input() {
     assert!(FilmLut::build(-1.0, 1.0).is_err());
     assert!(FilmLut::build(1.33, f64::NAN).is_err());
     assert!(FilmLut::build_stack(FilmStack::in_air(1.33), 1, 100).is_err());
-    // Out-of-range lookups clamp rather than panic.
+    // Out-of-range lookups clamp rather than panic: each gives finite colours equal to the
+    // lookup at the clamped arguments (cos θ into [0, 1] with NaN as normal incidence,
+    // thickness to ≥ 0, path thickness d·cos θ_f to the table's last column).
     let lut = FilmLut::build(1.33, 1.0).unwrap();
-    let _ = lut.lookup(f64::NAN, f64::NAN);
-    let _ = lut.lookup(-3.0, 1e9);
+    let same = |got: FilmRgb, want: FilmRgb, tol: f64, what: &str| {
+        for ch in 0..3 {
+            for (g, w) in [(got.r[ch], want.r[ch]), (got.t[ch], want.t[ch])] {
+                assert!(g.is_finite(), "{what}: channel {ch} is {g}");
+                assert!((g - w).abs() <= tol, "{what}: channel {ch} {g} vs {w}");
+            }
+        }
+    };
+    let normal_bare = lut.lookup(1.0, 0.0);
+    same(lut.lookup(f64::NAN, f64::NAN), normal_bare, 0.0, "NaN, NaN");
+    same(lut.lookup(2.5, -50.0), normal_bare, 0.0, "cos 2.5, d -50");
+    same(lut.lookup(-3.0, 1e9), lut.lookup(0.0, 1e9), 0.0, "cos -3");
+    same(
+        lut.lookup(-3.0, 300.0),
+        lut.lookup(0.0, 300.0),
+        0.0,
+        "cos -3, d 300",
+    );
+    // beyond the last column: the colour at d = LUT_MAX_THICKNESS_NM / cos θ_f
+    let cf = lut.path_thickness(0.6, 1.0);
+    same(
+        lut.lookup(0.6, 1e9),
+        lut.lookup(0.6, LUT_MAX_THICKNESS_NM / cf),
+        1e-9,
+        "cos 0.6, d 1e9",
+    );
+    // and the clamp is not a constant: inside the range the colour varies
+    let inside = lut.lookup(0.6, 400.0);
+    assert!((inside.r[0] - lut.lookup(0.6, 1e9).r[0]).abs() > 1e-4);
 }

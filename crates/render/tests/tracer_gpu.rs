@@ -321,6 +321,7 @@ fn update_positions_moves_the_bubble() {
     let scene = mixed_scene();
     let mut r = renderer(&ctx, &scene);
     let s = settings(24, 16, 4);
+    let (still, _) = r.render(&camera(), &s).unwrap();
     let mut moved = scene.clone();
     for p in moved.bubbles[0].positions.iter_mut() {
         *p += Vec3::new(0.3, 0.0, 0.0);
@@ -336,6 +337,28 @@ fn update_positions_moves_the_bubble() {
         .map(|(x, y)| (x - y).abs() / y.max(0.05))
         .fold(0.0f32, f32::max);
     assert!(worst < 0.05, "refit and rebuild images differ by {worst}");
+    // The check above catches a refit that does nothing only if moving the bubble changes
+    // the picture by more than its tolerance: the still and the refitted image (same
+    // random streams, so only the geometry separates them) must differ, and by more
+    // than that tolerance.
+    assert_ne!(
+        bytemuck_bytes(&a.pixels),
+        bytemuck_bytes(&still.pixels),
+        "update_positions did not move anything"
+    );
+    let moved_by = blocks(&still, 4)
+        .iter()
+        .zip(&ga)
+        .map(|(x, y)| (x - y).abs() / y.max(0.05))
+        .fold(0.0f32, f32::max);
+    eprintln!("still vs refitted: worst block {moved_by}");
+    // (0.10 on lavapipe: the film is faint against a uniform sky; what shows is the
+    // ball and the ground seen through it.)
+    assert!(
+        moved_by > 0.05,
+        "the refitted image differs from the still one by {moved_by}, within the \
+         refit/rebuild tolerance"
+    );
 }
 
 /// A small sky with a bright warm patch, so importance sampling and MIS matter.

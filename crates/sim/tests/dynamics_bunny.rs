@@ -17,7 +17,13 @@ const BUNNY: &str = concat!(
 fn bunny_relaxes_with_auto_dt_and_remeshing() {
     let path = Path::new(BUNNY);
     if !path.exists() {
-        eprintln!("skipping: {BUNNY} not found");
+        // CI lays shared/ beside the checkout: there a missing bunny is a broken setup,
+        // not a reason to pass without testing anything.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but the shared bunny is missing: {BUNNY}"
+        );
+        eprintln!("skipping: {BUNNY} not found (set CI to make this a failure)");
         return;
     }
     let soup = bubble_sim::io::load_mesh(path).expect("bunny loads");
