@@ -1,9 +1,9 @@
 //! `bubble`: simulate, remesh, render and view soap bubbles.
 
 mod cmd;
-mod remeshing;
+mod progress;
 mod scene;
-mod sim_setup;
+mod scene_run;
 mod window;
 mod world;
 

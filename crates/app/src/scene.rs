@@ -6,6 +6,7 @@
 //! silently ignored would waste a render.
 
 use anyhow::{bail, Context, Result};
+use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -50,27 +51,14 @@ pub struct SceneFile {
     pub bursts: Vec<BurstSection>,
 }
 
-/// `dt = "auto"` or `dt = 0.001`.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum DtValue {
-    Fixed(f64),
-    Named(DtName),
-}
-
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
-#[serde(rename_all = "lowercase")]
-pub enum DtName {
-    Auto,
-}
-
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSection {
     pub steps: Option<usize>,
-    pub dt: DtValue,
-    pub integrator: String,
-    pub volume_correction: String,
+    /// `"auto"` or seconds; a bad value is a parse error with its line.
+    pub dt: Dt,
+    pub integrator: Integrator,
+    pub volume_correction: VolumeCorrection,
     pub surface_tension: f64,
     pub damping: f64,
     pub gravity: [f64; 3],
@@ -83,9 +71,9 @@ impl Default for SimulationSection {
     fn default() -> Self {
         Self {
             steps: None,
-            dt: DtValue::Named(DtName::Auto),
-            integrator: "semi-implicit".into(),
-            volume_correction: "normal".into(),
+            dt: Dt::Auto,
+            integrator: Integrator::SemiImplicit,
+            volume_correction: VolumeCorrection::Normal,
             surface_tension: 1.0,
             damping: 1.0,
             gravity: [0.0; 3],
@@ -93,6 +81,31 @@ impl Default for SimulationSection {
             remesh_iterations: 5,
             target_edge: None,
         }
+    }
+}
+
+impl SimulationSection {
+    /// The dynamics' parameters; [`SimParams::validate`] is the one rule for them,
+    /// applied when the scene is parsed and again after command-line overrides.
+    pub fn params(&self) -> SimParams {
+        SimParams {
+            dt: self.dt,
+            surface_tension: self.surface_tension,
+            damping: self.damping,
+            gravity: glam::DVec3::from(self.gravity),
+            integrator: self.integrator,
+            volume_correction: self.volume_correction,
+            ..SimParams::default()
+        }
+    }
+
+    /// [`Self::params`], validated; the error names the scene and the table.
+    pub fn validated_params(&self, name: &str) -> Result<SimParams> {
+        let params = self.params();
+        params
+            .validate()
+            .map_err(|e| anyhow::anyhow!("{name}: [simulation]: {e}"))?;
+        Ok(params)
     }
 }
 
@@ -462,21 +475,7 @@ pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
 }
 
 fn validate(f: &SceneFile, name: &str) -> Result<()> {
-    let s = &f.simulation;
-    if let DtValue::Fixed(dt) = s.dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            bail!("{name}: simulation.dt must be a positive number or \"auto\", got {dt}");
-        }
-    }
-    if !(s.surface_tension.is_finite() && s.surface_tension > 0.0) {
-        bail!("{name}: simulation.surface_tension must be positive");
-    }
-    if !(s.damping.is_finite() && s.damping >= 0.0) {
-        bail!("{name}: simulation.damping must be >= 0");
-    }
-    if s.gravity.iter().any(|g| !g.is_finite()) {
-        bail!("{name}: simulation.gravity must be finite");
-    }
+    f.simulation.validated_params(name)?;
     let sections = f.bubbles.iter().map(|b| ("bubble", b));
     let films = f.wire_films.iter().map(|b| ("wire_film", b));
     for (i, (kind, b)) in sections.chain(films).enumerate() {
@@ -596,6 +595,56 @@ mod tests {
         assert!(format!("{e}").contains("y.toml"));
         assert!(parse_scene_text("[simulation]\ndt = -1.0\n", "z.toml").is_err());
         assert!(parse_scene_text("[simulation]\ndt = \"auto\"\n", "z.toml").is_ok());
+        assert!(parse_scene_text("[simulation]\ndt = 1\n", "z.toml").is_ok());
+    }
+
+    /// Integrator, volume correction and dt are typed: a bad value is a parse error
+    /// naming the file, the line and the choices; the dynamics' one rule for σ and dt
+    /// (`SimParams::validate`) applies to scenes too.
+    #[test]
+    fn simulation_choices_are_checked_when_parsed() {
+        let s = parse_scene_text(
+            "[simulation]\nintegrator = \"implicit\"\nvolume_correction = \"scale\"\ndt = 0.002\n",
+            "s.toml",
+        )
+        .unwrap()
+        .simulation;
+        assert_eq!(s.integrator, Integrator::Implicit);
+        assert_eq!(s.volume_correction, VolumeCorrection::Scale);
+        assert_eq!(s.dt, Dt::Fixed(0.002));
+        for (text, needles) in [
+            (
+                "[simulation]\nsteps = 3\nintegrator = \"magic\"\n",
+                &[
+                    "s.toml: malformed scene at line 3",
+                    "magic",
+                    "semi-implicit",
+                ][..],
+            ),
+            (
+                "[simulation]\nvolume_correction = \"none\"\n",
+                &["line 2", "none", "scale", "normal"],
+            ),
+            ("[simulation]\ndt = \"fast\"\n", &["line 2", "fast", "auto"]),
+            (
+                "[simulation]\nsurface_tension = -1\n",
+                &["s.toml: [simulation]: surface_tension must be finite and >= 0"],
+            ),
+            (
+                "[simulation]\nsurface_tension = 0\n",
+                &["s.toml: [simulation]: Dt::Auto needs surface_tension > 0"],
+            ),
+        ] {
+            let msg = format!("{:#}", parse_scene_text(text, "s.toml").unwrap_err());
+            for n in needles {
+                assert!(msg.contains(n), "{msg} lacks {n}");
+            }
+            assert!(!msg.contains('\n'), "{msg}");
+        }
+        // σ = 0 with a fixed step is a valid (force-free) simulation, as for the library.
+        assert!(
+            parse_scene_text("[simulation]\nsurface_tension = 0\ndt = 0.01\n", "s.toml").is_ok()
+        );
     }
 
     #[test]

@@ -1,33 +1,19 @@
-//! Turns a scene's bubble list into the simulation's compact arrays: each bubble is loaded
-//! (file or built-in shape), transformed, built into a validated closed halfedge mesh and
-//! appended as its own component(s); then each wire film (an open mesh) with the wires
-//! its boundary spans.
+//! What a scene's files hold, loaded once for every front end. Its bubble list becomes
+//! the run's compact arrays ([`RunInput`]): each bubble is loaded (file or built-in
+//! shape), transformed, built into a validated closed halfedge mesh and appended as its
+//! own component(s); then each wire film (an open mesh) with the wires its boundary
+//! spans. Its props, ground and the wires' tubes become the tracer's opaque geometry.
 
-use crate::scene::{is_wire_shape, BubbleSection, Scene};
-use anyhow::{anyhow, Result};
+use crate::scene::{is_wire_shape, BubbleSection, MaterialSection, Scene};
+use anyhow::{anyhow, bail, Result};
+use bubble_render::tracer::{GroundPlane, Material, PropMesh};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
+use bubble_sim::run::{RunInput, SimRun};
 use bubble_sim::thickness::gradient_noise;
 use bubble_sim::wire::Wire;
 use bubble_sim::{shapes, TriangleSoup};
 use glam::DVec3;
 use std::path::Path;
-
-/// All bubbles of a scene, concatenated. Vertex `i` belongs to bubble component
-/// `component[i]`; each closed component keeps its own target volume in the simulation.
-#[derive(Debug, Clone)]
-pub struct Bubbles {
-    pub soup: TriangleSoup,
-    pub component: Vec<u32>,
-    /// Per-vertex initial film thickness in nm.
-    pub thickness_nm: Vec<f64>,
-    /// Film refractive index per component.
-    pub ior: Vec<f64>,
-    /// The wires the open films span, in world space (what the remesher keeps their
-    /// boundary vertices on).
-    pub wires: Vec<Wire>,
-    /// Which `[[wire_film]]` entry each wire belongs to.
-    pub wire_film: Vec<usize>,
-}
 
 /// Loads a mesh file or built-in shape as raw triangles; errors name the source.
 pub fn load_soup(source: &str) -> Result<TriangleSoup> {
@@ -61,21 +47,16 @@ pub fn load_closed(
     Ok(built.mesh.to_compact())
 }
 
-pub fn load_bubbles(scene: &Scene) -> Result<Bubbles> {
+/// All bubbles and wire films of a scene, concatenated (vertex `i` belongs to component
+/// `component[i]`; each closed component keeps its own target volume in the run).
+pub fn load_bubbles(scene: &Scene) -> Result<RunInput> {
     if scene.file.bubbles.is_empty() && scene.file.wire_films.is_empty() {
         return Err(anyhow!(
             "{}: the scene has no [[bubble]] or [[wire_film]]",
             scene.name
         ));
     }
-    let mut out = Bubbles {
-        soup: TriangleSoup::default(),
-        component: Vec::new(),
-        thickness_nm: Vec::new(),
-        ior: Vec::new(),
-        wires: Vec::new(),
-        wire_film: Vec::new(),
-    };
+    let mut out = RunInput::default();
     for b in &scene.file.bubbles {
         let source = scene.resolve(&b.mesh);
         let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
@@ -218,7 +199,7 @@ pub fn load_wire_film(
 
 fn append(
     scene: &Scene,
-    out: &mut Bubbles,
+    out: &mut RunInput,
     b: &BubbleSection,
     soup: TriangleSoup,
     comp: Vec<u32>,
@@ -263,6 +244,120 @@ fn initial_thickness(b: &BubbleSection, positions: &[DVec3]) -> Vec<f64> {
             (b.thickness_nm + b.thickness_variation_nm * (0.5 - h) + noise).max(0.0)
         })
         .collect()
+}
+
+/// Opaque props and the ground plane of a scene, loaded once.
+pub fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)> {
+    let mut props = Vec::new();
+    for p in &scene.file.props {
+        let source = scene.resolve(&p.mesh);
+        let mut soup = load_soup(&source)?;
+        let s = DVec3::from(p.scale.axes());
+        let t = DVec3::from(p.translate);
+        for v in &mut soup.positions {
+            *v = *v * s + t;
+        }
+        props.push(PropMesh {
+            positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
+            triangles: soup.triangles,
+            material: material(&p.material, &scene.name)?,
+        });
+    }
+    let ground = match &scene.file.ground {
+        Some(g) => Some(GroundPlane {
+            height: g.height as f32,
+            material: material(&g.material, &scene.name)?,
+        }),
+        None => None,
+    };
+    Ok((props, ground))
+}
+
+/// The wires of the scene's films as tube props, where the run has them now.
+pub fn wire_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
+    let mut props = Vec::new();
+    for (wire, &f) in sim.wires().iter().zip(sim.wire_films()) {
+        let film = &scene.file.wire_films[f];
+        let radius = film.wire_radius.unwrap_or_else(|| 0.015 * wire.frame().2);
+        let soup = bubble_sim::wire_tube::tube(wire, radius, 12);
+        if soup.triangles.is_empty() {
+            continue;
+        }
+        let m = film
+            .wire_material
+            .clone()
+            .unwrap_or_else(BubbleSection::default_wire_material);
+        props.push(PropMesh {
+            positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
+            triangles: soup.triangles,
+            material: material(&m, &scene.name)?,
+        });
+    }
+    Ok(props)
+}
+
+fn material(m: &MaterialSection, name: &str) -> Result<Material> {
+    let albedo = glam::Vec3::from(m.albedo);
+    Ok(match m.kind.as_str() {
+        "diffuse" => Material::Diffuse { albedo },
+        "ggx" => Material::Ggx {
+            albedo,
+            roughness: m.roughness,
+            metallic: m.metallic,
+        },
+        other => bail!("{name}: unknown material kind '{other}' (diffuse or ggx)"),
+    })
+}
+
+#[cfg(test)]
+mod props_tests {
+    use super::*;
+    use crate::scene::parse_scene_text;
+
+    fn scene(text: &str) -> Scene {
+        Scene {
+            file: parse_scene_text(text, "t.toml").unwrap(),
+            base_dir: ".".into(),
+            name: "t.toml".into(),
+        }
+    }
+
+    /// Each wire of a film is drawn as a steel tube around it, of the default or the
+    /// given radius; radius 0 hides it.
+    #[test]
+    fn wires_are_drawn_as_tubes_around_them() {
+        let s = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"rings:1,0.8,24\"\n");
+        let sim = crate::scene_run::build_run(&s).unwrap();
+        let props = wire_props(&s, &sim).unwrap();
+        assert_eq!(props.len(), 2);
+        for (prop, wire) in props.iter().zip(sim.wires()) {
+            assert!(matches!(prop.material, Material::Ggx { .. }));
+            for p in &prop.positions {
+                let d = wire.distance(p.as_dvec3());
+                assert!((d - 0.015).abs() < 1e-3 * 0.015 + 1e-6, "{d}");
+            }
+        }
+        let thick = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:2,24\"\nwire_radius = 0.1\nwire_material = { kind = \"diffuse\", albedo = [1, 0, 0] }\n");
+        let sim = crate::scene_run::build_run(&thick).unwrap();
+        let props = wire_props(&thick, &sim).unwrap();
+        assert_eq!(props.len(), 1);
+        assert!(matches!(props[0].material, Material::Diffuse { .. }));
+        let d = sim.wires()[0].distance(props[0].positions[0].as_dvec3());
+        assert!((d - 0.1).abs() < 1e-5, "{d}");
+        let hidden = scene(
+            "[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:1\"\nwire_radius = 0\n",
+        );
+        let sim = crate::scene_run::build_run(&hidden).unwrap();
+        assert!(wire_props(&hidden, &sim).unwrap().is_empty());
+        // Only films have wires to draw.
+        let e = parse_scene_text(
+            "[[bubble]]\nmesh = \"icosphere:1\"\nwire_radius = 0.1\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("belong to [[wire_film]]"), "{e}");
+    }
 }
 
 #[cfg(test)]

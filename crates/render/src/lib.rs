@@ -7,6 +7,7 @@ pub mod film;
 pub mod gpu;
 pub mod image_out;
 pub mod preview;
+pub mod sim_geometry;
 pub mod tracer;
 
 pub use bubble_sim;

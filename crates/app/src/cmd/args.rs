@@ -19,23 +19,6 @@ pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
     Ok(v)
 }
 
-/// `auto` or a positive time step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum DtArg {
-    Auto,
-    Fixed(f64),
-}
-
-pub fn parse_dt(s: &str) -> Result<DtArg, String> {
-    if s.eq_ignore_ascii_case("auto") {
-        return Ok(DtArg::Auto);
-    }
-    match s.parse::<f64>() {
-        Ok(dt) if dt.is_finite() && dt > 0.0 => Ok(DtArg::Fixed(dt)),
-        _ => Err(format!("'{s}' is neither 'auto' nor a positive number")),
-    }
-}
-
 /// Makes sure a directory exists, with a one-line error naming it.
 pub fn ensure_dir(dir: &std::path::Path) -> Result<()> {
     std::fs::create_dir_all(dir)

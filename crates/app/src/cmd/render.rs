@@ -7,15 +7,16 @@
 
 use super::args::{parse_backend, parse_vec3, BackendArg};
 use crate::scene::Scene;
-use crate::sim_setup::{self, SimRun};
+use crate::world::{load_props, wire_props};
 use anyhow::{anyhow, bail, Context, Result};
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
+use bubble_render::sim_geometry::bubble_meshes;
 use bubble_render::tracer::{
-    is_software_adapter, BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, FilmModel,
-    GroundPlane, Material, PropMesh, RenderSettings, Renderer, SceneGeometry, TracerBackend,
+    is_software_adapter, Camera, CpuRenderer, EnvBinding, FilmBinding, FilmModel, RenderSettings,
+    Renderer, SceneGeometry, TracerBackend,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -143,69 +144,6 @@ pub fn frame_path(dir: &Path, frame: usize, ext: &str) -> PathBuf {
     dir.join(format!("frame_{frame:05}.{ext}"))
 }
 
-/// Opaque props and the ground plane of a scene, loaded once.
-pub(crate) fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)> {
-    let mut props = Vec::new();
-    for p in &scene.file.props {
-        let source = scene.resolve(&p.mesh);
-        let mut soup = crate::world::load_soup(&source)?;
-        let s = glam::DVec3::from(p.scale.axes());
-        let t = glam::DVec3::from(p.translate);
-        for v in &mut soup.positions {
-            *v = *v * s + t;
-        }
-        props.push(PropMesh {
-            positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
-            triangles: soup.triangles,
-            material: material(&p.material, &scene.name)?,
-        });
-    }
-    let ground = match &scene.file.ground {
-        Some(g) => Some(GroundPlane {
-            height: g.height as f32,
-            material: material(&g.material, &scene.name)?,
-        }),
-        None => None,
-    };
-    Ok((props, ground))
-}
-
-/// The wires of the scene's films as tube props, where the simulation has them now.
-pub fn wire_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
-    let mut props = Vec::new();
-    for (wire, &f) in sim.wires().iter().zip(sim.wire_films()) {
-        let film = &scene.file.wire_films[f];
-        let radius = film.wire_radius.unwrap_or_else(|| 0.015 * wire.frame().2);
-        let soup = bubble_sim::wire_tube::tube(wire, radius, 12);
-        if soup.triangles.is_empty() {
-            continue;
-        }
-        let m = film
-            .wire_material
-            .clone()
-            .unwrap_or_else(crate::scene::BubbleSection::default_wire_material);
-        props.push(PropMesh {
-            positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
-            triangles: soup.triangles,
-            material: material(&m, &scene.name)?,
-        });
-    }
-    Ok(props)
-}
-
-fn material(m: &crate::scene::MaterialSection, name: &str) -> Result<Material> {
-    let albedo = glam::Vec3::from(m.albedo);
-    Ok(match m.kind.as_str() {
-        "diffuse" => Material::Diffuse { albedo },
-        "ggx" => Material::Ggx {
-            albedo,
-            roughness: m.roughness,
-            metallic: m.metallic,
-        },
-        other => bail!("{name}: unknown material kind '{other}' (diffuse or ggx)"),
-    })
-}
-
 pub fn load_environment(scene: &Scene) -> Result<Environment> {
     let e = &scene.file.environment;
     let source = scene.resolve(&e.source);
@@ -238,37 +176,6 @@ pub fn film_model(name: &str, scene: &str) -> Result<FilmModel> {
     })
 }
 
-/// The bubbles of the running simulation as the tracer's meshes (one per component),
-/// plus the films of popped bubbles whose rupture hole is still opening. A popped bubble
-/// is simply absent: its pop bumped `topology_version`, so the caller rebuilds the BVH.
-pub fn bubble_geometry(run: &SimRun) -> Vec<BubbleMesh> {
-    let pos = run.positions();
-    let comp = run.component_of_vertex();
-    let mut meshes: Vec<BubbleMesh> = (0..run.bubble_ids().len())
-        .map(|_| BubbleMesh::default())
-        .collect();
-    let mut local = vec![0u32; pos.len()];
-    for (i, p) in pos.iter().enumerate() {
-        let m = &mut meshes[comp[i] as usize];
-        local[i] = m.positions.len() as u32;
-        m.positions.push(p.as_vec3());
-        m.thickness_nm.push(run.thickness_nm[i] as f32);
-    }
-    for t in run.triangles() {
-        meshes[comp[t[0] as usize] as usize]
-            .triangles
-            .push(t.map(|v| local[v as usize]));
-    }
-    for h in run.hole_meshes() {
-        meshes.push(BubbleMesh {
-            positions: h.positions.iter().map(|p| p.as_vec3()).collect(),
-            triangles: h.triangles,
-            thickness_nm: h.thickness_nm.iter().map(|&h| h as f32).collect(),
-        });
-    }
-    meshes
-}
-
 pub fn run(args: &RenderArgs) -> Result<()> {
     let mut scene = Scene::from_arg(args.scene.as_deref())?;
     args.apply_to(&mut scene);
@@ -281,7 +188,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let want_exr = args.format != "png";
 
     // All input is checked before the GPU is touched or any output exists.
-    let mut sim = SimRun::from_scene(&scene)?;
+    let mut sim = crate::scene_run::build_run(&scene)?;
     let env = load_environment(&scene)?;
     let (props, ground) = load_props(&scene)?;
     let camera = camera(&scene);
@@ -294,7 +201,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     super::args::ensure_dir(&args.out)?;
 
     let frames_to_render = end - first;
-    let pb = sim_setup::progress_bar(
+    let pb = crate::progress::progress_bar(
         frames_to_render as u64 * r.spp as u64,
         "rendering",
         args.stats.as_deref() == Some("-"),
@@ -329,7 +236,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             continue;
         }
         let t = Instant::now();
-        geometry.bubbles = bubble_geometry(&sim);
+        geometry.bubbles = bubble_meshes(&sim);
         // Rebuild only when remeshing changed the triangles or a wire moved;
         // otherwise refit.
         let version = (sim.topology_version, sim.wires_version);
@@ -461,55 +368,4 @@ fn encode_video(dir: &Path, video: &Path, have_png: bool) -> Result<()> {
         bail!("{}: ffmpeg failed ({status})", video.display());
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::parse_scene_text;
-
-    fn scene(text: &str) -> Scene {
-        Scene {
-            file: parse_scene_text(text, "t.toml").unwrap(),
-            base_dir: ".".into(),
-            name: "t.toml".into(),
-        }
-    }
-
-    /// Each wire of a film is drawn as a steel tube around it, of the default or the
-    /// given radius; radius 0 hides it.
-    #[test]
-    fn wires_are_drawn_as_tubes_around_them() {
-        let s = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"rings:1,0.8,24\"\n");
-        let sim = SimRun::from_scene(&s).unwrap();
-        let props = wire_props(&s, &sim).unwrap();
-        assert_eq!(props.len(), 2);
-        for (prop, wire) in props.iter().zip(sim.wires()) {
-            assert!(matches!(prop.material, Material::Ggx { .. }));
-            for p in &prop.positions {
-                let d = wire.distance(p.as_dvec3());
-                assert!((d - 0.015).abs() < 1e-3 * 0.015 + 1e-6, "{d}");
-            }
-        }
-        let thick = scene("[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:2,24\"\nwire_radius = 0.1\nwire_material = { kind = \"diffuse\", albedo = [1, 0, 0] }\n");
-        let sim = SimRun::from_scene(&thick).unwrap();
-        let props = wire_props(&thick, &sim).unwrap();
-        assert_eq!(props.len(), 1);
-        assert!(matches!(props[0].material, Material::Diffuse { .. }));
-        let d = sim.wires()[0].distance(props[0].positions[0].as_dvec3());
-        assert!((d - 0.1).abs() < 1e-5, "{d}");
-        let hidden = scene(
-            "[simulation]\nremesh_every = 0\n[[wire_film]]\nmesh = \"wand:1\"\nwire_radius = 0\n",
-        );
-        let sim = SimRun::from_scene(&hidden).unwrap();
-        assert!(wire_props(&hidden, &sim).unwrap().is_empty());
-        // Only films have wires to draw.
-        let e = parse_scene_text(
-            "[[bubble]]\nmesh = \"icosphere:1\"\nwire_radius = 0.1\n",
-            "t.toml",
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("belong to [[wire_film]]"), "{e}");
-    }
 }

@@ -1,9 +1,10 @@
 //! `bubble simulate`: run the soap-film dynamics, with per-step stats and mesh exports.
 
-use super::args::{parse_dt, parse_vec3, DtArg};
-use crate::scene::{DtValue, Scene};
-use crate::sim_setup::{self, SimRun};
+use super::args::parse_vec3;
+use crate::scene::Scene;
 use anyhow::{Context, Result};
+use bubble_sim::dynamics::{Dt, Integrator, VolumeCorrection};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -16,12 +17,14 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub steps: Option<usize>,
     /// Time step in seconds, or `auto` for a stable step from the shortest edge.
-    #[arg(long, value_parser = parse_dt)]
-    pub dt: Option<DtArg>,
-    #[arg(long, value_parser = ["semi-implicit", "implicit"])]
-    pub integrator: Option<String>,
-    #[arg(long = "volume-correction", value_parser = ["scale", "normal"])]
-    pub volume_correction: Option<String>,
+    #[arg(long, value_parser = <Dt as std::str::FromStr>::from_str)]
+    pub dt: Option<Dt>,
+    #[arg(long, value_parser = PossibleValuesParser::new(Integrator::NAMES)
+        .map(|s| s.parse::<Integrator>().expect("one of Integrator::NAMES")))]
+    pub integrator: Option<Integrator>,
+    #[arg(long = "volume-correction", value_parser = PossibleValuesParser::new(VolumeCorrection::NAMES)
+        .map(|s| s.parse::<VolumeCorrection>().expect("one of VolumeCorrection::NAMES")))]
+    pub volume_correction: Option<VolumeCorrection>,
     /// Surface tension σ.
     #[arg(long = "surface-tension")]
     pub surface_tension: Option<f64>,
@@ -58,16 +61,13 @@ impl SimulateArgs {
     pub fn apply_to(&self, scene: &mut Scene) {
         let s = &mut scene.file.simulation;
         if let Some(dt) = self.dt {
-            s.dt = match dt {
-                DtArg::Auto => DtValue::Named(crate::scene::DtName::Auto),
-                DtArg::Fixed(v) => DtValue::Fixed(v),
-            };
+            s.dt = dt;
         }
-        if let Some(v) = &self.integrator {
-            s.integrator = v.clone();
+        if let Some(v) = self.integrator {
+            s.integrator = v;
         }
-        if let Some(v) = &self.volume_correction {
-            s.volume_correction = v.clone();
+        if let Some(v) = self.volume_correction {
+            s.volume_correction = v;
         }
         if let Some(v) = self.surface_tension {
             s.surface_tension = v;
@@ -156,7 +156,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     args.apply_to(&mut scene);
     let steps = scene.file.simulation.steps.unwrap_or(200);
     // Everything that can fail on input is checked before any output exists.
-    let mut run = SimRun::from_scene(&scene)?;
+    let mut run = crate::scene_run::build_run(&scene)?;
     if let Some(dir) = &args.export {
         super::args::ensure_dir(dir)?;
     }
@@ -164,7 +164,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         Some(s) => Some(StatsSink::open(s)?),
         None => None,
     };
-    let progress = sim_setup::progress_bar(
+    let progress = crate::progress::progress_bar(
         steps as u64,
         "simulating",
         args.stats.as_deref() == Some("-"),
@@ -188,7 +188,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 }
             }
             Err(e) => {
-                failure = Some(e);
+                failure = Some(anyhow::Error::from(e));
                 break;
             }
         }

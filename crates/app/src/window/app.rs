@@ -325,7 +325,7 @@ impl BubbleApp {
 
     /// The scene with the panel's remeshing choice, which the simulation (its initial
     /// remesh included) follows instead of the file's.
-    fn recipe(&self, scene: &Scene, bubbles: world::Bubbles) -> Recipe {
+    fn recipe(&self, scene: &Scene, bubbles: bubble_sim::run::RunInput) -> Recipe {
         let mut scene = scene.clone();
         let sim = &mut scene.file.simulation;
         sim.remesh_every = if self.s.remesh {
@@ -380,7 +380,7 @@ impl BubbleApp {
     /// The scene's props and ground, for the raster preview and the path tracer. A prop
     /// that fails to load is reported and the scene shows without props.
     fn load_props(&mut self) {
-        let (props, ground) = match crate::cmd::render::load_props(&self.scene) {
+        let (props, ground) = match world::load_props(&self.scene) {
             Ok(pg) => pg,
             Err(e) => {
                 self.error = Some(format!("{e:#}"));

@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3};
 
 /// Marks vertices that belong to no live bubble (the film of a popped bubble whose hole
 /// is still opening): never picked.
-pub const NO_BUBBLE: u32 = u32::MAX;
+pub const NO_BUBBLE: u32 = bubble_render::sim_geometry::HOLE_COMPONENT;
 
 /// The world-space ray through `cursor` (in the same units as `rect_min`/`rect_size`,
 /// the viewport's rectangle), with the preview's projection.

@@ -3,7 +3,7 @@
 //! A scene given on the command line overrides the simulation, film, render and camera
 //! values it specifies; with no argument the last session's scene and settings come back.
 
-use crate::scene::{DtValue, Scene};
+use crate::scene::Scene;
 use bubble_render::tracer::FilmModel;
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use glam::DVec3;
@@ -121,24 +121,22 @@ impl Settings {
     pub fn apply_scene(&mut self, scene: &Scene) {
         let s = &scene.file.simulation;
         match s.dt {
-            DtValue::Fixed(dt) => {
+            Dt::Fixed(dt) => {
                 self.dt_auto = false;
                 self.dt = dt;
             }
-            DtValue::Named(_) => self.dt_auto = true,
+            Dt::Auto => self.dt_auto = true,
         }
         self.surface_tension = s.surface_tension;
         self.damping = s.damping;
         self.gravity = s.gravity;
-        self.integrator = if s.integrator.starts_with("impl") {
-            IntegratorChoice::Implicit
-        } else {
-            IntegratorChoice::SemiImplicit
+        self.integrator = match s.integrator {
+            Integrator::Implicit => IntegratorChoice::Implicit,
+            Integrator::SemiImplicit => IntegratorChoice::SemiImplicit,
         };
-        self.volume_correction = if s.volume_correction == "scale" {
-            VolumeChoice::Scale
-        } else {
-            VolumeChoice::Normal
+        self.volume_correction = match s.volume_correction {
+            VolumeCorrection::Scale => VolumeChoice::Scale,
+            VolumeCorrection::Normal => VolumeChoice::Normal,
         };
         self.remesh = s.remesh_every > 0;
         if s.remesh_every > 0 {
@@ -239,8 +237,8 @@ mod tests {
     #[test]
     fn scene_values_are_taken_over() {
         let mut scene = Scene::builtin_default();
-        scene.file.simulation.dt = DtValue::Fixed(0.002);
-        scene.file.simulation.integrator = "implicit".into();
+        scene.file.simulation.dt = Dt::Fixed(0.002);
+        scene.file.simulation.integrator = Integrator::Implicit;
         scene.file.render.spp = 7;
         let mut s = Settings::default();
         s.apply_scene(&scene);

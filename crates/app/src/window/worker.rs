@@ -8,12 +8,11 @@
 //! snapshot the UI received, the seed's `topologyUpdated` flag; otherwise only positions
 //! (`verticesUpdated`).
 
-use super::pick::NO_BUBBLE;
 use crate::scene::Scene;
-use crate::sim_setup::{BurstEvent, BurstReason, SimRun};
-use crate::world::Bubbles;
+use bubble_render::sim_geometry::FlatFilms;
 use bubble_render::tracer::PropMesh;
 use bubble_sim::dynamics::{SimParams, StepReport};
+use bubble_sim::run::{BurstEvent, BurstReason, RunInput, SimRun};
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
@@ -50,12 +49,12 @@ pub enum Command {
 #[derive(Clone, Debug)]
 pub struct Recipe {
     pub scene: Scene,
-    pub bubbles: Bubbles,
+    pub bubbles: RunInput,
 }
 
 impl Recipe {
     fn build(&self, params: SimParams) -> Result<SimRun, String> {
-        SimRun::from_bubbles(&self.scene, self.bubbles.clone(), params)
+        crate::scene_run::build_run_with(&self.scene, self.bubbles.clone(), params)
             .map_err(|e| format!("{e:#}"))
     }
 }
@@ -69,7 +68,7 @@ pub struct Snapshot {
     /// Per-vertex film thickness, sent with every topology change and whenever the
     /// film flow changed it.
     pub thickness_nm: Option<Vec<f32>>,
-    /// Simulation component of each vertex ([`NO_BUBBLE`] for hole films), with every
+    /// Simulation component of each vertex ([`super::pick::NO_BUBBLE`] for hole films), with every
     /// topology change.
     pub component: Option<Arc<Vec<u32>>>,
     /// Scene index of each live bubble, by component.
@@ -410,36 +409,15 @@ impl Worker {
         }
         let run = &self.run;
         // Popped films still opening their hole are drawn after the live bubbles.
-        let holes = run.hole_meshes();
-        let mut positions: Vec<Vec3> = run.positions().iter().map(|p| p.as_vec3()).collect();
-        for h in &holes {
-            positions.extend(h.positions.iter().map(|p| p.as_vec3()));
-        }
+        let films = FlatFilms::new(run);
+        let positions = films.positions();
         let topology = self.topology_pending;
-        let triangles = topology.then(|| {
-            let mut t = run.triangles().to_vec();
-            let mut base = run.positions().len() as u32;
-            for h in &holes {
-                t.extend(h.triangles.iter().map(|t| t.map(|v| v + base)));
-                base += h.positions.len() as u32;
-            }
-            Arc::new(t)
-        });
-        let component = topology.then(|| {
-            let mut c = run.component_of_vertex().to_vec();
-            c.resize(positions.len(), NO_BUBBLE);
-            Arc::new(c)
-        });
-        let thickness_nm = (topology || self.thickness_pending).then(|| {
-            let mut h: Vec<f32> = run.thickness_nm.iter().map(|&t| t as f32).collect();
-            for hole in &holes {
-                h.extend(hole.thickness_nm.iter().map(|&t| t as f32));
-            }
-            h
-        });
+        let triangles = topology.then(|| Arc::new(films.triangles()));
+        let component = topology.then(|| Arc::new(films.component()));
+        let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
         let wires_changed = self.seen_wires != Some(run.wires_version);
         let wires = if wires_changed {
-            match crate::cmd::render::wire_props(&self.recipe.scene, run) {
+            match crate::world::wire_props(&self.recipe.scene, run) {
                 Ok(w) => Some(Arc::new(w)),
                 Err(e) => {
                     self.error = Some(format!("{e:#}"));
@@ -482,6 +460,7 @@ impl Worker {
 
 #[cfg(test)]
 mod tests {
+    use super::super::pick::NO_BUBBLE;
     use super::*;
     use crate::scene::parse_scene_text;
     use bubble_sim::TriangleSoup;

@@ -19,6 +19,8 @@ pub enum SimError {
     NonPositiveVolume { component: usize, volume: f64 },
     #[error("simulation: {expected} target volumes needed (one per component), got {got}")]
     TargetVolumeCount { expected: usize, got: usize },
+    #[error("simulation: no component {component} (the mesh has {count})")]
+    NoComponent { component: u32, count: usize },
     #[error("simulation: the mesh has no triangles")]
     EmptyMesh,
     #[error("simulation: bad parameters: {0}")]

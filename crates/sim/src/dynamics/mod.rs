@@ -6,10 +6,12 @@ mod chunks;
 mod error;
 mod params;
 mod passes;
+mod removal;
 mod report;
 mod simulation;
 
 pub use error::SimError;
 pub use params::{Dt, Integrator, SimParams, VolumeCorrection};
+pub use removal::RemovedComponent;
 pub use report::StepReport;
 pub use simulation::Simulation;

@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-/// Time step choice.
+/// Time step choice; in a scene file `dt = "auto"` or `dt = 0.001`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Dt {
     /// A fixed step in seconds.
@@ -12,8 +12,10 @@ pub enum Dt {
     Auto,
 }
 
-/// Time integrator for `M ẍ = σ L x`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// Time integrator for `M ẍ = σ L x`; named in scene files and on the command line by
+/// its kebab-case name ([`Integrator::NAMES`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Integrator {
     /// The seed's symplectic Euler: `V += dt σ M⁻¹ L X`, `X += dt V`. Cheap, but only
     /// stable below `2/√(σ λ_max)`, and `λ_max ~ 6/h²` shrinks that with the edge length.
@@ -25,8 +27,10 @@ pub enum Integrator {
     Implicit,
 }
 
-/// How the enclosed volume of each bubble is restored after every step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// How the enclosed volume of each bubble is restored after every step; named like
+/// [`Integrator`] ([`VolumeCorrection::NAMES`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum VolumeCorrection {
     /// The seed's uniform scaling about the vertex centroid by `(V_target/V)^⅓`;
     /// exact in one pass because volume is homogeneous of degree 3.
@@ -43,6 +47,100 @@ pub enum VolumeCorrection {
     /// centroid) lets the mesh creep and, without remeshing, degenerate.
     #[default]
     Normal,
+}
+
+impl Integrator {
+    /// Every integrator by name, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["semi-implicit", "implicit"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::SemiImplicit => "semi-implicit",
+            Integrator::Implicit => "implicit",
+        }
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "semi-implicit" => Ok(Integrator::SemiImplicit),
+            "implicit" => Ok(Integrator::Implicit),
+            other => Err(format!(
+                "unknown integrator '{other}' (semi-implicit or implicit)"
+            )),
+        }
+    }
+}
+
+impl VolumeCorrection {
+    /// Every volume correction by name, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["scale", "normal"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            VolumeCorrection::Scale => "scale",
+            VolumeCorrection::Normal => "normal",
+        }
+    }
+}
+
+impl std::str::FromStr for VolumeCorrection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "scale" => Ok(VolumeCorrection::Scale),
+            "normal" => Ok(VolumeCorrection::Normal),
+            other => Err(format!(
+                "unknown volume correction '{other}' (scale or normal)"
+            )),
+        }
+    }
+}
+
+impl std::str::FromStr for Dt {
+    type Err = String;
+    /// `auto` (any case) or a number; whether the number is usable is
+    /// [`SimParams::validate`]'s call.
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(Dt::Auto);
+        }
+        s.trim()
+            .parse::<f64>()
+            .map(Dt::Fixed)
+            .map_err(|_| format!("'{s}' is neither 'auto' nor a number"))
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Dt {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Dt;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"auto\" or a time step in seconds")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Dt, E> {
+                Ok(Dt::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Dt, E> {
+                Ok(Dt::Fixed(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Dt, E> {
+                Ok(Dt::Fixed(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Dt, E> {
+                if v == "auto" {
+                    Ok(Dt::Auto)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 /// Everything that tunes [`crate::dynamics::Simulation::step`].

@@ -8,6 +8,7 @@
 
 mod corner;
 mod operators;
+mod paths;
 pub mod quality;
 mod reorder;
 mod topology;
@@ -17,5 +18,6 @@ pub use operators::{
     apply_laplacian, component_volumes, cotan_laplacian, face_volume, for_each_corner, lumped_mass,
     mean_curvature, mean_curvature_normal, total_area, vertex_normals, VertexGeometry,
 };
+pub use paths::edge_path_distances;
 pub use reorder::{morton_order, reorder_for_locality};
 pub use topology::{Topology, TopologyError, NEXT};

@@ -1,39 +1,37 @@
-//! Remeshing inside the simulation loop: the simulation's compact arrays go through
-//! `bubble_sim::remesh`, with velocity (mass-weighted, as the seed) and film thickness
-//! (∫h dA conserved) carried as attribute channels.
+//! Remeshing inside the run: the simulation's compact arrays go through
+//! [`crate::remesh::remesh_compact`], with velocity (mass-weighted, as in the
+//! original bubble demo) and film thickness (∫h dA conserved) carried as attribute
+//! channels.
 
-use crate::scene::Scene;
-use anyhow::{anyhow, Result};
-use bubble_sim::dynamics::Simulation;
-use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::mesh::{AttributeChannel, AttributeData, TransferRule};
-use bubble_sim::remesh::{remesh_compact, RemeshParams, RemeshReport};
-use bubble_sim::TriangleSoup;
+use super::error::{Context, RunError};
+use crate::dynamics::Simulation;
+use crate::geometry::quality::MeshQuality;
+use crate::mesh::{AttributeChannel, AttributeData, TransferRule};
+use crate::remesh::{remesh_compact, RemeshParams, RemeshReport};
+use crate::TriangleSoup;
 
-pub struct Remesher {
-    pub params: RemeshParams,
-    pub last: RemeshReport,
+pub(super) struct Remesher {
+    pub(super) params: RemeshParams,
+    pub(super) last: RemeshReport,
 }
 
 impl Remesher {
-    /// The target edge is fixed at the start (the seed's rule: the initial mean edge
-    /// length), so a bubble that grows or shrinks keeps its resolution per unit area
+    /// The target edge is fixed at the start (the initial mean edge length unless
+    /// given), so a bubble that grows or shrinks keeps its resolution per unit area
     /// instead of drifting with the current mean.
-    pub fn new(scene: &Scene, soup: &TriangleSoup) -> Result<Self> {
-        let s = &scene.file.simulation;
-        let target = match s.target_edge {
+    pub(super) fn new(
+        iterations: usize,
+        target_edge: Option<f64>,
+        soup: &TriangleSoup,
+    ) -> Result<Self, RunError> {
+        let target = match target_edge {
             Some(t) if t.is_finite() && t > 0.0 => t,
-            Some(t) => {
-                return Err(anyhow!(
-                    "{}: target_edge must be positive, got {t}",
-                    scene.name
-                ))
-            }
+            Some(t) => return Err(RunError::TargetEdge(t)),
             None => MeshQuality::measure(&soup.positions, &soup.triangles).edge_length_mean,
         };
         Ok(Self {
             params: RemeshParams {
-                iterations: s.remesh_iterations,
+                iterations,
                 target_edge: Some(target),
                 ..RemeshParams::default()
             },
@@ -42,7 +40,11 @@ impl Remesher {
     }
 
     /// Remeshes the simulation's mesh; returns whether the topology changed.
-    pub fn run(&mut self, sim: &mut Simulation, thickness: &mut Vec<f64>) -> Result<bool> {
+    pub(super) fn run(
+        &mut self,
+        sim: &mut Simulation,
+        thickness: &mut Vec<f64>,
+    ) -> Result<bool, RunError> {
         let mut soup = sim.to_soup();
         let mut component = sim.component_of_vertex().to_vec();
         let mut channels = [
@@ -68,14 +70,14 @@ impl Remesher {
         if let AttributeData::Scalar(h) = thick.data {
             *thickness = h;
         }
-        let report = report.map_err(|e| anyhow!("remeshing failed: {e}"))?;
+        let report = report.map_err(RunError::Remesh)?;
         let velocities = match vel.data {
             AttributeData::Vector(v) => v,
             AttributeData::Scalar(_) => unreachable!("velocity is a vector channel"),
         };
         if report.positions_changed {
             sim.replace_mesh(soup, component, velocities, None)
-                .map_err(|e| anyhow!("after remeshing: {e}"))?;
+                .at(|| "after remeshing".into())?;
         }
         let changed = report.topology_changed;
         self.last = report;

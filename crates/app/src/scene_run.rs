@@ -1,0 +1,152 @@
+//! The one conversion from a scene file to a simulation run: its `[simulation]`,
+//! `[film]`, `[bursting]`, `[[burst]]` and wire-velocity settings become a
+//! [`RunConfig`], its meshes a [`bubble_sim::run::RunInput`] (crate::world). Used by
+//! `simulate`, `render` and the window alike; errors name the scene.
+
+use crate::scene::Scene;
+use anyhow::{anyhow, bail, Result};
+use bubble_sim::dynamics::SimParams;
+use bubble_sim::run::{
+    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst, SimRun,
+};
+use glam::DVec3;
+
+/// The run's parameters from the scene (after any command-line overrides).
+pub fn run_config(scene: &Scene) -> Result<RunConfig> {
+    let f = &scene.file;
+    let s = &f.simulation;
+    let params = s.validated_params(&scene.name)?;
+    let mut bursts = Vec::with_capacity(f.bursts.len());
+    for (i, b) in f.bursts.iter().enumerate() {
+        let at = match (b.step, b.time) {
+            (Some(s), _) => BurstTrigger::Step(s),
+            (None, Some(t)) => BurstTrigger::Time(t),
+            (None, None) => bail!("{}: [[burst]] {i}: no time or step", scene.name),
+        };
+        bursts.push(ScheduledBurst {
+            bubble: b.bubble,
+            at,
+        });
+    }
+    Ok(RunConfig {
+        params,
+        remesh: RemeshConfig {
+            every: s.remesh_every,
+            iterations: s.remesh_iterations,
+            target_edge: s.target_edge,
+        },
+        film: f.film.clone(),
+        bursting: f
+            .bursting
+            .as_ref()
+            .map_or(BurstingConfig::default(), |b| BurstingConfig {
+                threshold_nm: b.threshold_nm,
+                hole_duration: b.hole_duration,
+            }),
+        bursts,
+        wire_velocity: f
+            .wire_films
+            .iter()
+            .map(|w| w.wire_velocity.iter().map(|&v| DVec3::from(v)).collect())
+            .collect(),
+    })
+}
+
+/// A run of the scene's meshes with `config` (from [`run_config`], perhaps edited, as
+/// the window does with its panel's parameters).
+pub fn start_run(scene: &Scene, input: RunInput, config: RunConfig) -> Result<SimRun> {
+    SimRun::new(input, config).map_err(|e| anyhow!("{}: {e}", scene.name))
+}
+
+/// The scene's run, its parameters checked before any mesh is loaded.
+pub fn build_run(scene: &Scene) -> Result<SimRun> {
+    let config = run_config(scene)?;
+    let input = crate::world::load_bubbles(scene)?;
+    start_run(scene, input, config)
+}
+
+/// Like [`build_run`] with the meshes already loaded and other dynamics parameters
+/// (the window edits both); the rest comes from the scene.
+pub fn build_run_with(scene: &Scene, input: RunInput, params: SimParams) -> Result<SimRun> {
+    let config = RunConfig {
+        params,
+        ..run_config(scene)?
+    };
+    start_run(scene, input, config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::parse_scene_text;
+    use std::path::PathBuf;
+
+    fn scene(text: &str) -> Scene {
+        Scene {
+            file: parse_scene_text(text, "test.toml").unwrap(),
+            base_dir: PathBuf::from("."),
+            name: "test.toml".into(),
+        }
+    }
+
+    const TWO: &str = "[simulation]\ndt = 0.002\nremesh_every = 0\n\n\
+        [[bubble]]\nmesh = \"icosphere:2\"\ntranslate = [-1.5, 0, 0]\nthickness_nm = 400\nior = 1.30\n\n\
+        [[bubble]]\nmesh = \"icosphere:3\"\nscale = 0.8\ntranslate = [1.5, 0, 0]\nthickness_nm = 600\nior = 1.40\n\n\
+        [[bubble]]\nmesh = \"icosphere:1\"\nscale = 0.5\ntranslate = [0, 2, 0]\nthickness_nm = 700\nior = 1.50\n";
+
+    #[test]
+    fn scheduled_bubble_must_exist() {
+        let text = format!("{TWO}\n[[burst]]\nbubble = 3\ntime = 0.1\n");
+        let msg = format!("{:#}", build_run(&scene(&text)).err().unwrap());
+        assert_eq!(
+            msg,
+            "test.toml: [[burst]] 0: bubble 3 does not exist (the scene has 3 bubbles, numbered from 0)"
+        );
+    }
+
+    /// Every table a run reads arrives in its configuration.
+    #[test]
+    fn the_scene_becomes_the_run_config() {
+        let text = format!(
+            "{TWO}\n[film]\nevaporation_rate = 5\n[bursting]\nthreshold_nm = 30\nhole_duration = 0.2\n\
+             [[burst]]\nbubble = 2\nstep = 3\n[[burst]]\nbubble = 0\ntime = 0.5\n\
+             [[wire_film]]\nmesh = \"wand:1\"\nwire_velocity = [[0, 1, 0]]\n"
+        );
+        let c = run_config(&scene(&text)).unwrap();
+        assert_eq!(c.params.dt, bubble_sim::dynamics::Dt::Fixed(0.002));
+        assert_eq!(c.params.damping, 1.0);
+        assert_eq!(
+            c.remesh,
+            RemeshConfig {
+                every: 0,
+                iterations: 5,
+                target_edge: None
+            }
+        );
+        assert_eq!(c.film.unwrap().evaporation_rate, 5.0);
+        assert_eq!(
+            c.bursting,
+            BurstingConfig {
+                threshold_nm: Some(30.0),
+                hole_duration: 0.2
+            }
+        );
+        assert_eq!(
+            c.bursts,
+            [
+                ScheduledBurst {
+                    bubble: 2,
+                    at: BurstTrigger::Step(3)
+                },
+                ScheduledBurst {
+                    bubble: 0,
+                    at: BurstTrigger::Time(0.5)
+                }
+            ]
+        );
+        assert_eq!(c.wire_velocity, [vec![DVec3::Y]]);
+        let bad = scene("[simulation]\ntarget_edge = -1\n[[bubble]]\nmesh = \"icosphere:1\"\n");
+        let msg = format!("{:#}", build_run(&bad).err().unwrap());
+        assert_eq!(msg, "test.toml: target_edge must be positive, got -1");
+    }
+}

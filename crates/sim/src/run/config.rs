@@ -1,0 +1,90 @@
+//! What a run is configured with, as plain values: a scene file, a Python binding or a
+//! Blender add-on fills these in; [`super::SimRun::new`] checks what depends on the
+//! loaded meshes (a scheduled bubble exists, the remeshing target).
+
+use crate::dynamics::SimParams;
+use crate::thickness::ThicknessParams;
+use crate::wire::Wire;
+use crate::TriangleSoup;
+use glam::DVec3;
+
+/// Remeshing inside the run: every `every` steps (0: never, and no initial remesh),
+/// `iterations` outer passes towards `target_edge` (`None`: the loaded mesh's mean
+/// edge length, fixed at the start).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RemeshConfig {
+    pub every: usize,
+    pub iterations: usize,
+    pub target_edge: Option<f64>,
+}
+
+impl Default for RemeshConfig {
+    /// The scene file's defaults (README, `[simulation]`).
+    fn default() -> Self {
+        Self {
+            every: 10,
+            iterations: 5,
+            target_edge: None,
+        }
+    }
+}
+
+/// How bubbles pop by themselves and how a pop is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct BurstingConfig {
+    /// Pop a bubble once its thinnest point is below this (only with a film flow:
+    /// without it the thickness never changes); `None`: only scheduled and user pops.
+    pub threshold_nm: Option<f64>,
+    /// Simulated seconds over which the rupture hole opens in renders; 0: the bubble
+    /// vanishes at once.
+    pub hole_duration: f64,
+}
+
+/// When a scheduled pop fires: after the step that reaches it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BurstTrigger {
+    Step(u64),
+    Time(f64),
+}
+
+/// A scheduled pop of bubble `bubble` (its index in [`RunInput::ior`]'s order).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScheduledBurst {
+    pub bubble: usize,
+    pub at: BurstTrigger,
+}
+
+/// Everything that tunes a run besides its initial geometry.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct RunConfig {
+    pub params: SimParams,
+    pub remesh: RemeshConfig,
+    /// The film thickness flow; `None`: the thickness stays as initialised.
+    pub film: Option<ThicknessParams>,
+    pub bursting: BurstingConfig,
+    /// Pops at given steps or times, in the scene's order (its errors name the entry
+    /// by this index).
+    pub bursts: Vec<ScheduledBurst>,
+    /// Scripted velocity (units/s) of the wires of each wire film, indexed like the
+    /// values of [`RunInput::wire_film`]: none (or a film past the end) keeps them
+    /// still, one moves them all alike, otherwise one per wire in order.
+    pub wire_velocity: Vec<Vec<DVec3>>,
+}
+
+/// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component
+/// `component[i]`; each closed component is a bubble that keeps its own volume, each
+/// open one a film on wires.
+#[derive(Clone, Debug, Default)]
+pub struct RunInput {
+    pub soup: TriangleSoup,
+    pub component: Vec<u32>,
+    /// Per-vertex initial film thickness in nm.
+    pub thickness_nm: Vec<f64>,
+    /// Film refractive index per component (its length is the number of bubbles).
+    pub ior: Vec<f64>,
+    /// The wires the open films span, in world space (what the remesher keeps their
+    /// boundary vertices on).
+    pub wires: Vec<Wire>,
+    /// Which wire film each wire belongs to (wire films numbered from 0).
+    pub wire_film: Vec<usize>,
+}

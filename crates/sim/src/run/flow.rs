@@ -1,0 +1,67 @@
+//! The film flow of a run: its solver, advanced every few steps (see [`FilmCadence`])
+//! and always before anything measures the liquid on the current areas (a remesh, a
+//! pop, an export).
+
+use super::error::{Context, RunError};
+use crate::dynamics::Simulation;
+use crate::thickness::{FilmCadence, ThicknessError, ThicknessParams, ThicknessSolver};
+
+pub(super) struct Flow {
+    pub(super) params: ThicknessParams,
+    pub(super) solver: ThicknessSolver,
+    pub(super) cadence: FilmCadence,
+    /// Liquid the open films' rims have given their wires so far.
+    pub(super) absorbed: f64,
+}
+
+impl Flow {
+    pub(super) fn new(params: ThicknessParams, sim: &Simulation) -> Result<Self, ThicknessError> {
+        Ok(Self {
+            params,
+            solver: ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology())?,
+            cadence: FilmCadence::default(),
+            absorbed: 0.0,
+        })
+    }
+
+    /// Advances the film over `interval` seconds ending now, then sizes the next
+    /// interval for steps of `dt`.
+    pub(super) fn advance(
+        &mut self,
+        thickness_nm: &mut [f64],
+        sim: &Simulation,
+        interval: f64,
+        dt: f64,
+    ) -> Result<(), ThicknessError> {
+        let p = &self.params;
+        let gravity = p.gravity.map_or(sim.params().gravity, glam::DVec3::from);
+        let info = self.solver.step(
+            thickness_nm,
+            sim.positions(),
+            sim.triangles(),
+            sim.topology(),
+            gravity,
+            interval,
+            sim.time(),
+            p,
+        )?;
+        self.cadence.advanced(&info, interval, dt, p);
+        self.absorbed += info.absorbed_volume;
+        Ok(())
+    }
+
+    /// Applies the interval still pending, so the thickness belongs to the current
+    /// surface (`dt`: the dynamics' step size).
+    pub(super) fn flush(
+        &mut self,
+        thickness_nm: &mut [f64],
+        sim: &Simulation,
+        dt: f64,
+    ) -> Result<(), RunError> {
+        if let Some(interval) = self.cadence.take_pending() {
+            self.advance(thickness_nm, sim, interval, dt)
+                .at(|| "film thickness flow".into())?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,572 @@
+//! One driver for a simulation run, shared by `bubble simulate`, `bubble render`, the
+//! window and any other front end: the dynamics step, remeshing every K steps with
+//! velocity and film thickness carried across, the film flow on its own cadence, wires
+//! moving, and bubbles popping (rupture threshold, schedule, or on demand) without
+//! disturbing the others.
+//!
+//! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
+//! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
+
+mod bursting;
+mod config;
+mod error;
+mod flow;
+mod hole;
+mod record;
+mod remesher;
+mod wires;
+
+#[cfg(test)]
+mod tests;
+
+pub use bursting::{BurstEvent, BurstReason};
+pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
+pub use error::RunError;
+pub use hole::HoleFilm;
+pub use record::{BubbleStat, StepRecord};
+pub use wires::NUDGE_PER_STEP;
+
+use crate::dynamics::{SimParams, Simulation, StepReport};
+use crate::geometry::quality::MeshQuality;
+use crate::thickness::ThicknessStats;
+use crate::wire::Wire;
+use crate::TriangleSoup;
+use bursting::Schedule;
+use error::Context;
+use flow::Flow;
+use glam::DVec3;
+use hole::Hole;
+use remesher::Remesher;
+use std::path::Path;
+use std::time::Instant;
+
+/// Step counter and clock that keep running once every bubble has popped (there is no
+/// `Simulation` then: it cannot hold an empty mesh).
+#[derive(Clone, Copy, Debug)]
+struct Clock {
+    step: u64,
+    time: f64,
+    dt: f64,
+}
+
+/// A running simulation of a scene's bubbles and wire films.
+pub struct SimRun {
+    /// `None` once every bubble has popped.
+    sim: Option<Simulation>,
+    /// Per-vertex film thickness in nm, carried through remeshing.
+    pub thickness_nm: Vec<f64>,
+    /// Scene index of each live bubble, by simulation component.
+    bubble_ids: Vec<usize>,
+    /// Film refractive index of each live bubble, by simulation component.
+    ior: Vec<f64>,
+    clock: Clock,
+    remesh_every: usize,
+    remesh: Remesher,
+    /// The loaded mesh's mean edge length: the remeshing target when none is given.
+    auto_edge: f64,
+    /// Bumped whenever the triangle list changed, so renderers know to rebuild.
+    pub topology_version: u64,
+    /// The film flow, when the configuration has one; the solver's edge lists follow
+    /// the mesh through remeshing.
+    flow: Option<Flow>,
+    threshold_nm: Option<f64>,
+    hole_duration: f64,
+    schedule: Schedule,
+    /// Pops not yet reported in a stats line.
+    pending: Vec<BurstEvent>,
+    holes: Vec<Hole>,
+    /// Scripted velocity of each wire (scene units/s), by wire.
+    wire_velocity: Vec<DVec3>,
+    /// Displacement asked for (by the window's keys) and not yet applied, by wire.
+    wire_nudge: Vec<DVec3>,
+    /// Which wire film each wire belongs to.
+    wire_film: Vec<usize>,
+    /// Bumped whenever a wire moved, so renderers redraw it.
+    pub wires_version: u64,
+    /// Advance the film at the next step whatever the cadence says.
+    film_due: bool,
+}
+
+impl SimRun {
+    /// Builds the simulation of `input`. Whenever remeshing is on, the film starts from
+    /// a remeshed surface: input meshes are rarely isotropic (a scanned bunny has 3°
+    /// slivers and valence-6 fraction 0.3), and the flow folds such triangles within a
+    /// few steps.
+    pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
+        let n_bubbles = input.ior.len();
+        let schedule = Schedule::new(&config.bursts, n_bubbles)?;
+        let auto_edge =
+            MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
+        let mut remesh = Remesher::new(
+            config.remesh.iterations,
+            config.remesh.target_edge,
+            &input.soup,
+        )?;
+        // Wire films: split rim edges land on the wire, rim vertices never move.
+        remesh.params.wires = input.wires.clone();
+        let mut thickness_nm = input.thickness_nm;
+        let mut sim = Simulation::with_params(input.soup, input.component, config.params)?;
+        if config.remesh.every > 0 {
+            remesh.run(&mut sim, &mut thickness_nm)?;
+        }
+        let flow = match config.film {
+            Some(p) => Some(Flow::new(p, &sim)?),
+            None => None,
+        };
+        let clock = Clock {
+            step: 0,
+            time: 0.0,
+            dt: sim.next_dt(),
+        };
+        let wire_velocity = wires::wire_velocities(&input.wire_film, &config.wire_velocity);
+        Ok(Self {
+            wire_nudge: vec![DVec3::ZERO; wire_velocity.len()],
+            wire_velocity,
+            wire_film: input.wire_film,
+            wires_version: 0,
+            film_due: false,
+            flow,
+            sim: Some(sim),
+            thickness_nm,
+            bubble_ids: (0..n_bubbles).collect(),
+            ior: input.ior,
+            clock,
+            remesh_every: config.remesh.every,
+            remesh,
+            auto_edge,
+            topology_version: 0,
+            threshold_nm: config.bursting.threshold_nm,
+            hole_duration: config.bursting.hole_duration,
+            schedule,
+            pending: Vec::new(),
+            holes: Vec::new(),
+        })
+    }
+
+    pub fn steps_done(&self) -> u64 {
+        self.sim
+            .as_ref()
+            .map_or(self.clock.step, |s| s.step_count())
+    }
+
+    pub fn time(&self) -> f64 {
+        self.sim.as_ref().map_or(self.clock.time, |s| s.time())
+    }
+
+    pub fn positions(&self) -> &[DVec3] {
+        self.sim.as_ref().map_or(&[], |s| s.positions())
+    }
+
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        self.sim.as_ref().map_or(&[], |s| s.triangles())
+    }
+
+    /// The simulation, while any bubble is left.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        self.sim.as_ref()
+    }
+
+    /// Simulation component of each vertex; component `c` is bubble `bubble_ids()[c]`.
+    pub fn component_of_vertex(&self) -> &[u32] {
+        self.sim.as_ref().map_or(&[], |s| s.component_of_vertex())
+    }
+
+    /// Scene index of each live bubble, by component.
+    pub fn bubble_ids(&self) -> &[usize] {
+        &self.bubble_ids
+    }
+
+    /// Film refractive index of each live bubble, by component.
+    pub fn bubble_ior(&self) -> &[f64] {
+        &self.ior
+    }
+
+    pub fn set_params(&mut self, params: SimParams) -> Result<(), RunError> {
+        params.validate().map_err(RunError::Params)?;
+        if let Some(sim) = &mut self.sim {
+            sim.set_params(params)?;
+        }
+        Ok(())
+    }
+
+    /// Remesh every `every` steps (0: never) with `iterations` passes towards
+    /// `target_edge` (None: the loaded mesh's mean edge length).
+    pub fn set_remesh(&mut self, every: usize, iterations: usize, target_edge: Option<f64>) {
+        self.remesh_every = every;
+        self.remesh.params.iterations = iterations;
+        self.remesh.params.target_edge = Some(target_edge.unwrap_or(self.auto_edge));
+    }
+
+    /// The remeshing target edge length in use.
+    pub fn target_edge(&self) -> f64 {
+        self.remesh.params.target_edge.unwrap_or(self.auto_edge)
+    }
+
+    /// Replaces the film thickness field; false (and nothing changes) when its length is
+    /// not the vertex count.
+    pub fn set_thickness(&mut self, thickness_nm: Vec<f64>) -> bool {
+        if thickness_nm.len() != self.positions().len() {
+            return false;
+        }
+        self.thickness_nm = thickness_nm;
+        true
+    }
+
+    /// Thinnest film of each live bubble, by component.
+    pub fn min_thickness_per_bubble(&self) -> Vec<f64> {
+        let mut m = vec![f64::INFINITY; self.bubble_ids.len()];
+        for (&c, &h) in self.component_of_vertex().iter().zip(&self.thickness_nm) {
+            let slot = &mut m[c as usize];
+            *slot = slot.min(h);
+        }
+        m
+    }
+
+    /// One dynamics step, the film flow, remeshing when it is due, then the pops that
+    /// are due (threshold first, then the schedule).
+    pub fn step(&mut self) -> Result<StepRecord, RunError> {
+        let Some(sim) = self.sim.as_mut() else {
+            return Ok(self.step_empty());
+        };
+        let mut report = sim.step()?;
+        if wires::move_wires(
+            sim,
+            &mut self.remesh.params,
+            &self.wire_velocity,
+            &mut self.wire_nudge,
+            report.dt,
+        )? {
+            self.wires_version += 1;
+        }
+        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
+        let t = Instant::now();
+        if let Some(flow) = &mut self.flow {
+            // The remesher measures the liquid on the current areas: no interval may
+            // be pending then.
+            let force = remesh_due || std::mem::take(&mut self.film_due);
+            if let Some(interval) = flow.cadence.tick(report.dt, force) {
+                let step = report.step;
+                flow.advance(&mut self.thickness_nm, sim, interval, report.dt)
+                    .at(|| format!("film thickness flow at step {step}"))?;
+            }
+        }
+        let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut remesh_ms = 0.0;
+        let mut topology_changed = false;
+        if remesh_due {
+            let t = Instant::now();
+            topology_changed = self.remesh.run(sim, &mut self.thickness_nm)?;
+            remesh_ms = t.elapsed().as_secs_f64() * 1e3;
+        }
+        // Remeshing may move vertices even when the connectivity stays.
+        if remesh_ms > 0.0 {
+            if topology_changed {
+                self.topology_version += 1;
+            }
+            if let Some(flow) = &mut self.flow {
+                flow.solver
+                    .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
+                    .at(|| "after remeshing".into())?;
+            }
+        }
+        self.clock = Clock {
+            step: report.step,
+            time: report.time,
+            dt: report.dt,
+        };
+        let popped = self.pops_due(report.step, report.time, report.dt)?;
+        if popped {
+            topology_changed = true;
+            self.refresh_report(&mut report);
+        }
+        self.advance_holes();
+        Ok(self.record(report, remesh_ms, topology_changed, thickness_ms))
+    }
+
+    /// Makes the next step advance the film even if the cadence would wait, so
+    /// that step's thickness (and stats) belong to its surface exactly: for a step
+    /// that is exported or shown.
+    pub fn advance_film_next_step(&mut self) {
+        self.film_due = true;
+    }
+
+    /// The wires the open films span, where they are now.
+    pub fn wires(&self) -> &[Wire] {
+        &self.remesh.params.wires
+    }
+
+    /// Which wire film each of [`Self::wires`] belongs to.
+    pub fn wire_films(&self) -> &[usize] {
+        &self.wire_film
+    }
+
+    /// Moves wire `wire` by `by` over the next steps (at most [`NUDGE_PER_STEP`] of an
+    /// edge per step); false when there is no such wire.
+    pub fn nudge_wire(&mut self, wire: usize, by: DVec3) -> bool {
+        match self.wire_nudge.get_mut(wire) {
+            Some(n) if by.is_finite() => {
+                *n += by;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The window's `l` key (Shift+L: `apart` false): every wire moves along its
+    /// axis by 2.5% of its size, away from the other wires' centres (a lone wire:
+    /// along its axis), or towards them. Pulls a catenoid's rings apart. False when
+    /// there are no wires.
+    pub fn spread_wires(&mut self, apart: bool) -> bool {
+        let nudges = wires::spread(self.wires(), apart);
+        for (i, &by) in nudges.iter().enumerate() {
+            self.nudge_wire(i, by);
+        }
+        !nudges.is_empty()
+    }
+
+    /// Rupture and schedule; true when anything popped.
+    fn pops_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        let before = self.pending.len();
+        if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
+            let thin: Vec<usize> = self
+                .min_thickness_per_bubble()
+                .iter()
+                .zip(&self.bubble_ids)
+                .filter(|(m, _)| **m < th)
+                .map(|(_, &id)| id)
+                .collect();
+            for id in thin {
+                self.pop(id, BurstReason::Threshold)?;
+            }
+        }
+        for id in self.schedule.due(step, time, dt) {
+            self.pop(id, BurstReason::Scheduled)?;
+        }
+        Ok(self.pending.len() > before)
+    }
+
+    /// The step's volume figures describe the mesh before the pops; make them describe
+    /// the bubbles that are left.
+    fn refresh_report(&self, report: &mut StepReport) {
+        match &self.sim {
+            Some(sim) => {
+                report.component_volumes = sim.volumes().to_vec();
+                report.volume = sim.volumes().iter().sum();
+                report.area = sim.areas().iter().sum();
+                report.volume_error = sim
+                    .volumes()
+                    .iter()
+                    .zip(sim.target_volumes())
+                    // Open films (no enclosed volume) have no target to miss.
+                    .filter(|(_, t)| **t > 0.0)
+                    .map(|(v, t)| (v - t).abs() / t)
+                    .fold(0.0, f64::max);
+            }
+            None => {
+                report.component_volumes.clear();
+                report.volume = 0.0;
+                report.area = 0.0;
+                report.volume_error = 0.0;
+            }
+        }
+    }
+
+    /// An open hole changes the rendered triangles every step.
+    fn advance_holes(&mut self) {
+        if self.holes.is_empty() {
+            return;
+        }
+        let t = self.time();
+        self.holes.retain(|h| h.open(t));
+        self.topology_version += 1;
+    }
+
+    /// After the last pop the scene is the empty environment; time goes on so renders
+    /// and stats keep their cadence.
+    fn step_empty(&mut self) -> StepRecord {
+        let start = Instant::now();
+        self.clock.step += 1;
+        self.clock.time += self.clock.dt;
+        self.advance_holes();
+        let report = StepReport {
+            step: self.clock.step,
+            time: self.clock.time,
+            dt: self.clock.dt,
+            step_ms: start.elapsed().as_secs_f64() * 1e3,
+            ..StepReport::default()
+        };
+        self.record(report, 0.0, false, 0.0)
+    }
+
+    fn record(
+        &mut self,
+        report: StepReport,
+        remesh_ms: f64,
+        topology_changed: bool,
+        thickness_ms: f64,
+    ) -> StepRecord {
+        let thickness = self.thickness_stats().unwrap_or_default();
+        let mins = self.min_thickness_per_bubble();
+        let bubbles = match &self.sim {
+            Some(sim) => self
+                .bubble_ids
+                .iter()
+                .enumerate()
+                .map(|(c, &id)| BubbleStat {
+                    bubble: id,
+                    volume: sim.volumes()[c],
+                    target_volume: sim.target_volumes()[c],
+                    min_thickness_nm: mins[c],
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        StepRecord {
+            report,
+            vertices: self.positions().len(),
+            faces: self.triangles().len(),
+            quality: if self.sim.is_some() {
+                MeshQuality::measure(self.positions(), self.triangles())
+            } else {
+                MeshQuality::default()
+            },
+            remesh_ms,
+            topology_changed,
+            thickness,
+            wire_absorbed_volume: self.flow.as_ref().map_or(0.0, |f| f.absorbed),
+            thickness_ms,
+            events: std::mem::take(&mut self.pending),
+            bubbles,
+        }
+    }
+
+    /// Removes bubble `bubble` (its scene index) from the scene: its vertices, faces,
+    /// velocities, film thickness, target volume and IOR go, the others are renumbered
+    /// and keep their values bit for bit. Returns the event (also reported with the next
+    /// stats line), or `None` when that bubble is not (or no longer) there.
+    pub fn pop(
+        &mut self,
+        bubble: usize,
+        reason: BurstReason,
+    ) -> Result<Option<BurstEvent>, RunError> {
+        let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
+            return Ok(None);
+        };
+        let Some(sim) = self.sim.as_mut() else {
+            return Ok(None);
+        };
+        // The survivors keep their liquid, measured on the areas they have now.
+        if let Some(flow) = &mut self.flow {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
+        let (step, time) = (sim.step_count(), sim.time());
+        let removed = sim
+            .remove_component(c as u32)
+            .at(|| format!("popping bubble {bubble}"))?;
+        let (s_h, g_h) = removed.split(&self.thickness_nm);
+        let (seed, min_h) =
+            g_h.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |b, (i, &h)| if h < b.1 { (i, h) } else { b },
+            );
+        let event = BurstEvent {
+            bubble,
+            reason,
+            step,
+            time,
+            min_thickness_nm: min_h,
+            vertices: removed.positions.len(),
+            faces: removed.triangles.len(),
+        };
+        if removed.was_last {
+            self.sim = None;
+        } else if let Some(flow) = &mut self.flow {
+            flow.solver
+                .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
+                .at(|| format!("popping bubble {bubble}"))?;
+        }
+        self.thickness_nm = s_h;
+        self.bubble_ids.remove(c);
+        self.ior.remove(c);
+        if self.hole_duration > 0.0 {
+            self.holes.push(Hole::new(
+                removed.positions,
+                removed.triangles,
+                g_h,
+                seed,
+                event.time,
+                self.hole_duration,
+            ));
+        }
+        self.topology_version += 1;
+        self.pending.push(event.clone());
+        Ok(Some(event))
+    }
+
+    /// Pops not yet reported, taken out (so the next stats line will not repeat them).
+    pub fn take_events(&mut self) -> Vec<BurstEvent> {
+        std::mem::take(&mut self.pending)
+    }
+
+    /// Whether the film thickness changes by itself (the run has a film flow).
+    pub fn has_film_flow(&self) -> bool {
+        self.flow.is_some() && self.sim.is_some()
+    }
+
+    /// The films of popped bubbles whose rupture hole is still opening (render only:
+    /// they are not simulated), as positions, triangles and thickness in nm.
+    pub fn hole_meshes(&self) -> Vec<HoleFilm> {
+        let t = self.time();
+        self.holes.iter().filter_map(|h| h.remaining(t)).collect()
+    }
+
+    /// Liquid volume ∫h dA (nm × scene area) and min/mean/max thickness, on the current
+    /// barycentric areas (the ones the flow and the remesher conserve against).
+    pub fn thickness_stats(&self) -> Result<ThicknessStats, RunError> {
+        let Some(sim) = &self.sim else {
+            return Ok(ThicknessStats::default());
+        };
+        let stats = match &self.flow {
+            // The areas of the last update: the liquid the flow holds, exactly, also
+            // while an interval is pending (and no extra pass over the mesh).
+            Some(flow) => flow
+                .solver
+                .stats(&self.thickness_nm, sim.component_of_vertex()),
+            None => crate::thickness::thickness_stats(
+                &self.thickness_nm,
+                &crate::geometry::lumped_mass(sim.positions(), sim.triangles(), sim.topology()),
+                sim.component_of_vertex(),
+            ),
+        };
+        stats.at(|| "thickness stats".into())
+    }
+
+    pub fn soup(&self) -> TriangleSoup {
+        TriangleSoup::new(self.positions().to_vec(), self.triangles().to_vec())
+    }
+
+    /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
+    /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. Once
+    /// every bubble has popped there is no mesh to write: returns false, writes nothing.
+    pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
+        let Some(sim) = &self.sim else {
+            return Ok(false);
+        };
+        // The exported film belongs to the exported surface (a run resumed from it
+        // with `thickness_file` starts where this one stopped).
+        if let Some(flow) = &mut self.flow {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
+        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        let normals =
+            crate::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology());
+        let soup = self.soup();
+        if format == "glb" {
+            let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
+            crate::io::save_glb(&path, &soup, Some(&normals), &[("thickness", &h)])?;
+        } else {
+            crate::io::save_mesh(&path, &soup, Some(&normals))?;
+        }
+        Ok(true)
+    }
+}
