@@ -116,7 +116,7 @@ impl BubbleApp {
 
     /// The scene with the panel's remeshing choice, which the simulation (its initial
     /// remesh included) follows instead of the file's.
-    fn recipe(&self, scene: &Scene, bubbles: world::Bubbles) -> Recipe {
+    fn recipe(&self, scene: &Scene, bubbles: bubble_sim::run::RunInput) -> Recipe {
         let mut scene = scene.clone();
         let sim = &mut scene.file.simulation;
         sim.remesh_every = if self.s.remesh {

@@ -118,7 +118,7 @@ impl SceneMirror {
     /// The scene's props and ground. A prop that fails to load is reported and the scene
     /// shows without props.
     pub(super) fn load_props(&mut self) -> Result<(), String> {
-        let (props, ground, res) = match crate::cmd::render::load_props(&self.scene) {
+        let (props, ground, res) = match crate::world::load_props(&self.scene) {
             Ok((p, g)) => (p, g, Ok(())),
             Err(e) => (Vec::new(), None, Err(format!("{e:#}"))),
         };
