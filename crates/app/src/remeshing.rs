@@ -6,7 +6,7 @@ use crate::scene::Scene;
 use anyhow::{anyhow, Result};
 use bubble_sim::dynamics::Simulation;
 use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::mesh::{AttributeChannel, AttributeData, TransferRule};
+use bubble_sim::mesh::{Channel, TransferRule, VertexAttributes};
 use bubble_sim::remesh::{remesh_compact, RemeshParams, RemeshReport};
 use bubble_sim::TriangleSoup;
 
@@ -45,34 +45,25 @@ impl Remesher {
     pub fn run(&mut self, sim: &mut Simulation, thickness: &mut Vec<f64>) -> Result<bool> {
         let mut soup = sim.to_soup();
         let mut component = sim.component_of_vertex().to_vec();
-        let mut channels = [
-            AttributeChannel::vector(
-                "velocity",
-                sim.velocities().to_vec(),
-                TransferRule::MassWeighted,
-            ),
-            AttributeChannel::scalar(
-                "thickness",
-                std::mem::take(thickness),
-                TransferRule::Conserved,
-            ),
-        ];
+        let mut velocities = sim.velocities().to_vec();
         let report = remesh_compact(
             &mut soup.positions,
             &mut soup.triangles,
             &mut component,
-            &mut channels,
+            &mut VertexAttributes::new()
+                .with(Channel::new(
+                    "velocity",
+                    &mut velocities,
+                    TransferRule::MassWeighted,
+                ))
+                .with(Channel::new(
+                    "thickness",
+                    thickness,
+                    TransferRule::Conserved,
+                )),
             &self.params,
-        );
-        let [vel, thick] = channels;
-        if let AttributeData::Scalar(h) = thick.data {
-            *thickness = h;
-        }
-        let report = report.map_err(|e| anyhow!("remeshing failed: {e}"))?;
-        let velocities = match vel.data {
-            AttributeData::Vector(v) => v,
-            AttributeData::Scalar(_) => unreachable!("velocity is a vector channel"),
-        };
+        )
+        .map_err(|e| anyhow!("remeshing failed: {e}"))?;
         if report.positions_changed {
             sim.replace_mesh(soup, component, velocities, None)
                 .map_err(|e| anyhow!("after remeshing: {e}"))?;

@@ -8,6 +8,7 @@ pub mod geometry;
 pub mod io;
 pub mod mesh;
 pub mod remesh;
+pub mod renumber;
 pub mod shapes;
 pub mod soup;
 pub mod thickness;

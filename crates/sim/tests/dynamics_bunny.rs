@@ -4,7 +4,7 @@
 
 use bubble_sim::dynamics::{Dt, SimParams, Simulation};
 use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::mesh::{AttributeChannel, AttributeData, BuildOptions, HalfedgeMesh, TransferRule};
+use bubble_sim::mesh::{BuildOptions, Channel, HalfedgeMesh, TransferRule, VertexAttributes};
 use bubble_sim::remesh::{remesh_compact, RemeshParams};
 use std::path::Path;
 
@@ -49,23 +49,19 @@ fn bunny_relaxes_with_auto_dt_and_remeshing() {
         if step % 10 == 0 {
             let mut soup = sim.to_soup();
             let mut component = sim.component_of_vertex().to_vec();
-            let mut channels = [AttributeChannel::vector(
-                "velocity",
-                sim.velocities().to_vec(),
-                TransferRule::MassWeighted,
-            )];
+            let mut velocities = sim.velocities().to_vec();
             let report = remesh_compact(
                 &mut soup.positions,
                 &mut soup.triangles,
                 &mut component,
-                &mut channels,
+                &mut VertexAttributes::new().with(Channel::new(
+                    "velocity",
+                    &mut velocities,
+                    TransferRule::MassWeighted,
+                )),
                 &remesh,
             )
             .unwrap_or_else(|e| panic!("remeshing after step {step}: {e}"));
-            let [vel] = channels;
-            let AttributeData::Vector(velocities) = vel.data else {
-                panic!("velocity channel came back scalar");
-            };
             if report.positions_changed {
                 sim.replace_mesh(soup, component, velocities, None)
                     .unwrap_or_else(|e| panic!("after remeshing at step {step}: {e}"));

@@ -3,7 +3,7 @@
 //! (Moving wires are tested with the catenoid, whose shape is known.)
 
 use bubble_sim::dynamics::{Dt, Integrator, SimError, SimParams, Simulation, VolumeCorrection};
-use bubble_sim::remesh::{remesh_compact, RemeshParams};
+use bubble_sim::remesh::{remesh_compact, RemeshParams, VertexAttributes};
 use bubble_sim::shapes::{icosphere, parse_builtin, wand};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
@@ -219,7 +219,7 @@ fn sliding_rim_vertices_stay_on_the_wire() {
             &mut positions,
             &mut triangles,
             &mut component,
-            &mut [],
+            &mut VertexAttributes::new(),
             &RemeshParams {
                 target_edge: Some(0.1),
                 pin_boundary: false,

@@ -2,7 +2,7 @@
 
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh, MeshError};
 use bubble_sim::remesh::{
-    remesh, AttributeChannel, MeshQuality, RemeshParams, TransferRule, VertexAttributes,
+    remesh, Channel, MeshQuality, RemeshParams, TransferRule, VertexAttributes,
 };
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
@@ -72,15 +72,17 @@ fn bunny_remeshes_to_issue_quality() {
     let vol0 = mesh.signed_volume(0);
     let area0: f64 = mesh.faces().map(|f| mesh.face_area(f)).sum();
     let n = mesh.n_vertices();
+    let mut velocity = vec![DVec3::new(0.1, 0.0, 0.0); n];
+    let mut thickness = vec![500e-9; n];
     let mut attrs = VertexAttributes::new()
-        .with(AttributeChannel::vector(
+        .with(Channel::new(
             "velocity",
-            vec![DVec3::new(0.1, 0.0, 0.0); n],
+            &mut velocity,
             TransferRule::MassWeighted,
         ))
-        .with(AttributeChannel::scalar(
+        .with(Channel::new(
             "thickness",
-            vec![500e-9; n],
+            &mut thickness,
             TransferRule::Conserved,
         ));
     let report = remesh(&mut mesh, &mut attrs, &RemeshParams::default()).unwrap();
@@ -98,13 +100,12 @@ fn bunny_remeshes_to_issue_quality() {
     let vol1 = mesh.signed_volume(0);
     assert!((vol1 / vol0 - 1.0).abs() < 0.01, "volume {vol0} -> {vol1}");
     attrs.check_len(mesh.n_vertices()).unwrap();
-    assert!(attrs
-        .vector("velocity")
-        .unwrap()
+    drop(attrs);
+    assert!(velocity
         .iter()
         .all(|v| v.distance(DVec3::new(0.1, 0.0, 0.0)) < 1e-12));
     // A uniform thickness stays uniform and its integral is conserved.
-    let h = attrs.scalar("thickness").unwrap();
+    let h = &thickness;
     assert!(h.iter().all(|&x| (x / h[0] - 1.0).abs() < 1e-12));
     let area1: f64 = mesh.faces().map(|f| mesh.face_area(f)).sum();
     assert!((h[0] * area1 / (500e-9 * area0) - 1.0).abs() < 1e-9);

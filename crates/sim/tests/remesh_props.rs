@@ -3,8 +3,7 @@
 
 use bubble_sim::mesh::{BuildOptions, EdgeId, HalfedgeMesh};
 use bubble_sim::remesh::{
-    remesh, remesh_compact, AttributeChannel, AttributeData, MeshQuality, RemeshParams,
-    TransferRule, VertexAttributes,
+    remesh, remesh_compact, Channel, MeshQuality, RemeshParams, TransferRule, VertexAttributes,
 };
 use bubble_sim::shapes::icosphere;
 use bubble_sim::TriangleSoup;
@@ -243,7 +242,7 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
     let (mut positions, mut triangles) = (compact.positions, compact.triangles);
     let n = positions.len();
     // Velocity: constant per bubble; thickness: varies with height; "id": linear.
-    let vel: Vec<DVec3> = component
+    let mut vel: Vec<DVec3> = component
         .iter()
         .map(|&c| {
             if c == 0 {
@@ -254,15 +253,8 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
         })
         .collect();
     let thick: Vec<f64> = positions.iter().map(|p| 500.0 + 100.0 * p.z).collect();
-    let mut channels = vec![
-        AttributeChannel::vector("velocity", vel, TransferRule::MassWeighted),
-        AttributeChannel::scalar("thickness", thick.clone(), TransferRule::Conserved),
-        AttributeChannel::scalar(
-            "x",
-            positions.iter().map(|p| p.x).collect(),
-            TransferRule::Linear,
-        ),
-    ];
+    let mut h = thick.clone();
+    let mut x: Vec<f64> = positions.iter().map(|p| p.x).collect();
     let integral = |pos: &[DVec3], tris: &[[u32; 3]], comp: &[u32], h: &[f64], c: u32| -> f64 {
         tris.iter()
             .filter(|t| comp[t[0] as usize] == c)
@@ -283,7 +275,14 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
         &mut positions,
         &mut triangles,
         &mut component,
-        &mut channels,
+        &mut VertexAttributes::new()
+            .with(Channel::new(
+                "velocity",
+                &mut vel,
+                TransferRule::MassWeighted,
+            ))
+            .with(Channel::new("thickness", &mut h, TransferRule::Conserved))
+            .with(Channel::new("x", &mut x, TransferRule::Linear)),
         &params,
     )
     .unwrap();
@@ -310,12 +309,13 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
             "component {c} volume"
         );
     }
-    for ch in &channels {
-        assert_eq!(ch.data.len(), positions.len(), "{}", ch.name);
+    for (name, len) in [
+        ("velocity", vel.len()),
+        ("thickness", h.len()),
+        ("x", x.len()),
+    ] {
+        assert_eq!(len, positions.len(), "{name}");
     }
-    let AttributeData::Vector(vel) = &channels[0].data else {
-        panic!()
-    };
     for (v, &c) in vel.iter().zip(&component) {
         let want = if c == 0 {
             DVec3::X
@@ -327,11 +327,8 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
             "mass-weighted blend of equal velocities"
         );
     }
-    let AttributeData::Scalar(h) = &channels[1].data else {
-        panic!()
-    };
     for c in 0..2u32 {
-        let after = integral(&positions, &triangles, &component, h, c);
+        let after = integral(&positions, &triangles, &component, &h, c);
         assert!(
             (after / before[c as usize] - 1.0).abs() < 1e-9,
             "∫h dA conserved: {} vs {after}",
@@ -345,9 +342,6 @@ fn compact_arrays_keep_components_and_transfer_attributes() {
             "thickness {t} at {p}"
         );
     }
-    let AttributeData::Scalar(x) = &channels[2].data else {
-        panic!()
-    };
     for (p, &xv) in positions.iter().zip(x.iter()) {
         assert!(
             (xv - p.x).abs() < 0.1,
@@ -464,11 +458,9 @@ fn bad_attribute_length_is_an_error() {
     let mut mesh = HalfedgeMesh::from_soup(&icosphere(1), &BuildOptions::closed())
         .unwrap()
         .mesh;
-    let mut attrs = VertexAttributes::new().with(AttributeChannel::scalar(
-        "h",
-        vec![1.0; 3],
-        TransferRule::Conserved,
-    ));
+    let mut h = vec![1.0; 3];
+    let mut attrs =
+        VertexAttributes::new().with(Channel::new("h", &mut h, TransferRule::Conserved));
     let e = remesh(&mut mesh, &mut attrs, &RemeshParams::default()).unwrap_err();
     assert_eq!(e.to_string(), "attribute 'h' has 3 values for 42 vertices");
 }

@@ -5,6 +5,7 @@
 //! (Z-order) curve and faces by their first vertex puts neighbours next to each
 //! other, which is what the step's speed depends on for large meshes.
 
+use crate::renumber::Renumbering;
 use glam::DVec3;
 
 /// Spreads the low 21 bits of `v` to every third bit.
@@ -54,26 +55,19 @@ pub fn reorder_for_locality(
     triangles: &mut [[u32; 3]],
     per_vertex_u32: &mut [&mut Vec<u32>],
 ) -> Vec<u32> {
-    let new_of_old = morton_order(positions);
-    let permute = |n: usize| {
-        let mut old_of_new = vec![0usize; n];
-        for (old, &new) in new_of_old.iter().enumerate() {
-            old_of_new[new as usize] = old;
-        }
-        old_of_new
-    };
-    let old_of_new = permute(positions.len());
-    *positions = old_of_new.iter().map(|&o| positions[o]).collect();
+    let order = Renumbering::from_old_to_new(morton_order(positions));
+    order.apply_in_place(positions);
     for a in per_vertex_u32.iter_mut() {
-        if a.len() == old_of_new.len() {
-            **a = old_of_new.iter().map(|&o| a[o]).collect();
+        if a.len() == order.len() {
+            order.apply_in_place(a);
         }
     }
+    let new_of_old = order.old_to_new();
     for t in triangles.iter_mut() {
         *t = t.map(|v| new_of_old.get(v as usize).copied().unwrap_or(v));
     }
     triangles.sort_unstable_by_key(|t| *t.iter().min().unwrap_or(&0));
-    new_of_old
+    new_of_old.to_vec()
 }
 
 #[cfg(test)]

@@ -18,7 +18,8 @@ mod ops;
 #[cfg(test)]
 mod tests;
 
-pub use attributes::{AttributeChannel, AttributeData, TransferRule, VertexAttributes, WeldMode};
+pub use crate::renumber::Renumbering;
+pub use attributes::{Attribute, Channel, TransferRule, VertexAttributes, VertexChannel, WeldMode};
 pub use build::{BuildOptions, BuildReport, BuiltMesh, ComponentInfo};
 pub use error::MeshError;
 
@@ -402,15 +403,10 @@ impl HalfedgeMesh {
     /// ordered by component (then by old id), so each bubble is a contiguous
     /// range; triangles likewise.
     pub fn to_compact(&self) -> (TriangleSoup, Vec<u32>) {
-        let (old_to_new, new_to_old) = self.compact_vertex_order();
-        let positions = new_to_old
-            .iter()
-            .map(|&o| self.positions[o as usize])
-            .collect();
-        let component = new_to_old
-            .iter()
-            .map(|&o| self.vertex_component[o as usize])
-            .collect();
+        let order = self.compact_vertex_order();
+        let positions = order.apply(&self.positions);
+        let component = order.apply(&self.vertex_component);
+        let old_to_new = order.old_to_new();
         let mut tris: Vec<(u32, [u32; 3])> = self
             .faces()
             .map(|f| {
@@ -425,80 +421,79 @@ impl HalfedgeMesh {
         )
     }
 
-    /// `(old_to_new, new_to_old)` vertex maps of [`Self::to_compact`] / [`Self::compact`];
-    /// `old_to_new` holds `INVALID` for dead vertices.
-    pub fn compact_vertex_order(&self) -> (Vec<u32>, Vec<u32>) {
+    /// The vertex numbering of [`Self::to_compact`] / [`Self::compact`]: live
+    /// vertices by component, then by old id.
+    pub fn compact_vertex_order(&self) -> Renumbering {
         let mut new_to_old: Vec<u32> = self.vertices().map(|v| v.0).collect();
         new_to_old.sort_by_key(|&v| self.vertex_component[v as usize]);
-        let mut old_to_new = vec![INVALID; self.vertex_he.len()];
-        for (n, &o) in new_to_old.iter().enumerate() {
-            old_to_new[o as usize] = n as u32;
-        }
-        (old_to_new, new_to_old)
+        Renumbering::from_new_to_old(new_to_old, self.vertex_he.len())
     }
 
     /// Squeezes out dead elements in place so every id range is dense, vertices
-    /// (and faces) ordered by component. Returns the old → new vertex map
-    /// (`INVALID` for removed vertices) for carrying per-vertex data along.
-    pub fn compact(&mut self) -> Vec<u32> {
-        let (v_old_to_new, v_new_to_old) = self.compact_vertex_order();
+    /// (and faces) ordered by component. Returns the vertex renumbering for
+    /// carrying per-vertex data along ([`VertexAttributes::renumber`]).
+    pub fn compact(&mut self) -> Renumbering {
+        let vertices = self.compact_vertex_order();
         // Faces: live ones ordered by component.
         let mut f_new_to_old: Vec<u32> = self.faces().map(|f| f.0).collect();
         f_new_to_old.sort_by_key(|&f| {
             self.vertex_component[self.he_tail[self.face_he[f as usize].idx()].idx()]
         });
-        let mut f_old_to_new = vec![INVALID; self.face_he.len()];
-        for (n, &o) in f_new_to_old.iter().enumerate() {
-            f_old_to_new[o as usize] = n as u32;
-        }
+        let faces = Renumbering::from_new_to_old(f_new_to_old, self.face_he.len());
         // Edges keep their relative order (twin pairing must survive).
-        let mut h_old_to_new = vec![INVALID; self.he_tail.len()];
-        let mut n_edges = 0u32;
-        for e in 0..self.edge_capacity() {
-            if self.he_tail[2 * e].is_valid() {
-                h_old_to_new[2 * e] = 2 * n_edges;
-                h_old_to_new[2 * e + 1] = 2 * n_edges + 1;
-                n_edges += 1;
+        let edges =
+            Renumbering::from_new_to_old(self.edges().map(|e| e.0).collect(), self.edge_capacity());
+        self.renumber(&vertices, &edges, &faces);
+        vertices
+    }
+
+    /// Renumbers every element of the mesh, rewriting the links between them.
+    /// Each map must keep every live element and drop every dead one; an edge's
+    /// two halfedges move together and keep their orientation. The one routine
+    /// behind [`Self::compact`] and the remesher's locality renumbering.
+    pub(crate) fn renumber(
+        &mut self,
+        vertices: &Renumbering,
+        edges: &Renumbering,
+        faces: &Renumbering,
+    ) {
+        let (v_map, e_map, f_map) = (
+            vertices.old_to_new(),
+            edges.old_to_new(),
+            faces.old_to_new(),
+        );
+        let map_h = |h: HalfedgeId| HalfedgeId(2 * e_map[h.idx() >> 1] + (h.0 & 1));
+        let nh = 2 * edges.len();
+        let mut he_next = Vec::with_capacity(nh);
+        let mut he_tail = Vec::with_capacity(nh);
+        let mut he_face = Vec::with_capacity(nh);
+        for &e in edges.new_to_old() {
+            for h in [2 * e as usize, 2 * e as usize + 1] {
+                he_next.push(map_h(self.he_next[h]));
+                he_tail.push(VertexId(v_map[self.he_tail[h].idx()]));
+                let f = self.he_face[h];
+                he_face.push(if f.is_valid() {
+                    FaceId(f_map[f.idx()])
+                } else {
+                    FaceId::INVALID
+                });
             }
         }
-        let map_h = |h: HalfedgeId| HalfedgeId(h_old_to_new[h.idx()]);
-        let mut he_next = vec![HalfedgeId::INVALID; 2 * n_edges as usize];
-        let mut he_tail = vec![VertexId::INVALID; 2 * n_edges as usize];
-        let mut he_face = vec![FaceId::INVALID; 2 * n_edges as usize];
-        for h in 0..self.he_tail.len() {
-            let n = h_old_to_new[h];
-            if n == INVALID {
-                continue;
-            }
-            he_next[n as usize] = map_h(self.he_next[h]);
-            he_tail[n as usize] = VertexId(v_old_to_new[self.he_tail[h].idx()]);
-            let f = self.he_face[h];
-            he_face[n as usize] = if f.is_valid() {
-                FaceId(f_old_to_new[f.idx()])
-            } else {
-                FaceId::INVALID
-            };
-        }
-        self.positions = v_new_to_old
-            .iter()
-            .map(|&o| self.positions[o as usize])
-            .collect();
-        self.vertex_component = v_new_to_old
-            .iter()
-            .map(|&o| self.vertex_component[o as usize])
-            .collect();
-        self.vertex_he = v_new_to_old
+        vertices.apply_in_place(&mut self.positions);
+        vertices.apply_in_place(&mut self.vertex_component);
+        self.vertex_he = vertices
+            .new_to_old()
             .iter()
             .map(|&o| map_h(self.vertex_he[o as usize]))
             .collect();
-        self.face_he = f_new_to_old
+        self.face_he = faces
+            .new_to_old()
             .iter()
             .map(|&o| map_h(self.face_he[o as usize]))
             .collect();
         self.he_next = he_next;
         self.he_tail = he_tail;
         self.he_face = he_face;
-        v_old_to_new
     }
 
     // ---- validation ---------------------------------------------------------

@@ -106,31 +106,26 @@ fn weld_carries_attributes() {
     let soup = split_vertices(&cube(1));
     let n = soup.positions.len();
     let b = build(&soup);
+    let mut ids: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    let mut one = vec![1.0; n];
+    let mut ids_first = ids.clone();
+    let mut one_first = one.clone();
     let mut attrs = VertexAttributes::new()
-        .with(AttributeChannel::scalar(
-            "i",
-            (0..n).map(|i| i as f64).collect(),
-            TransferRule::Linear,
-        ))
-        .with(AttributeChannel::scalar(
-            "one",
-            vec![1.0; n],
-            TransferRule::Linear,
-        ));
-    let mut first = attrs.clone();
+        .with(Channel::new("i", &mut ids, TransferRule::Linear))
+        .with(Channel::new("one", &mut one, TransferRule::Linear));
+    let mut first = VertexAttributes::new()
+        .with(Channel::new("i", &mut ids_first, TransferRule::Linear))
+        .with(Channel::new("one", &mut one_first, TransferRule::Linear));
     attrs.weld(&b.vertex_map, b.mesh.n_vertices(), WeldMode::Average);
     first.weld(&b.vertex_map, b.mesh.n_vertices(), WeldMode::First);
     attrs.check_len(b.mesh.n_vertices()).unwrap();
-    assert!(attrs
-        .scalar("one")
-        .unwrap()
-        .iter()
-        .all(|&x| (x - 1.0).abs() < 1e-12));
+    drop((attrs, first));
+    assert!(one.iter().all(|&x| (x - 1.0).abs() < 1e-12));
     for v in 0..b.mesh.n_vertices() {
         let inputs: Vec<usize> = (0..n).filter(|&i| b.vertex_map[i] == v as u32).collect();
         let mean = inputs.iter().sum::<usize>() as f64 / inputs.len() as f64;
-        assert!((attrs.scalar("i").unwrap()[v] - mean).abs() < 1e-12);
-        assert_eq!(first.scalar("i").unwrap()[v], inputs[0] as f64);
+        assert!((ids[v] - mean).abs() < 1e-12);
+        assert_eq!(ids_first[v], inputs[0] as f64);
     }
 }
 
@@ -359,7 +354,7 @@ fn local_operations_keep_invariants() {
     m.validate().unwrap();
     assert!(m.is_compact());
     assert_eq!(
-        map.iter().filter(|&&x| x != INVALID).count(),
+        map.old_to_new().iter().filter(|&&x| x != INVALID).count(),
         m.n_vertices()
     );
 }

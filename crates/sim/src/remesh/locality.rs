@@ -10,14 +10,15 @@
 //! keys and keeps neighbours close in memory whatever the mesh size.
 
 use crate::geometry::morton_order;
-use crate::mesh::{FaceId, HalfedgeId, HalfedgeMesh, VertexId, INVALID};
+use crate::mesh::{HalfedgeMesh, INVALID};
+use crate::renumber::Renumbering;
 
 /// Squeezes out dead elements like [`HalfedgeMesh::compact`], but numbers
 /// vertices by component, then along the Morton curve of their positions; edges
 /// and faces follow in the order a walk over the new vertex order first meets
-/// them. Each edge keeps its halfedge orientation. Returns the old → new vertex
-/// map (`INVALID` for removed vertices).
-pub(super) fn compact_for_locality(mesh: &mut HalfedgeMesh) -> Vec<u32> {
+/// them. Each edge keeps its halfedge orientation. Returns the vertex
+/// renumbering.
+pub(super) fn compact_for_locality(mesh: &mut HalfedgeMesh) -> Renumbering {
     let live: Vec<u32> = mesh.vertices().map(|v| v.0).collect();
     let pos: Vec<_> = live.iter().map(|&v| mesh.positions[v as usize]).collect();
     let rank = morton_order(&pos);
@@ -30,31 +31,24 @@ pub(super) fn compact_for_locality(mesh: &mut HalfedgeMesh) -> Vec<u32> {
         // Stable: Morton order within each component.
         v_new_to_old.sort_by_key(|&v| mesh.vertex_component[v as usize]);
     }
-    let mut v_old_to_new = vec![INVALID; mesh.vertex_he.len()];
-    for (n, &o) in v_new_to_old.iter().enumerate() {
-        v_old_to_new[o as usize] = n as u32;
-    }
 
     // Edges and faces in order of first visit around the vertices in new order.
-    let mut h_old_to_new = vec![INVALID; mesh.he_tail.len()];
+    let mut e_old_to_new = vec![INVALID; mesh.edge_capacity()];
     let mut f_old_to_new = vec![INVALID; mesh.face_he.len()];
-    let mut e_new_to_old: Vec<u32> = Vec::with_capacity(mesh.live_edges);
-    let mut f_new_to_old: Vec<u32> = Vec::with_capacity(mesh.live_faces);
+    let (mut n_edges, mut n_faces) = (0u32, 0u32);
     for &v in &v_new_to_old {
         let start = mesh.vertex_he[v as usize];
         let mut g = start;
         loop {
-            let e = g.0 & !1;
-            if h_old_to_new[e as usize] == INVALID {
-                let n = 2 * e_new_to_old.len() as u32;
-                h_old_to_new[e as usize] = n;
-                h_old_to_new[e as usize + 1] = n + 1;
-                e_new_to_old.push(e);
+            let e = g.edge().idx();
+            if e_old_to_new[e] == INVALID {
+                e_old_to_new[e] = n_edges;
+                n_edges += 1;
             }
             let f = mesh.he_face[g.idx()];
             if f.is_valid() && f_old_to_new[f.idx()] == INVALID {
-                f_old_to_new[f.idx()] = f_new_to_old.len() as u32;
-                f_new_to_old.push(f.0);
+                f_old_to_new[f.idx()] = n_faces;
+                n_faces += 1;
             }
             g = mesh.he_next[g.twin().idx()];
             if g == start {
@@ -62,52 +56,20 @@ pub(super) fn compact_for_locality(mesh: &mut HalfedgeMesh) -> Vec<u32> {
             }
         }
     }
-    debug_assert_eq!(e_new_to_old.len(), mesh.live_edges);
-    debug_assert_eq!(f_new_to_old.len(), mesh.live_faces);
+    debug_assert_eq!(n_edges as usize, mesh.live_edges);
+    debug_assert_eq!(n_faces as usize, mesh.live_faces);
 
-    let map_h = |h: HalfedgeId| HalfedgeId(h_old_to_new[h.idx()]);
-    let nh = 2 * e_new_to_old.len();
-    let mut he_next = Vec::with_capacity(nh);
-    let mut he_tail = Vec::with_capacity(nh);
-    let mut he_face = Vec::with_capacity(nh);
-    for &e in &e_new_to_old {
-        for h in [e as usize, e as usize + 1] {
-            he_next.push(map_h(mesh.he_next[h]));
-            he_tail.push(VertexId(v_old_to_new[mesh.he_tail[h].idx()]));
-            let f = mesh.he_face[h];
-            he_face.push(if f.is_valid() {
-                FaceId(f_old_to_new[f.idx()])
-            } else {
-                FaceId::INVALID
-            });
-        }
-    }
-    mesh.positions = v_new_to_old
-        .iter()
-        .map(|&o| mesh.positions[o as usize])
-        .collect();
-    mesh.vertex_component = v_new_to_old
-        .iter()
-        .map(|&o| mesh.vertex_component[o as usize])
-        .collect();
-    mesh.vertex_he = v_new_to_old
-        .iter()
-        .map(|&o| map_h(mesh.vertex_he[o as usize]))
-        .collect();
-    mesh.face_he = f_new_to_old
-        .iter()
-        .map(|&o| map_h(mesh.face_he[o as usize]))
-        .collect();
-    mesh.he_next = he_next;
-    mesh.he_tail = he_tail;
-    mesh.he_face = he_face;
-    v_old_to_new
+    let vertices = Renumbering::from_new_to_old(v_new_to_old, mesh.vertex_he.len());
+    let edges = Renumbering::from_old_to_new(e_old_to_new);
+    let faces = Renumbering::from_old_to_new(f_old_to_new);
+    mesh.renumber(&vertices, &edges, &faces);
+    vertices
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::BuildOptions;
+    use crate::mesh::{BuildOptions, HalfedgeId, VertexId};
     use crate::shapes::{cube, icosphere};
     use crate::TriangleSoup;
     use glam::DVec3;
@@ -172,13 +134,13 @@ mod tests {
         assert_eq!(counts, (mesh.n_vertices(), mesh.n_edges(), mesh.n_faces()));
         assert_eq!(before, face_set(&mesh));
         for v in old.vertices() {
-            let n = VertexId(map[v.idx()]);
+            let n = VertexId(map.old_to_new()[v.idx()]);
             assert_eq!(old.position(v), mesh.position(n));
             assert_eq!(old.component(v), mesh.component(n));
         }
         assert!((0..old.vertex_capacity())
             .filter(|&i| !old.vertex_is_live(VertexId(i as u32)))
-            .all(|i| map[i] == INVALID));
+            .all(|i| map.new_id(i as u32).is_none()));
         // Components are contiguous id ranges.
         let comp: Vec<u32> = mesh.vertices().map(|v| mesh.component(v)).collect();
         assert!(comp.windows(2).all(|w| w[0] <= w[1]));
@@ -254,9 +216,7 @@ mod tests {
 
     #[test]
     fn large_remesh_renumbers_and_carries_attributes() {
-        use crate::remesh::{
-            remesh, AttributeChannel, RemeshParams, TransferRule, VertexAttributes,
-        };
+        use crate::remesh::{remesh, Channel, RemeshParams, TransferRule, VertexAttributes};
         // Above the locality threshold, and splitting a fifth of its edges on the
         // first iteration. Without smoothing every new value is a blend at the
         // new position, so a channel linear in position must still equal that
@@ -264,17 +224,11 @@ mod tests {
         let mut mesh = jittered_sphere(60);
         assert!(mesh.n_vertices() >= super::super::LOCALITY_MIN_VERTICES);
         let f = |p: DVec3| p.x + 2.0 * p.y - 3.0 * p.z + 4.0;
+        let mut fs: Vec<f64> = mesh.positions.iter().map(|&p| f(p)).collect();
+        let mut ps = mesh.positions.clone();
         let mut attrs = VertexAttributes::new()
-            .with(AttributeChannel::scalar(
-                "f",
-                mesh.positions.iter().map(|&p| f(p)).collect(),
-                TransferRule::Linear,
-            ))
-            .with(AttributeChannel::vector(
-                "p",
-                mesh.positions.clone(),
-                TransferRule::Linear,
-            ));
+            .with(Channel::new("f", &mut fs, TransferRule::Linear))
+            .with(Channel::new("p", &mut ps, TransferRule::Linear));
         let params = RemeshParams {
             smoothing_passes: 0,
             ..RemeshParams::default()
@@ -285,8 +239,7 @@ mod tests {
         assert!(mesh.is_compact());
         assert_eq!(mesh.euler_characteristic(), 2);
         attrs.check_len(mesh.n_vertices()).unwrap();
-        let fs = attrs.scalar("f").unwrap();
-        let ps = attrs.vector("p").unwrap();
+        drop(attrs);
         for v in mesh.vertices() {
             let p = mesh.position(v);
             assert!((fs[v.idx()] - f(p)).abs() < 1e-12, "vertex {v}");
@@ -309,7 +262,7 @@ mod tests {
 
     #[test]
     fn renumbering_between_phases_permutes_sizes_and_attributes() {
-        use crate::remesh::{AttributeChannel, RemeshParams, TransferRule, VertexAttributes};
+        use crate::remesh::{Channel, RemeshParams, TransferRule, VertexAttributes};
         // Split a fifth of the edges so the vertices appended by splits are
         // renumbered, then check that per-vertex sizes and attributes (here a
         // function of the position) still sit on their vertices.
@@ -319,11 +272,9 @@ mod tests {
         }
         let f = |p: DVec3| p.x - 2.0 * p.y + 0.5 * p.z;
         let values: Vec<f64> = mesh.positions.iter().map(|&p| f(p)).collect();
-        let mut attrs = VertexAttributes::new().with(AttributeChannel::scalar(
-            "f",
-            values.clone(),
-            TransferRule::Linear,
-        ));
+        let mut fs = values.clone();
+        let mut attrs =
+            VertexAttributes::new().with(Channel::new("f", &mut fs, TransferRule::Linear));
         let params = RemeshParams::default();
         let mut r = super::super::Remesher {
             mesh: &mut mesh,
@@ -342,9 +293,9 @@ mod tests {
         r.renumber_if_split(splits);
         assert_eq!(r.renumbered_at, splits);
         let size = std::mem::take(&mut r.size);
+        drop(attrs);
         mesh.validate().unwrap();
         assert!(mesh.is_compact());
-        let fs = attrs.scalar("f").unwrap();
         assert_eq!(
             (size.len(), fs.len()),
             (mesh.n_vertices(), mesh.n_vertices())

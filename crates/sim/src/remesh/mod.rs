@@ -15,10 +15,11 @@ mod locality;
 pub mod quality;
 mod sizing;
 
-pub use crate::mesh::{AttributeChannel, AttributeData, TransferRule, VertexAttributes};
+pub use crate::mesh::{Attribute, Channel, TransferRule, VertexAttributes, VertexChannel};
 pub use quality::MeshQuality;
 
 use crate::mesh::{EdgeId, FaceId, HalfedgeId, HalfedgeMesh, MeshError, VertexId};
+use crate::renumber::Renumbering;
 use crate::wire::{nearest_wire, Wire};
 use glam::DVec3;
 use std::time::Instant;
@@ -163,7 +164,7 @@ pub fn remesh(
         } else {
             mesh.compact()
         };
-        attrs.remap(&map, mesh.n_vertices());
+        attrs.renumber(&map);
     }
     restore_conserved(mesh, attrs, &conserved_before);
     report.ms = start.elapsed().as_secs_f64() * 1e3;
@@ -172,32 +173,17 @@ pub fn remesh(
 
 /// [`remesh`] on the simulation's compact arrays: builds the halfedge mesh, remeshes
 /// and writes dense arrays back (vertices ordered by component, ids unchanged in
-/// meaning). Each channel must have one value per position.
+/// meaning). Each channel must have one value per position; on error the arrays
+/// are untouched.
 pub fn remesh_compact(
     positions: &mut Vec<DVec3>,
     triangles: &mut Vec<[u32; 3]>,
     component: &mut Vec<u32>,
-    attrs: &mut [AttributeChannel],
+    attrs: &mut VertexAttributes<'_>,
     params: &RemeshParams,
 ) -> Result<RemeshReport, MeshError> {
     let mut mesh = HalfedgeMesh::from_compact(positions, triangles, component)?;
-    let mut va = VertexAttributes {
-        channels: attrs
-            .iter_mut()
-            .map(|c| AttributeChannel {
-                name: std::mem::take(&mut c.name),
-                data: std::mem::replace(&mut c.data, AttributeData::Scalar(Vec::new())),
-                rule: c.rule,
-            })
-            .collect(),
-    };
-    let result = remesh(&mut mesh, &mut va, params);
-    // Hand the channels back even on error (they are untouched then).
-    for (c, v) in attrs.iter_mut().zip(va.channels) {
-        c.name = v.name;
-        c.data = v.data;
-    }
-    let report = result?;
+    let report = remesh(&mut mesh, attrs, params)?;
     let (soup, comp) = mesh.to_compact();
     *positions = soup.positions;
     *triangles = soup.triangles;
@@ -208,20 +194,18 @@ pub fn remesh_compact(
 /// `Σ h·A` per (channel, component) for `Conserved` channels.
 fn conserved_integrals(mesh: &HalfedgeMesh, attrs: &VertexAttributes) -> Vec<Vec<f64>> {
     if !attrs
-        .channels
-        .iter()
-        .any(|c| c.rule == TransferRule::Conserved)
+        .channels()
+        .any(|c| c.rule() == TransferRule::Conserved)
     {
         return Vec::new();
     }
     let area = vertex_areas(mesh);
     attrs
-        .channels
-        .iter()
+        .channels()
         .map(|c| {
             let mut sums = vec![0.0; mesh.n_components() as usize];
-            if c.rule == TransferRule::Conserved {
-                if let AttributeData::Scalar(h) = &c.data {
+            if c.rule() == TransferRule::Conserved {
+                if let Some(h) = c.densities() {
                     for v in mesh.vertices() {
                         sums[mesh.component(v) as usize] += h[v.idx()] * area[v.idx()];
                     }
@@ -237,8 +221,8 @@ fn restore_conserved(mesh: &HalfedgeMesh, attrs: &mut VertexAttributes, before: 
         return;
     }
     let after = conserved_integrals(mesh, attrs);
-    for (ci, c) in attrs.channels.iter_mut().enumerate() {
-        if c.rule != TransferRule::Conserved {
+    for (ci, c) in attrs.channels_mut().enumerate() {
+        if c.rule() != TransferRule::Conserved {
             continue;
         }
         let scale: Vec<f64> = before[ci]
@@ -252,14 +236,11 @@ fn restore_conserved(mesh: &HalfedgeMesh, attrs: &mut VertexAttributes, before: 
                 }
             })
             .collect();
-        match &mut c.data {
-            AttributeData::Scalar(h) => {
-                for v in mesh.vertices() {
-                    h[v.idx()] *= scale[mesh.component(v) as usize];
-                }
+        // A vector "density" has no single integral to restore; blended only.
+        if let Some(h) = c.densities_mut() {
+            for v in mesh.vertices() {
+                h[v.idx()] *= scale[mesh.component(v) as usize];
             }
-            // A vector "density" has no single integral to restore; blended only.
-            AttributeData::Vector(_) => {}
         }
     }
 }
@@ -287,9 +268,9 @@ const RENUMBER_FRACTION: usize = 32;
 /// id-order pipeline.
 const LOCALITY_MIN_VERTICES: usize = 16_384;
 
-struct Remesher<'a> {
+struct Remesher<'a, 'c> {
     mesh: &'a mut HalfedgeMesh,
-    attrs: &'a mut VertexAttributes,
+    attrs: &'a mut VertexAttributes<'c>,
     params: &'a RemeshParams,
     cos_max: f64,
     /// Per-vertex target length (adaptive sizing); empty when uniform.
@@ -306,7 +287,7 @@ struct Remesher<'a> {
     vertex_sums: (Vec<f64>, Vec<DVec3>),
 }
 
-impl Remesher<'_> {
+impl Remesher<'_, '_> {
     /// Renumbers the mesh for memory locality once the vertices splits appended
     /// since the last renumbering (`splits` counts them cumulatively) are more than
     /// a few percent of the mesh.
@@ -337,18 +318,11 @@ impl Remesher<'_> {
         self.remap(&map);
     }
 
-    /// Carries the attributes and sizes through a compaction (`map`: old → new).
-    fn remap(&mut self, map: &[u32]) {
-        let n = self.mesh.n_vertices();
-        self.attrs.remap(map, n);
+    /// Carries the attributes and sizes through a compaction.
+    fn remap(&mut self, map: &Renumbering) {
+        self.attrs.renumber(map);
         if !self.size.is_empty() {
-            let mut size = vec![0.0; n];
-            for (old, &new) in map.iter().enumerate() {
-                if new != crate::mesh::INVALID {
-                    size[new as usize] = self.size[old];
-                }
-            }
-            self.size = size;
+            map.apply_in_place(&mut self.size);
         }
     }
 
