@@ -6,7 +6,6 @@
 pub mod cie;
 pub mod colour;
 mod complex;
-mod font;
 pub mod gpu;
 pub mod lut;
 pub mod optics;
