@@ -6,7 +6,7 @@
 use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
 use crate::geometry::quality::MeshQuality;
-use crate::mesh::{AttributeChannel, AttributeData, TransferRule};
+use crate::mesh::{Channel, TransferRule, VertexAttributes};
 use crate::remesh::{remesh_compact, RemeshParams, RemeshReport};
 use crate::TriangleSoup;
 
@@ -47,34 +47,25 @@ impl Remesher {
     ) -> Result<bool, RunError> {
         let mut soup = sim.to_soup();
         let mut component = sim.component_of_vertex().to_vec();
-        let mut channels = [
-            AttributeChannel::vector(
-                "velocity",
-                sim.velocities().to_vec(),
-                TransferRule::MassWeighted,
-            ),
-            AttributeChannel::scalar(
-                "thickness",
-                std::mem::take(thickness),
-                TransferRule::Conserved,
-            ),
-        ];
+        let mut velocities = sim.velocities().to_vec();
         let report = remesh_compact(
             &mut soup.positions,
             &mut soup.triangles,
             &mut component,
-            &mut channels,
+            &mut VertexAttributes::new()
+                .with(Channel::new(
+                    "velocity",
+                    &mut velocities,
+                    TransferRule::MassWeighted,
+                ))
+                .with(Channel::new(
+                    "thickness",
+                    thickness,
+                    TransferRule::Conserved,
+                )),
             &self.params,
-        );
-        let [vel, thick] = channels;
-        if let AttributeData::Scalar(h) = thick.data {
-            *thickness = h;
-        }
-        let report = report.map_err(RunError::Remesh)?;
-        let velocities = match vel.data {
-            AttributeData::Vector(v) => v,
-            AttributeData::Scalar(_) => unreachable!("velocity is a vector channel"),
-        };
+        )
+        .map_err(RunError::Remesh)?;
         if report.positions_changed {
             sim.replace_mesh(soup, component, velocities, None)
                 .at(|| "after remeshing".into())?;
