@@ -6,6 +6,7 @@
 //! silently ignored would waste a render.
 
 use anyhow::{bail, Context, Result};
+use bubble_render::tracer::FilmModel;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -282,7 +283,7 @@ pub struct RenderSection {
     pub height: u32,
     pub spp: u32,
     pub max_depth: u32,
-    pub film_model: String,
+    pub film_model: FilmModel,
     pub frames: usize,
     pub steps_per_frame: usize,
     pub exposure: f32,
@@ -298,7 +299,7 @@ impl Default for RenderSection {
             height: 360,
             spp: 32,
             max_depth: 12,
-            film_model: "lut".into(),
+            film_model: FilmModel::Lut,
             frames: 24,
             steps_per_frame: 4,
             exposure: 0.0,

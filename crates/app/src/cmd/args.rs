@@ -42,8 +42,9 @@ pub fn ensure_dir(dir: &std::path::Path) -> Result<()> {
         .map_err(|e| anyhow!("{}: cannot create directory: {e}", dir.display()))
 }
 
-/// Which path tracer `bubble render` runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which path tracer `bubble render` runs (`bubble_render::tracer::Backend` on the
+/// command line).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BackendArg {
     /// The GPU tracer on a real GPU, the CPU tracer where the only adapter is a software
     /// rasteriser (lavapipe runs the WGSL tracer several times slower than the same cores
@@ -53,11 +54,47 @@ pub enum BackendArg {
     Cpu,
 }
 
-pub fn parse_backend(s: &str) -> Result<BackendArg, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "auto" => Ok(BackendArg::Auto),
-        "gpu" => Ok(BackendArg::Gpu),
-        "cpu" => Ok(BackendArg::Cpu),
-        _ => Err(format!("'{s}' is not a backend (auto, gpu or cpu)")),
+impl From<BackendArg> for bubble_render::tracer::Backend {
+    fn from(b: BackendArg) -> Self {
+        match b {
+            BackendArg::Auto => Self::Auto,
+            BackendArg::Gpu => Self::Gpu,
+            BackendArg::Cpu => Self::Cpu,
+        }
+    }
+}
+
+/// `--film-model` (`bubble_render::tracer::FilmModel` on the command line).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FilmModelArg {
+    Lut,
+    Rgb3,
+    Spectral,
+}
+
+impl From<FilmModelArg> for bubble_render::tracer::FilmModel {
+    fn from(m: FilmModelArg) -> Self {
+        match m {
+            FilmModelArg::Lut => Self::Lut,
+            FilmModelArg::Rgb3 => Self::Rgb3,
+            FilmModelArg::Spectral => Self::Spectral,
+        }
+    }
+}
+
+/// `--format`: which image files each frame is written as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutputFormat {
+    Png,
+    Exr,
+    Both,
+}
+
+impl OutputFormat {
+    pub fn png(self) -> bool {
+        self != OutputFormat::Exr
+    }
+    pub fn exr(self) -> bool {
+        self != OutputFormat::Png
     }
 }

@@ -5,17 +5,15 @@
 //! A without rendering: the dynamics are deterministic, so machines that split one job
 //! by frame ranges produce the same frames a single machine would.
 
-use super::args::{parse_backend, parse_vec3, BackendArg};
+use super::args::{parse_vec3, BackendArg, FilmModelArg, OutputFormat};
 use crate::scene::Scene;
 use crate::sim_setup::{self, SimRun};
 use anyhow::{anyhow, bail, Context, Result};
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
-use bubble_render::gpu::GpuContext;
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
 use bubble_render::tracer::{
-    is_software_adapter, BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, FilmModel,
-    GroundPlane, Material, PropMesh, RenderSettings, Renderer, SceneGeometry, TracerBackend,
+    open_tracer, BubbleMesh, Camera, GroundPlane, Material, PropMesh, RenderSettings, SceneGeometry,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -45,13 +43,13 @@ pub struct RenderArgs {
     pub height: Option<u32>,
     #[arg(long = "max-depth")]
     pub max_depth: Option<u32>,
-    #[arg(long = "film-model", value_parser = ["lut", "rgb3", "spectral"])]
-    pub film_model: Option<String>,
+    #[arg(long = "film-model", value_enum)]
+    pub film_model: Option<FilmModelArg>,
     /// Environment: an .exr/.hdr file, skybox:DIR, uniform:R,G,B or sky.
     #[arg(long)]
     pub env: Option<String>,
-    #[arg(long, value_parser = ["png", "exr", "both"], default_value = "png")]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = OutputFormat::Png)]
+    pub format: OutputFormat,
     /// Exposure in stops for the PNG output.
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
@@ -75,7 +73,7 @@ pub struct RenderArgs {
     pub camera: Option<[f64; 3]>,
     /// Path tracer: auto (the GPU, or the CPU tracer when the only adapter is a software
     /// one such as lavapipe), gpu or cpu (needs no adapter). Same estimator either way.
-    #[arg(long, value_parser = parse_backend, default_value = "auto")]
+    #[arg(long, value_enum, ignore_case = true, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
 }
 
@@ -118,8 +116,8 @@ impl RenderArgs {
         if let Some(v) = self.max_depth {
             r.max_depth = v;
         }
-        if let Some(v) = &self.film_model {
-            r.film_model = v.clone();
+        if let Some(v) = self.film_model {
+            r.film_model = v.into();
         }
         if let Some(v) = self.exposure {
             r.exposure = v;
@@ -229,15 +227,6 @@ pub fn camera(scene: &Scene) -> Camera {
     }
 }
 
-pub fn film_model(name: &str, scene: &str) -> Result<FilmModel> {
-    Ok(match name {
-        "lut" => FilmModel::Lut,
-        "rgb3" => FilmModel::Rgb3,
-        "spectral" => FilmModel::Spectral,
-        other => bail!("{scene}: unknown film model '{other}' (lut, rgb3 or spectral)"),
-    })
-}
-
 /// The bubbles of the running simulation as the tracer's meshes (one per component),
 /// plus the films of popped bubbles whose rupture hole is still opening. A popped bubble
 /// is simply absent: its pop bumped `topology_version`, so the caller rebuilds the BVH.
@@ -277,20 +266,20 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if end == 0 {
         bail!("nothing to render: --frames is 0");
     }
-    let want_png = args.format != "exr";
-    let want_exr = args.format != "png";
+    let want_png = args.format.png();
+    let want_exr = args.format.exr();
 
     // All input is checked before the GPU is touched or any output exists.
     let mut sim = SimRun::from_scene(&scene)?;
     let env = load_environment(&scene)?;
     let (props, ground) = load_props(&scene)?;
     let camera = camera(&scene);
-    let model = film_model(&r.film_model, &scene.name)?;
     // One colour table for all films: the first bubble's IOR.
     let ior = sim.bubble_ior().first().copied().unwrap_or(1.33);
     let lut = FilmLut::build(ior, 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
 
-    let mut renderer = tracer(args.backend, env, lut)?;
+    let mut gpu = None;
+    let mut renderer = open_tracer(args.backend.into(), &mut gpu, Some(&env), lut)?;
     super::args::ensure_dir(&args.out)?;
 
     let frames_to_render = end - first;
@@ -349,7 +338,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             height: r.height,
             spp: r.spp,
             max_depth: r.max_depth,
-            film_model: model,
+            film_model: r.film_model,
             // A different stream per frame, so noise does not freeze in a sequence.
             seed: (r.seed as u32).wrapping_add(frame as u32),
             split_bounces: r.split_bounces,
@@ -396,32 +385,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "simulation_ms": sim_ms,
             "triangles": sim.triangles().len(),
             "adapter": renderer.adapter(),
-            "backend": renderer.kind(),
+            "backend": renderer.kind().name(),
         });
         write_json(spec, &json)?;
     }
     Ok(())
-}
-
-/// The tracer `--backend` asks for. `auto` and `gpu` need an adapter (without one the
-/// error says how to install Mesa's Vulkan driver); `auto` takes the CPU tracer when the
-/// adapter is a software rasteriser, which runs the WGSL tracer slower than the CPU
-/// tracer runs on the same cores.
-fn tracer(choice: BackendArg, env: Environment, lut: FilmLut) -> Result<TracerBackend> {
-    let ctx = match choice {
-        BackendArg::Cpu => None,
-        BackendArg::Gpu | BackendArg::Auto => Some(GpuContext::new()?),
-    };
-    Ok(match ctx {
-        Some(ctx) if choice == BackendArg::Gpu || !is_software_adapter(&ctx) => {
-            TracerBackend::Gpu(Box::new(Renderer::new(
-                &ctx,
-                EnvBinding::from_environment(&ctx, &env),
-                FilmBinding::from_lut(&ctx, &lut),
-            )?))
-        }
-        _ => TracerBackend::Cpu(Box::new(CpuRenderer::new(env, lut))),
-    })
 }
 
 /// Writes a JSON document to FILE (atomically) or stdout (`-`).

@@ -155,10 +155,10 @@ impl Settings {
         self.spp_target = r.spp;
         self.max_depth = r.max_depth;
         self.exposure = r.exposure;
-        self.colour_model = match r.film_model.as_str() {
-            "rgb3" => FilmChoice::Rgb3,
-            "spectral" => FilmChoice::Spectral,
-            _ => FilmChoice::Lut,
+        self.colour_model = match r.film_model {
+            FilmModel::Lut => FilmChoice::Lut,
+            FilmModel::Rgb3 => FilmChoice::Rgb3,
+            FilmModel::Spectral => FilmChoice::Spectral,
         };
         self.environment = resolve_env(scene, &scene.file.environment.source);
     }

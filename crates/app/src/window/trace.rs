@@ -6,11 +6,10 @@
 //! render --backend auto` does (the same estimator, several times faster on the same
 //! cores), in a pool of low-priority threads so the window keeps its frame rate.
 
-use bubble_render::env::{Environment, EnvironmentGpu, ENVIRONMENT_WGSL};
+use bubble_render::env::Environment;
 use bubble_render::gpu::GpuContext;
 use bubble_render::tracer::{
-    is_software_adapter, Camera, CpuRenderer, EnvBinding, FilmBinding, HdrImage, RenderSettings,
-    Renderer, SceneGeometry, TracerBackend,
+    open_tracer, Backend, Camera, HdrImage, RenderSettings, SceneGeometry, Tracer,
 };
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::sync::Arc;
@@ -81,7 +80,7 @@ impl Drop for TraceWorker {
 
 struct State {
     ctx: Option<GpuContext>,
-    renderer: Option<TracerBackend>,
+    renderer: Option<Tracer>,
     /// Where the CPU tracer runs (the global pool if it could not be built).
     pool: Option<rayon::ThreadPool>,
     env: Option<Arc<Environment>>,
@@ -163,7 +162,7 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         }
         let n = batch.min(settings.spp - r.spp_so_far());
         let start = Instant::now();
-        let on_cpu = matches!(r, TracerBackend::Cpu(_));
+        let on_cpu = r.kind() == Backend::Cpu;
         let mut trace = || {
             r.accumulate_stats(camera, settings, n)
                 .and_then(|s| Ok((s.spp, r.read_image()?)))
@@ -230,37 +229,13 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
     if st.renderer.is_some() {
         return Ok(());
     }
-    if st.ctx.is_none() {
-        st.ctx = Some(GpuContext::new().map_err(|e| e.to_string())?);
-    }
-    let ctx = st.ctx.as_ref().expect("just set");
     let lut = bubble_render::film::FilmLut::build(st.ior, 1.0).map_err(|e| e.to_string())?;
-    if is_software_adapter(ctx) {
-        let env = st
-            .env
-            .as_deref()
-            .cloned()
-            .unwrap_or_else(|| Environment::uniform(glam::Vec3::splat(0.5)));
-        if st.pool.is_none() {
-            st.pool = super::worker::background_pool("bubble-trace");
-        }
-        st.renderer = Some(TracerBackend::Cpu(Box::new(CpuRenderer::new(env, lut))));
-        return Ok(());
+    let r = open_tracer(Backend::Auto, &mut st.ctx, st.env.as_deref(), lut)
+        .map_err(|e| e.to_string())?;
+    if r.kind() == Backend::Cpu && st.pool.is_none() {
+        st.pool = super::worker::background_pool("bubble-trace");
     }
-    let env = match &st.env {
-        Some(env) => {
-            let gpu = EnvironmentGpu::upload(ctx, env);
-            EnvBinding {
-                wgsl: ENVIRONMENT_WGSL.to_string(),
-                layout: gpu.bind_group_layout.clone(),
-                group: gpu.bind_group.clone(),
-            }
-        }
-        None => EnvBinding::uniform(ctx, glam::Vec3::splat(0.5)),
-    };
-    let film = FilmBinding::from_lut(ctx, &lut);
-    let gpu = Renderer::new(ctx, env, film).map_err(|e| e.to_string())?;
-    st.renderer = Some(TracerBackend::Gpu(Box::new(gpu)));
+    st.renderer = Some(r);
     Ok(())
 }
 

@@ -6,9 +6,10 @@
 //! so bilinear filtering is done by hand, identically to the CPU.
 
 use super::Environment;
+use crate::gpu::bind::{bind_group, layout, storage_entry, uniform_entry};
+use crate::gpu::buffers::{storage_buffer, uniform_buffer};
 use crate::gpu::GpuContext;
 use bytemuck::{Pod, Zeroable};
-use wgpu::util::DeviceExt;
 
 /// WGSL source defining `env_radiance`, `env_sample`, `env_pdf` and the `@group(1)` bindings;
 /// concatenate it with the shader that calls them.
@@ -20,13 +21,13 @@ pub const ENV_BIND_GROUP: u32 = 1;
 /// Matches `struct EnvParams` in environment.wgsl.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct EnvParams {
-    width: u32,
-    height: u32,
-    cos_rot: f32,
-    sin_rot: f32,
-    intensity: f32,
-    _pad: [f32; 3],
+pub(crate) struct EnvParams {
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) cos_rot: f32,
+    pub(crate) sin_rot: f32,
+    pub(crate) intensity: f32,
+    pub(crate) _pad: [f32; 3],
 }
 
 pub struct EnvironmentGpu {
@@ -40,26 +41,17 @@ impl EnvironmentGpu {
     /// The layout of `@group(1)`, for building a pipeline layout before any environment exists.
     /// Visible to compute and fragment stages.
     pub fn create_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let storage = wgpu::BufferBindingType::Storage { read_only: true };
-        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("environment"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, storage),
-                entry(2, storage),
-                entry(3, storage),
+        let vis = wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT;
+        layout(
+            device,
+            "environment",
+            &[
+                uniform_entry(0, vis),
+                storage_entry(1, true, vis),
+                storage_entry(2, true, vis),
+                storage_entry(3, true, vis),
             ],
-        })
+        )
     }
 
     pub fn upload(ctx: &GpuContext, env: &Environment) -> Self {
@@ -80,46 +72,19 @@ impl EnvironmentGpu {
             .zip(&dist.pdf)
             .map(|(t, &p)| [t.x, t.y, t.z, p])
             .collect();
-        let make = |label, contents: &[u8], usage| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage,
-            })
-        };
-        let storage = wgpu::BufferUsages::STORAGE;
         let buffers = [
-            make(
-                "env params",
-                bytemuck::bytes_of(&params),
-                wgpu::BufferUsages::UNIFORM,
-            ),
-            make("env texels", bytemuck::cast_slice(&texels), storage),
-            make(
-                "env marginal",
-                bytemuck::cast_slice(&dist.marginal),
-                storage,
-            ),
-            make(
+            uniform_buffer(device, "env params", bytemuck::bytes_of(&params)),
+            storage_buffer(device, "env texels", bytemuck::cast_slice(&texels)),
+            storage_buffer(device, "env marginal", bytemuck::cast_slice(&dist.marginal)),
+            storage_buffer(
+                device,
                 "env conditional",
                 bytemuck::cast_slice(&dist.conditional),
-                storage,
             ),
         ];
         let bind_group_layout = Self::create_bind_group_layout(device);
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("environment"),
-            layout: &bind_group_layout,
-            entries: &entries,
-        });
+        let resources = buffers.each_ref().map(|b| b.as_entire_binding());
+        let bind_group = bind_group(device, "environment", &bind_group_layout, &resources);
         Self {
             bind_group_layout,
             bind_group,

@@ -9,7 +9,7 @@ pub mod coords;
 mod distribution;
 mod environment;
 mod error;
-mod gpu;
+pub(crate) mod gpu;
 mod load;
 mod sky;
 pub mod skybox;

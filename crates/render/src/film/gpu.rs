@@ -8,7 +8,9 @@ use wgpu::util::DeviceExt;
 use super::lut::{FilmLut, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
 use super::shaders::{film_wgsl, THIN_FILM_WGSL};
 use super::FilmError;
-use crate::gpu::GpuContext;
+use crate::gpu::bind::{bind_group, layout, storage_entry, uniform_entry};
+use crate::gpu::buffers::uniform_buffer;
+use crate::gpu::{read_buffer, GpuContext};
 
 /// The film's bind group index; the tracer uses 0 and the environment 1.
 pub const FILM_BIND_GROUP: u32 = 2;
@@ -57,16 +59,10 @@ pub fn film_lut_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayou
         entries: &[
             tex(0),
             tex(1),
-            wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            },
+            uniform_entry(
+                2,
+                wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
+            ),
         ],
     })
 }
@@ -124,32 +120,24 @@ impl FilmLut {
         };
         let reflect = make("film lut reflect", self.reflect_texels());
         let transmit = make("film lut transmit", self.transmit_texels());
-        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("film lut params"),
-            contents: bytemuck::bytes_of(&self.gpu_params()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let params = uniform_buffer(
+            device,
+            "film lut params",
+            bytemuck::bytes_of(&self.gpu_params()),
+        );
         let bind_group_layout = film_lut_bind_group_layout(device);
         let rv = reflect.create_view(&Default::default());
         let tv = transmit.create_view(&Default::default());
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("film lut"),
-            layout: &bind_group_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&rv),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&tv),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: params.as_entire_binding(),
-                },
+        let bind_group = bind_group(
+            device,
+            "film lut",
+            &bind_group_layout,
+            &[
+                wgpu::BindingResource::TextureView(&rv),
+                wgpu::BindingResource::TextureView(&tv),
+                params.as_entire_binding(),
             ],
-        });
+        );
         FilmLutGpu {
             bind_group_layout,
             bind_group,
@@ -278,19 +266,11 @@ fn run_kernel(
         label: Some(entry),
         source: wgpu::ShaderSource::Wgsl(src.into()),
     });
-    let io_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("film test io"),
-        entries: &[0u32, 1].map(|b| wgpu::BindGroupLayoutEntry {
-            binding: b,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: b == 0 },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }),
-    });
+    let io_layout = layout(
+        device,
+        "film test io",
+        &[0u32, 1].map(|b| storage_entry(b, b == 0, wgpu::ShaderStages::COMPUTE)),
+    );
     let layouts: Vec<Option<&wgpu::BindGroupLayout>> = match lut {
         Some(l) => vec![Some(&io_layout), None, Some(&l.bind_group_layout)],
         None => vec![Some(&io_layout)],
@@ -320,26 +300,12 @@ fn run_kernel(
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("film test readback"),
-        size: out_size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let io = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("film test io"),
-        layout: &io_layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: inbuf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: outbuf.as_entire_binding(),
-            },
-        ],
-    });
+    let io = bind_group(
+        device,
+        "film test io",
+        &io_layout,
+        &[inbuf.as_entire_binding(), outbuf.as_entire_binding()],
+    );
     if let Some(e) = pollster::block_on(scope.pop()) {
         return Err(gpu_err("shader or pipeline rejected", &e));
     }
@@ -366,25 +332,8 @@ fn run_kernel(
         .map_err(|e| gpu_err("dispatch", &e))?;
     let dispatch_time = t0.elapsed();
 
-    let mut enc = device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(&outbuf, 0, &readback, 0, out_size);
-    ctx.queue.submit([enc.finish()]);
-    let slice = readback.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| gpu_err("read-back", &e))?;
-    rx.recv()
-        .map_err(|e| gpu_err("read-back", &e))?
-        .map_err(|e| gpu_err("read-back", &e))?;
-    let data = slice
-        .get_mapped_range()
-        .map_err(|e| gpu_err("read-back", &e))?;
-    let values: Vec<[f32; 4]> = bytemuck::cast_slice(&data).to_vec();
-    drop(data);
-    readback.unmap();
+    let bytes =
+        read_buffer(device, &ctx.queue, &outbuf, out_size).map_err(|e| gpu_err("read-back", &e))?;
+    let values: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&bytes);
     Ok((values, dispatch_time))
 }

@@ -7,9 +7,8 @@
 //! follows the seed's update flags: [`PreviewRenderer::set_mesh`] rebuilds every buffer
 //! (topology changed), [`PreviewRenderer::update_positions`] rewrites vertices in place.
 
-pub mod half;
 pub mod mesh;
-mod renderer;
+pub(crate) mod renderer;
 mod target;
 
 pub use renderer::{

@@ -2,11 +2,12 @@
 //! and ground, the film and its wireframe, drawing into any colour target the caller owns,
 //! so the window can show it and the tests can read it back.
 
-use super::half::f32_to_f16;
 use super::mesh::{interleave, unique_edges, vertex_normals};
 use super::PreviewError;
 use crate::env::Environment;
 use crate::film::{FilmLut, LUT_MAX_THICKNESS_NM};
+use crate::gpu::bind::{bind_group, uniform_entry};
+use crate::gpu::buffers::empty_buffer;
 use crate::tracer::{Camera, GroundPlane, Material, PropMesh};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
@@ -56,17 +57,17 @@ impl Default for PreviewSettings {
 /// Matches `struct Globals` in preview.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-struct Globals {
-    view_proj: [[f32; 4]; 4],
-    sky_inv_view_proj: [[f32; 4]; 4],
-    cam_pos: [f32; 4],
-    env: [f32; 4],
-    wire: [f32; 4],
-    lut: [f32; 4],
-    env_up: [f32; 4],
-    env_down: [f32; 4],
-    ground: [f32; 4],
-    ground_albedo: [f32; 4],
+pub(crate) struct Globals {
+    pub(crate) view_proj: [[f32; 4]; 4],
+    pub(crate) sky_inv_view_proj: [[f32; 4]; 4],
+    pub(crate) cam_pos: [f32; 4],
+    pub(crate) env: [f32; 4],
+    pub(crate) wire: [f32; 4],
+    pub(crate) lut: [f32; 4],
+    pub(crate) env_up: [f32; 4],
+    pub(crate) env_down: [f32; 4],
+    pub(crate) ground: [f32; 4],
+    pub(crate) ground_albedo: [f32; 4],
 }
 
 /// Depth of the opaque props and ground, which the film is tested against (read-only).
@@ -263,7 +264,10 @@ fn hdr_texture(
     height: usize,
     texels: impl Iterator<Item = [f32; 4]>,
 ) -> wgpu::TextureView {
-    let data: Vec<u16> = texels.flat_map(|t| t.map(f32_to_f16)).collect();
+    // Round to nearest even, as the GPU converts (IEEE 754 binary16).
+    let data: Vec<u16> = texels
+        .flat_map(|t| t.map(|v| half::f16::from_f32(v).to_bits()))
+        .collect();
     let tex = device.create_texture_with_data(
         queue,
         &wgpu::TextureDescriptor {
@@ -298,16 +302,7 @@ impl PreviewRenderer {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("preview"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
+                uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT),
                 texture_entry(1),
                 sampler_entry(2),
                 texture_entry(3),
@@ -315,12 +310,12 @@ impl PreviewRenderer {
                 sampler_entry(5),
             ],
         });
-        let globals = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("preview globals"),
-            size: std::mem::size_of::<Globals>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let globals = empty_buffer(
+            device,
+            "preview globals",
+            std::mem::size_of::<Globals>() as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
         // Equirect: wraps around in longitude, clamps at the poles (as Environment::radiance).
         let env_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("preview env"),
@@ -624,36 +619,19 @@ impl PreviewRenderer {
         env_sampler: &wgpu::Sampler,
         lut_sampler: &wgpu::Sampler,
     ) -> wgpu::BindGroup {
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("preview"),
+        bind_group(
+            device,
+            "preview",
             layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: globals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(views[0]),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(env_sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(views[1]),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::TextureView(views[2]),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: wgpu::BindingResource::Sampler(lut_sampler),
-                },
+            &[
+                globals.as_entire_binding(),
+                wgpu::BindingResource::TextureView(views[0]),
+                wgpu::BindingResource::Sampler(env_sampler),
+                wgpu::BindingResource::TextureView(views[1]),
+                wgpu::BindingResource::TextureView(views[2]),
+                wgpu::BindingResource::Sampler(lut_sampler),
             ],
-        })
+        )
     }
 
     fn rebuild_group(&mut self) {

@@ -1,6 +1,7 @@
 //! Offscreen colour targets and their readback (screenshots, tests).
 
 use super::PreviewError;
+use crate::gpu::readback::{map_read, staging_buffer};
 
 /// A preview target can be drawn into, shown by egui (sampled) and read back (copied).
 pub const TARGET_USAGE: wgpu::TextureUsages = wgpu::TextureUsages::RENDER_ATTACHMENT
@@ -63,12 +64,7 @@ pub fn read_rgba8(
     let row = w * 4;
     let padded =
         row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("preview readback"),
-        size: padded as u64 * h as u64,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
+    let staging = staging_buffer(device, "preview readback", padded as u64 * h as u64);
     let mut enc = device.create_command_encoder(&Default::default());
     enc.copy_texture_to_buffer(
         texture.as_image_copy(),
@@ -83,28 +79,15 @@ pub fn read_rgba8(
         texture.size(),
     );
     queue.submit([enc.finish()]);
-    let (tx, rx) = std::sync::mpsc::channel();
-    staging.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    let fail = |e: String| PreviewError::Readback(e);
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| fail(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| fail(e.to_string()))?
-        .map_err(|e| fail(e.to_string()))?;
-    let mut out = Vec::with_capacity((row * h) as usize);
-    {
-        let data = staging
-            .get_mapped_range(..)
-            .map_err(|e| fail(e.to_string()))?;
+    let mut out = map_read(device, &staging, |data| {
+        let mut out = Vec::with_capacity((row * h) as usize);
         for y in 0..h as usize {
             let start = y * padded as usize;
             out.extend_from_slice(&data[start..start + row as usize]);
         }
-    }
-    staging.unmap();
+        out
+    })
+    .map_err(|e| PreviewError::Readback(e.0))?;
     if bgra {
         for px in out.chunks_exact_mut(4) {
             px.swap(0, 2);

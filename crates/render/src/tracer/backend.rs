@@ -1,85 +1,82 @@
-//! One interface over both tracers, so `bubble render` (or any caller) can pick the backend
-//! at run time: the WGSL tracer on a GPU, or the CPU tracer where the only Vulkan device
-//! is a software rasteriser (lavapipe, llvmpipe), which runs the WGSL tracer several
-//! times slower than the same cores run the CPU tracer.
+//! Which tracer runs, chosen once for every caller (`bubble render --backend`, the
+//! window): the WGSL tracer on a GPU, or the CPU tracer where the only Vulkan device is a
+//! software rasteriser (lavapipe, llvmpipe), which runs the WGSL tracer several times
+//! slower than the same cores run the CPU tracer.
 
-use super::cpu::CpuRenderer;
-use super::{Camera, HdrImage, RenderSettings, RenderStats, Renderer, SceneGeometry, TracerError};
+use super::bindings::{EnvBinding, FilmBinding};
+use super::progressive::{Progressive, SampleBackend};
+use super::{CpuSamples, GpuSamples, TracerError};
+use crate::env::Environment;
+use crate::film::FilmLut;
 use crate::gpu::GpuContext;
-use std::time::Duration;
+use serde::{Deserialize, Serialize};
 
 /// Whether the context's adapter is a CPU pretending to be a GPU (wgpu's `DeviceType::Cpu`).
 pub fn is_software_adapter(ctx: &GpuContext) -> bool {
     ctx.adapter.get_info().device_type == wgpu::DeviceType::Cpu
 }
 
-/// The GPU or the CPU tracer behind the same methods (see [`Renderer`]).
-pub enum TracerBackend {
-    Gpu(Box<Renderer>),
-    Cpu(Box<CpuRenderer>),
+/// The tracer asked for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// The GPU tracer on a real GPU, the CPU tracer where the only adapter is a software
+    /// rasteriser (lavapipe runs the WGSL tracer several times slower than the same cores
+    /// run the CPU tracer).
+    #[default]
+    Auto,
+    Gpu,
+    Cpu,
 }
 
-impl TracerBackend {
-    /// "gpu" or "cpu".
-    pub fn kind(&self) -> &'static str {
+impl Backend {
+    /// "auto", "gpu" or "cpu", as `--backend` and `--stats` spell it.
+    pub fn name(self) -> &'static str {
         match self {
-            TracerBackend::Gpu(_) => "gpu",
-            TracerBackend::Cpu(_) => "cpu",
+            Backend::Auto => "auto",
+            Backend::Gpu => "gpu",
+            Backend::Cpu => "cpu",
         }
     }
+}
 
-    pub fn adapter(&self) -> &str {
-        match self {
-            TracerBackend::Gpu(r) => r.adapter(),
-            TracerBackend::Cpu(r) => r.adapter(),
-        }
-    }
+/// The progressive tracer over whichever backend [`open_tracer`] chose.
+pub type Tracer = Progressive<Box<dyn SampleBackend + Send>>;
 
-    pub fn set_geometry(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        match self {
-            TracerBackend::Gpu(r) => r.set_geometry(scene),
-            TracerBackend::Cpu(r) => r.set_geometry(scene),
-        }
+/// Opens the tracer `backend` asks for. `Gpu` and `Auto` need an adapter: `ctx` is opened
+/// here if it is `None` (without an adapter the error says how to install Mesa's Vulkan
+/// driver) and kept for the caller's next tracer; `Auto` takes the CPU tracer when the
+/// adapter is a software one ([`is_software_adapter`]). `Cpu` touches no device. Without
+/// `env` the sky is a uniform grey of radiance 0.5. [`Progressive::kind`] and
+/// [`Progressive::adapter`] say what was chosen.
+pub fn open_tracer(
+    backend: Backend,
+    ctx: &mut Option<GpuContext>,
+    env: Option<&Environment>,
+    lut: FilmLut,
+) -> Result<Tracer, TracerError> {
+    let grey = 0.5;
+    if backend != Backend::Cpu && ctx.is_none() {
+        *ctx = Some(GpuContext::new()?);
     }
-
-    pub fn update_positions(&mut self, scene: &SceneGeometry) -> Result<Duration, TracerError> {
-        match self {
-            TracerBackend::Gpu(r) => r.update_positions(scene),
-            TracerBackend::Cpu(r) => r.update_positions(scene),
+    let samples: Box<dyn SampleBackend + Send> = match ctx.as_ref() {
+        Some(ctx)
+            if backend == Backend::Gpu
+                || (backend == Backend::Auto && !is_software_adapter(ctx)) =>
+        {
+            let env = match env {
+                Some(env) => EnvBinding::from_environment(ctx, env),
+                None => EnvBinding::uniform(ctx, glam::Vec3::splat(grey)),
+            };
+            let film = FilmBinding::from_lut(ctx, &lut);
+            Box::new(GpuSamples::new(ctx, env, film)?)
         }
-    }
-
-    /// Samples accumulated since the last reset.
-    pub fn spp_so_far(&self) -> u32 {
-        match self {
-            TracerBackend::Gpu(r) => r.spp_so_far(),
-            TracerBackend::Cpu(r) => r.spp_so_far(),
+        _ => {
+            let env = env
+                .cloned()
+                .unwrap_or_else(|| Environment::uniform(glam::Vec3::splat(grey)));
+            Box::new(CpuSamples::new(env, lut))
         }
-    }
-
-    pub fn reset(&mut self) {
-        match self {
-            TracerBackend::Gpu(r) => r.reset(),
-            TracerBackend::Cpu(r) => r.reset(),
-        }
-    }
-
-    pub fn accumulate_stats(
-        &mut self,
-        camera: &Camera,
-        settings: &RenderSettings,
-        samples: u32,
-    ) -> Result<RenderStats, TracerError> {
-        match self {
-            TracerBackend::Gpu(r) => r.accumulate_stats(camera, settings, samples),
-            TracerBackend::Cpu(r) => r.accumulate_stats(camera, settings, samples),
-        }
-    }
-
-    pub fn read_image(&self) -> Result<HdrImage, TracerError> {
-        match self {
-            TracerBackend::Gpu(r) => r.read_image(),
-            TracerBackend::Cpu(r) => r.read_image(),
-        }
-    }
+    };
+    Ok(Progressive::from_backend(samples))
 }

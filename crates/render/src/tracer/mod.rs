@@ -1,21 +1,29 @@
-//! The path tracer: a WGSL compute shader that accumulates samples progressively on the
-//! GPU ([`Renderer`]), and a CPU tracer with the same estimator and random streams
-//! ([`CpuRenderer`], [`cpu::render_reference`]) that the GPU images are tested against and
-//! that replaces the GPU on machines with only a software Vulkan driver ([`TracerBackend`]).
+//! The path tracer: one progressive driver ([`Progressive`]: accumulation, reset rules,
+//! stats, read-back) over two sample backends ([`SampleBackend`]): a WGSL compute shader
+//! on the GPU ([`GpuSamples`], driven as [`Renderer`]) and a CPU tracer with the same
+//! estimator and random streams ([`CpuSamples`], driven as [`CpuRenderer`];
+//! [`cpu::render_reference`]) that the GPU images are tested against and that replaces
+//! the GPU on machines with only a software Vulkan driver. [`open_tracer`] makes the
+//! `auto | gpu | cpu` choice for every caller.
 
 mod backend;
+mod bindings;
 pub mod cpu;
 pub mod cpu_bvh;
+pub(crate) mod gpu;
 mod image;
+mod progressive;
 pub mod raycast;
-mod renderer;
 mod rng;
 mod scene;
 mod shaders;
 
-pub use backend::{is_software_adapter, TracerBackend};
-pub use cpu::CpuRenderer;
-pub use renderer::{EnvBinding, FilmBinding, HdrImage, RenderStats, Renderer};
+pub use backend::{is_software_adapter, open_tracer, Backend, Tracer};
+pub use bindings::{EnvBinding, FilmBinding};
+pub use cpu::{CpuRenderer, CpuSamples};
+pub use gpu::{GpuSamples, Renderer};
+pub use image::HdrImage;
+pub use progressive::{Progressive, RenderStats, SampleBackend};
 pub use scene::{
     BubbleMesh, Camera, FilmModel, GroundPlane, Material, PropMesh, RenderSettings, SceneGeometry,
     MAX_SPLIT_BOUNCES,
@@ -40,4 +48,8 @@ pub enum TracerError {
     Shader { name: String, message: String },
     #[error("tracer: GPU readback failed: {0}")]
     Readback(String),
+    /// No adapter or no device: the message is the GPU module's own (it names the driver
+    /// to install).
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
 }

@@ -1,11 +1,11 @@
 //! Closest-hit queries on the GPU for a batch of rays: checks `shaders/bvh.wgsl` against
 //! obvhs's CPU traversal and measures raw traversal speed (Mrays/s) without shading.
 
-use super::renderer::{read_buffer, storage_entry};
 use super::shaders::{self, stack_size_for_depth};
 use super::TracerError;
 use crate::bvh::{BvhHit, GpuBvhNode, GpuTriangle, SceneBvh};
-use crate::gpu::GpuContext;
+use crate::gpu::bind::storage_entry;
+use crate::gpu::{read_buffer, GpuContext};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use std::time::{Duration, Instant};
@@ -58,10 +58,10 @@ impl GpuRaycaster {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("raycast"),
             entries: &[
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, true),
-                storage_entry(4, false),
+                storage_entry(1, true, wgpu::ShaderStages::COMPUTE),
+                storage_entry(2, true, wgpu::ShaderStages::COMPUTE),
+                storage_entry(3, true, wgpu::ShaderStages::COMPUTE),
+                storage_entry(4, false, wgpu::ShaderStages::COMPUTE),
             ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -181,7 +181,8 @@ impl GpuRaycaster {
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| TracerError::Readback(e.to_string()))?;
         let elapsed = start.elapsed();
-        let bytes = read_buffer(&self.device, &self.queue, &hit_buf, size)?;
+        let bytes = read_buffer(&self.device, &self.queue, &hit_buf, size)
+            .map_err(|e| TracerError::Readback(e.0))?;
         let hits: Vec<GpuHit> = bytemuck::pod_collect_to_vec(&bytes);
         let out = hits
             .into_iter()

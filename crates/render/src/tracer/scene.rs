@@ -128,8 +128,10 @@ impl Camera {
     }
 }
 
-/// How the film colour is computed at each bubble hit (see the film module).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// How the film colour is computed at each bubble hit (see the film module); spelled
+/// `lut`, `rgb3`, `spectral` in scene files.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum FilmModel {
     /// Precomputed (cosθ, thickness) → RGB R/T table: fast, smooth.
     #[default]

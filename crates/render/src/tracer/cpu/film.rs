@@ -1,0 +1,157 @@
+//! Film reflectance and transmittance as the CPU tracer reads them: [`FilmColour`] over
+//! the film module's table (`film_rt_lut` of shaders/film_lut.wgsl in f32) and exact optics
+//! (`rgb3`, `spectral`), and [`GreyFilm`], the GPU's `FilmBinding::grey`.
+
+use super::super::FilmModel;
+use crate::film::cie::{observer, CIE_COUNT};
+use crate::film::optics::airy;
+use crate::film::{film_rgb_rgb3, FilmLut, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
+use glam::{Vec3, Vec4};
+
+/// Film reflectance and transmittance as the tracer needs it.
+pub trait FilmColour: Sync {
+    /// RGB (R, T) for the `Lut` or `Rgb3` model.
+    fn rgb(&self, model: FilmModel, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3);
+    /// Scalar (R, T) at one wavelength, for the `Spectral` model.
+    fn spectral(&self, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32);
+}
+
+fn rgb3(stack: &FilmStack, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3) {
+    let c = film_rgb_rgb3(stack, thickness_nm as f64, cos_theta as f64);
+    (
+        Vec3::from(c.r.map(|v| v as f32)),
+        Vec3::from(c.t.map(|v| v as f32)),
+    )
+}
+
+fn spectral(stack: &FilmStack, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32) {
+    let r = stack.evaluate(thickness_nm as f64, cos_theta as f64, lambda_nm as f64);
+    (r.r() as f32, r.t() as f32)
+}
+
+/// The same film as `FilmBinding::grey`: grey `lut`, exact optics of n = 1.33 in air.
+pub struct GreyFilm;
+
+impl FilmColour for GreyFilm {
+    fn rgb(&self, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+        match m {
+            FilmModel::Rgb3 => rgb3(&FilmStack::in_air(1.33), c, t),
+            _ => (Vec3::splat(0.04), Vec3::splat(0.96)),
+        }
+    }
+    fn spectral(&self, c: f32, t: f32, l: f32) -> (f32, f32) {
+        spectral(&FilmStack::in_air(1.33), c, t, l)
+    }
+}
+
+/// The film module's table and optics: the same film as `FilmBinding::from_lut`.
+impl FilmColour for FilmLut {
+    fn rgb(&self, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+        match m {
+            FilmModel::Rgb3 => rgb3(&self.stack(), c, t),
+            _ => lut_rgb(self, c, t),
+        }
+    }
+    fn spectral(&self, c: f32, t: f32, l: f32) -> (f32, f32) {
+        spectral(&self.stack(), c, t, l)
+    }
+}
+
+/// `FilmLut::lookup` below `LUT_MIN_COS`: the 81-wavelength sum of `film_rgb_integrated`
+/// with the Fresnel amplitudes (independent of the wavelength for these non-dispersive
+/// films) computed once instead of once per wavelength, and, when they are real (no total
+/// internal reflection: every film denser than its surroundings), the Airy sum in the real
+/// form the table builder uses, which needs one cosine per wavelength instead of complex
+/// exponentials and divisions.
+fn rim_rgb(lut: &FilmLut, c: f32, thickness_nm: f32) -> (Vec3, Vec3) {
+    let stack = lut.stack();
+    let (c, d) = (c as f64, thickness_nm.max(0.0) as f64);
+    if d <= 0.0 {
+        let f = lut.lookup(c, d);
+        return (
+            Vec3::from(f.r.map(|v| v as f32)),
+            Vec3::from(f.t.map(|v| v as f32)),
+        );
+    }
+    let obs = observer();
+    let i = stack.interfaces(c);
+    let real = i.nf_cos_f.im == 0.0
+        && i.r01
+            .iter()
+            .chain(&i.r13)
+            .chain(&i.t01t13)
+            .all(|z| z.im == 0.0);
+    let (mut r, mut t) = ([0.0f64; 3], [0.0f64; 3]);
+    let (a, b) = ([i.r01[0].re, i.r01[1].re], [i.r13[0].re, i.r13[1].re]);
+    let tau2 = [i.t01t13[0].re.powi(2), i.t01t13[1].re.powi(2)];
+    for k in 0..CIE_COUNT {
+        let phase = 4.0 * std::f64::consts::PI * d / obs.wavelength_nm[k];
+        let (rk, tk) = if real {
+            // R = (a² + b² + 2ab cos 2δ) / (1 + a²b² + 2ab cos 2δ), T = flux τ² / (same)
+            let cos2d = (i.nf_cos_f.re * phase).cos();
+            let (mut rr, mut tt) = (0.0, 0.0);
+            for pol in 0..2 {
+                let ab2 = 2.0 * a[pol] * b[pol] * cos2d;
+                let inv = 1.0 / (1.0 + a[pol] * a[pol] * b[pol] * b[pol] + ab2);
+                rr += (a[pol] * a[pol] + b[pol] * b[pol] + ab2) * inv;
+                tt += tau2[pol] * inv;
+            }
+            (0.5 * rr, 0.5 * i.flux * tt)
+        } else {
+            let res = airy(&i, (i.nf_cos_f * phase).exp_i());
+            (res.r(), res.t())
+        };
+        for ch in 0..3 {
+            r[ch] += rk * obs.rgb_weight[k][ch];
+            t[ch] += tk * obs.rgb_weight[k][ch];
+        }
+    }
+    (
+        Vec3::from(r.map(|v| v as f32)),
+        Vec3::from(t.map(|v| v as f32)),
+    )
+}
+
+/// `film_rt_lut` of shaders/film_lut.wgsl in f32: linear between cos θ rows, Catmull-Rom
+/// along path thickness, edge taps clamped. `FilmLut::lookup` is the same interpolation in
+/// f64 with closures per tap, several times slower; below `LUT_MIN_COS` both integrate the
+/// spectrum directly (a thin rim of each bubble), so that part is delegated to it.
+pub(super) fn lut_rgb(lut: &FilmLut, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3) {
+    let c = if cos_theta.is_nan() {
+        1.0
+    } else {
+        cos_theta.clamp(0.0, 1.0)
+    };
+    if c < LUT_MIN_COS as f32 {
+        return rim_rgb(lut, c, thickness_nm);
+    }
+    let (cols, rows) = lut.dims();
+    let st = lut.stack();
+    let k = (st.outer_ior / st.film_ior) as f32;
+    let max_path = LUT_MAX_THICKNESS_NM as f32;
+    let cf = (1.0 - k * k * (1.0 - c * c)).abs().sqrt();
+    let p = (thickness_nm.max(0.0) * cf).min(max_path);
+    let row = (1.0 - c.ln() / (LUT_MIN_COS as f32).ln()).clamp(0.0, 1.0);
+    let (x, y) = (p / max_path * (cols - 1) as f32, row * (rows - 1) as f32);
+    // x, y >= 0, so truncation is floor (and inlines, unlike f32::floor without SSE4.1)
+    let i = (x as usize).min(cols - 2);
+    let j = (y as usize).min(rows - 2);
+    let (fx, fy) = (x - i as f32, y - j as f32);
+    let (t, t2, t3) = (fx, fx * fx, fx * fx * fx);
+    let w = [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ];
+    let taps = [i.saturating_sub(1), i, i + 1, (i + 2).min(cols - 1)];
+    let fetch = |tex: &[[f32; 4]]| -> Vec3 {
+        let row = |r: usize| -> Vec4 {
+            let base = &tex[r * cols..(r + 1) * cols];
+            (0..4).fold(Vec4::ZERO, |acc, m| acc + Vec4::from(base[taps[m]]) * w[m])
+        };
+        let (lo, hi) = (row(j), row(j + 1));
+        lo.lerp(hi, fy).truncate()
+    };
+    (fetch(lut.reflect_texels()), fetch(lut.transmit_texels()))
+}
