@@ -112,12 +112,6 @@ fn run_kernel(ctx: &GpuContext, env: &Environment, probe: &[[f32; 4]]) -> Vec<[f
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    let read = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
     let bg0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: None,
         layout: &bgl0,
@@ -140,13 +134,9 @@ fn run_kernel(ctx: &GpuContext, env: &Environment, probe: &[[f32; 4]]) -> Vec<[f
         pass.set_bind_group(1, &gpu_env.bind_group, &[]);
         pass.dispatch_workgroups((probe.len() as u32 / 2).div_ceil(64), 1, 1);
     }
-    enc.copy_buffer_to_buffer(&out, 0, &read, 0, size);
     ctx.queue.submit([enc.finish()]);
-    read.slice(..)
-        .map_async(wgpu::MapMode::Read, |r| r.expect("map"));
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let data = read.slice(..).get_mapped_range().unwrap();
-    bytemuck::cast_slice(&data).to_vec()
+    let data = bubble_render::gpu::read_buffer(device, &ctx.queue, &out, size).expect("read back");
+    bytemuck::pod_collect_to_vec(&data)
 }
 
 /// Range of the texels (per channel, worst channel) that a bilinear lookup toward `d` blends.

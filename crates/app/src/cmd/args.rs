@@ -98,3 +98,36 @@ impl OutputFormat {
         self != OutputFormat::Png
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bubble_render::tracer::FilmModel;
+    use clap::ValueEnum;
+
+    /// The render options are parsed once, into enums: a bad film model in a scene file is
+    /// an error naming the file and line, and the CLI spellings map onto the library's.
+    #[test]
+    fn render_options_are_typed() {
+        let e = crate::scene::parse_scene_text("[render]\nfilm_model = \"rgb4\"\n", "f.toml")
+            .unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(
+            msg.starts_with("f.toml: malformed scene at line 2"),
+            "{msg}"
+        );
+        assert!(msg.contains("rgb3"), "{msg}");
+        let ok = crate::scene::parse_scene_text("[render]\nfilm_model = \"spectral\"\n", "f.toml");
+        assert_eq!(ok.unwrap().render.film_model, FilmModel::Spectral);
+        let film = |s| FilmModel::from(FilmModelArg::from_str(s, false).unwrap());
+        assert_eq!(film("rgb3"), FilmModel::Rgb3);
+        assert_eq!(
+            bubble_render::tracer::Backend::from(BackendArg::from_str("GPU", true).unwrap()),
+            bubble_render::tracer::Backend::Gpu
+        );
+        let f = |s| OutputFormat::from_str(s, false).unwrap();
+        assert_eq!((f("png").png(), f("png").exr()), (true, false));
+        assert_eq!((f("exr").png(), f("exr").exr()), (false, true));
+        assert_eq!((f("both").png(), f("both").exr()), (true, true));
+    }
+}

@@ -394,8 +394,7 @@ impl SampleBackend for GpuSamples {
             self.queue.submit([enc.finish()]);
             done += n;
         }
-        let counts = read_buffer(&self.device, &self.queue, &counter, 8)
-            .map_err(|e| TracerError::Readback(e.0))?;
+        let counts = read_buffer(&self.device, &self.queue, &counter, 8)?;
         let c: [u32; 2] = bytemuck::pod_read_unaligned(&counts);
         Ok(c[0] as u64 + ((c[1] as u64) << 32))
     }
@@ -404,8 +403,7 @@ impl SampleBackend for GpuSamples {
         let Some((w, h, accum)) = &self.accum else {
             return Ok(Cow::Owned(Vec::new()));
         };
-        let bytes = read_buffer(&self.device, &self.queue, accum, *w as u64 * *h as u64 * 16)
-            .map_err(|e| TracerError::Readback(e.0))?;
+        let bytes = read_buffer(&self.device, &self.queue, accum, *w as u64 * *h as u64 * 16)?;
         Ok(Cow::Owned(bytemuck::pod_collect_to_vec(&bytes)))
     }
 

@@ -53,3 +53,9 @@ pub enum TracerError {
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
 }
+
+impl From<crate::gpu::ReadbackError> for TracerError {
+    fn from(e: crate::gpu::ReadbackError) -> Self {
+        TracerError::Readback(e.0)
+    }
+}

@@ -181,8 +181,7 @@ impl GpuRaycaster {
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| TracerError::Readback(e.to_string()))?;
         let elapsed = start.elapsed();
-        let bytes = read_buffer(&self.device, &self.queue, &hit_buf, size)
-            .map_err(|e| TracerError::Readback(e.0))?;
+        let bytes = read_buffer(&self.device, &self.queue, &hit_buf, size)?;
         let hits: Vec<GpuHit> = bytemuck::pod_collect_to_vec(&bytes);
         let out = hits
             .into_iter()
