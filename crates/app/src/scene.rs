@@ -7,6 +7,7 @@
 
 use anyhow::{bail, Context, Result};
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
+use bubble_render::tracer::FilmModel;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -295,7 +296,7 @@ pub struct RenderSection {
     pub height: u32,
     pub spp: u32,
     pub max_depth: u32,
-    pub film_model: String,
+    pub film_model: FilmModel,
     pub frames: usize,
     pub steps_per_frame: usize,
     pub exposure: f32,
@@ -311,7 +312,7 @@ impl Default for RenderSection {
             height: 360,
             spp: 32,
             max_depth: 12,
-            film_model: "lut".into(),
+            film_model: FilmModel::Lut,
             frames: 24,
             steps_per_frame: 4,
             exposure: 0.0,
