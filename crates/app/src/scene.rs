@@ -6,8 +6,8 @@
 //! silently ignored would waste a render.
 
 use anyhow::{bail, Context, Result};
-use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use bubble_render::tracer::FilmModel;
+use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 

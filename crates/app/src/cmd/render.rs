@@ -13,9 +13,7 @@ use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
 use bubble_render::sim_geometry::bubble_meshes;
-use bubble_render::tracer::{
-    open_tracer, Camera, RenderSettings, SceneGeometry,
-};
+use bubble_render::tracer::{open_tracer, Camera, RenderSettings, SceneGeometry};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
