@@ -3,8 +3,8 @@
 // (crates/render/src/tracer/cpu.rs) implements the same estimator step for step:
 // change both together.
 //
-// Bubble BSDF (seed write-up): perfect mirror reflection with weight R, straight-through
-// transmission with weight T. The seed picks one with p_R = lum(R) / (lum(R) + lum(T)) and
+// Bubble BSDF (Sun, Hu & Lyu's CS184 bubble demo (2025)): perfect mirror reflection with weight R, straight-through
+// transmission with weight T. It picks one with p_R = lum(R) / (lum(R) + lum(T)) and
 // the throughput is divided by that probability, so the estimator's mean is R + T.
 // With split_bounces > 0 the first bubble hits follow both branches (DFS with a small
 // branch stack) instead, which removes the choice noise.

@@ -1,5 +1,5 @@
 // Real-time raster preview of soap films: the environment behind (a full-screen pass with a
-// translation-free view, as the seed's skybox) with the scene's opaque props and ground plane
+// translation-free view, as a skybox) with the scene's opaque props and ground plane
 // (depth-tested, lit by the environment's hemisphere averages), then the film as Fresnel/thin-film weighted
 // reflection of the environment plus transmission of what is already in the target, then an
 // optional wireframe. Colours are linear and scaled by the exposure; the target's format does

@@ -18,7 +18,7 @@ struct FilmRgb {
     t: vec3f,
 }
 
-// The seed's three wavelengths (red, green, blue) for film_rt_rgb3, nm.
+// The rgb3 model's three wavelengths (red, green, blue) for film_rt_rgb3, nm.
 const FILM_RGB3_WAVELENGTHS_NM: vec3f = vec3f(650.0, 550.0, 450.0);
 const FILM_PI: f32 = 3.14159265358979;
 
@@ -117,7 +117,7 @@ fn film_rt_spectral(ior: FilmIor, cos_theta: f32, thickness_nm: f32, lambda_nm: 
     return vec2f(0.5 * (o.x + o.y), 0.5 * (o.z + o.w));
 }
 
-// The seed's model: (R, T) at FILM_RGB3_WAVELENGTHS_NM used as RGB.
+// The rgb3 model: (R, T) at FILM_RGB3_WAVELENGTHS_NM used as RGB.
 fn film_rt_rgb3(ior: FilmIor, cos_theta: f32, thickness_nm: f32) -> FilmRgb {
     let red = film_rt_spectral(ior, cos_theta, thickness_nm, FILM_RGB3_WAVELENGTHS_NM.x);
     let green = film_rt_spectral(ior, cos_theta, thickness_nm, FILM_RGB3_WAVELENGTHS_NM.y);

@@ -39,7 +39,7 @@ fn catenoid_neck(radius: f64, h: f64) -> f64 {
 }
 
 /// Relaxes `sim` with remeshing every `every` steps (velocities carried
-/// mass-weighted, as crates/app/src/remeshing.rs does) until `probe` (a shape
+/// mass-weighted, as bubble_sim::run's remesher does) until `probe` (a shape
 /// figure such as the neck radius) changes by less than `tol` over 50 steps, or
 /// `max_steps` ran out; returns the steps taken.
 ///

@@ -76,7 +76,7 @@ fn cube_relaxes_to_sphere_implicit_at_20x_the_stable_step() {
     relax(params, Some(20.0), 100.0);
 }
 
-/// The seed's uniform scaling acts like a force growing with the distance from the
+/// Uniform scaling (`VolumeCorrection::Scale`) acts like a force growing with the distance from the
 /// centroid; on a cube it lets the corners fold over (documented, and the reason
 /// `Normal` is the default). Kept as a test so a change in behaviour is noticed.
 #[test]

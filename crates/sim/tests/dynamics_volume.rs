@@ -19,7 +19,7 @@ fn volume(p: &[DVec3], t: &[[u32; 3]], keep: impl Fn(u32) -> bool) -> f64 {
 
 #[test]
 fn sphere_stays_sphere_with_tiny_volume_error() {
-    // The seed's scaling is not a workless constraint force: even on a sphere it
+    // Uniform scaling (`VolumeCorrection::Scale`) is not a workless constraint force: even on a sphere it
     // slowly pumps energy into tangential sloshing and folds triangles after ~100
     // steps without remeshing, so it is only run for a short while here.
     for (correction, steps) in [

@@ -52,7 +52,7 @@ pub struct RenderArgs {
     /// Exposure in stops for the PNG output.
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
-    /// Bounces that follow both reflection and transmission (0: choose one, as the seed).
+    /// Bounces that follow both reflection and transmission (0: choose one with probability ∝ luminance).
     #[arg(long = "split-bounces")]
     pub split_bounces: Option<u32>,
     /// Random seed: the same seed gives the same bytes.

@@ -5,7 +5,7 @@
 //! the command line does. The UI sends [`Command`]s; the worker answers with
 //! [`Snapshot`]s, at most one in flight (a bounded channel, newer state replaces unsent
 //! state). A snapshot carries the triangles only when the topology changed since the last
-//! snapshot the UI received, the seed's `topologyUpdated` flag; otherwise only positions
+//! snapshot the UI received, the `topologyUpdated` flag of Sun, Hu & Lyu's CS184 bubble demo (2025); otherwise only positions
 //! (`verticesUpdated`).
 
 use crate::scene::Scene;

@@ -1,4 +1,4 @@
-//! Six-face skyboxes (the seed's cube of six images), resampled into the equirect image.
+//! Six-face skyboxes (a cube of six images), resampled into the equirect image.
 //!
 //! Face lookup follows the standard cube-map table of OpenGL/Vulkan/D3D: take the direction's
 //! major axis, divide the other two coordinates by its magnitude and map them from [−1, 1] to

@@ -1,4 +1,4 @@
-//! From R(λ), T(λ) to the RGB a renderer multiplies by: the seed's three-wavelength shortcut
+//! From R(λ), T(λ) to the RGB a renderer multiplies by: the three-wavelength shortcut of Sun, Hu & Lyu's CS184 bubble demo (2025)
 //! and the full spectral integral it approximates.
 
 use std::fmt;
@@ -8,7 +8,7 @@ use super::cie::{observer, CIE_COUNT};
 use super::optics::{FilmResponse, FilmStack};
 use super::FilmError;
 
-/// The seed's `rgb3` wavelengths (red, green, blue), nm. They are the usual laser-line-like
+/// The `rgb3` wavelengths (red, green, blue), nm. They are the usual laser-line-like
 /// picks near the peaks of the sRGB primaries' spectral sensitivities; any such trio
 /// aliases once the film is thicker than a few hundred nm.
 pub const RGB3_WAVELENGTHS_NM: [f64; 3] = [650.0, 550.0, 450.0];
@@ -16,7 +16,7 @@ pub const RGB3_WAVELENGTHS_NM: [f64; 3] = [650.0, 550.0, 450.0];
 /// How a film's spectral response becomes colour. Every place that renders a film takes one.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ColourModel {
-    /// R and T at [`RGB3_WAVELENGTHS_NM`] used directly as RGB (the seed write-up).
+    /// R and T at [`RGB3_WAVELENGTHS_NM`] used directly as RGB (Sun, Hu & Lyu's CS184 bubble demo (2025)).
     Rgb3,
     /// R and T integrated over 380–780 nm against CIE 1931 2° under D65, from a table.
     #[default]
@@ -88,7 +88,7 @@ pub fn film_rgb_integrated(stack: &FilmStack, thickness_nm: f64, cos_theta: f64)
     out
 }
 
-/// The seed's model: R and T at three wavelengths taken as the three channels.
+/// The three-wavelength model: R and T at three wavelengths taken as the three channels.
 pub fn film_rgb_rgb3(stack: &FilmStack, thickness_nm: f64, cos_theta: f64) -> FilmRgb {
     let mut out = FilmRgb::default();
     for (c, lambda) in RGB3_WAVELENGTHS_NM.into_iter().enumerate() {

@@ -1,6 +1,7 @@
 //! Thin-film interference for soap films.
 //!
-//! [`optics`] is the f64 reference (the seed write-up's Fresnel/Airy model); [`colour`]
+//! [`optics`] is the f64 reference (Fresnel coefficients summed by Airy's formula, Born &
+//! Wolf); [`colour`]
 //! turns spectra into linear sRGB with the CIE tables in [`cie`].
 
 pub mod cie;

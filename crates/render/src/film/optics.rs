@@ -1,4 +1,5 @@
-//! The seed write-up's thin-film model, evaluated exactly in f64: Snell's law, complex
+//! The thin-film model of Airy's multiple-beam formulae (Born & Wolf, *Principles of
+//! Optics*), evaluated exactly in f64: Snell's law, complex
 //! Fresnel amplitudes at both interfaces, and the Airy sums over the internal bounces.
 //! Everything else in `film` (colour, the LUT, the WGSL twin's test) is judged against this.
 
@@ -204,8 +205,8 @@ fn fresnel_s(na: C64, ca: C64, nb: C64, cb: C64) -> (C64, C64) {
     ((a - b) / den, (a * 2.0) / den)
 }
 
-/// p (TM) amplitudes from medium a into medium b, in the convention of the seed write-up
-/// (and of tmm): r = (n_b cos_a − n_a cos_b)/(n_b cos_a + n_a cos_b).
+/// p (TM) amplitudes from medium a into medium b, in the convention of Born & Wolf
+/// and of tmm (Byrnes, arXiv:1603.02720): r = (n_b cos_a − n_a cos_b)/(n_b cos_a + n_a cos_b).
 fn fresnel_p(na: C64, ca: C64, nb: C64, cb: C64) -> (C64, C64) {
     let den = nb * ca + na * cb;
     ((nb * ca - na * cb) / den, (na * ca * 2.0) / den)

@@ -4,7 +4,7 @@
 //!
 //! Independent of egui: it draws into any texture the caller owns, on any device, so the
 //! window displays it as an egui texture and the tests read it back headless. The mesh
-//! follows the seed's update flags: [`PreviewRenderer::set_mesh`] rebuilds every buffer
+//! follows two update flags (topology / vertices changed): [`PreviewRenderer::set_mesh`] rebuilds every buffer
 //! (topology changed), [`PreviewRenderer::update_positions`] rewrites vertices in place.
 
 pub mod mesh;

@@ -19,7 +19,7 @@ pub const PREVIEW_WGSL: &str = include_str!("../../../../shaders/preview.wgsl");
 /// What the preview draws besides the film itself.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreviewSettings {
-    /// Draw every mesh edge over the film (the seed's `m` key).
+    /// Draw every mesh edge over the film (the window's `m` key).
     pub wireframe: bool,
     /// Exposure in photographic stops: colours are scaled by 2^exposure.
     pub exposure: f32,
@@ -226,7 +226,7 @@ pub struct PreviewRenderer {
     counters: UploadCounters,
 }
 
-/// How the mesh reached the GPU so far: the seed's topology/vertex flags, counted.
+/// How the mesh reached the GPU so far: the topology/vertex update flags, counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct UploadCounters {
     pub rebuilds: u64,
@@ -1178,7 +1178,7 @@ impl PreviewRenderer {
 
 /// Projection × view for the film, and the inverse of projection × (view without its
 /// translation) for the background: with `v(0..3, 3) = 0` the environment stays put as the
-/// camera moves, the seed's skybox trick.
+/// camera moves (the usual skybox trick).
 pub fn view_matrices(camera: &Camera, aspect: f32) -> (Mat4, Mat4) {
     let view = glam::camera::rh::view::look_at_mat4(camera.position, camera.target, camera.up);
     let dist = (camera.target - camera.position).length().max(1e-6);

@@ -163,7 +163,7 @@ pub struct RenderSettings {
     pub film_model: FilmModel,
     pub seed: u32,
     /// For the first `split_bounces` bubble hits of a path, follow both reflection and
-    /// transmission (weighted by R and T) instead of choosing one. 0 = the seed's choice.
+    /// transmission (weighted by R and T) instead of choosing one. 0 = choose one with p_R = lum(R)/(lum(R)+lum(T)).
     pub split_bounces: u32,
 }
 

@@ -1,5 +1,5 @@
 //! Soap-film dynamics: surface tension as `σ L x` with the cotangent Laplacian,
-//! integrated semi-implicitly (the seed) or implicitly (HGF-style backward Euler),
+//! integrated semi-implicitly (symplectic Euler) or implicitly (HGF-style backward Euler),
 //! with per-bubble volume correction and blow-up detection.
 
 mod chunks;

@@ -17,7 +17,8 @@ pub enum Dt {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
-    /// The seed's symplectic Euler: `V += dt σ M⁻¹ L X`, `X += dt V`. Cheap, but only
+    /// Symplectic (semi-implicit) Euler on `M ẍ = σ L x`: `V += dt σ M⁻¹ L X`,
+    /// `X += dt V`. Cheap, but only
     /// stable below `2/√(σ λ_max)`, and `λ_max ~ 6/h²` shrinks that with the edge length.
     #[default]
     SemiImplicit,
@@ -32,7 +33,7 @@ pub enum Integrator {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VolumeCorrection {
-    /// The seed's uniform scaling about the vertex centroid by `(V_target/V)^⅓`;
+    /// Uniform scaling about the vertex centroid (Sun, Hu & Lyu's CS184 bubble demo (2025)) by `(V_target/V)^⅓`;
     /// exact in one pass because volume is homogeneous of degree 3.
     Scale,
     /// Displacement along the vertex normals by `ΔV/A` per bubble (Müller 2009),

@@ -76,7 +76,8 @@ fn gather_all<T: Send>(
         .collect()
 }
 
-/// `L x` with the seed's cotangent Laplacian, `L_ij = ½(cot α + cot β)`, `L_ii = −Σ L_ij`.
+/// `L x` with the cotangent Laplacian (Pinkall & Polthier 1993),
+/// `L_ij = ½(cot α + cot β)`, `L_ii = −Σ L_ij`.
 pub fn cotan_laplacian(positions: &[DVec3], triangles: &[[u32; 3]], topo: &Topology) -> Vec<DVec3> {
     gather_all(positions, triangles, topo, |g| g.laplacian)
 }

@@ -1,4 +1,4 @@
-//! Isotropic remeshing (Botsch & Kobbelt 2004, as in the seed): keeps the film's
+//! Isotropic remeshing (Botsch & Kobbelt 2004): keeps the film's
 //! triangles near-equilateral while the simulation stretches and squeezes it.
 //!
 //! Each outer iteration splits edges longer than 4/3·L, collapses edges shorter
@@ -24,7 +24,8 @@ use crate::wire::{nearest_wire, Wire};
 use glam::DVec3;
 use std::time::Instant;
 
-/// Remeshing controls; `Default` is the seed's pipeline.
+/// Remeshing controls; `Default` is Botsch & Kobbelt's pipeline: 5 rounds of 4/3·L splits,
+/// 4/5·L collapses, valence flips and 5 tangential smoothing passes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RemeshParams {
     /// Outer iterations of split / collapse / flip / smooth.
@@ -81,7 +82,7 @@ impl Default for RemeshParams {
 /// far from every wire is never dragged across the film.
 pub const WIRE_SNAP: f64 = 0.25;
 
-/// What remeshing did; the two flags are the seed's `topologyUpdated` /
+/// What remeshing did; the two flags are the `topologyUpdated` /
 /// `verticesUpdated` (rebuild connectivity-dependent data vs refresh positions).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RemeshReport {
