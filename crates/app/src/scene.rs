@@ -177,7 +177,7 @@ impl BubbleSection {
     /// Steel: the usual bubble wand and frame.
     pub fn default_wire_material() -> MaterialSection {
         MaterialSection {
-            kind: "ggx".into(),
+            kind: MaterialKind::Ggx,
             albedo: [0.78, 0.78, 0.8],
             roughness: 0.25,
             metallic: 1.0,
@@ -213,17 +213,26 @@ pub struct PropSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaterialSection {
-    /// `diffuse` or `ggx`.
-    pub kind: String,
+    pub kind: MaterialKind,
     pub albedo: [f32; 3],
     pub roughness: f32,
     pub metallic: f32,
 }
 
+/// Which BSDF an opaque object uses; a misspelt kind is a parse error with its line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MaterialKind {
+    /// Lambertian.
+    Diffuse,
+    /// GGX microfacet with `roughness` and `metallic`.
+    Ggx,
+}
+
 impl Default for MaterialSection {
     fn default() -> Self {
         Self {
-            kind: "diffuse".into(),
+            kind: MaterialKind::Diffuse,
             albedo: [0.7, 0.7, 0.7],
             roughness: 0.5,
             metallic: 0.0,
@@ -677,5 +686,25 @@ mod tests {
             assert!(msg.starts_with("b.toml: ") && msg.contains(needle), "{msg}");
             assert!(!msg.contains('\n'), "{msg}");
         }
+    }
+
+    #[test]
+    fn material_kind_is_typed() {
+        let ok = parse_scene_text(
+            "[[prop]]\nmesh = \"cube:1\"\nmaterial = { kind = \"ggx\", roughness = 0.1 }\n",
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(ok.props[0].material.kind, MaterialKind::Ggx);
+        let msg = format!(
+            "{:#}",
+            parse_scene_text("[ground]\nmaterial = { kind = \"glass\" }\n", "m.toml").unwrap_err()
+        );
+        assert!(
+            msg.starts_with("m.toml: malformed scene at line 2"),
+            "{msg}"
+        );
+        assert!(msg.contains("diffuse") && msg.contains("ggx"), "{msg}");
+        assert!(!msg.contains('\n'), "{msg}");
     }
 }

@@ -4,8 +4,8 @@
 //! own component(s); then each wire film (an open mesh) with the wires its boundary
 //! spans. Its props, ground and the wires' tubes become the tracer's opaque geometry.
 
-use crate::scene::{is_wire_shape, BubbleSection, MaterialSection, Scene};
-use anyhow::{anyhow, bail, Result};
+use crate::scene::{is_wire_shape, BubbleSection, MaterialKind, MaterialSection, Scene};
+use anyhow::{anyhow, Result};
 use bubble_render::tracer::{GroundPlane, Material, PropMesh};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
 use bubble_sim::run::{RunInput, SimRun};
@@ -260,16 +260,13 @@ pub fn load_props(scene: &Scene) -> Result<(Vec<PropMesh>, Option<GroundPlane>)>
         props.push(PropMesh {
             positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
             triangles: soup.triangles,
-            material: material(&p.material, &scene.name)?,
+            material: material(&p.material),
         });
     }
-    let ground = match &scene.file.ground {
-        Some(g) => Some(GroundPlane {
-            height: g.height as f32,
-            material: material(&g.material, &scene.name)?,
-        }),
-        None => None,
-    };
+    let ground = scene.file.ground.as_ref().map(|g| GroundPlane {
+        height: g.height as f32,
+        material: material(&g.material),
+    });
     Ok((props, ground))
 }
 
@@ -290,23 +287,22 @@ pub fn wire_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
         props.push(PropMesh {
             positions: soup.positions.iter().map(|p| p.as_vec3()).collect(),
             triangles: soup.triangles,
-            material: material(&m, &scene.name)?,
+            material: material(&m),
         });
     }
     Ok(props)
 }
 
-fn material(m: &MaterialSection, name: &str) -> Result<Material> {
+fn material(m: &MaterialSection) -> Material {
     let albedo = glam::Vec3::from(m.albedo);
-    Ok(match m.kind.as_str() {
-        "diffuse" => Material::Diffuse { albedo },
-        "ggx" => Material::Ggx {
+    match m.kind {
+        MaterialKind::Diffuse => Material::Diffuse { albedo },
+        MaterialKind::Ggx => Material::Ggx {
             albedo,
             roughness: m.roughness,
             metallic: m.metallic,
         },
-        other => bail!("{name}: unknown material kind '{other}' (diffuse or ggx)"),
-    })
+    }
 }
 
 #[cfg(test)]
