@@ -4,8 +4,8 @@
 
 use bubble_sim::dynamics::{Dt, SimParams, Simulation};
 use bubble_sim::geometry::quality::MeshQuality;
-use bubble_sim::mesh::{BuildOptions, Channel, HalfedgeMesh, TransferRule, VertexAttributes};
-use bubble_sim::remesh::{remesh_compact, RemeshParams};
+use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
+use bubble_sim::remesh::RemeshParams;
 use std::path::Path;
 
 const BUNNY: &str = concat!(
@@ -53,25 +53,8 @@ fn bunny_relaxes_with_auto_dt_and_remeshing() {
             report.volume_error
         );
         if step % 10 == 0 {
-            let mut soup = sim.to_soup();
-            let mut component = sim.component_of_vertex().to_vec();
-            let mut velocities = sim.velocities().to_vec();
-            let report = remesh_compact(
-                &mut soup.positions,
-                &mut soup.triangles,
-                &mut component,
-                &mut VertexAttributes::new().with(Channel::new(
-                    "velocity",
-                    &mut velocities,
-                    TransferRule::MassWeighted,
-                )),
-                &remesh,
-            )
-            .unwrap_or_else(|e| panic!("remeshing after step {step}: {e}"));
-            if report.positions_changed {
-                sim.replace_mesh(soup, component, velocities, None)
-                    .unwrap_or_else(|e| panic!("after remeshing at step {step}: {e}"));
-            }
+            bubble_sim::run::remesh_simulation(&mut sim, &remesh, None)
+                .unwrap_or_else(|e| panic!("remeshing after step {step}: {e}"));
         }
     }
     let v = sim.volumes()[0];

@@ -24,6 +24,7 @@ pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, StepRecord};
+pub use remesher::remesh_simulation;
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};

@@ -45,33 +45,45 @@ impl Remesher {
         sim: &mut Simulation,
         thickness: &mut Vec<f64>,
     ) -> Result<bool, RunError> {
-        let mut soup = sim.to_soup();
-        let mut component = sim.component_of_vertex().to_vec();
-        let mut velocities = sim.velocities().to_vec();
-        let report = remesh_compact(
-            &mut soup.positions,
-            &mut soup.triangles,
-            &mut component,
-            &mut VertexAttributes::new()
-                .with(Channel::new(
-                    "velocity",
-                    &mut velocities,
-                    TransferRule::MassWeighted,
-                ))
-                .with(Channel::new(
-                    "thickness",
-                    thickness,
-                    TransferRule::Conserved,
-                )),
-            &self.params,
-        )
-        .map_err(RunError::Remesh)?;
-        if report.positions_changed {
-            sim.replace_mesh(soup, component, velocities, None)
-                .at(|| "after remeshing".into())?;
-        }
+        let report = remesh_simulation(sim, &self.params, Some(thickness))?;
         let changed = report.topology_changed;
         self.last = report;
         Ok(changed)
     }
+}
+
+/// Remeshes a simulation's surface in place. Velocities are carried mass-weighted
+/// (`v = (m0 v0 + m1 v1)/(m0 + m1)`, which conserves the momentum of a merged pair), and
+/// the film thickness, when given, with `∫h dA` conserved per component. The simulation
+/// is rebuilt only when a vertex moved.
+pub fn remesh_simulation(
+    sim: &mut Simulation,
+    params: &RemeshParams,
+    thickness: Option<&mut Vec<f64>>,
+) -> Result<RemeshReport, RunError> {
+    let mut soup = sim.to_soup();
+    let mut component = sim.component_of_vertex().to_vec();
+    let mut velocities = sim.velocities().to_vec();
+    let mut attrs = VertexAttributes::new().with(Channel::new(
+        "velocity",
+        &mut velocities,
+        TransferRule::MassWeighted,
+    ));
+    if let Some(h) = thickness {
+        attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
+    }
+    let report = remesh_compact(
+        &mut soup.positions,
+        &mut soup.triangles,
+        &mut component,
+        &mut attrs,
+        params,
+    )
+    .map_err(RunError::Remesh)?;
+    drop(attrs);
+    if report.positions_changed {
+        sim.replace_mesh(soup, component, velocities, None)
+            .at(|| "after remeshing".into())?;
+    }
+    Ok(report)
 }
