@@ -267,6 +267,8 @@ fn render_backend_env(
     let o = bubble()
         .args(&a)
         .envs(env.iter().copied())
+        // The default log filter is part of what is tested.
+        .env_remove("RUST_LOG")
         .output()
         .expect("the bubble binary runs");
     (o, out.join("frame_00000.png"), stats)
@@ -309,19 +311,20 @@ fn cpu_backend_is_deterministic_needs_no_adapter_and_reports_itself() {
     );
     for backend in ["gpu", "auto"] {
         let (o, png, stats) = render_backend_env(dir.path(), backend, backend, &[], &NO_VULKAN);
-        // The Vulkan loader's own complaints come first (wgpu logs them at error level);
-        // the last line is bubble's: no adapter, and how to install one.
+        // One line: no adapter, and how to install one (the loader's own search messages
+        // are kept out of the default log filter).
         let err = stderr(&o);
         assert!(!o.status.success(), "--backend {backend} succeeded: {err}");
         assert!(
             !err.contains("panicked"),
             "--backend {backend} panicked: {err}"
         );
-        let last = err.lines().rfind(|l| !l.trim().is_empty()).unwrap_or("");
+        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
         assert!(
-            last.contains("no GPU adapter found")
-                && last.contains("apt-get install mesa-vulkan-drivers"),
-            "--backend {backend}: the last line is not the install hint: {err}"
+            lines.len() == 1
+                && lines[0].contains("no GPU adapter found")
+                && lines[0].contains("apt-get install mesa-vulkan-drivers"),
+            "--backend {backend}: not the one-line install hint: {err}"
         );
         assert!(!png.exists(), "--backend {backend} wrote {}", png.display());
         assert!(!stats.exists(), "--backend {backend} wrote its stats");

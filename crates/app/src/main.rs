@@ -37,7 +37,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    // The Vulkan loader reports its driver search through wgpu's debug messenger at error
+    // level; with no driver installed that would bury the one-line "no GPU adapter" error
+    // under loader chatter. `RUST_LOG` still shows it.
+    env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("warn,wgpu_hal::vulkan::instance=off"),
+    )
+    .init();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
