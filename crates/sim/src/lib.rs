@@ -4,6 +4,7 @@
 //! simulation state (compact arrays for the hot loop) → remeshing (halfedge again).
 
 pub mod dynamics;
+pub mod foam;
 pub mod geometry;
 pub mod io;
 pub mod mesh;

@@ -51,6 +51,30 @@ pub enum MeshIoError {
     },
     #[error("{}: cannot write: {detail}", .path.display())]
     InvalidOutput { path: PathBuf, detail: String },
+    /// HGF's `NAME_flabel.txt` is required beside a labelled `NAME.obj`; `path` is the
+    /// label file that is missing.
+    #[error("{}: no such file (region labels for {})", .path.display(), .obj.display())]
+    LabelsMissing { path: PathBuf, obj: PathBuf },
+    /// A malformed label file; `line` is 1-based.
+    #[error("{}: line {line}: {detail}", .path.display())]
+    Labels {
+        path: PathBuf,
+        line: usize,
+        detail: String,
+    },
+    /// Well-formed labels that break a foam invariant; `line` is the label line of the
+    /// face to blame, where the invariant names one.
+    #[error("{}: {}{source}", .path.display(), at_line(.line))]
+    Foam {
+        path: PathBuf,
+        line: Option<usize>,
+        #[source]
+        source: crate::foam::FoamError,
+    },
+}
+
+fn at_line(line: &Option<usize>) -> String {
+    line.map(|l| format!("line {l}: ")).unwrap_or_default()
 }
 
 impl MeshIoError {
@@ -70,7 +94,10 @@ impl MeshIoError {
             | Self::NoTriangles { path }
             | Self::NonFinite { path, .. }
             | Self::IndexOutOfRange { path, .. }
-            | Self::InvalidOutput { path, .. } => path,
+            | Self::InvalidOutput { path, .. }
+            | Self::LabelsMissing { path, .. }
+            | Self::Labels { path, .. }
+            | Self::Foam { path, .. } => path,
         }
     }
 

@@ -1,4 +1,5 @@
-//! Mesh files in and out: Wavefront OBJ, glTF 2.0 (`.gltf`/`.glb`) and COLLADA (`.dae`).
+//! Mesh files in and out: Wavefront OBJ, glTF 2.0 (`.gltf`/`.glb`) and COLLADA (`.dae`),
+//! and foams as HGF's labelled OBJ (`NAME.obj` + `NAME_flabel.txt`).
 //!
 //! Readers turn a file into a [`TriangleSoup`] as faithfully as possible: they apply
 //! the scene's transforms (so what you load is what a DCC tool shows) but never weld,
@@ -14,6 +15,7 @@ mod collada;
 mod error;
 mod gltf_read;
 mod gltf_write;
+mod hgf;
 mod obj;
 
 use std::path::Path;
@@ -21,6 +23,7 @@ use std::path::Path;
 use glam::DVec3;
 
 pub use error::MeshIoError;
+pub use hgf::{label_path, load_labelled_obj, load_obj_with_optional_labels, save_labelled_obj};
 
 use crate::TriangleSoup;
 
