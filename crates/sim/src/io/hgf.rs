@@ -16,8 +16,6 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use glam::DVec3;
-
 use super::atomic::{self, AtomicWriteError};
 use super::{check_soup, obj, MeshIoError};
 use crate::foam::LabelledSoup;
@@ -138,19 +136,8 @@ fn read_triangles(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoError
         match tokens.next() {
             Some("v") => {
                 let values: Vec<&str> = tokens.collect();
-                if !(3..=7).contains(&values.len()) {
-                    return Err(bad(format!(
-                        "vertex needs 3 coordinates (optionally w or r g b), found {}",
-                        values.len()
-                    )));
-                }
-                let mut xyz = [0.0; 3];
-                for (slot, token) in xyz.iter_mut().zip(&values) {
-                    *slot = token
-                        .parse::<f64>()
-                        .map_err(|_| bad(format!("vertex coordinate {token:?} is not a number")))?;
-                }
-                soup.positions.push(DVec3::from_array(xyz));
+                soup.positions
+                    .push(obj::parse_vertex(&values).map_err(bad)?);
             }
             Some("f") => {
                 let corners: Vec<&str> = tokens.collect();
@@ -160,26 +147,10 @@ fn read_triangles(path: &Path, bytes: &[u8]) -> Result<TriangleSoup, MeshIoError
                         corners.len()
                     )));
                 }
-                let count = soup.positions.len() as i64;
+                let count = soup.positions.len();
                 let mut t = [0u32; 3];
                 for (slot, token) in t.iter_mut().zip(&corners) {
-                    let first = token.split('/').next().unwrap_or("");
-                    let index: i64 = first
-                        .parse()
-                        .map_err(|_| bad(format!("face corner {token:?} has no vertex index")))?;
-                    let resolved = match index {
-                        i if i > 0 => i - 1,
-                        i if i < 0 => count + i,
-                        _ => {
-                            return Err(bad("face vertex index 0 (OBJ indices start at 1)".into()))
-                        }
-                    };
-                    if resolved < 0 || resolved >= count || resolved > u32::MAX as i64 {
-                        return Err(bad(format!(
-                            "face vertex index {index} out of range ({count} vertices so far)"
-                        )));
-                    }
-                    *slot = resolved as u32;
+                    *slot = obj::parse_corner(token, count).map_err(bad)?;
                 }
                 soup.triangles.push(t);
             }

@@ -63,46 +63,13 @@ fn parse_line(
     match keyword {
         "v" => {
             let values: Vec<&str> = tokens.collect();
-            if !(3..=7).contains(&values.len()) {
-                return Err(bad(format!(
-                    "vertex needs 3 coordinates (optionally w or r g b), found {}",
-                    values.len()
-                )));
-            }
-            let mut xyz = [0.0; 3];
-            for (slot, token) in xyz.iter_mut().zip(&values) {
-                *slot = token
-                    .parse::<f64>()
-                    .map_err(|_| bad(format!("vertex coordinate {token:?} is not a number")))?;
-            }
-            for token in &values[3..] {
-                token
-                    .parse::<f64>()
-                    .map_err(|_| bad(format!("vertex value {token:?} is not a number")))?;
-            }
-            soup.positions.push(DVec3::from_array(xyz));
+            soup.positions.push(parse_vertex(&values).map_err(bad)?);
         }
         "f" | "fo" => {
             corners.clear();
             let count = soup.positions.len();
             for token in tokens {
-                let first = token.split('/').next().unwrap_or("");
-                let index: i64 = first
-                    .parse()
-                    .map_err(|_| bad(format!("face corner {token:?} has no vertex index")))?;
-                let resolved = if index > 0 {
-                    index - 1
-                } else if index < 0 {
-                    count as i64 + index
-                } else {
-                    return Err(bad("face vertex index 0 (OBJ indices start at 1)".into()));
-                };
-                if resolved < 0 || resolved >= count as i64 || resolved > u32::MAX as i64 {
-                    return Err(bad(format!(
-                        "face vertex index {index} out of range ({count} vertices so far)"
-                    )));
-                }
-                corners.push(resolved as u32);
+                corners.push(parse_corner(token, count).map_err(bad)?);
             }
             if corners.len() < 3 {
                 return Err(bad(format!(
@@ -118,6 +85,51 @@ fn parse_line(
         _ => {}
     }
     Ok(())
+}
+
+/// The coordinates of a `v` line (after the keyword): x y z, then optionally w or
+/// r g b, which must be numbers too but are not kept.
+pub(super) fn parse_vertex(values: &[&str]) -> Result<DVec3, String> {
+    if !(3..=7).contains(&values.len()) {
+        return Err(format!(
+            "vertex needs 3 coordinates (optionally w or r g b), found {}",
+            values.len()
+        ));
+    }
+    let mut xyz = [0.0; 3];
+    for (slot, token) in xyz.iter_mut().zip(values) {
+        *slot = token
+            .parse::<f64>()
+            .map_err(|_| format!("vertex coordinate {token:?} is not a number"))?;
+    }
+    for token in &values[3..] {
+        token
+            .parse::<f64>()
+            .map_err(|_| format!("vertex value {token:?} is not a number"))?;
+    }
+    Ok(DVec3::from_array(xyz))
+}
+
+/// The 0-based vertex of a face corner (`i`, `i/t`, `i//n`, `i/t/n`): OBJ counts from 1,
+/// and negative indices count back from the last vertex read so far (`count`).
+pub(super) fn parse_corner(token: &str, count: usize) -> Result<u32, String> {
+    let first = token.split('/').next().unwrap_or("");
+    let index: i64 = first
+        .parse()
+        .map_err(|_| format!("face corner {token:?} has no vertex index"))?;
+    let resolved = if index > 0 {
+        index - 1
+    } else if index < 0 {
+        count as i64 + index
+    } else {
+        return Err("face vertex index 0 (OBJ indices start at 1)".into());
+    };
+    if resolved < 0 || resolved >= count as i64 || resolved > u32::MAX as i64 {
+        return Err(format!(
+            "face vertex index {index} out of range ({count} vertices so far)"
+        ));
+    }
+    Ok(resolved as u32)
 }
 
 pub(crate) fn write(soup: &TriangleSoup, normals: Option<&[DVec3]>) -> String {
