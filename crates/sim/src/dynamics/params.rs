@@ -18,8 +18,8 @@ pub enum Dt {
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
     /// Symplectic (semi-implicit) Euler on `M ẍ = σ L x`: `V += dt σ M⁻¹ L X`,
-    /// `X += dt V`. Cheap, but only
-    /// stable below `2/√(σ λ_max)`, and `λ_max ~ 6/h²` shrinks that with the edge length.
+    /// `X += dt V`. Cheap, but only stable below `2/√(σ λ_max)`, and `λ_max ~ 6/h²`
+    /// shrinks that with the edge length.
     #[default]
     SemiImplicit,
     /// Backward Euler on the velocity with the Laplacian frozen at the current
@@ -33,8 +33,9 @@ pub enum Integrator {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VolumeCorrection {
-    /// Uniform scaling about the vertex centroid (Sun, Hu & Lyu's CS184 bubble demo (2025)) by `(V_target/V)^⅓`;
-    /// exact in one pass because volume is homogeneous of degree 3.
+    /// Uniform scaling about the vertex centroid by `(V_target/V)^⅓`, as in Sun, Hu &
+    /// Lyu's CS184 bubble demo (2025); exact in one pass because volume is homogeneous
+    /// of degree 3.
     Scale,
     /// Displacement along the vertex normals by `ΔV/A` per bubble (Müller 2009),
     /// repeated until the relative error is below the tolerance. Each vertex moves
@@ -51,52 +52,44 @@ pub enum VolumeCorrection {
 }
 
 impl Integrator {
+    /// Every integrator, in the order of [`Self::NAMES`].
+    pub const ALL: [Integrator; 2] = [Integrator::SemiImplicit, Integrator::Implicit];
     /// Every integrator by name, in the order of the variants.
     pub const NAMES: [&'static str; 2] = ["semi-implicit", "implicit"];
 
     pub fn name(self) -> &'static str {
-        match self {
-            Integrator::SemiImplicit => "semi-implicit",
-            Integrator::Implicit => "implicit",
-        }
+        Self::NAMES[self as usize]
     }
 }
 
 impl std::str::FromStr for Integrator {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "semi-implicit" => Ok(Integrator::SemiImplicit),
-            "implicit" => Ok(Integrator::Implicit),
-            other => Err(format!(
-                "unknown integrator '{other}' (semi-implicit or implicit)"
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| format!("unknown integrator '{s}' (semi-implicit or implicit)"))
     }
 }
 
 impl VolumeCorrection {
+    /// Every volume correction, in the order of [`Self::NAMES`].
+    pub const ALL: [VolumeCorrection; 2] = [VolumeCorrection::Scale, VolumeCorrection::Normal];
     /// Every volume correction by name, in the order of the variants.
     pub const NAMES: [&'static str; 2] = ["scale", "normal"];
 
     pub fn name(self) -> &'static str {
-        match self {
-            VolumeCorrection::Scale => "scale",
-            VolumeCorrection::Normal => "normal",
-        }
+        Self::NAMES[self as usize]
     }
 }
 
 impl std::str::FromStr for VolumeCorrection {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "scale" => Ok(VolumeCorrection::Scale),
-            "normal" => Ok(VolumeCorrection::Normal),
-            other => Err(format!(
-                "unknown volume correction '{other}' (scale or normal)"
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| format!("unknown volume correction '{s}' (scale or normal)"))
     }
 }
 
@@ -223,5 +216,34 @@ impl SimParams {
             return Err("cg_max_iterations must be at least 1".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod names_tests {
+    use super::*;
+
+    /// `ALL`, `NAMES`, `FromStr` and serde's kebab-case names must agree: scenes parse
+    /// with serde, the CLI with `NAMES` and `FromStr`.
+    #[test]
+    fn every_name_round_trips_through_both_parsers() {
+        for v in Integrator::ALL {
+            assert_eq!(v.name().parse::<Integrator>(), Ok(v));
+            let json = format!("\"{}\"", v.name());
+            assert_eq!(serde_json::from_str::<Integrator>(&json).unwrap(), v);
+        }
+        for v in VolumeCorrection::ALL {
+            assert_eq!(v.name().parse::<VolumeCorrection>(), Ok(v));
+            let json = format!("\"{}\"", v.name());
+            assert_eq!(serde_json::from_str::<VolumeCorrection>(&json).unwrap(), v);
+        }
+        assert_eq!(
+            "rk4".parse::<Integrator>(),
+            Err("unknown integrator 'rk4' (semi-implicit or implicit)".to_string())
+        );
+        assert_eq!(
+            "none".parse::<VolumeCorrection>(),
+            Err("unknown volume correction 'none' (scale or normal)".to_string())
+        );
     }
 }
