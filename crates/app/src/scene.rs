@@ -33,6 +33,11 @@ pub struct SceneFile {
     /// volume constraint. Same fields as `[[bubble]]`; numbered after the bubbles.
     #[serde(default, rename = "wire_film")]
     pub wire_films: Vec<BubbleSection>,
+    /// Bubbles that share walls: a foam built-in (`double:R1,R2`, `triple:R`,
+    /// `cluster:N[,SEED]`) or a labelled mesh (an OBJ with HGF's `NAME_flabel.txt`
+    /// beside it), placed like `[[bubble]]`; each region keeps its own volume.
+    #[serde(default, rename = "cluster")]
+    pub clusters: Vec<BubbleSection>,
     #[serde(default, rename = "prop")]
     pub props: Vec<PropSection>,
     pub ground: Option<GroundSection>,
@@ -446,7 +451,8 @@ impl Scene {
                 || s == "uniform"
                 || s.starts_with("sky:")
                 || s.starts_with("uniform:")
-                || bubble_sim::shapes::parse_builtin(s).is_some());
+                || bubble_sim::shapes::parse_builtin(s).is_some()
+                || bubble_sim::foam::shapes::parse_foam_builtin(s).is_some());
         if named {
             return s.to_string();
         }
@@ -486,14 +492,10 @@ pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
 
 fn validate(f: &SceneFile, name: &str) -> Result<()> {
     f.simulation.validated_params(name)?;
-    let sections = f.bubbles.iter().map(|b| ("bubble", b));
-    let films = f.wire_films.iter().map(|b| ("wire_film", b));
-    for (i, (kind, b)) in sections.chain(films).enumerate() {
-        let i = if kind == "bubble" {
-            i
-        } else {
-            i - f.bubbles.len()
-        };
+    let sections = f.bubbles.iter().enumerate().map(|(i, b)| ("bubble", i, b));
+    let films = f.wire_films.iter().enumerate().map(|(i, b)| ("wire_film", i, b));
+    let clusters = f.clusters.iter().enumerate().map(|(i, b)| ("cluster", i, b));
+    for (kind, i, b) in sections.chain(films).chain(clusters) {
         if b.scale.axes().iter().any(|s| !(s.is_finite() && *s > 0.0)) {
             bail!("{name}: {kind} {i}: scale must be positive");
         }
@@ -508,8 +510,8 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         }
         let wire_fields =
             b.wire_radius.is_some() || b.wire_material.is_some() || !b.wire_velocity.is_empty();
-        if kind == "bubble" && wire_fields {
-            bail!("{name}: bubble {i}: wire_radius, wire_material and wire_velocity belong to [[wire_film]] entries");
+        if kind != "wire_film" && wire_fields {
+            bail!("{name}: {kind} {i}: wire_radius, wire_material and wire_velocity belong to [[wire_film]] entries");
         }
         if let Some(r) = b.wire_radius {
             if !(r.is_finite() && r >= 0.0) {

@@ -11,6 +11,8 @@ use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
 use bubble_sim::run::{RunInput, SimRun};
 use bubble_sim::thickness::gradient_noise;
 use bubble_sim::wire::Wire;
+use bubble_sim::foam::shapes as foam_shapes;
+use bubble_sim::foam::{FaceLabels, LabelledSoup};
 use bubble_sim::{shapes, TriangleSoup};
 use glam::DVec3;
 use std::path::Path;
@@ -50,18 +52,38 @@ pub fn load_closed(
 /// All bubbles and wire films of a scene, concatenated (vertex `i` belongs to component
 /// `component[i]`; each closed component keeps its own target volume in the run).
 pub fn load_bubbles(scene: &Scene) -> Result<RunInput> {
-    if scene.file.bubbles.is_empty() && scene.file.wire_films.is_empty() {
+    let f = &scene.file;
+    if f.bubbles.is_empty() && f.wire_films.is_empty() && f.clusters.is_empty() {
         return Err(anyhow!(
-            "{}: the scene has no [[bubble]] or [[wire_film]]",
+            "{}: the scene has no [[bubble]], [[cluster]] or [[wire_film]]",
             scene.name
         ));
     }
     let mut out = RunInput::default();
+    let mut regions = Regions::default();
     for b in &scene.file.bubbles {
         let source = scene.resolve(&b.mesh);
-        let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
-        append(scene, &mut out, b, soup, comp)?;
+        if is_foam_source(&source) {
+            let foam = load_foam(&source, b.scale.axes(), b.translate)?;
+            append_foam(scene, &mut out, &mut regions, b, foam)?;
+        } else {
+            let (soup, comp) = load_closed(&source, b.scale.axes(), b.translate)?;
+            regions.add_bubbles(&soup, &comp);
+            append(scene, &mut out, b, soup, comp)?;
+        }
     }
+    for c in &scene.file.clusters {
+        let source = scene.resolve(&c.mesh);
+        let foam = load_foam(&source, c.scale.axes(), c.translate)?;
+        append_foam(scene, &mut out, &mut regions, c, foam)?;
+    }
+    if regions.foam && !scene.file.wire_films.is_empty() {
+        return Err(anyhow!(
+            "{}: a scene with foams ([[cluster]] or labelled meshes) cannot have [[wire_film]] entries yet",
+            scene.name
+        ));
+    }
+    out.labels = regions.finish();
     for (i, f) in scene.file.wire_films.iter().enumerate() {
         let source = scene.resolve(&f.mesh);
         let (soup, comp, wires) = load_wire_film(&source, f.scale.axes(), f.translate)?;
@@ -195,6 +217,104 @@ pub fn load_wire_film(
     }
     let (soup, comp) = mesh.to_compact();
     Ok((soup, comp, wires))
+}
+
+/// Region labels of the faces appended so far. Plain bubbles get one region per
+/// component, so that a scene mixing them with foams has one label pair per face;
+/// without any foam the labels are dropped and the run keeps per-component volumes.
+#[derive(Default)]
+struct Regions {
+    labels: Vec<[u32; 2]>,
+    /// Next free region id (0 is the outside air).
+    next: u32,
+    foam: bool,
+}
+
+impl Regions {
+    fn add_bubbles(&mut self, soup: &TriangleSoup, comp: &[u32]) {
+        let base = self.next.max(1);
+        let n_comp = comp.iter().copied().max().map_or(0, |m| m + 1);
+        self.labels.extend(
+            soup.triangles
+                .iter()
+                .map(|t| [base + comp[t[0] as usize], 0]),
+        );
+        self.next = base + n_comp;
+    }
+
+    fn add_foam(&mut self, foam: &LabelledSoup) {
+        let base = self.next.max(1);
+        // Region r ≥ 1 of the file becomes base + r − 1; the outside stays 0.
+        let map = |r: u32| if r == 0 { 0 } else { base + r - 1 };
+        self.labels
+            .extend(foam.labels.iter().map(|&[a, b]| [map(a), map(b)]));
+        self.next = base + foam.regions.saturating_sub(1);
+        self.foam = true;
+    }
+
+    fn finish(self) -> Option<FaceLabels> {
+        self.foam.then(|| FaceLabels {
+            labels: self.labels,
+            regions: self.next.max(1),
+        })
+    }
+}
+
+/// True for a foam built-in (`double:…`, `triple:…`, `cluster:…`) and for an OBJ file
+/// with HGF's region labels (`NAME_flabel.txt`) beside it.
+pub fn is_foam_source(source: &str) -> bool {
+    let path = Path::new(source);
+    if !path.exists() {
+        return foam_shapes::parse_foam_builtin(source).is_some();
+    }
+    let obj = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    obj && bubble_sim::io::label_path(path).exists()
+}
+
+/// Loads a foam (a foam built-in, an OBJ with or without its label file, or any other
+/// closed mesh as a one-bubble foam), placed by the entry's scale and translation, and
+/// checks the foam invariants; errors name the source.
+pub fn load_foam(source: &str, scale: [f64; 3], translate: [f64; 3]) -> Result<LabelledSoup> {
+    let path = Path::new(source);
+    let mut foam = if !path.exists() {
+        match foam_shapes::parse_foam_builtin(source) {
+            Some(parsed) => parsed.map_err(|e| anyhow!(e))?,
+            None => {
+                let (soup, _) = load_closed(source, [1.0; 3], [0.0; 3])?;
+                LabelledSoup::single_bubble(soup)
+            }
+        }
+    } else if path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+    {
+        bubble_sim::io::load_obj_with_optional_labels(path)?
+    } else {
+        let (soup, _) = load_closed(source, [1.0; 3], [0.0; 3])?;
+        LabelledSoup::single_bubble(soup)
+    };
+    let (s, t) = (DVec3::from(scale), DVec3::from(translate));
+    for p in &mut foam.soup.positions {
+        *p = *p * s + t;
+    }
+    foam.validate().map_err(|e| anyhow!("{source}: {e}"))?;
+    Ok(foam)
+}
+
+fn append_foam(
+    scene: &Scene,
+    out: &mut RunInput,
+    regions: &mut Regions,
+    entry: &BubbleSection,
+    foam: LabelledSoup,
+) -> Result<()> {
+    let (comp, _) = foam.vertex_components();
+    regions.add_foam(&foam);
+    append(scene, out, entry, foam.soup, comp)
 }
 
 fn append(

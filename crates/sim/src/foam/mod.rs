@@ -11,6 +11,8 @@
 //! is therefore already outward; seen from `b` it is reversed. Region 0 is the outside
 //! air.
 
+pub mod shapes;
+
 use std::collections::BTreeMap;
 
 use glam::DVec3;
@@ -31,6 +33,16 @@ pub struct LabelledSoup {
     /// Number of region ids, the outside air (0) included. Some ids may bound no face:
     /// HGF's six-bubble sample declares 11 regions and uses 7 (ids freed by bubbles
     /// that burst or merged, presumably).
+    pub regions: u32,
+}
+
+/// The labels of a soup's faces without the soup, for code that keeps positions and
+/// triangles in arrays of its own (the simulation, the run).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FaceLabels {
+    /// Per face `[a, b]`: the normal points from region `a` into region `b`.
+    pub labels: Vec<[u32; 2]>,
+    /// Number of region ids, the outside air (0) included.
     pub regions: u32,
 }
 
@@ -108,6 +120,63 @@ impl LabelledSoup {
             labels,
             regions: 2,
         }
+    }
+
+    /// The soup and its labels apart.
+    pub fn split(self) -> (TriangleSoup, FaceLabels) {
+        let labels = FaceLabels {
+            labels: self.labels,
+            regions: self.regions,
+        };
+        (self.soup, labels)
+    }
+
+    /// The inverse of [`Self::split`].
+    pub fn from_parts(soup: TriangleSoup, labels: FaceLabels) -> Self {
+        Self {
+            soup,
+            labels: labels.labels,
+            regions: labels.regions,
+        }
+    }
+
+    /// Connected piece of surface of every vertex (vertices joined by faces), numbered
+    /// from 0 in order of first vertex, and the number of pieces. A cluster is one
+    /// piece however many regions it holds; vertices of no face are pieces of their
+    /// own.
+    pub fn vertex_components(&self) -> (Vec<u32>, u32) {
+        let n = self.soup.positions.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut v: u32) -> u32 {
+            while parent[v as usize] != v {
+                let up = parent[parent[v as usize] as usize];
+                parent[v as usize] = up;
+                v = up;
+            }
+            v
+        }
+        for t in &self.soup.triangles {
+            let r0 = find(&mut parent, t[0]);
+            for &v in &t[1..] {
+                let r = find(&mut parent, v);
+                if r != r0 {
+                    let (lo, hi) = (r.min(r0), r.max(r0));
+                    parent[hi as usize] = lo;
+                }
+            }
+        }
+        let mut id = vec![u32::MAX; n];
+        let mut count = 0;
+        let mut out = vec![0; n];
+        for v in 0..n {
+            let r = find(&mut parent, v as u32) as usize;
+            if id[r] == u32::MAX {
+                id[r] = count;
+                count += 1;
+            }
+            out[v] = id[r];
+        }
+        (out, count)
     }
 
     /// Signed volume of every region, by the divergence theorem: the volume enclosed
@@ -378,6 +447,25 @@ mod tests {
         assert!((a[1] - (1.5 + slanted)).abs() < 1e-12);
         assert!((a[0] - 2.0 * (1.0 + slanted)).abs() < 1e-12);
         assert_eq!(foam.edge_face_histogram(), vec![0, 0, 6, 3]);
+    }
+
+    #[test]
+    fn components_join_vertices_through_faces_only() {
+        let mut foam = glued();
+        let (comp, n) = foam.vertex_components();
+        assert_eq!((n, comp.iter().all(|&c| c == 0)), (1, true));
+        // A second, disjoint copy and one stray vertex.
+        let copy = foam.soup.clone();
+        foam.soup.append(&copy);
+        foam.labels.extend_from_within(..);
+        foam.soup.positions.push(DVec3::ZERO);
+        let (comp, n) = foam.vertex_components();
+        assert_eq!(n, 3);
+        assert_eq!(&comp[..5], &[0; 5]);
+        assert_eq!(&comp[5..10], &[1; 5]);
+        assert_eq!(comp[10], 2);
+        let (soup, labels) = foam.clone().split();
+        assert_eq!(LabelledSoup::from_parts(soup, labels), foam);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! loaded meshes (a scheduled bubble exists, the remeshing target).
 
 use crate::dynamics::SimParams;
+use crate::foam::FaceLabels;
 use crate::thickness::ThicknessParams;
 use crate::wire::Wire;
 use crate::TriangleSoup;
@@ -87,4 +88,7 @@ pub struct RunInput {
     pub wires: Vec<Wire>,
     /// Which wire film each wire belongs to (wire films numbered from 0).
     pub wire_film: Vec<usize>,
+    /// Region labels per face when the input holds foams (bubbles sharing walls):
+    /// volumes are then kept per region rather than per component.
+    pub labels: Option<FaceLabels>,
 }
