@@ -36,8 +36,9 @@ struct Material {
     kind: u32,
     roughness: f32,
     metallic: f32,
+    // kind 2 (smooth dielectric): refractive index; albedo is the transmission tint
+    ior: f32,
     pad0: f32,
-    pad1: f32,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -278,6 +279,21 @@ struct Branch {
     rr_scale: f32,
 }
 
+// A ray d meeting a smooth dielectric whose normal n faces it, eta = n_incident /
+// n_transmitted: xyz the refracted direction, w the exact unpolarised Fresnel
+// reflectance (1 under total internal reflection). `dielectric` in tracer/cpu/bsdf.rs.
+fn pt_dielectric(d: vec3f, n: vec3f, eta: f32) -> vec4f {
+    let cos_i = clamp(-dot(d, n), 0.0, 1.0);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return vec4f(0.0, 0.0, 0.0, 1.0);
+    }
+    let cos_t = sqrt(1.0 - sin2_t);
+    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return vec4f(d * eta + n * (eta * cos_i - cos_t), 0.5 * (rs * rs + rp * rp));
+}
+
 fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
     var l = vec3f(0.0);
     var stack: array<Branch, PT_MAX_SPLIT>;
@@ -320,6 +336,8 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                 thickness = sv.w;
                 meta_id = tri.meta_bits;
             }
+            // Entering a closed dielectric: the ray meets the outward side.
+            let front = dot(ng, b.d) < 0.0;
             // Face both normals toward the incoming ray.
             if dot(ng, b.d) > 0.0 {
                 ng = -ng;
@@ -359,6 +377,21 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                     b.o = p;
                     b.tmin = eps;
                 }
+                b.mis_pdf = 0.0;
+            } else if pt_materials[meta_id].kind == 2u {
+                // A delta lobe: no light sample; reflect or refract by Fresnel.
+                let ior = pt_materials[meta_id].ior;
+                let eta = select(ior, 1.0 / ior, front);
+                let fr = pt_dielectric(b.d, ns, eta);
+                if pt_rand() < fr.w {
+                    b.o = p + ng * eps;
+                    b.d = reflect(b.d, ns);
+                } else {
+                    b.beta *= pt_colour(pt_materials[meta_id].albedo);
+                    b.o = p - ng * eps;
+                    b.d = fr.xyz;
+                }
+                b.tmin = 0.0;
                 b.mis_pdf = 0.0;
             } else {
                 var m = pt_materials[meta_id];

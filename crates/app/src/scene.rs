@@ -186,6 +186,7 @@ impl BubbleSection {
             albedo: [0.78, 0.78, 0.8],
             roughness: 0.25,
             metallic: 1.0,
+            ior: 1.5,
         }
     }
 }
@@ -222,6 +223,9 @@ pub struct MaterialSection {
     pub albedo: [f32; 3],
     pub roughness: f32,
     pub metallic: f32,
+    /// Refractive index of a `dielectric` (whose `albedo` is the tint a ray takes at
+    /// each crossing of its surface).
+    pub ior: f32,
 }
 
 /// Which BSDF an opaque object uses; a misspelt kind is a parse error with its line.
@@ -232,6 +236,8 @@ pub enum MaterialKind {
     Diffuse,
     /// GGX microfacet with `roughness` and `metallic`.
     Ggx,
+    /// Smooth glass or water with `ior`; the mesh must be closed.
+    Dielectric,
 }
 
 impl Default for MaterialSection {
@@ -241,6 +247,7 @@ impl Default for MaterialSection {
             albedo: [0.7, 0.7, 0.7],
             roughness: 0.5,
             metallic: 0.0,
+            ior: 1.5,
         }
     }
 }
@@ -493,8 +500,16 @@ pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
 fn validate(f: &SceneFile, name: &str) -> Result<()> {
     f.simulation.validated_params(name)?;
     let sections = f.bubbles.iter().enumerate().map(|(i, b)| ("bubble", i, b));
-    let films = f.wire_films.iter().enumerate().map(|(i, b)| ("wire_film", i, b));
-    let clusters = f.clusters.iter().enumerate().map(|(i, b)| ("cluster", i, b));
+    let films = f
+        .wire_films
+        .iter()
+        .enumerate()
+        .map(|(i, b)| ("wire_film", i, b));
+    let clusters = f
+        .clusters
+        .iter()
+        .enumerate()
+        .map(|(i, b)| ("cluster", i, b));
     for (kind, i, b) in sections.chain(films).chain(clusters) {
         if b.scale.axes().iter().any(|s| !(s.is_finite() && *s > 0.0)) {
             bail!("{name}: {kind} {i}: scale must be positive");

@@ -7,12 +7,12 @@
 use crate::scene::{is_wire_shape, BubbleSection, MaterialKind, MaterialSection, Scene};
 use anyhow::{anyhow, Result};
 use bubble_render::tracer::{GroundPlane, Material, PropMesh};
+use bubble_sim::foam::shapes as foam_shapes;
+use bubble_sim::foam::{FaceLabels, LabelledSoup};
 use bubble_sim::mesh::{BuildOptions, HalfedgeMesh};
 use bubble_sim::run::{RunInput, SimRun};
 use bubble_sim::thickness::gradient_noise;
 use bubble_sim::wire::Wire;
-use bubble_sim::foam::shapes as foam_shapes;
-use bubble_sim::foam::{FaceLabels, LabelledSoup};
 use bubble_sim::{shapes, TriangleSoup};
 use glam::DVec3;
 use std::path::Path;
@@ -421,6 +421,10 @@ fn material(m: &MaterialSection) -> Material {
             albedo,
             roughness: m.roughness,
             metallic: m.metallic,
+        },
+        MaterialKind::Dielectric => Material::Dielectric {
+            ior: m.ior,
+            tint: albedo,
         },
     }
 }

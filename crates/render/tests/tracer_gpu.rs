@@ -230,6 +230,39 @@ fn gpu_image_agrees_with_the_cpu_reference_tracer() {
     }
 }
 
+#[test]
+fn gpu_dielectric_agrees_with_the_cpu_reference_tracer() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    // A water ball (the Plateau borders' material) in front of the bubble and the ground.
+    let mut scene = mixed_scene();
+    let (positions, triangles) = sphere(3, Vec3::new(-0.9, -0.3, 0.9), 0.45);
+    scene.props.push(PropMesh {
+        positions,
+        triangles,
+        material: Material::Dielectric {
+            ior: 1.33,
+            tint: Vec3::new(0.9, 0.95, 1.0),
+        },
+    });
+    let mut r = renderer(&ctx, &scene);
+    let s = RenderSettings {
+        max_depth: 12,
+        ..settings(32, 24, 32)
+    };
+    let (gpu, _) = r.render(&camera(), &s).unwrap();
+    let cpu = render_reference(&scene, &camera(), &s, &UniformEnv(SKY), &GreyFilm).unwrap();
+    let (g, c) = (blocks(&gpu, 4), blocks(&cpu, 4));
+    let worst = g
+        .iter()
+        .zip(&c)
+        .map(|(a, b)| (a - b).abs() / b.max(0.05))
+        .fold(0.0f32, f32::max);
+    eprintln!("dielectric: worst block {worst}");
+    assert!(worst < 0.01, "worst block differs by {worst}");
+}
+
 const REF_W: u32 = 32;
 const REF_H: u32 = 24;
 const REF_PATH: &str = concat!(

@@ -92,8 +92,8 @@ fn tracer_material_matches_pathtrace_wgsl() {
             ("kind", offset_of!(M, kind)),
             ("roughness", offset_of!(M, roughness)),
             ("metallic", offset_of!(M, metallic)),
+            ("ior", offset_of!(M, ior)),
             ("pad0", offset_of!(M, _pad)),
-            ("pad1", offset_of!(M, _pad) + 4),
         ],
     );
 }

@@ -99,6 +99,9 @@ fn material_params(m: &Material) -> ([f32; 4], [f32; 2]) {
             roughness,
             metallic,
         } => (albedo.extend(1.0).into(), [roughness, metallic]),
+        // The raster view has no refraction: a dark, mirror-like glossy surface reads
+        // as clear liquid next to the films.
+        Material::Dielectric { tint, .. } => ((tint * 0.04).extend(1.0).into(), [0.05, 0.0]),
     }
 }
 

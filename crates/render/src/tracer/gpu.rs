@@ -48,7 +48,9 @@ pub(crate) struct GpuMaterial {
     pub(crate) kind: u32,
     pub(crate) roughness: f32,
     pub(crate) metallic: f32,
-    pub(crate) _pad: [f32; 2],
+    /// The dielectric's refractive index (kind 2); unused otherwise.
+    pub(crate) ior: f32,
+    pub(crate) _pad: f32,
 }
 impl From<&Material> for GpuMaterial {
     fn from(m: &Material) -> Self {
@@ -58,7 +60,8 @@ impl From<&Material> for GpuMaterial {
                 kind: 0,
                 roughness: 1.0,
                 metallic: 0.0,
-                _pad: [0.0; 2],
+                ior: 1.0,
+                _pad: 0.0,
             },
             Material::Ggx {
                 albedo,
@@ -69,7 +72,16 @@ impl From<&Material> for GpuMaterial {
                 kind: 1,
                 roughness,
                 metallic,
-                _pad: [0.0; 2],
+                ior: 1.0,
+                _pad: 0.0,
+            },
+            Material::Dielectric { ior, tint } => GpuMaterial {
+                albedo: tint.into(),
+                kind: 2,
+                roughness: 0.0,
+                metallic: 0.0,
+                ior,
+                _pad: 0.0,
             },
         }
     }

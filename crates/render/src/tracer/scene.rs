@@ -24,6 +24,11 @@ pub enum Material {
         roughness: f32,
         metallic: f32,
     },
+    /// A smooth dielectric: water, glass, the liquid of a foam's Plateau borders.
+    /// Fresnel-weighted mirror reflection or Snell refraction at `ior` (relative to the
+    /// air around it), transmission scaled by `tint` per crossing. The mesh must be
+    /// closed and outward-facing: its normals tell a ray entering from one leaving.
+    Dielectric { ior: f32, tint: Vec3 },
 }
 
 impl Default for Material {
@@ -265,12 +270,13 @@ fn check_material(m: &Material, what: &str) -> Result<(), TracerError> {
             roughness,
             metallic,
         } => albedo.is_finite() && roughness.is_finite() && metallic.is_finite(),
+        Material::Dielectric { ior, tint } => ior.is_finite() && ior > 0.0 && tint.is_finite(),
     };
     if ok {
         Ok(())
     } else {
         Err(TracerError::BadMesh(format!(
-            "{what}: material is not finite"
+            "{what}: material is not finite (or a dielectric's ior is not positive)"
         )))
     }
 }

@@ -22,12 +22,32 @@ fn basis(n: Vec3) -> Mat3 {
 pub(super) fn reflect(d: Vec3, n: Vec3) -> Vec3 {
     d - 2.0 * d.dot(n) * n
 }
+
+/// A ray `d` meeting a smooth dielectric whose normal `n` faces it, with
+/// `eta` = n_incident / n_transmitted: the exact unpolarised Fresnel reflectance
+/// (Born & Wolf) and the refracted direction, or reflectance 1 under total internal
+/// reflection. `pt_dielectric` in `shaders/pathtrace.wgsl`, line by line.
+pub(super) fn dielectric(d: Vec3, n: Vec3, eta: f32) -> (f32, Vec3) {
+    let cos_i = (-d.dot(n)).clamp(0.0, 1.0);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return (1.0, Vec3::ZERO);
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let f = 0.5 * (rs * rs + rp * rp);
+    (f, d * eta + n * (eta * cos_i - cos_t))
+}
 #[derive(Clone, Copy)]
 pub(super) struct Mat {
     pub(super) albedo: Vec3,
     ggx: bool,
     roughness: f32,
     metallic: f32,
+    /// `Some(ior)` for a smooth dielectric (`albedo` is then its tint), which the
+    /// integrator handles as a delta lobe like the films.
+    pub(super) dielectric: Option<f32>,
 }
 
 impl From<&Material> for Mat {
@@ -38,6 +58,7 @@ impl From<&Material> for Mat {
                 ggx: false,
                 roughness: 1.0,
                 metallic: 0.0,
+                dielectric: None,
             },
             Material::Ggx {
                 albedo,
@@ -48,6 +69,14 @@ impl From<&Material> for Mat {
                 ggx: true,
                 roughness,
                 metallic,
+                dielectric: None,
+            },
+            Material::Dielectric { ior, tint } => Mat {
+                albedo: tint,
+                ggx: false,
+                roughness: 0.0,
+                metallic: 0.0,
+                dielectric: Some(ior),
             },
         }
     }

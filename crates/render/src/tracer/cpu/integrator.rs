@@ -6,7 +6,7 @@ use super::super::image::HdrImage;
 use super::super::rng::Rng;
 use super::super::scene::{CameraFrame, BUBBLE_META};
 use super::super::{Camera, FilmModel, RenderSettings, SceneGeometry, TracerError};
-use super::bsdf::{bsdf_eval, bsdf_pdf, bsdf_sample, reflect};
+use super::bsdf::{bsdf_eval, bsdf_pdf, bsdf_sample, dielectric, reflect};
 use super::env::EnvLight;
 use super::film::FilmColour;
 use super::scene::CpuScene;
@@ -189,6 +189,8 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                     let sv = sh.corners[0] * w0 + sh.corners[1] * hu + sh.corners[2] * hv;
                     (sh.ng, sv.truncate().normalize(), sh.meta, sv.w)
                 };
+                // Entering a closed dielectric: the ray meets the outward side.
+                let front = ng.dot(b.d) < 0.0;
                 if ng.dot(b.d) > 0.0 {
                     ng = -ng;
                 }
@@ -234,6 +236,21 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                         b.o = p;
                         b.tmin = eps;
                     }
+                    b.mis_pdf = 0.0;
+                } else if let Some(ior) = self.scene.materials[meta as usize].dielectric {
+                    // A delta lobe: no light sample; reflect or refract by Fresnel.
+                    let eta = if front { 1.0 / ior } else { ior };
+                    let (f, refr) = dielectric(b.d, ns, eta);
+                    if rng.next() < f {
+                        b.o = p + ng * eps;
+                        b.d = reflect(b.d, ns);
+                    } else {
+                        let tint = self.scene.materials[meta as usize].albedo;
+                        b.beta *= self.colour(tint, lambda);
+                        b.o = p - ng * eps;
+                        b.d = refr;
+                    }
+                    b.tmin = 0.0;
                     b.mis_pdf = 0.0;
                 } else {
                     let mut m = self.scene.materials[meta as usize];

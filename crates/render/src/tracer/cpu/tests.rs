@@ -177,6 +177,68 @@ fn white_furnace_bubble_shows_the_sky() {
     }
 }
 
+/// A ball of water (IOR 1.33) alone in a uniform sky.
+fn water_ball(tint: Vec3) -> SceneGeometry {
+    let (positions, triangles) = sphere(4, Vec3::ZERO, 1.0);
+    SceneGeometry {
+        props: vec![PropMesh {
+            positions,
+            triangles,
+            material: Material::Dielectric { ior: 1.33, tint },
+        }],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn white_furnace_clear_dielectric_shows_the_sky() {
+    // Nothing absorbs and Fresnel splits energy exactly, so every path ends in the sky
+    // with weight 1 (Russian roulette is compensated): the image is the sky.
+    let sky = Vec3::new(0.8, 0.9, 1.0);
+    let mut r = CpuRenderer::new(UniformEnv(sky), GreyFilm);
+    r.set_geometry(&water_ball(Vec3::ONE)).unwrap();
+    let s = RenderSettings {
+        max_depth: 24,
+        ..settings(16)
+    };
+    let img = r.render(&camera(), &s).unwrap().0;
+    for c in 0..3 {
+        let mean = img.pixels.iter().map(|p| p[c] as f64).sum::<f64>()
+            / img.pixels.len() as f64
+            / sky[c] as f64;
+        assert!((mean - 1.0).abs() < 0.01, "channel {c}: {mean}");
+    }
+}
+
+#[test]
+fn tinted_dielectric_transmits_by_fresnel_and_its_tint_per_crossing() {
+    // Near normal incidence (the centre of the view, ~6° off): R = ((n−1)/(n+1))², and
+    // a ray through the ball crosses two surfaces with tint t each, plus one inner
+    // bounce: L/L_sky ≈ R + (1−R)² t² + (1−R)² R² t² + …
+    let t = 0.5f64;
+    let r0 = ((1.33f64 - 1.0) / 2.33).powi(2);
+    let expected = r0 + (1.0 - r0).powi(2) * t * t * (1.0 + r0 * r0);
+    let mut r = CpuRenderer::new(UniformEnv(Vec3::ONE), GreyFilm);
+    r.set_geometry(&water_ball(Vec3::splat(t as f32))).unwrap();
+    let s = RenderSettings {
+        max_depth: 24,
+        ..settings(256)
+    };
+    let img = r.render(&camera(), &s).unwrap().0;
+    let (w, h) = (s.width as usize, s.height as usize);
+    let mut sum = 0.0;
+    for y in h / 2 - 1..=h / 2 {
+        for x in w / 2 - 1..=w / 2 {
+            sum += img.pixels[y * w + x][1] as f64;
+        }
+    }
+    let centre = sum / 4.0;
+    assert!(
+        (centre - expected).abs() < 0.02,
+        "centre {centre}, expected {expected}"
+    );
+}
+
 #[test]
 fn refit_renders_what_a_rebuild_renders() {
     let s = settings(2);
