@@ -11,6 +11,9 @@
 //! is therefore already outward; seen from `b` it is reversed. Region 0 is the outside
 //! air.
 
+pub mod intersect;
+pub mod measure;
+
 use std::collections::BTreeMap;
 
 use glam::DVec3;
