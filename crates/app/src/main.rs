@@ -34,6 +34,8 @@ enum Command {
     Film(cmd::film::FilmArgs),
     /// Open the interactive window.
     View(cmd::view::ViewArgs),
+    /// Check a foam or bubble file: invariants, Plateau angles, intersections.
+    Check(cmd::check::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Some(Command::Remesh(a)) => cmd::remesh::run(&a),
         Some(Command::Film(a)) => cmd::film::run(&a),
         Some(Command::View(a)) => cmd::view::run(&a),
+        Some(Command::Check(a)) => cmd::check::run(&a),
         None => cmd::view::run(&cmd::view::ViewArgs::default()),
     };
     match result {

@@ -219,7 +219,7 @@ fn intersect(positions: &[DVec3], t: [u32; 3], u: [u32; 3]) -> bool {
 /// extreme point of their (convex) intersection lies on an edge of one of them.
 fn closed_triangles_meet(t: [DVec3; 3], u: [DVec3; 3]) -> bool {
     // Cheap rejection: all of one triangle strictly on one side of the other's plane.
-    let side = |a: [DVec3; 3], b: [DVec3; 3]| b.map(|x| orient3d(a[0], a[1], a[2], x).signum());
+    let side = |a: [DVec3; 3], b: [DVec3; 3]| b.map(|x| sign(orient3d(a[0], a[1], a[2], x)));
     let su = side(t, u);
     if su.iter().all(|&s| s > 0.0) || su.iter().all(|&s| s < 0.0) {
         return false;
@@ -257,7 +257,7 @@ fn segment_meets_triangle(a: DVec3, b: DVec3, t: [DVec3; 3]) -> bool {
 fn coplanar_segment_meets_triangle(a: DVec3, b: DVec3, t: [DVec3; 3]) -> bool {
     let axis = drop_axis(t[0], t[1], t[2]);
     let o2 = |p: DVec3, q: DVec3, r: DVec3| orient2d(p, q, r, axis);
-    let turn = o2(t[0], t[1], t[2]).signum();
+    let turn = sign(o2(t[0], t[1], t[2]));
     let inside = |x: DVec3| (0..3).all(|k| o2(t[k], t[(k + 1) % 3], x) * turn >= 0.0);
     if inside(a) || inside(b) {
         return true;
@@ -268,7 +268,7 @@ fn coplanar_segment_meets_triangle(a: DVec3, b: DVec3, t: [DVec3; 3]) -> bool {
 
 /// Closed segments pq and rs in the projection dropping `axis`.
 fn segments_meet_2d(p: DVec3, q: DVec3, r: DVec3, s: DVec3, axis: usize) -> bool {
-    let o = |a: DVec3, b: DVec3, c: DVec3| orient2d(a, b, c, axis).signum();
+    let o = |a: DVec3, b: DVec3, c: DVec3| sign(orient2d(a, b, c, axis));
     let (d1, d2) = (o(p, q, r), o(p, q, s));
     let (d3, d4) = (o(r, s, p), o(r, s, q));
     if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
@@ -291,7 +291,7 @@ fn edge_from_corner_enters(t: [DVec3; 3], x: DVec3) -> bool {
         return false;
     }
     let axis = drop_axis(t[0], t[1], t[2]);
-    let turn = orient2d(t[0], t[1], t[2], axis).signum();
+    let turn = sign(orient2d(t[0], t[1], t[2], axis));
     orient2d(t[0], t[1], x, axis) * turn >= 0.0 && orient2d(t[0], x, t[2], axis) * turn >= 0.0
 }
 
@@ -305,6 +305,17 @@ fn orient3d(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> f64 {
     };
     // Shewchuk's convention is the opposite sign (positive for d below abc).
     -robust::orient3d(c3(a), c3(b), c3(c), c3(d))
+}
+
+/// −1, 0 or 1 (`f64::signum` gives ±1 for ±0, which would hide the exact zeros).
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 /// Exact orientation of a, b, c projected by dropping coordinate `axis`.
@@ -408,6 +419,38 @@ mod tests {
         ];
         let t = vec![[0, 1, 2], [3, 4, 5]];
         assert_eq!(find_intersections(&p, &t), vec![[0, 1]]);
+    }
+
+    #[test]
+    fn coplanar_triangles_are_found_when_they_overlap() {
+        let p = vec![
+            v(0.0, 0.0, 0.0),
+            v(1.0, 0.0, 0.0),
+            v(0.0, 1.0, 0.0),
+            // Same plane, shifted: overlapping, then one inside the other, then apart,
+            // then touching corner to edge.
+            v(0.3, 0.1, 0.0),
+            v(1.3, 0.1, 0.0),
+            v(0.3, 1.1, 0.0),
+            v(0.1, 0.1, 0.0),
+            v(0.2, 0.1, 0.0),
+            v(0.1, 0.2, 0.0),
+            v(2.0, 0.0, 0.0),
+            v(3.0, 0.0, 0.0),
+            v(2.0, 1.0, 0.0),
+            v(0.5, 0.5, 0.0),
+            v(1.5, 0.5, 0.0),
+            v(1.5, 1.5, 0.0),
+        ];
+        for (u, hit) in [
+            ([3, 4, 5], true),
+            ([6, 7, 8], true),
+            ([9, 10, 11], false),
+            ([12, 13, 14], true),
+        ] {
+            let found = find_intersections(&p, &[[0, 1, 2], u]);
+            assert_eq!(!found.is_empty(), hit, "{u:?}");
+        }
     }
 
     #[test]
@@ -532,6 +575,54 @@ mod tests {
             }
         }
         assert_eq!(hits, brute);
+    }
+
+    /// On a small integer grid (so coplanar, collinear and touching cases are common)
+    /// the answer must not depend on the order of the two triangles, the rotation of
+    /// their corners or their winding, with and without shared vertices.
+    #[test]
+    fn the_decision_ignores_order_rotation_and_winding() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % n
+        };
+        let (mut hits, mut cases) = (0, 0);
+        for _ in 0..4000 {
+            let p: Vec<DVec3> = (0..6)
+                .map(|_| v(next(3) as f64, next(3) as f64, next(3) as f64))
+                .collect();
+            // 0, 1 or 2 shared vertices: u reuses the first k indices of t.
+            let k = next(3) as u32;
+            let t = [0, 1, 2];
+            let u = [[3, 4, 5], [0, 4, 5], [0, 1, 5]][k as usize];
+            if collinear(t.map(|i| p[i as usize])) || collinear(u.map(|i| p[i as usize])) {
+                continue;
+            }
+            cases += 1;
+            let want = triangles_intersect(&p, t, u);
+            hits += usize::from(want);
+            let rot = |a: [u32; 3]| [a[1], a[2], a[0]];
+            let flip = |a: [u32; 3]| [a[0], a[2], a[1]];
+            for (a, b) in [
+                (u, t),
+                (rot(t), u),
+                (t, rot(rot(u))),
+                (flip(t), u),
+                (t, flip(u)),
+                (flip(rot(u)), rot(t)),
+            ] {
+                assert_eq!(triangles_intersect(&p, a, b), want, "{p:?} {t:?} {u:?}");
+            }
+            assert_eq!(!find_intersections(&p, &[t, u]).is_empty(), want);
+        }
+        // Both answers occur often enough for the test to mean something.
+        assert!(
+            hits > cases / 10 && hits < cases * 9 / 10,
+            "{hits} of {cases}"
+        );
     }
 
     #[test]
