@@ -625,6 +625,59 @@ mod tests {
         );
     }
 
+    /// Independent float reference for triangles in general position: the separating
+    /// axis test over the two normals and the nine edge×edge directions. Returns the
+    /// largest gap found (> 0: disjoint; < 0 on every axis: they intersect).
+    fn sat_gap(t: [DVec3; 3], u: [DVec3; 3]) -> f64 {
+        let edges = |a: [DVec3; 3]| [a[1] - a[0], a[2] - a[1], a[0] - a[2]];
+        let mut axes = vec![
+            edges(t)[0].cross(edges(t)[1]),
+            edges(u)[0].cross(edges(u)[1]),
+        ];
+        for e in edges(t) {
+            for f in edges(u) {
+                axes.push(e.cross(f));
+            }
+        }
+        let mut gap = f64::NEG_INFINITY;
+        for a in axes.into_iter().filter_map(|a| a.try_normalize()) {
+            let span = |x: [DVec3; 3]| {
+                let d = x.map(|p| p.dot(a));
+                (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]))
+            };
+            let ((t0, t1), (u0, u1)) = (span(t), span(u));
+            gap = gap.max(u0 - t1).max(t0 - u1);
+        }
+        gap
+    }
+
+    #[test]
+    fn random_triangles_agree_with_the_separating_axis_test() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut unit = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut hits, mut decided) = (0, 0);
+        for _ in 0..20000 {
+            let p: Vec<DVec3> = (0..6).map(|_| v(unit(), unit(), unit())).collect();
+            let gap = sat_gap([p[0], p[1], p[2]], [p[3], p[4], p[5]]);
+            if gap.abs() < 1e-9 {
+                continue;
+            }
+            decided += 1;
+            let found = !find_intersections(&p, &[[0, 1, 2], [3, 4, 5]]).is_empty();
+            assert_eq!(found, gap < 0.0, "{p:?} gap {gap}");
+            hits += usize::from(found);
+        }
+        assert!(
+            hits > decided / 20 && hits < decided * 19 / 20,
+            "{hits} of {decided}"
+        );
+    }
+
     #[test]
     fn hgf_six_bubbles_do_not_intersect() {
         let path =

@@ -38,8 +38,8 @@ pub struct FoamMetrics {
     pub border_angle_max_dev_deg: f64,
     /// Vertices with 3 or more incident border edges (corners where borders meet).
     pub border_vertices: usize,
-    /// Of those, the ones with exactly 4 border edges, whose 6 pairwise angles are
-    /// measured.
+    /// Of those, the ones with exactly 4 border edges, all of 3 faces (regular
+    /// corners), whose 6 pairwise angles are measured.
     pub border_vertices_4: usize,
     pub corner_angle_mean_dev_deg: f64,
     pub corner_angle_max_dev_deg: f64,
@@ -70,7 +70,8 @@ impl FoamMetrics {
         edges.sort_unstable_by_key(|(e, _)| **e);
 
         let mut m = FoamMetrics::default();
-        let mut border_of_vertex: HashMap<u32, Vec<u32>> = HashMap::new();
+        // Per vertex: the other end of each incident border edge, and its face count.
+        let mut border_of_vertex: HashMap<u32, Vec<(u32, usize)>> = HashMap::new();
         let mut dev = Deviations::default();
         for (&[u, w], xs) in edges {
             let k = xs.len();
@@ -82,8 +83,8 @@ impl FoamMetrics {
                 continue;
             }
             m.border_edges += 1;
-            border_of_vertex.entry(u).or_default().push(w);
-            border_of_vertex.entry(w).or_default().push(u);
+            border_of_vertex.entry(u).or_default().push((w, k));
+            border_of_vertex.entry(w).or_default().push((u, k));
             if k > 3 {
                 m.border_edges_4plus += 1;
                 continue;
@@ -102,7 +103,7 @@ impl FoamMetrics {
             m.border_angle_max_dev_deg,
         ) = dev.summary();
 
-        let mut corners: Vec<(&u32, &Vec<u32>)> = border_of_vertex
+        let mut corners: Vec<(&u32, &Vec<(u32, usize)>)> = border_of_vertex
             .iter()
             .filter(|(_, ends)| ends.len() >= 3)
             .collect();
@@ -110,14 +111,15 @@ impl FoamMetrics {
         m.border_vertices = corners.len();
         let mut corner_dev = Deviations::default();
         for (&v, ends) in corners {
-            if ends.len() != 4 {
+            // Regular corners only: four borders, each of three films.
+            if ends.len() != 4 || ends.iter().any(|&(_, k)| k != 3) {
                 continue;
             }
             m.border_vertices_4 += 1;
             let o = positions[v as usize];
             let dirs: Vec<DVec3> = ends
                 .iter()
-                .map(|&e| (positions[e as usize] - o).normalize_or_zero())
+                .map(|&(e, _)| (positions[e as usize] - o).normalize_or_zero())
                 .collect();
             for i in 0..4 {
                 for j in i + 1..4 {
@@ -281,6 +283,18 @@ mod tests {
         assert!(m.border_angle_max_dev_deg < 1e-9, "{m:?}");
         assert!(m.corner_angle_max_dev_deg < 1e-9, "{m:?}");
         assert!((TETRAHEDRAL_ANGLE_DEG - (-1.0f64 / 3.0).acos().to_degrees()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_corner_on_a_four_film_border_is_not_measured() {
+        let (mut p, mut t) = tetrahedral_corner();
+        p.push(DVec3::new(1.0, 0.0, 0.0));
+        t.push([0, 1, 5]);
+        let m = FoamMetrics::measure(&p, &t);
+        assert_eq!((m.border_edges, m.border_edges_4plus), (4, 1));
+        assert_eq!((m.border_vertices, m.border_vertices_4), (1, 0));
+        assert_eq!(m.border_angles, 9);
+        assert_eq!(m.corner_angle_max_dev_deg, 0.0);
     }
 
     #[test]
