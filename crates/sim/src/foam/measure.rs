@@ -51,30 +51,30 @@ impl FoamMetrics {
     /// edge's line) leaves its edge out of the angle figures.
     pub fn measure(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
         let nv = positions.len();
-        // Undirected edge → the vertex opposite it in each face holding it.
-        let mut opposite: HashMap<[u32; 2], Vec<u32>> = HashMap::new();
+        // (undirected edge, the vertex opposite it) per face side, sorted so that each
+        // edge's faces are adjacent and the figures do not depend on face order
+        // (float sums). A sort is cheaper than a map of vectors on big meshes.
+        let mut sides: Vec<([u32; 2], u32)> = Vec::with_capacity(triangles.len() * 3);
         for t in triangles {
             if t.iter().any(|&i| i as usize >= nv) {
                 continue;
             }
             for k in 0..3 {
                 let (u, w, x) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-                if u == w {
-                    continue;
+                if u != w {
+                    sides.push(([u.min(w), u.max(w)], x));
                 }
-                opposite.entry([u.min(w), u.max(w)]).or_default().push(x);
             }
         }
-        // Sorted so that the figures do not depend on the hash order (float sums).
-        let mut edges: Vec<(&[u32; 2], &Vec<u32>)> = opposite.iter().collect();
-        edges.sort_unstable_by_key(|(e, _)| **e);
+        sides.sort_unstable();
 
         let mut m = FoamMetrics::default();
         // Per vertex: the other end of each incident border edge, and its face count.
         let mut border_of_vertex: HashMap<u32, Vec<(u32, usize)>> = HashMap::new();
         let mut dev = Deviations::default();
-        for (&[u, w], xs) in edges {
-            let k = xs.len();
+        for group in sides.chunk_by(|a, b| a.0 == b.0) {
+            let [u, w] = group[0].0;
+            let k = group.len();
             if m.edge_histogram.len() <= k {
                 m.edge_histogram.resize(k + 1, 0);
             }
@@ -90,7 +90,7 @@ impl FoamMetrics {
                 continue;
             }
             let p = |i: u32| positions[i as usize];
-            if let Some(angles) = film_angles_deg(p(u), p(w), [p(xs[0]), p(xs[1]), p(xs[2])]) {
+            if let Some(angles) = film_angles_deg(p(u), p(w), [0, 1, 2].map(|i| p(group[i].1))) {
                 for a in angles {
                     dev.add((a - 120.0).abs());
                 }
@@ -312,8 +312,10 @@ mod tests {
         let path =
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/foams/hgf/6bubbles.obj");
         let foam = crate::io::load_labelled_obj(&path).unwrap();
+        let start = std::time::Instant::now();
         let m = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
-        println!("HGF 6bubbles: {}", m.to_json());
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        println!("HGF 6bubbles ({ms:.1} ms): {}", m.to_json());
         assert_eq!(m.edge_histogram.get(3), Some(&212));
         assert_eq!(m.edge_histogram.get(4), Some(&5));
         assert_eq!(m.edge_histogram.len(), 5);
