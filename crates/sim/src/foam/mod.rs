@@ -11,6 +11,8 @@
 //! is therefore already outward; seen from `b` it is reversed. Region 0 is the outside
 //! air.
 
+pub mod intersect;
+pub mod measure;
 pub mod shapes;
 
 use std::collections::BTreeMap;
