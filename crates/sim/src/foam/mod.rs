@@ -11,6 +11,11 @@
 //! is therefore already outward; seen from `b` it is reversed. Region 0 is the outside
 //! air.
 
+pub mod mesh;
+pub mod remesh;
+
+pub use mesh::{FoamHalfedge, FoamMesh, FoamMeshError, VertexKind};
+
 use std::collections::BTreeMap;
 
 use glam::DVec3;

@@ -1,0 +1,122 @@
+//! Tangential relaxation (LosTopos `MeshSmoother`, Botsch & Kobbelt's tangential
+//! Laplacian): a sheet vertex moves toward the area-weighted centroid of its
+//! neighbours, projected on its tangent plane; a border vertex moves only along its
+//! border, toward the midpoint of its two border neighbours, projected on the
+//! direction between them; corners and rim vertices stay put. Each move must keep
+//! every incident face's normal within the allowed turn and fit the volume budget.
+
+use glam::DVec3;
+
+use super::work::tet_volume;
+use super::Remesher;
+use crate::foam::mesh::{classify, VertexKind};
+
+impl Remesher<'_, '_> {
+    /// One Gauss–Seidel pass; returns (anything moved, moves refused).
+    pub(super) fn smooth(&mut self, step: f64) -> (bool, usize) {
+        let nv = self.w.pos.len();
+        let mut border_nb: Vec<Vec<u32>> = vec![Vec::new(); nv];
+        let mut rim = vec![0usize; nv];
+        let mut irregular = vec![0usize; nv];
+        for e in self.w.edges() {
+            if e.degree >= 3 {
+                border_nb[e.a as usize].push(e.b);
+                border_nb[e.b as usize].push(e.a);
+            } else if e.degree == 1 {
+                rim[e.a as usize] += 1;
+                rim[e.b as usize] += 1;
+            }
+            if e.degree >= 4 {
+                irregular[e.a as usize] += 1;
+                irregular[e.b as usize] += 1;
+            }
+        }
+        // Vertex areas and normals, the sheet's normal oriented from its lower label to
+        // its higher so that faces wound either way agree.
+        let mut area = vec![0.0; nv];
+        let mut normal = vec![DVec3::ZERO; nv];
+        for (t, f) in self.w.live_faces() {
+            let [p0, p1, p2] = t.map(|v| self.w.pos[v as usize]);
+            let mut n = (p1 - p0).cross(p2 - p0);
+            let [la, lb] = self.w.labels[f];
+            if la > lb {
+                n = -n;
+            }
+            let third = n.length() / 6.0;
+            for &v in t {
+                area[v as usize] += third;
+                normal[v as usize] += n;
+            }
+        }
+        let (mut moved, mut refused) = (false, 0);
+        for v in 0..nv as u32 {
+            let vi = v as usize;
+            if !self.w.vert_live[vi] || self.w.vfaces[vi].is_empty() {
+                continue;
+            }
+            let p = self.w.pos[vi];
+            let delta = match classify(border_nb[vi].len(), rim[vi], irregular[vi]) {
+                VertexKind::Corner | VertexKind::Rim => continue,
+                VertexKind::Border => {
+                    let (q0, q1) = (
+                        self.w.pos[border_nb[vi][0] as usize],
+                        self.w.pos[border_nb[vi][1] as usize],
+                    );
+                    let t = (q1 - q0).normalize_or_zero();
+                    t * t.dot(0.5 * (q0 + q1) - p)
+                }
+                VertexKind::Sheet => {
+                    let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
+                    for (u, _) in self.w.neighbors(v) {
+                        let au = area[u as usize];
+                        sum += au * self.w.pos[u as usize];
+                        wsum += au;
+                    }
+                    if wsum <= 0.0 {
+                        continue;
+                    }
+                    let d = sum / wsum - p;
+                    let n = normal[vi].normalize_or_zero();
+                    d - n * n.dot(d)
+                }
+            } * step;
+            if delta.length_squared() <= 1e-30 * self.target * self.target {
+                continue;
+            }
+            let mut q = p + delta;
+            if border_nb[vi].is_empty() {
+                // Back onto the volume the sheet had: the tangential move of a curved
+                // sheet changes it at second order (see `Work::volume_neutral`).
+                let fixed = self.w.volume_neutral(&[v], q, &self.w.vfaces[vi], &[]);
+                if fixed.distance(q) <= delta.length() {
+                    q = fixed;
+                }
+            }
+            self.budget.clear();
+            let mut safe = true;
+            for &f in &self.w.vfaces[vi] {
+                let t = self.w.tris[f as usize];
+                let old = t.map(|u| self.w.pos[u as usize]);
+                let new = t.map(|u| if u == v { q } else { self.w.pos[u as usize] });
+                let (n0, n1) = (
+                    (old[1] - old[0]).cross(old[2] - old[0]),
+                    (new[1] - new[0]).cross(new[2] - new[0]),
+                );
+                if !self.normal_ok(n0, n1) {
+                    safe = false;
+                    break;
+                }
+                self.budget
+                    .add(self.w.labels[f as usize], tet_volume(new) - tet_volume(old));
+            }
+            if safe && self.budget.accept() {
+                self.w.pos[vi] = q;
+                moved = true;
+            } else {
+                self.budget.clear();
+                refused += 1;
+            }
+        }
+        (moved, refused)
+    }
+}

@@ -1,0 +1,360 @@
+use glam::DVec3;
+
+use super::work::{VolumeBudget, Work};
+use super::*;
+use crate::foam::mesh::{FoamMesh, VertexKind};
+use crate::geometry::quality::MeshQuality;
+use crate::io::load_labelled_obj;
+use crate::mesh::Channel;
+
+fn hgf_sample() -> LabelledSoup {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/foams/hgf/6bubbles.obj");
+    load_labelled_obj(&path).unwrap()
+}
+
+/// Figures the remeshing must keep: corners, 4-face edges, border length.
+struct Features {
+    corners: usize,
+    four_face: usize,
+    border_length: f64,
+    mean_edge: f64,
+}
+
+/// The kinds of the vertices of the face with the smallest angle (where quality is
+/// limited, for the printed figures).
+fn worst_face_kinds(foam: &LabelledSoup) -> Vec<VertexKind> {
+    let m = FoamMesh::new(foam).unwrap();
+    let kinds = m.vertex_kinds();
+    let angle = |t: &[u32; 3]| {
+        let p = t.map(|i| foam.soup.positions[i as usize]);
+        (0..3)
+            .map(|k| (p[(k + 1) % 3] - p[k]).angle_between(p[(k + 2) % 3] - p[k]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let worst = foam
+        .soup
+        .triangles
+        .iter()
+        .min_by(|a, b| angle(a).total_cmp(&angle(b)))
+        .unwrap();
+    worst.iter().map(|&v| kinds[v as usize]).collect()
+}
+
+/// Per-face smallest angles (degrees), sorted: the 1 % quantile and the share under
+/// 10° say how many slivers are left, which the global minimum (set by a few faces
+/// between nearly touching borders, which only a T1 may change) does not.
+fn face_min_angles(foam: &LabelledSoup) -> Vec<f64> {
+    let mut out: Vec<f64> = foam
+        .soup
+        .triangles
+        .iter()
+        .map(|t| {
+            let p = t.map(|i| foam.soup.positions[i as usize]);
+            (0..3)
+                .map(|k| (p[(k + 1) % 3] - p[k]).angle_between(p[(k + 2) % 3] - p[k]))
+                .fold(f64::INFINITY, f64::min)
+                .to_degrees()
+        })
+        .collect();
+    out.sort_unstable_by(f64::total_cmp);
+    out
+}
+
+/// (1 % quantile of the face minimum angles, number of faces with an angle under 10°).
+fn sliver_figures(foam: &LabelledSoup) -> (f64, usize) {
+    let a = face_min_angles(foam);
+    (a[a.len() / 100], a.iter().filter(|&&x| x < 10.0).count())
+}
+
+fn features(foam: &LabelledSoup) -> Features {
+    let m = FoamMesh::new(foam).unwrap();
+    Features {
+        corners: m
+            .vertex_kinds()
+            .iter()
+            .filter(|&&k| k == VertexKind::Corner)
+            .count(),
+        four_face: m.edge_degree_histogram().get(4).copied().unwrap_or(0),
+        border_length: m.border_length(),
+        mean_edge: m.mean_edge_length(),
+    }
+}
+
+/// `Σ h·A` with barycentric vertex areas.
+fn integral(foam: &LabelledSoup, h: &[f64]) -> f64 {
+    let area = soup_vertex_areas(&foam.soup.positions, foam.soup.triangles.iter());
+    area.iter().zip(h).map(|(a, h)| a * h).sum()
+}
+
+struct Outcome {
+    foam: LabelledSoup,
+    report: FoamRemeshReport,
+    thickness: Vec<f64>,
+    velocity: Vec<DVec3>,
+}
+
+fn remesh_with_channels(foam: &LabelledSoup, params: &FoamRemeshParams) -> Outcome {
+    let mut foam = foam.clone();
+    let mut thickness: Vec<f64> = foam
+        .soup
+        .positions
+        .iter()
+        .map(|p| 1.0 + 0.3 * (3.0 * p.x).sin() * p.y.cos())
+        .collect();
+    let mut velocity: Vec<DVec3> = foam
+        .soup
+        .positions
+        .iter()
+        .map(|p| DVec3::new(1.0, -2.0, 0.5) + 0.1 * *p)
+        .collect();
+    let report = {
+        let mut attrs = VertexAttributes::new()
+            .with(Channel::new(
+                "thickness",
+                &mut thickness,
+                TransferRule::Conserved,
+            ))
+            .with(Channel::new(
+                "velocity",
+                &mut velocity,
+                TransferRule::MassWeighted,
+            ));
+        remesh_foam(&mut foam, &mut attrs, params).unwrap()
+    };
+    Outcome {
+        foam,
+        report,
+        thickness,
+        velocity,
+    }
+}
+
+#[test]
+fn hgf_sample_remeshes_keeping_borders_corners_and_volumes() {
+    let input = hgf_sample();
+    let before = features(&input);
+    let q0 = MeshQuality::measure(&input.soup.positions, &input.soup.triangles);
+    let v0 = input.region_volumes();
+    let h0: Vec<f64> = input
+        .soup
+        .positions
+        .iter()
+        .map(|p| 1.0 + 0.3 * (3.0 * p.x).sin() * p.y.cos())
+        .collect();
+    let integral0 = integral(&input, &h0);
+    println!(
+        "hgf input: {} faces, mean edge {:.5}, min angle {:.2}°, cv {:.3}, {} corners, {} four-face edges, border length {:.5}",
+        input.soup.triangles.len(),
+        before.mean_edge,
+        q0.min_angle_deg,
+        q0.edge_length_cv,
+        before.corners,
+        before.four_face,
+        before.border_length
+    );
+    let (p1_0, under0) = sliver_figures(&input);
+    println!(
+        "hgf input worst face {:?}; 1% min-angle quantile {p1_0:.2}°, {under0} faces under 10°",
+        worst_face_kinds(&input),
+    );
+    assert_eq!(before.four_face, 5);
+    for factor in [0.7, 1.0, 1.5] {
+        let params = FoamRemeshParams {
+            target_edge: Some(factor * before.mean_edge),
+            ..Default::default()
+        };
+        let out = remesh_with_channels(&input, &params);
+        let r = &out.report;
+        out.foam.validate().unwrap();
+        let after = features(&out.foam);
+        let q = MeshQuality::measure(&out.foam.soup.positions, &out.foam.soup.triangles);
+        let v = out.foam.region_volumes();
+        let max_dv = v0
+            .iter()
+            .zip(&v)
+            .skip(1)
+            .filter(|(&b, _)| b > 0.0)
+            .map(|(&b, &a)| ((a - b) / b).abs())
+            .fold(0.0, f64::max);
+        let border_change = (after.border_length - before.border_length) / before.border_length;
+        let cons = (integral(&out.foam, &out.thickness) - integral0) / integral0;
+        println!(
+            "hgf ×{factor}: {} faces, {} splits, {} collapses, {} flips, {} smoothing refused, {} volume refused, \
+             {:.1} ms; mean edge {:.5} (target {:.5}), cv {:.3}, min angle {:.2}°, max |ΔV|/V {:.2e}, \
+             border length {:+.3e}, corners {}, four-face edges {}, ∫h dA {:+.1e}; worst face {:?}",
+            out.foam.soup.triangles.len(),
+            r.splits,
+            r.collapses,
+            r.flips,
+            r.smoothing_refused,
+            r.volume_refused,
+            r.ms,
+            after.mean_edge,
+            r.target_edge,
+            q.edge_length_cv,
+            q.min_angle_deg,
+            max_dv,
+            border_change,
+            after.corners,
+            after.four_face,
+            cons,
+            worst_face_kinds(&out.foam)
+        );
+        assert!(r.topology_changed);
+        assert!((max_dv - r.max_region_volume_change).abs() < 1e-12);
+        assert!(max_dv < 1e-2, "×{factor}: {max_dv:e}");
+        assert!(max_dv <= params.iterations as f64 * params.max_volume_change * (1.0 + 1e-6));
+        assert_eq!(after.corners, before.corners, "×{factor}");
+        assert_eq!(after.four_face, 5, "×{factor}");
+        assert!(border_change.abs() < 0.01, "×{factor}: {border_change:e}");
+        let (p1, under) = sliver_figures(&out.foam);
+        println!(
+            "    1% min-angle quantile {p1:.2}° (input {p1_0:.2}°), {under} faces under 10° (input {under0})"
+        );
+        assert!(p1 > p1_0 && under < under0, "×{factor}");
+        assert!(q.min_angle_deg > 0.5 * q0.min_angle_deg, "×{factor}");
+        assert!(cons.abs() < 1e-9, "×{factor}: {cons:e}");
+        assert_eq!(out.thickness.len(), out.foam.soup.positions.len());
+        assert_eq!(out.velocity.len(), out.foam.soup.positions.len());
+        // Mass-weighted blends of an affine field stay in its range.
+        for u in &out.velocity {
+            assert!(u.x > 0.5 && u.x < 1.5, "{u}");
+        }
+        // The mesh follows the target.
+        assert!(
+            (after.mean_edge / r.target_edge - 1.0).abs() < 0.25,
+            "×{factor}"
+        );
+    }
+}
+
+#[test]
+fn single_bubble_edge_lengths_even_out_like_the_manifold_remesher() {
+    // A bubble stretched into an ellipsoid, so there is something to even out.
+    let mut soup = crate::shapes::icosphere(3);
+    for p in &mut soup.positions {
+        p.x *= 1.6;
+    }
+    let input = LabelledSoup::single_bubble(soup.clone());
+    let q0 = MeshQuality::measure(&input.soup.positions, &input.soup.triangles);
+    let out = remesh_with_channels(&input, &FoamRemeshParams::default());
+    out.foam.validate().unwrap();
+    let q = MeshQuality::measure(&out.foam.soup.positions, &out.foam.soup.triangles);
+    // The manifold remesher on the same input and target.
+    let (mut pos, mut tris) = (soup.positions.clone(), soup.triangles.clone());
+    let mut comp = vec![0; pos.len()];
+    let manifold = crate::remesh::remesh_compact(
+        &mut pos,
+        &mut tris,
+        &mut comp,
+        &mut VertexAttributes::new(),
+        &crate::remesh::RemeshParams {
+            target_edge: Some(out.report.target_edge),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let qm = MeshQuality::measure(&pos, &tris);
+    let m = FoamMesh::new(&out.foam).unwrap();
+    println!(
+        "ellipsoid bubble: input cv {:.3}; foam remesh cv {:.3}, min angle {:.1}°, valence-6 {:.2}, {} splits {} collapses {} flips, {:.1} ms, |ΔV|/V {:.1e}; \
+         manifold remesh cv {:.3}, min angle {:.1}°, valence-6 {:.2}, {:.1} ms",
+        q0.edge_length_cv,
+        q.edge_length_cv,
+        q.min_angle_deg,
+        q.valence6_fraction,
+        out.report.splits,
+        out.report.collapses,
+        out.report.flips,
+        out.report.ms,
+        out.report.max_region_volume_change,
+        qm.edge_length_cv,
+        qm.min_angle_deg,
+        qm.valence6_fraction,
+        manifold.ms
+    );
+    assert!(m.edges().all(|e| m.edge_degree(e) == 2));
+    assert!(q.edge_length_cv < q0.edge_length_cv);
+    assert!(
+        q.edge_length_cv < 1.25 * qm.edge_length_cv + 0.02,
+        "{q:?} vs {qm:?}"
+    );
+    assert!(out.report.max_region_volume_change <= 5e-3 * (1.0 + 1e-6));
+}
+
+#[test]
+fn border_split_halves_all_three_faces_and_keeps_volumes() {
+    let input = hgf_sample();
+    let m = FoamMesh::new(&input).unwrap();
+    let target = 0.5 * m.mean_edge_length();
+    // Splits alone, through the remesher's own split pass.
+    let mut attrs = VertexAttributes::new();
+    let mut r = Remesher {
+        w: Work::new(
+            input.soup.positions.clone(),
+            input.soup.triangles.clone(),
+            input.labels.clone(),
+        ),
+        attrs: &mut attrs,
+        target,
+        cos_max: 0.0,
+        budget: VolumeBudget::new(input.region_volumes(), 1e-3),
+        need_mass: false,
+        volume_refused: 0,
+    };
+    let splits = r.split_long();
+    let (foam, _, _) = compact(r.w, input.regions);
+    foam.validate().unwrap();
+    let after = FoamMesh::new(&foam).unwrap();
+    let (h0, h1) = (m.edge_degree_histogram(), after.edge_degree_histogram());
+    println!("splits at 0.5× mean edge: {splits}; histogram {h0:?} → {h1:?}");
+    assert!(splits > 0);
+    // No edge is left long, every split border edge became two border edges.
+    assert!(after
+        .edges()
+        .all(|e| after.edge_length(e) <= 4.0 / 3.0 * target));
+    assert!(h1[3] > 2 * h0[3], "{h0:?} → {h1:?}");
+    assert_eq!(h1[4], h0[4], "4-face edges are never split");
+    // Faces: each split adds one face per face on the edge.
+    let added = foam.soup.triangles.len() - input.soup.triangles.len();
+    assert!(added >= 2 * splits);
+    // Midpoints keep every volume and the border's length.
+    for (a, b) in input.region_volumes().iter().zip(foam.region_volumes()) {
+        assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} vs {b}");
+    }
+    assert!((after.border_length() - m.border_length()).abs() < 1e-9 * m.border_length());
+    // Corners stay corners, and there are no new ones.
+    let count = |m: &FoamMesh| {
+        m.vertex_kinds()
+            .iter()
+            .filter(|&&k| k == VertexKind::Corner)
+            .count()
+    };
+    assert_eq!(count(&after), count(&m));
+}
+
+#[test]
+fn bad_parameters_and_attribute_lengths_are_errors() {
+    let mut foam = LabelledSoup::single_bubble(crate::shapes::icosphere(1));
+    let params = FoamRemeshParams {
+        max_volume_change: 0.0,
+        ..Default::default()
+    };
+    let e = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params).unwrap_err();
+    assert!(e.to_string().contains("max_volume_change"), "{e}");
+    let mut short = vec![0.0; 3];
+    let mut attrs =
+        VertexAttributes::new().with(Channel::new("h", &mut short, TransferRule::Conserved));
+    let e = remesh_foam(&mut foam, &mut attrs, &FoamRemeshParams::default()).unwrap_err();
+    assert!(matches!(e, FoamRemeshError::Attributes(_)), "{e}");
+    let mut bad = foam.clone();
+    bad.labels.pop();
+    let e = remesh_foam(
+        &mut bad,
+        &mut VertexAttributes::new(),
+        &FoamRemeshParams::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("label pairs"), "{e}");
+}
