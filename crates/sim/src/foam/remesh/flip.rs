@@ -25,6 +25,25 @@ fn min_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
 
 impl Remesher<'_, '_> {
     pub(super) fn flip_to_valence(&mut self) -> usize {
+        // Sheet flips change no border or rim edge, so kinds and ideal valences stay
+        // as computed here; valences are updated per flip.
+        let topo = self.smooth_topology();
+        let target: Vec<Option<i64>> = topo
+            .kind
+            .iter()
+            .zip(&topo.border_degree)
+            .map(|(k, &d)| match k {
+                VertexKind::Sheet => Some(6),
+                VertexKind::Rim => Some(4),
+                VertexKind::Border => Some(2 + 2 * d as i64),
+                VertexKind::Corner => None,
+            })
+            .collect();
+        let mut valence: Vec<i64> = topo
+            .start
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as i64)
+            .collect();
         let candidates: Vec<(u32, u32)> = self
             .w
             .edges()
@@ -34,34 +53,31 @@ impl Remesher<'_, '_> {
             .collect();
         let mut n = 0;
         for (a, b) in candidates {
-            if self.try_flip(a, b) {
+            if let Some([a, b, c, d]) = self.try_flip(a, b, &target, &valence) {
+                valence[a as usize] -= 1;
+                valence[b as usize] -= 1;
+                valence[c as usize] += 1;
+                valence[d as usize] += 1;
                 n += 1;
             }
         }
         n
     }
 
-    /// Ideal valence of `v` and its current valence (`None`: no preference).
-    fn valence_target(&self, v: u32) -> (Option<i64>, i64) {
-        let nb = self.w.neighbors(v);
-        let valence = nb.len() as i64;
-        let border: Vec<u32> = nb.iter().filter(|e| e.1 >= 3).map(|e| e.1).collect();
-        let target = match super::work::kind_of(&nb) {
-            VertexKind::Sheet => Some(6),
-            VertexKind::Rim => Some(4),
-            VertexKind::Border => Some(2 + 2 * border[0] as i64),
-            VertexKind::Corner => None,
-        };
-        (target, valence)
-    }
-
-    fn try_flip(&mut self, a: u32, b: u32) -> bool {
+    /// Flips `a–b` if that pays; returns the quad (a, b, c, d) flipped.
+    fn try_flip(
+        &mut self,
+        a: u32,
+        b: u32,
+        target: &[Option<i64>],
+        valence: &[i64],
+    ) -> Option<[u32; 4]> {
         let faces = self.w.edge_faces(a, b);
         let [f1, f2] = faces[..] else {
-            return false;
+            return None;
         };
         if self.w.labels[f1 as usize] != self.w.labels[f2 as usize] {
-            return false;
+            return None;
         }
         // Orient: f1 holds a→b with apex c, f2 holds b→a with apex d.
         let rotate = |f: u32, u: u32, x: u32| -> Option<u32> {
@@ -76,17 +92,17 @@ impl Remesher<'_, '_> {
             (f1, f2, b, a)
         };
         let (Some(c), Some(d)) = (rotate(f1, a, b), rotate(f2, b, a)) else {
-            return false; // same winding on both faces: not a consistent sheet
+            return None; // same winding on both faces: not a consistent sheet
         };
         if c == d
             || self.w.vfaces[c as usize]
                 .iter()
                 .any(|&f| self.w.tris[f as usize].contains(&d))
         {
-            return false;
+            return None;
         }
         let dev = |(t, v): (Option<i64>, i64), delta: i64| t.map_or(0, |t| (v + delta - t).abs());
-        let [ta, tb, tc, td] = [a, b, c, d].map(|v| self.valence_target(v));
+        let [ta, tb, tc, td] = [a, b, c, d].map(|v| (target[v as usize], valence[v as usize]));
         let before = dev(ta, 0) + dev(tb, 0) + dev(tc, 0) + dev(td, 0);
         let after = dev(ta, -1) + dev(tb, -1) + dev(tc, 1) + dev(td, 1);
         let [pa, pb, pc, pd] = [a, b, c, d].map(|v| self.w.pos[v as usize]);
@@ -120,7 +136,7 @@ impl Remesher<'_, '_> {
                 && self.normal_ok(sum, new1)
         };
         if !ok {
-            return false;
+            return None;
         }
         let label = self.w.labels[f1 as usize];
         self.budget.clear();
@@ -130,7 +146,7 @@ impl Remesher<'_, '_> {
         self.budget.add(label, dv);
         if !self.budget.accept() {
             self.volume_refused += 1;
-            return false;
+            return None;
         }
         self.w.tris[f1 as usize] = [c, a, d];
         self.w.tris[f2 as usize] = [d, b, c];
@@ -138,6 +154,6 @@ impl Remesher<'_, '_> {
         super::work::remove(&mut self.w.vfaces[b as usize], f1);
         self.w.vfaces[c as usize].push(f2);
         self.w.vfaces[d as usize].push(f1);
-        true
+        Some([a, b, c, d])
     }
 }

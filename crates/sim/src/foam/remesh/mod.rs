@@ -157,8 +157,9 @@ pub fn remesh_foam(
         report.splits += r.split_long();
         report.collapses += r.collapse_short();
         report.flips += r.flip_to_valence();
+        let topo = r.smooth_topology();
         for _ in 0..params.smoothing_passes {
-            let (moved, refused) = r.smooth(params.smoothing_step);
+            let (moved, refused) = r.smooth(params.smoothing_step, &topo);
             report.positions_changed |= moved;
             report.smoothing_refused += refused;
         }

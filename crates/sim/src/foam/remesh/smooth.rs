@@ -11,26 +11,66 @@ use super::work::tet_volume;
 use super::Remesher;
 use crate::foam::mesh::{classify, VertexKind};
 
+/// What smoothing needs of the connectivity, which its passes do not change: built
+/// once per outer iteration and shared by its passes.
+pub(super) struct SmoothTopology {
+    pub kind: Vec<VertexKind>,
+    /// The face count of each vertex's border edges (0 off the borders).
+    pub border_degree: Vec<u32>,
+    /// The two border neighbours of each border vertex (empty otherwise).
+    border_nb: Vec<[u32; 2]>,
+    /// CSR of the neighbours of each vertex.
+    pub start: Vec<u32>,
+    nb: Vec<u32>,
+}
+
 impl Remesher<'_, '_> {
-    /// One Gauss–Seidel pass; returns (anything moved, moves refused).
-    pub(super) fn smooth(&mut self, step: f64) -> (bool, usize) {
+    pub(super) fn smooth_topology(&self) -> SmoothTopology {
         let nv = self.w.pos.len();
-        let mut border_nb: Vec<Vec<u32>> = vec![Vec::new(); nv];
-        let mut rim = vec![0usize; nv];
-        let mut irregular = vec![0usize; nv];
-        for e in self.w.edges() {
-            if e.degree >= 3 {
-                border_nb[e.a as usize].push(e.b);
-                border_nb[e.b as usize].push(e.a);
-            } else if e.degree == 1 {
-                rim[e.a as usize] += 1;
-                rim[e.b as usize] += 1;
-            }
-            if e.degree >= 4 {
-                irregular[e.a as usize] += 1;
-                irregular[e.b as usize] += 1;
+        let edges = self.w.edges();
+        let mut count = vec![[0usize; 3]; nv];
+        let mut border_nb = vec![[u32::MAX; 2]; nv];
+        let mut border_degree = vec![0u32; nv];
+        let mut start = vec![0u32; nv + 1];
+        for e in &edges {
+            start[e.a as usize + 1] += 1;
+            start[e.b as usize + 1] += 1;
+            for (v, w) in [(e.a, e.b), (e.b, e.a)] {
+                let c = &mut count[v as usize];
+                if e.degree >= 3 {
+                    border_degree[v as usize] = border_degree[v as usize].max(e.degree);
+                    if c[0] < 2 {
+                        border_nb[v as usize][c[0]] = w;
+                    }
+                    c[0] += 1;
+                }
+                c[1] += usize::from(e.degree == 1);
+                c[2] += usize::from(e.degree >= 4);
             }
         }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut nb = vec![0u32; start[nv] as usize];
+        for e in &edges {
+            for (v, w) in [(e.a, e.b), (e.b, e.a)] {
+                nb[fill[v as usize] as usize] = w;
+                fill[v as usize] += 1;
+            }
+        }
+        SmoothTopology {
+            kind: count.iter().map(|c| classify(c[0], c[1], c[2])).collect(),
+            border_degree,
+            border_nb,
+            start,
+            nb,
+        }
+    }
+
+    /// One Gauss–Seidel pass; returns (anything moved, moves refused).
+    pub(super) fn smooth(&mut self, step: f64, topo: &SmoothTopology) -> (bool, usize) {
+        let nv = self.w.pos.len();
         // Vertex areas and normals, the sheet's normal oriented from its lower label to
         // its higher so that faces wound either way agree.
         let mut area = vec![0.0; nv];
@@ -55,19 +95,18 @@ impl Remesher<'_, '_> {
                 continue;
             }
             let p = self.w.pos[vi];
-            let delta = match classify(border_nb[vi].len(), rim[vi], irregular[vi]) {
+            let kind = topo.kind[vi];
+            let delta = match kind {
                 VertexKind::Corner | VertexKind::Rim => continue,
                 VertexKind::Border => {
-                    let (q0, q1) = (
-                        self.w.pos[border_nb[vi][0] as usize],
-                        self.w.pos[border_nb[vi][1] as usize],
-                    );
+                    let [q0, q1] = topo.border_nb[vi].map(|u| self.w.pos[u as usize]);
                     let t = (q1 - q0).normalize_or_zero();
                     t * t.dot(0.5 * (q0 + q1) - p)
                 }
                 VertexKind::Sheet => {
                     let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
-                    for (u, _) in self.w.neighbors(v) {
+                    let range = topo.start[vi] as usize..topo.start[vi + 1] as usize;
+                    for &u in &topo.nb[range] {
                         let au = area[u as usize];
                         sum += au * self.w.pos[u as usize];
                         wsum += au;
@@ -84,7 +123,7 @@ impl Remesher<'_, '_> {
                 continue;
             }
             let mut q = p + delta;
-            if border_nb[vi].is_empty() {
+            if kind == VertexKind::Sheet {
                 // Back onto the volume the sheet had: the tangential move of a curved
                 // sheet changes it at second order (see `Work::volume_neutral`).
                 let fixed = self.w.volume_neutral(&[v], q, &self.w.vfaces[vi], &[]);
