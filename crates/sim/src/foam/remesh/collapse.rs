@@ -126,6 +126,8 @@ impl Remesher<'_, '_> {
             std::cmp::Ordering::Equal if ka == Sheet => {
                 // Inside a sheet the midpoint is lifted along the normal so that the
                 // collapse keeps both sides' volumes (see `Work::volume_neutral`).
+                // On a border the chord midpoint is kept: lifting it off the chord to
+                // balance two regions at once was measured to leave worse slivers.
                 let mut touched: Vec<u32> = self.w.vfaces[a as usize]
                     .iter()
                     .chain(&self.w.vfaces[b as usize])

@@ -2,14 +2,19 @@
 //! Laplacian): a sheet vertex moves toward the area-weighted centroid of its
 //! neighbours, projected on its tangent plane; a border vertex moves only along its
 //! border, toward the midpoint of its two border neighbours, projected on the
-//! direction between them; corners and rim vertices stay put. Each move must keep
-//! every incident face's normal within the allowed turn and fit the volume budget.
+//! direction between them, then back onto the circle through the three (the border's
+//! osculating circle, so that sliding neither shortens the border nor cuts into the
+//! bubbles); corners and rim vertices stay put. Each move must keep every incident
+//! face's normal within the allowed turn and fit the volume budget.
 
 use glam::DVec3;
 
 use super::work::tet_volume;
 use super::Remesher;
 use crate::foam::mesh::{classify, VertexKind};
+
+/// A border vertex where the border turns by more than this (degrees) is not moved.
+pub const BORDER_KINK_DEG: f64 = 45.0;
 
 /// What smoothing needs of the connectivity, which its passes do not change: built
 /// once per outer iteration and shared by its passes.
@@ -100,8 +105,15 @@ impl Remesher<'_, '_> {
                 VertexKind::Corner | VertexKind::Rim => continue,
                 VertexKind::Border => {
                     let [q0, q1] = topo.border_nb[vi].map(|u| self.w.pos[u as usize]);
+                    // A kink in the border (where it turns by more than
+                    // BORDER_KINK_DEG) is a feature of its own and stays.
+                    let (u0, u1) = ((p - q0).normalize_or_zero(), (q1 - p).normalize_or_zero());
+                    if u0.dot(u1) < BORDER_KINK_DEG.to_radians().cos() {
+                        continue;
+                    }
                     let t = (q1 - q0).normalize_or_zero();
-                    t * t.dot(0.5 * (q0 + q1) - p)
+                    let slid = p + t * (t.dot(0.5 * (q0 + q1) - p) * step);
+                    on_circle(q0, p, q1, slid) - p
                 }
                 VertexKind::Sheet => {
                     let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
@@ -116,9 +128,9 @@ impl Remesher<'_, '_> {
                     }
                     let d = sum / wsum - p;
                     let n = normal[vi].normalize_or_zero();
-                    d - n * n.dot(d)
+                    (d - n * n.dot(d)) * step
                 }
-            } * step;
+            };
             if delta.length_squared() <= 1e-30 * self.target * self.target {
                 continue;
             }
@@ -157,5 +169,48 @@ impl Remesher<'_, '_> {
             }
         }
         (moved, refused)
+    }
+}
+
+/// `q` (in the plane of `a`, `p`, `b`) pulled radially onto the circle through `a`,
+/// `p` and `b`; `q` itself where the three are (nearly) collinear.
+fn on_circle(a: DVec3, p: DVec3, b: DVec3, q: DVec3) -> DVec3 {
+    // Circumcentre: c = p + (|u|² (v×w)... ) with u = a − p, v = b − p, w = u × v.
+    let (u, v) = (a - p, b - p);
+    let w = u.cross(v);
+    let w2 = w.length_squared();
+    if w2 <= 1e-12 * u.length_squared() * v.length_squared() {
+        return q;
+    }
+    let c = p + (v.cross(w) * u.length_squared() + w.cross(u) * v.length_squared()) / (2.0 * w2);
+    let r = c.distance(p);
+    let d = q - c;
+    let l = d.length();
+    if l > 0.0 {
+        c + d * (r / l)
+    } else {
+        q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn on_circle_projects_onto_the_circumcircle() {
+        // Unit circle in the xy plane through three of its points.
+        let (a, p, b) = (DVec3::X, DVec3::Y, -DVec3::X);
+        let q = on_circle(a, p, b, DVec3::new(0.3, 0.9, 0.0));
+        assert!((q.length() - 1.0).abs() < 1e-12, "{q}");
+        assert!((q.x / q.y - 0.3 / 0.9).abs() < 1e-12);
+        // Collinear: unchanged.
+        let q = on_circle(
+            DVec3::ZERO,
+            DVec3::X,
+            2.0 * DVec3::X,
+            DVec3::new(1.5, 0.0, 0.0),
+        );
+        assert_eq!(q, DVec3::new(1.5, 0.0, 0.0));
     }
 }

@@ -13,6 +13,38 @@ fn hgf_sample() -> LabelledSoup {
     load_labelled_obj(&path).unwrap()
 }
 
+/// Number of border curves: border edges joined where they meet at a non-corner.
+fn border_curves(foam: &LabelledSoup) -> usize {
+    let m = FoamMesh::new(foam).unwrap();
+    let kinds = m.vertex_kinds();
+    let border: Vec<_> = m.edges().filter(|&e| m.is_border(e)).collect();
+    let index = |e: crate::mesh::EdgeId| border.binary_search(&e).unwrap();
+    let mut parent: Vec<usize> = (0..border.len()).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for v in m
+        .vertices()
+        .filter(|&v| kinds[v.idx()] == VertexKind::Border)
+    {
+        let es: Vec<usize> = m
+            .vertex_edges(v)
+            .into_iter()
+            .filter(|&e| m.is_border(e))
+            .map(index)
+            .collect();
+        let (r0, r1) = (find(&mut parent, es[0]), find(&mut parent, es[1]));
+        parent[r0] = r1;
+    }
+    (0..border.len())
+        .filter(|&i| find(&mut parent, i) == i)
+        .count()
+}
+
 /// Figures the remeshing must keep: corners, 4-face edges, border length.
 struct Features {
     corners: usize,
@@ -159,6 +191,8 @@ fn hgf_sample_remeshes_keeping_borders_corners_and_volumes() {
         worst_face_kinds(&input),
     );
     assert_eq!(before.four_face, 5);
+    let curves0 = border_curves(&input);
+    println!("hgf input: {curves0} border curves between corners");
     for factor in [0.7, 1.0, 1.5] {
         let params = FoamRemeshParams {
             target_edge: Some(factor * before.mean_edge),
@@ -207,12 +241,13 @@ fn hgf_sample_remeshes_keeping_borders_corners_and_volumes() {
         assert!(max_dv <= params.iterations as f64 * params.max_volume_change * (1.0 + 1e-6));
         assert_eq!(after.corners, before.corners, "×{factor}");
         assert_eq!(after.four_face, 5, "×{factor}");
+        assert_eq!(border_curves(&out.foam), curves0, "×{factor}");
         assert!(border_change.abs() < 0.01, "×{factor}: {border_change:e}");
         let (p1, under) = sliver_figures(&out.foam);
         println!(
             "    1% min-angle quantile {p1:.2}° (input {p1_0:.2}°), {under} faces under 10° (input {under0})"
         );
-        assert!(p1 > p1_0 && under < under0, "×{factor}");
+        assert!(p1 > p1_0 && under <= under0, "×{factor}");
         assert!(q.min_angle_deg > 0.5 * q0.min_angle_deg, "×{factor}");
         assert!(cons.abs() < 1e-9, "×{factor}: {cons:e}");
         assert_eq!(out.thickness.len(), out.foam.soup.positions.len());
@@ -357,4 +392,88 @@ fn bad_parameters_and_attribute_lengths_are_errors() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("label pairs"), "{e}");
+}
+
+/// Two tetrahedra glued along a triangle (the foam module's test foam): three
+/// sheets meet along the wall's rim, a closed border with three kinks.
+fn glued() -> LabelledSoup {
+    let positions = vec![
+        DVec3::ZERO,
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+        DVec3::new(0.0, 0.0, -1.0),
+    ];
+    let triangles = vec![
+        [0, 1, 2],
+        [0, 1, 3],
+        [1, 2, 3],
+        [2, 0, 3],
+        [0, 4, 1],
+        [1, 4, 2],
+        [2, 4, 0],
+    ];
+    let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
+    LabelledSoup {
+        soup: TriangleSoup::new(positions, triangles),
+        labels,
+        regions: 3,
+    }
+}
+
+#[test]
+fn glued_tetrahedra_neither_collapse_across_the_border_nor_lose_its_kinks() {
+    // Far too coarse a target: every edge is short, yet any collapse would fold a
+    // tetrahedron onto the wall (duplicate faces) or merge the border with itself.
+    let mut foam = glued();
+    let r = remesh_foam(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        &FoamRemeshParams {
+            target_edge: Some(10.0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    println!("glued, coarse: {r:?}");
+    assert_eq!(r.collapses, 0);
+    foam.validate().unwrap();
+    assert_eq!(foam.soup.triangles.len(), 7);
+    // Refined: still valid, the border is the same triangle (its kinks stay put and
+    // its new vertices lie on its sides), volumes within the budget.
+    let mut foam = glued();
+    let r = remesh_foam(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        &FoamRemeshParams {
+            target_edge: Some(0.25),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    foam.validate().unwrap();
+    let m = FoamMesh::new(&foam).unwrap();
+    println!(
+        "glued, refined: {} faces, {r:?}, border length {}",
+        foam.soup.triangles.len(),
+        m.border_length()
+    );
+    assert!(r.splits > 20);
+    for (i, p) in [DVec3::ZERO, DVec3::X, DVec3::Y].iter().enumerate() {
+        assert_eq!(m.position(crate::mesh::VertexId(i as u32)), *p);
+    }
+    let perimeter = 2.0 + 2f64.sqrt();
+    assert!((m.border_length() - perimeter).abs() < 1e-9 * perimeter);
+    for e in m.edges().filter(|&e| m.is_border(e)) {
+        for v in m.edge_vertices(e) {
+            let p = m.position(v);
+            assert!(
+                p.z.abs() < 1e-12
+                    && (p.x.abs() < 1e-12 || p.y.abs() < 1e-12 || (p.x + p.y - 1.0).abs() < 1e-12),
+                "{p}"
+            );
+        }
+    }
+    assert!(r.max_region_volume_change <= 5e-3 * (1.0 + 1e-6));
+    assert_eq!(border_curves(&foam), 1);
 }

@@ -128,15 +128,17 @@ impl Work {
         }
     }
 
-    /// Where to put a moving vertex near `p` so that the one sheet around it keeps
-    /// its regions' volumes exactly. The vertices `moving` (one, or both ends of a
+    /// Where to put a moving vertex near `p` so that every closed region around it
+    /// keeps its volume exactly. The vertices `moving` (one, or both ends of a
     /// collapsing edge) go to the point; `touched` are the faces that hold one of
     /// them and survive, `removed` the faces that vanish. Each face's volume term
-    /// `x·(q1×q2)/6` is linear in its moving corner `x`, so the volume change is
-    /// affine in the point and is cancelled by a step along its gradient (which is
-    /// the sheet's area vector there, i.e. along the normal). Returns `p` unchanged
-    /// when the faces are not all of one sheet (one label pair), where a single
-    /// offset cannot balance several regions.
+    /// `x·(q1×q2)/6` is linear in its moving corner `x`, so each region's change is
+    /// affine in the point, `ΔV_r(x) = ΔV_r(p) + g_r·(x − p)`; the smallest step that
+    /// cancels them is `x = p − Gᵀ(GGᵀ)⁻¹ΔV`. The changes of all regions involved sum
+    /// to zero, so one of them (the outside air when it is involved) is implied by
+    /// the others: a sheet needs one constraint (a step along its normal), a border
+    /// two. Returns `p` unchanged where more than three constraints would remain or
+    /// they are degenerate.
     pub fn volume_neutral(
         &self,
         moving: &[u32],
@@ -144,29 +146,19 @@ impl Work {
         touched: &[u32],
         removed: &[u32],
     ) -> DVec3 {
-        let Some(&first) = touched.first() else {
-            return p;
-        };
-        let pair = |f: u32| {
-            let [a, b] = self.labels[f as usize];
-            [a.min(b), a.max(b)]
-        };
-        let region = pair(first)[0];
-        if touched
-            .iter()
-            .chain(removed)
-            .any(|&f| pair(f) != pair(first))
-        {
-            return p;
-        }
-        let sign = |f: u32| {
-            if self.labels[f as usize][0] == region {
-                1.0
-            } else {
-                -1.0
+        // (region, ΔV at p, gradient)
+        let mut rows: Vec<(u32, f64, DVec3)> = Vec::with_capacity(4);
+        let mut add = |label: [u32; 2], dv: f64, g: DVec3| {
+            for (r, s) in [(label[0], 1.0), (label[1], -1.0)] {
+                match rows.iter_mut().find(|e| e.0 == r) {
+                    Some(e) => {
+                        e.1 += s * dv;
+                        e.2 += s * g;
+                    }
+                    None => rows.push((r, s * dv, s * g)),
+                }
             }
         };
-        let (mut dv, mut grad) = (0.0, DVec3::ZERO);
         for &f in touched {
             let t = self.tris[f as usize];
             let Some(k) = (0..3).find(|&k| moving.contains(&t[k])) else {
@@ -177,16 +169,56 @@ impl Work {
                 self.pos[t[(k + 2) % 3] as usize],
             );
             let old = tet_volume(t.map(|v| self.pos[v as usize]));
-            let s = sign(f);
-            dv += s * (tet_volume([p, q1, q2]) - old);
-            grad += s * q1.cross(q2) / 6.0;
+            add(
+                self.labels[f as usize],
+                tet_volume([p, q1, q2]) - old,
+                q1.cross(q2) / 6.0,
+            );
         }
         for &f in removed {
-            dv -= sign(f) * tet_volume(self.tris[f as usize].map(|v| self.pos[v as usize]));
+            let old = tet_volume(self.tris[f as usize].map(|v| self.pos[v as usize]));
+            add(self.labels[f as usize], -old, DVec3::ZERO);
         }
-        let g2 = grad.length_squared();
-        if g2 > 0.0 && dv.is_finite() {
-            p - grad * (dv / g2)
+        // Drop the implied row: the air's if present, else the last.
+        match rows.iter().position(|e| e.0 == 0) {
+            Some(i) => {
+                rows.swap_remove(i);
+            }
+            None => {
+                rows.pop();
+            }
+        }
+        let step = match rows[..] {
+            [] => return p,
+            [(_, dv, g)] => {
+                let g2 = g.length_squared();
+                if g2 <= 0.0 {
+                    return p;
+                }
+                g * (dv / g2)
+            }
+            [(_, d0, g0), (_, d1, g1)] => {
+                let m =
+                    glam::DMat2::from_cols_array(&[g0.dot(g0), g0.dot(g1), g0.dot(g1), g1.dot(g1)]);
+                if m.determinant().abs() <= 1e-12 * m.col(0).x * m.col(1).y {
+                    return p;
+                }
+                let y = m.inverse() * glam::DVec2::new(d0, d1);
+                g0 * y.x + g1 * y.y
+            }
+            [(_, d0, g0), (_, d1, g1), (_, d2, g2)] => {
+                let m = glam::DMat3::from_cols(g0, g1, g2).transpose();
+                let det = m.determinant();
+                if det.abs() <= 1e-12 * g0.length() * g1.length() * g2.length() {
+                    return p;
+                }
+                m.inverse() * DVec3::new(d0, d1, d2)
+            }
+            _ => return p,
+        };
+        let x = p - step;
+        if x.is_finite() {
+            x
         } else {
             p
         }
