@@ -452,7 +452,9 @@ mod tests {
     #[test]
     fn hgf_sample_edge_degrees_match_the_soup_histogram() {
         let foam = hgf_sample();
+        let start = std::time::Instant::now();
         let m = FoamMesh::new(&foam).unwrap();
+        let build_ms = start.elapsed().as_secs_f64() * 1e3;
         let hist = m.edge_degree_histogram();
         assert_eq!(hist, foam.edge_face_histogram());
         assert_eq!(hist.get(2..5), Some(&[14_630, 212, 5][..]), "{hist:?}");
@@ -464,7 +466,7 @@ mod tests {
         let count = |k: VertexKind| kinds.iter().filter(|&&x| x == k).count();
         let (corners, borders) = (count(VertexKind::Corner), count(VertexKind::Border));
         println!(
-            "hgf sample: {} vertices, {} edges, {borders} border vertices, {corners} corners, border length {:.4}",
+            "hgf sample: {} vertices, {} edges, {borders} border vertices, {corners} corners, border length {:.4}; FoamMesh::new {build_ms:.2} ms",
             m.n_vertices(),
             m.n_edges(),
             m.border_length()

@@ -266,10 +266,17 @@ fn hgf_sample_remeshes_keeping_borders_corners_and_volumes() {
 
 #[test]
 fn single_bubble_edge_lengths_even_out_like_the_manifold_remesher() {
-    // A bubble stretched into an ellipsoid, so there is something to even out.
+    // The icosphere as it is, and stretched into an ellipsoid so that there is
+    // something to even out.
+    for stretch in [1.0, 1.6] {
+        single_bubble_against_manifold(stretch);
+    }
+}
+
+fn single_bubble_against_manifold(stretch: f64) {
     let mut soup = crate::shapes::icosphere(3);
     for p in &mut soup.positions {
-        p.x *= 1.6;
+        p.x *= stretch;
     }
     let input = LabelledSoup::single_bubble(soup.clone());
     let q0 = MeshQuality::measure(&input.soup.positions, &input.soup.triangles);
@@ -293,7 +300,7 @@ fn single_bubble_edge_lengths_even_out_like_the_manifold_remesher() {
     let qm = MeshQuality::measure(&pos, &tris);
     let m = FoamMesh::new(&out.foam).unwrap();
     println!(
-        "ellipsoid bubble: input cv {:.3}; foam remesh cv {:.3}, min angle {:.1}°, valence-6 {:.2}, {} splits {} collapses {} flips, {:.1} ms, |ΔV|/V {:.1e}; \
+        "icosphere(3) ×{stretch} in x: input cv {:.3}; foam remesh cv {:.3}, min angle {:.1}°, valence-6 {:.2}, {} splits {} collapses {} flips, {:.1} ms, |ΔV|/V {:.1e}; \
          manifold remesh cv {:.3}, min angle {:.1}°, valence-6 {:.2}, {:.1} ms",
         q0.edge_length_cv,
         q.edge_length_cv,
@@ -310,7 +317,9 @@ fn single_bubble_edge_lengths_even_out_like_the_manifold_remesher() {
         manifold.ms
     );
     assert!(m.edges().all(|e| m.edge_degree(e) == 2));
-    assert!(q.edge_length_cv < q0.edge_length_cv);
+    if stretch > 1.0 {
+        assert!(q.edge_length_cv < q0.edge_length_cv);
+    }
     assert!(
         q.edge_length_cv < 1.25 * qm.edge_length_cv + 0.02,
         "{q:?} vs {qm:?}"
@@ -476,4 +485,50 @@ fn glued_tetrahedra_neither_collapse_across_the_border_nor_lose_its_kinks() {
     }
     assert!(r.max_region_volume_change <= 5e-3 * (1.0 + 1e-6));
     assert_eq!(border_curves(&foam), 1);
+}
+
+#[test]
+fn open_film_keeps_its_rims() {
+    // The catenoid-like open cylinder: two rims (1-face edges), no border.
+    let soup = crate::shapes::rings(1.0, 0.8, 24);
+    let input = LabelledSoup::single_bubble(soup);
+    let m0 = FoamMesh::new(&input).unwrap();
+    let rim0: Vec<DVec3> = m0
+        .vertices()
+        .filter(|&v| m0.vertex_kind(v) == VertexKind::Rim)
+        .map(|v| m0.position(v))
+        .collect();
+    let mut foam = input.clone();
+    let r = remesh_foam(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        &FoamRemeshParams {
+            target_edge: Some(0.6 * m0.mean_edge_length()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let m = FoamMesh::new(&foam).unwrap();
+    let hist = m.edge_degree_histogram();
+    println!(
+        "open film: {r:?}; histogram {:?} → {hist:?}",
+        m0.edge_degree_histogram()
+    );
+    assert!(
+        r.splits > 0 && hist.len() == 3,
+        "no border appears: {hist:?}"
+    );
+    // Rim vertices never move and never go; new ones lie on the rim circles' chords.
+    let rim: Vec<DVec3> = m
+        .vertices()
+        .filter(|&v| m.vertex_kind(v) == VertexKind::Rim)
+        .map(|v| m.position(v))
+        .collect();
+    for p in &rim0 {
+        assert!(rim.contains(p), "{p}");
+    }
+    for p in &rim {
+        assert!((p.y.abs() - 0.4).abs() < 1e-12, "{p}");
+    }
+    assert!(hist[1] > m0.edge_degree_histogram()[1]);
 }
