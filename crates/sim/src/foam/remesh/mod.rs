@@ -184,6 +184,29 @@ pub fn remesh_foam(
     Ok(report)
 }
 
+/// [`remesh_foam`] on the simulation's arrays (positions, triangles, one label pair
+/// per face), for callers that keep no [`LabelledSoup`]. On error the arrays are
+/// untouched.
+pub fn remesh_foam_arrays(
+    positions: &mut Vec<DVec3>,
+    triangles: &mut Vec<[u32; 3]>,
+    labels: &mut Vec<[u32; 2]>,
+    regions: u32,
+    attrs: &mut VertexAttributes,
+    params: &FoamRemeshParams,
+) -> Result<FoamRemeshReport, FoamRemeshError> {
+    let mut foam = LabelledSoup {
+        soup: TriangleSoup::new(std::mem::take(positions), std::mem::take(triangles)),
+        labels: std::mem::take(labels),
+        regions,
+    };
+    let result = remesh_foam(&mut foam, attrs, params);
+    *positions = foam.soup.positions;
+    *triangles = foam.soup.triangles;
+    *labels = foam.labels;
+    result
+}
+
 pub(super) struct Remesher<'a, 'c> {
     w: Work,
     attrs: &'a mut VertexAttributes<'c>,

@@ -392,6 +392,37 @@ fn bad_parameters_and_attribute_lengths_are_errors() {
         VertexAttributes::new().with(Channel::new("h", &mut short, TransferRule::Conserved));
     let e = remesh_foam(&mut foam, &mut attrs, &FoamRemeshParams::default()).unwrap_err();
     assert!(matches!(e, FoamRemeshError::Attributes(_)), "{e}");
+    // The array form leaves the arrays as they were on error.
+    let (mut pos, mut tris, mut labels) = (
+        foam.soup.positions.clone(),
+        foam.soup.triangles.clone(),
+        foam.labels.clone(),
+    );
+    let e = remesh_foam_arrays(
+        &mut pos,
+        &mut tris,
+        &mut labels,
+        2,
+        &mut attrs,
+        &FoamRemeshParams::default(),
+    );
+    assert!(e.is_err());
+    assert_eq!(
+        (&pos, &tris, &labels),
+        (&foam.soup.positions, &foam.soup.triangles, &foam.labels)
+    );
+    let r = remesh_foam_arrays(
+        &mut pos,
+        &mut tris,
+        &mut labels,
+        2,
+        &mut VertexAttributes::new(),
+        &FoamRemeshParams::default(),
+    )
+    .unwrap();
+    // The regular icosahedron subdivision is already what the target asks for.
+    assert!(!r.topology_changed);
+    assert_eq!((labels.len(), tris.len()), (80, 80));
     let mut bad = foam.clone();
     bad.labels.pop();
     let e = remesh_foam(
