@@ -563,3 +563,53 @@ fn open_film_keeps_its_rims() {
     }
     assert!(hist[1] > m0.edge_degree_histogram()[1]);
 }
+
+#[test]
+fn repeated_remeshing_of_a_jittered_sample_stays_valid() {
+    // The dynamics remesh every few steps after moving the vertices: jitter the
+    // sample (a fixed LCG, ±0.15 of the mean edge per axis), remesh, repeat.
+    let mut foam = hgf_sample();
+    let before = features(&foam);
+    let curves0 = border_curves(&foam);
+    let v0 = foam.region_volumes();
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let params = FoamRemeshParams {
+        target_edge: Some(before.mean_edge),
+        ..Default::default()
+    };
+    let (mut splits, mut collapses, mut ms) = (0, 0, 0.0);
+    for _round in 0..6 {
+        for p in &mut foam.soup.positions {
+            *p += 0.3 * before.mean_edge * DVec3::new(noise(), noise(), noise());
+        }
+        let r = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params).unwrap();
+        foam.validate().unwrap();
+        (splits, collapses, ms) = (splits + r.splits, collapses + r.collapses, ms + r.ms);
+    }
+    let after = features(&foam);
+    let q = MeshQuality::measure(&foam.soup.positions, &foam.soup.triangles);
+    let dv = v0
+        .iter()
+        .zip(foam.region_volumes())
+        .skip(1)
+        .filter(|(&b, _)| b > 0.0)
+        .map(|(&b, a)| ((a - b) / b).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "6 jitter+remesh rounds: {} faces, {splits} splits, {collapses} collapses, {ms:.0} ms, cv {:.3}, min angle {:.2}°, max |ΔV|/V {dv:.2e}, border length {:+.2e}",
+        foam.soup.triangles.len(),
+        q.edge_length_cv,
+        q.min_angle_deg,
+        after.border_length / before.border_length - 1.0
+    );
+    assert_eq!(after.corners, before.corners);
+    assert_eq!(after.four_face, 5);
+    assert_eq!(border_curves(&foam), curves0);
+    assert!(q.edge_length_cv < 0.2, "{q:?}");
+}
