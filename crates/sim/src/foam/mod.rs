@@ -13,7 +13,11 @@
 
 pub mod intersect;
 pub mod measure;
+pub mod mesh;
+pub mod remesh;
 pub mod shapes;
+
+pub use mesh::{FoamHalfedge, FoamMesh, FoamMeshError, VertexKind};
 
 use std::collections::BTreeMap;
 
