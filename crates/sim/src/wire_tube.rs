@@ -77,6 +77,60 @@ pub fn tube(wire: &Wire, radius: f64, sides: usize) -> TriangleSoup {
     soup
 }
 
+/// A tube of `radius` along the open curve `points` (at least 2 distinct points), with
+/// `sides` vertices per cross-section and flat caps at both ends: watertight and
+/// outward-facing, so a refracting material knows inside from outside. A Plateau
+/// border between two corners is drawn with one; the frames are transported from the
+/// first point, so an open curve needs no holonomy correction.
+pub fn open_tube(points: &[DVec3], radius: f64, sides: usize) -> TriangleSoup {
+    let mut pts = points.to_vec();
+    pts.dedup_by(|a, b| a.distance_squared(*b) == 0.0);
+    let n = pts.len();
+    let sides = sides.max(3);
+    if n < 2 || !(radius > 0.0 && radius.is_finite()) {
+        return TriangleSoup::default();
+    }
+    let tangents: Vec<DVec3> = (0..n)
+        .map(|i| {
+            let d = pts[(i + 1).min(n - 1)] - pts[i.saturating_sub(1)];
+            d.normalize_or_zero()
+        })
+        .collect();
+    let mut normal = tangents[0].any_orthonormal_vector();
+    let mut soup = TriangleSoup::default();
+    soup.positions.reserve(n * sides + 2);
+    for i in 0..n {
+        if i > 0 {
+            normal = transport(normal, pts[i - 1], pts[i], tangents[i - 1], tangents[i]);
+        }
+        let t = tangents[i];
+        let bin = t.cross(normal);
+        for k in 0..sides {
+            let a = std::f64::consts::TAU * k as f64 / sides as f64;
+            soup.positions
+                .push(pts[i] + (normal * a.cos() + bin * a.sin()) * radius);
+        }
+    }
+    let id = |ring: usize, k: usize| (ring * sides + k % sides) as u32;
+    for i in 0..n - 1 {
+        for k in 0..sides {
+            let (a, b, c, d) = (id(i, k), id(i, k + 1), id(i + 1, k), id(i + 1, k + 1));
+            soup.triangles.push([a, b, c]);
+            soup.triangles.push([b, d, c]);
+        }
+    }
+    // Caps: fans round the end points, wound to face along −t at the start and +t at
+    // the end.
+    let (start, end) = (soup.positions.len() as u32, soup.positions.len() as u32 + 1);
+    soup.positions.push(pts[0]);
+    soup.positions.push(pts[n - 1]);
+    for k in 0..sides {
+        soup.triangles.push([start, id(0, k + 1), id(0, k)]);
+        soup.triangles.push([end, id(n - 1, k), id(n - 1, k + 1)]);
+    }
+    soup
+}
+
 /// `r` carried from the frame at `x0` (tangent `t0`) to `x1` (tangent `t1`).
 fn transport(r: DVec3, x0: DVec3, x1: DVec3, t0: DVec3, t1: DVec3) -> DVec3 {
     let v1 = x1 - x0;
@@ -141,6 +195,38 @@ mod tests {
         let v = closed_volume(&s);
         assert!(v > 0.0, "inward-facing tube: volume {v}");
         assert!((v - exact).abs() < 0.05 * exact, "{v} vs {exact}");
+    }
+
+    #[test]
+    fn open_tube_is_a_watertight_capped_cylinder() {
+        // A bent curve: two straight legs of length 1 at a right angle.
+        let pts = [
+            DVec3::ZERO,
+            DVec3::X * 0.5,
+            DVec3::X,
+            DVec3::new(1.0, 0.5, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+        ];
+        let r = 0.05;
+        let s = open_tube(&pts, r, 16);
+        let built = HalfedgeMesh::from_soup(&s, &BuildOptions::closed()).unwrap();
+        assert_eq!(built.report.components.len(), 1);
+        assert!(built.report.components[0].closed);
+        // A sphere's topology: V − E + F = 2.
+        let (v, f) = (s.positions.len() as i64, s.triangles.len() as i64);
+        assert_eq!(v - 3 * f / 2 + f, 2);
+        assert!(closed_volume(&s) > 0.0, "inward-facing tube");
+        // Straight, its volume is the 16-gon's area times the length.
+        let straight = open_tube(&[DVec3::ZERO, DVec3::X, DVec3::X * 2.0], r, 16);
+        let polygon = 8.0 * (std::f64::consts::TAU / 16.0).sin() * r * r;
+        let vol = closed_volume(&straight);
+        assert!(
+            (vol - 2.0 * polygon).abs() < 1e-12,
+            "{vol} vs {}",
+            2.0 * polygon
+        );
+        assert!(open_tube(&pts[..1], r, 8).triangles.is_empty());
+        assert!(open_tube(&pts, -1.0, 8).triangles.is_empty());
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! is therefore already outward; seen from `b` it is reversed. Region 0 is the outside
 //! air.
 
+pub mod borders;
 pub mod intersect;
 pub mod measure;
 pub mod mesh;

@@ -13,36 +13,9 @@ fn hgf_sample() -> LabelledSoup {
     load_labelled_obj(&path).unwrap()
 }
 
-/// Number of border curves: border edges joined where they meet at a non-corner.
+/// Number of border curves (corner to corner, or closed loops).
 fn border_curves(foam: &LabelledSoup) -> usize {
-    let m = FoamMesh::new(foam).unwrap();
-    let kinds = m.vertex_kinds();
-    let border: Vec<_> = m.edges().filter(|&e| m.is_border(e)).collect();
-    let index = |e: crate::mesh::EdgeId| border.binary_search(&e).unwrap();
-    let mut parent: Vec<usize> = (0..border.len()).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for v in m
-        .vertices()
-        .filter(|&v| kinds[v.idx()] == VertexKind::Border)
-    {
-        let es: Vec<usize> = m
-            .vertex_edges(v)
-            .into_iter()
-            .filter(|&e| m.is_border(e))
-            .map(index)
-            .collect();
-        let (r0, r1) = (find(&mut parent, es[0]), find(&mut parent, es[1]));
-        parent[r0] = r1;
-    }
-    (0..border.len())
-        .filter(|&i| find(&mut parent, i) == i)
-        .count()
+    crate::foam::borders::border_curves(&FoamMesh::new(foam).unwrap()).len()
 }
 
 /// Figures the remeshing must keep: corners, 4-face edges, border length.
