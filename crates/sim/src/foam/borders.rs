@@ -36,7 +36,7 @@ pub fn border_curves(mesh: &FoamMesh) -> Vec<BorderCurve> {
     };
     // Follows the border from `start` along `first` until a vertex that is not a
     // plain border vertex, or back at `start`.
-    let mut walk = |start: VertexId, first: EdgeId, used: &mut [bool]| -> BorderCurve {
+    let walk = |start: VertexId, first: EdgeId, used: &mut [bool]| -> BorderCurve {
         let mut vertices = vec![start.0];
         let (mut v, mut e) = (start, first);
         loop {

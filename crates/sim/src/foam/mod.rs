@@ -174,15 +174,16 @@ impl LabelledSoup {
         }
         let mut id = vec![u32::MAX; n];
         let mut count = 0;
-        let mut out = vec![0; n];
-        for v in 0..n {
-            let r = find(&mut parent, v as u32) as usize;
-            if id[r] == u32::MAX {
-                id[r] = count;
-                count += 1;
-            }
-            out[v] = id[r];
-        }
+        let out = (0..n as u32)
+            .map(|v| {
+                let r = find(&mut parent, v) as usize;
+                if id[r] == u32::MAX {
+                    id[r] = count;
+                    count += 1;
+                }
+                id[r]
+            })
+            .collect();
         (out, count)
     }
 
