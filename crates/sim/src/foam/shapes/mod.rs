@@ -1,0 +1,96 @@
+//! Built-in foams as [`LabelledSoup`]s, addressed by name like [`crate::shapes`]:
+//!
+//! - `double:R1,R2` — the standard double bubble of two bubbles of radii `R1` and
+//!   `R2` (regions 1 and 2) sharing a spherical wall ([`double_bubble`]). Bare
+//!   `double` is `double:1,1` (the equal double bubble, flat wall).
+//! - `triple:R` — the symmetric standard triple bubble of three equal bubbles of
+//!   sphere radius `R` (regions 1..=3) with three flat walls at 120° around the Z
+//!   axis ([`triple_bubble`]). Bare `triple` is `triple:1`.
+//! - `cluster:N[,SEED]` — `N` bubbles (2..=64, regions 1..=N) of random radii packed
+//!   into a connected cluster with flat power-diagram walls ([`cluster`]). `SEED`
+//!   (a u64) defaults to 1; bare `cluster` is `cluster:8,1`.
+//!
+//! Each is meshed at its default edge length ([`double_edge`], [`triple_edge`],
+//! [`CLUSTER_EDGE`]). The double and triple bubbles are the exact minimal
+//! configurations (Plateau's 120° and 109.47° already hold); the cluster is only a
+//! plausible start that the dynamics relax. All are deterministic, welded (shared
+//! borders use the same vertices) and pass [`LabelledSoup::validate`].
+
+mod builder;
+mod double;
+
+pub use double::{double_bubble, double_edge};
+
+use super::LabelledSoup;
+
+/// Parses a built-in foam name (see the module docs for the list and defaults).
+/// Returns `None` if `name` is not a built-in foam; errors are one line starting
+/// with the name, in the style of [`crate::shapes::parse_builtin`].
+pub fn parse_foam_builtin(name: &str) -> Option<Result<LabelledSoup, String>> {
+    let (kind, arg) = match name.split_once(':') {
+        Some((k, a)) => (k, Some(a)),
+        None => (name, None),
+    };
+    let parts: Vec<&str> = match arg {
+        None => Vec::new(),
+        Some(a) => a.split(',').map(str::trim).collect(),
+    };
+    let positive = |p: &str| p.parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
+    match kind {
+        "double" => {
+            let radii: Option<Vec<f64>> = parts.iter().map(|p| positive(p)).collect();
+            Some(match radii.as_deref() {
+                Some(&[]) => Ok(double_bubble(1.0, 1.0, double_edge(1.0, 1.0))),
+                Some(&[r1, r2]) if ratio_ok(r1, r2) => {
+                    Ok(double_bubble(r1, r2, double_edge(r1, r2)))
+                }
+                _ => Err(format!(
+                    "{name}: expected two radii R1,R2 > 0 within a factor {MAX_RATIO} of each other"
+                )),
+            })
+        }
+        _ => None,
+    }
+}
+
+/// Largest radius ratio `double:` accepts: the default edge is capped by the smaller
+/// radius, so the face count grows with the ratio squared (≈ 46k faces at 10).
+pub const MAX_RATIO: f64 = 10.0;
+
+fn ratio_ok(r1: f64, r2: f64) -> bool {
+    r1.max(r2) <= MAX_RATIO * r1.min(r2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_parse_with_defaults_and_one_line_errors() {
+        assert!(parse_foam_builtin("icosphere:3").is_none());
+        assert!(parse_foam_builtin("doubles").is_none());
+        let d = parse_foam_builtin("double").unwrap().unwrap();
+        assert_eq!(d, double_bubble(1.0, 1.0, double_edge(1.0, 1.0)));
+        let d = parse_foam_builtin("double:1,2").unwrap().unwrap();
+        assert_eq!(d.regions, 3);
+        d.validate().unwrap();
+        assert_eq!(
+            parse_foam_builtin("double:1").unwrap().unwrap_err(),
+            format!(
+                "double:1: expected two radii R1,R2 > 0 within a factor {MAX_RATIO} of each other"
+            )
+        );
+        for bad in [
+            "double:1",
+            "double:1,2,3",
+            "double:1,-2",
+            "double:1,x",
+            "double:1,inf",
+            "double:1,11",
+        ] {
+            let e = parse_foam_builtin(bad).unwrap().unwrap_err();
+            assert!(e.starts_with(&format!("{bad}: expected")), "{e}");
+            assert!(!e.contains('\n'));
+        }
+    }
+}
