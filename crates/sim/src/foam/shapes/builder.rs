@@ -9,7 +9,6 @@ use crate::TriangleSoup;
 
 /// The analytic surface a vertex lives on, for re-projection after smoothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[allow(dead_code)] // used by the triple bubble and the cluster
 pub(super) enum Surface {
     Sphere {
         centre: DVec3,
@@ -22,7 +21,6 @@ pub(super) enum Surface {
     },
 }
 
-#[allow(dead_code)]
 impl Surface {
     pub(super) fn project(self, p: DVec3) -> DVec3 {
         match self {
@@ -107,7 +105,6 @@ impl Builder {
     /// put: borders and corners), each pass moving a vertex halfway to the mean of
     /// its edge neighbours and back onto its surface. Tangential to first order, so
     /// it evens out the triangles without changing the shape.
-    #[allow(dead_code)]
     pub fn smooth(&mut self, surface: &[Option<Surface>], passes: usize) {
         let n = self.positions.len();
         let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];

@@ -18,8 +18,10 @@
 
 mod builder;
 mod double;
+mod triple;
 
 pub use double::{double_bubble, double_edge};
+pub use triple::{triple_bubble, triple_edge};
 
 use super::LabelledSoup;
 
@@ -49,6 +51,14 @@ pub fn parse_foam_builtin(name: &str) -> Option<Result<LabelledSoup, String>> {
                 )),
             })
         }
+        "triple" => Some(match parts[..] {
+            [] => Ok(triple_bubble(1.0, triple_edge(1.0))),
+            [p] => match positive(p) {
+                Some(r) => Ok(triple_bubble(r, triple_edge(r))),
+                None => Err(format!("{name}: expected one radius R > 0")),
+            },
+            _ => Err(format!("{name}: expected one radius R > 0")),
+        }),
         _ => None,
     }
 }
@@ -74,6 +84,8 @@ mod tests {
         let d = parse_foam_builtin("double:1,2").unwrap().unwrap();
         assert_eq!(d.regions, 3);
         d.validate().unwrap();
+        let t = parse_foam_builtin("triple:0.5").unwrap().unwrap();
+        assert_eq!(t, triple_bubble(0.5, triple_edge(0.5)));
         assert_eq!(
             parse_foam_builtin("double:1").unwrap().unwrap_err(),
             format!(
@@ -87,6 +99,9 @@ mod tests {
             "double:1,x",
             "double:1,inf",
             "double:1,11",
+            "triple:0",
+            "triple:1,2",
+            "triple:",
         ] {
             let e = parse_foam_builtin(bad).unwrap().unwrap_err();
             assert!(e.starts_with(&format!("{bad}: expected")), "{e}");
