@@ -1,4 +1,921 @@
+//! A random cluster of bubbles: balls packed so that neighbours overlap, split by
+//! their power diagram (so walls are flat, as the radical planes of intersecting
+//! spheres are), meshed by multi-material marching tetrahedra and snapped onto the
+//! analytic surfaces.
+//!
+//! Regions: a point belongs to the bubble minimising the power distance
+//! `|x − c_i|² − r_i²` when that minimum is negative (the point is in some ball),
+//! else to the air. Each bubble is then its power cell ∩ its ball, a convex set.
+//! This is the usual start for foam simulations (HGF's `foaminit` grows overlapping
+//! spheres the same way); the angles are not yet Plateau's, the dynamics relax them.
+//!
+//! Meshing (the multi-material marching tetrahedra of Bloomenthal & Ferguson 1995,
+//! "Polygonization of non-manifold implicit surfaces", on a body-centred cubic
+//! lattice, whose tetrahedra are all congruent and well shaped):
+//! - a tetrahedron with two labels gets the classic marching-tetrahedra triangle
+//!   (one corner apart) or quad (two and two) on its edge midpoints;
+//! - one with three or four labels gets, on each face, the segments that split the
+//!   face between its corners' labels (edge midpoint to edge midpoint when the face
+//!   has two labels, edge midpoints to the face centroid when it has three), each
+//!   coned to the tetrahedron's centroid.
+//!
+//! Faces of both kinds agree on shared lattice faces, and vertices are keyed by the
+//! lattice edge, face or tetrahedron they come from, so the result is welded and
+//! every region closed. Every vertex is then moved onto its analytic surface by the
+//! labels around it (two: its sphere or power plane; three: the border circle or
+//! line; four: the corner point), and smoothed tangentially, borders along borders.
+//! Only the largest connected component is kept.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use super::builder::Builder;
+use crate::foam::LabelledSoup;
+
+/// Default edge length of [`cluster`], in units of the mean bubble radius (1).
 pub const CLUSTER_EDGE: f64 = 0.15;
-pub fn cluster(_n: u32, _seed: u64, _h: f64) -> crate::foam::LabelledSoup {
-    todo!()
+
+/// Neighbours are packed until their centre distance is `(1 − OVERLAP)·(r_i + r_j)`.
+pub const OVERLAP: f64 = 0.2;
+
+/// Radii are uniform in `[RADIUS_MIN, RADIUS_MAX]`.
+const RADIUS_MIN: f64 = 0.7;
+const RADIUS_MAX: f64 = 1.3;
+
+/// BCC cube size over the target edge: the marching triangles' edges are about
+/// half a lattice edge.
+const LATTICE_PER_EDGE: f64 = 2.8;
+
+const SMOOTHING_PASSES: usize = 30;
+
+/// The balls of a cluster, before meshing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClusterPacking {
+    pub centres: Vec<DVec3>,
+    pub radii: Vec<f64>,
+}
+
+impl ClusterPacking {
+    /// The region of `x`: `i + 1` for the ball `i` of least power distance when that
+    /// is negative, else 0 (air).
+    pub fn region(&self, x: DVec3) -> u32 {
+        let mut best = (0.0, 0);
+        for (i, (c, r)) in self.centres.iter().zip(&self.radii).enumerate() {
+            let power = x.distance_squared(*c) - r * r;
+            if power < best.0 {
+                best = (power, i as u32 + 1);
+            }
+        }
+        best.1
+    }
+
+    /// The radical plane between bubbles `i` and `j` (regions `i + 1`, `j + 1`) as
+    /// `(unit normal from i to j, offset)`.
+    fn plane(&self, i: usize, j: usize) -> (DVec3, f64) {
+        let (ci, cj) = (self.centres[i], self.centres[j]);
+        let (ri, rj) = (self.radii[i], self.radii[j]);
+        let axis = cj - ci;
+        let l = axis.length();
+        let offset = (cj.length_squared() - ci.length_squared() - rj * rj + ri * ri) / (2.0 * l);
+        (axis / l, offset)
+    }
+
+    /// Whether the balls' overlap graph is connected.
+    #[allow(clippy::needless_range_loop)] // j indexes three arrays
+    pub fn connected(&self) -> bool {
+        let n = self.centres.len();
+        let mut seen = vec![false; n];
+        let mut stack = vec![0];
+        seen[0] = true;
+        while let Some(i) = stack.pop() {
+            for j in 0..n {
+                if !seen[j]
+                    && self.centres[i].distance(self.centres[j]) < self.radii[i] + self.radii[j]
+                {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        seen.iter().all(|&s| s)
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): a tiny deterministic generator, enough
+/// for placing bubbles.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform on the unit sphere (rejection from the cube).
+    fn direction(&mut self) -> DVec3 {
+        loop {
+            let v = DVec3::new(self.unit(), self.unit(), self.unit()) * 2.0 - 1.0;
+            let l = v.length_squared();
+            if l > 1e-4 && l <= 1.0 {
+                return v / l.sqrt();
+            }
+        }
+    }
+}
+
+/// Packs `n` balls: each new one touches a random earlier one at the target
+/// distance, then rounds of a pull towards the centroid and pairwise pushes out to
+/// the target distance make the cluster compact and connected.
+pub fn cluster_packing(n: u32, seed: u64) -> ClusterPacking {
+    let n = n.max(1) as usize;
+    let mut rng = SplitMix(seed);
+    let radii: Vec<f64> = (0..n)
+        .map(|_| RADIUS_MIN + (RADIUS_MAX - RADIUS_MIN) * rng.unit())
+        .collect();
+    let target = |i: usize, j: usize| (1.0 - OVERLAP) * (radii[i] + radii[j]);
+    let mut centres = vec![DVec3::ZERO];
+    for i in 1..n {
+        let j = (rng.next() % i as u64) as usize;
+        let c = centres[j] + rng.direction() * target(i, j);
+        centres.push(c);
+    }
+    let mut packing = ClusterPacking {
+        centres,
+        radii: radii.clone(),
+    };
+    for round in 0..1000 {
+        let c = &mut packing.centres;
+        let centroid = c.iter().sum::<DVec3>() / n as f64;
+        for p in c.iter_mut() {
+            *p += (centroid - *p) * 0.05;
+        }
+        for _ in 0..4 {
+            for i in 0..n {
+                for j in i + 1..n {
+                    let d = c[j] - c[i];
+                    let l = d.length();
+                    let t = target(i, j);
+                    if l < t {
+                        let push = if l > 1e-12 { d / l } else { DVec3::X } * (0.5 * (t - l));
+                        c[i] -= push;
+                        c[j] += push;
+                    }
+                }
+            }
+        }
+        if round >= 100 && packing.connected() {
+            break;
+        }
+    }
+    let centroid = packing.centres.iter().sum::<DVec3>() / n as f64;
+    for p in &mut packing.centres {
+        *p -= centroid;
+    }
+    packing
+}
+
+/// `n` bubbles (regions 1..=n) of radii 0.7..1.3 packed by [`cluster_packing`] with
+/// seed `seed`, meshed with edges about `h` long (clamped to at least 0.02). The
+/// faces between bubble `i` and the air are `[i, 0]`; walls are `[i, j]`, `i < j`.
+pub fn cluster(n: u32, seed: u64, h: f64) -> LabelledSoup {
+    let packing = cluster_packing(n, seed);
+    mesh(&packing, h.max(0.02))
+}
+
+/// Lattice point code from doubled integer coordinates (corners even, cube centres
+/// odd), 21 bits each.
+fn code(p: [i64; 3]) -> u64 {
+    (p[0] as u64) | ((p[1] as u64) << 21) | ((p[2] as u64) << 42)
+}
+
+fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
+    let n = packing.centres.len();
+    let a = LATTICE_PER_EDGE * h;
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for (c, r) in packing.centres.iter().zip(&packing.radii) {
+        lo = lo.min(*c - DVec3::splat(*r));
+        hi = hi.max(*c + DVec3::splat(*r));
+    }
+    let origin = lo - DVec3::splat(1.5 * a);
+    let cells = ((hi - lo) / a).ceil().as_i64vec3() + 3;
+    let position =
+        |p: [i64; 3]| origin + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * (0.5 * a);
+    let mut label_cache: HashMap<u64, u32> = HashMap::new();
+    let mut label = |p: [i64; 3]| {
+        *label_cache
+            .entry(code(p))
+            .or_insert_with(|| packing.region(position(p)))
+    };
+
+    let mut b = Builder::default();
+    let mut keys: HashMap<[u64; 4], u32> = HashMap::new();
+    let mut vertex = |b: &mut Builder, corners: &[[i64; 3]]| -> u32 {
+        let mut key = [u64::MAX; 4];
+        for (k, c) in corners.iter().enumerate() {
+            key[k] = code(*c);
+        }
+        key[..corners.len()].sort_unstable();
+        *keys.entry(key).or_insert_with(|| {
+            let p = corners.iter().map(|&c| position(c)).sum::<DVec3>() / corners.len() as f64;
+            b.vertex(p)
+        })
+    };
+
+    let dims = [cells.x, cells.y, cells.z];
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for i in 0..dims[0] {
+            for j in 0..dims[1] {
+                for k in 0..dims[2] {
+                    let cube = [i, j, k];
+                    if cube[axis] + 1 >= dims[axis] {
+                        continue;
+                    }
+                    let centre = |c: [i64; 3]| [2 * c[0] + 1, 2 * c[1] + 1, 2 * c[2] + 1];
+                    let mut next = cube;
+                    next[axis] += 1;
+                    let (pa, pb) = (centre(cube), centre(next));
+                    // The shared face's corners in cyclic order.
+                    let mut face = [[0i64; 3]; 4];
+                    for (q, (du, dv)) in [(0, 0), (1, 0), (1, 1), (0, 1)].into_iter().enumerate() {
+                        let mut c = [2 * i, 2 * j, 2 * k];
+                        c[axis] += 2;
+                        c[u] += 2 * du;
+                        c[v] += 2 * dv;
+                        face[q] = c;
+                    }
+                    for q in 0..4 {
+                        let tet = [pa, pb, face[q], face[(q + 1) % 4]];
+                        let labels = tet.map(&mut label);
+                        if labels.iter().all(|&l| l == labels[0]) {
+                            continue;
+                        }
+                        march(&mut b, &mut vertex, &tet, labels, &position);
+                    }
+                }
+            }
+        }
+    }
+    let mut foam = b.finish(n as u32 + 1);
+    keep_largest_component(&mut foam);
+    snap_and_smooth(&mut foam, packing);
+    // Marching leaves borders about three times denser than sheets (a face and a
+    // tetrahedron centroid per tetrahedron crossed) and slivers where the snap
+    // squeezed rows: collapse short edges where that keeps the topology, re-snap.
+    for _ in 0..COLLAPSE_ROUNDS {
+        if collapse_short_edges(&mut foam, packing, COLLAPSE_BELOW * h) == 0 {
+            break;
+        }
+        snap_and_smooth(&mut foam, packing);
+    }
+    foam
+}
+
+/// Edges shorter than this fraction of `h` are collapsed where allowed.
+const COLLAPSE_BELOW: f64 = 0.5;
+const COLLAPSE_ROUNDS: usize = 4;
+
+/// The sorted labels of the faces around each vertex.
+fn labels_at_vertices(foam: &LabelledSoup) -> Vec<Vec<u32>> {
+    let mut vertex_labels: Vec<Vec<u32>> = vec![Vec::new(); foam.soup.positions.len()];
+    for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
+        for &v in t {
+            for &r in l {
+                if !vertex_labels[v as usize].contains(&r) {
+                    vertex_labels[v as usize].push(r);
+                }
+            }
+        }
+    }
+    for l in &mut vertex_labels {
+        l.sort_unstable();
+    }
+    vertex_labels
+}
+
+/// One greedy pass of edge collapses, shortest edges first: an edge collapses into
+/// the endpoint whose labels include the other's (a sheet vertex into a border or
+/// corner, a border vertex into a corner, or alike vertices into their projected
+/// midpoint), only when the link condition holds (the endpoints' common neighbours
+/// are exactly the edge's opposite vertices, so no face is duplicated and no region
+/// opens) and no remaining face turns over. Returns the number of collapses.
+fn collapse_short_edges(foam: &mut LabelledSoup, packing: &ClusterPacking, below: f64) -> usize {
+    let vertex_labels = labels_at_vertices(foam);
+    let nv = foam.soup.positions.len();
+    let mut faces_of: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    for (f, t) in foam.soup.triangles.iter().enumerate() {
+        for &v in t {
+            faces_of[v as usize].push(f);
+        }
+    }
+    let mut candidates: Vec<(f64, u32, u32)> = Vec::new();
+    for t in &foam.soup.triangles {
+        for k in 0..3 {
+            let (u, v) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
+            let l = foam.soup.positions[u as usize].distance(foam.soup.positions[v as usize]);
+            if l < below {
+                candidates.push((l, u, v));
+            }
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    candidates.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
+    let mut alive = vec![true; foam.soup.triangles.len()];
+    let mut touched = vec![false; nv];
+    let mut collapses = 0;
+    for (_, u, v) in candidates {
+        let (u, v) = (u as usize, v as usize);
+        if touched[u] || touched[v] {
+            continue;
+        }
+        let (lu, lv) = (&vertex_labels[u], &vertex_labels[v]);
+        if lu.len() > 4 || lv.len() > 4 {
+            continue;
+        }
+        let subset = |a: &[u32], b: &[u32]| a.iter().all(|x| b.contains(x));
+        let (keep, gone) = if subset(lv, lu) {
+            (u, v)
+        } else if subset(lu, lv) {
+            (v, u)
+        } else {
+            continue;
+        };
+        let p = &foam.soup.positions;
+        let locus = Locus::of(&vertex_labels[keep], packing);
+        let target = if lu == lv {
+            locus.project(0.5 * (p[u] + p[v]))
+        } else {
+            p[keep]
+        };
+        let edge_faces: Vec<usize> = faces_of[keep]
+            .iter()
+            .copied()
+            .filter(|&f| alive[f] && foam.soup.triangles[f].contains(&(gone as u32)))
+            .collect();
+        if edge_faces.is_empty() {
+            continue;
+        }
+        let neighbours = |w: usize| -> Vec<u32> {
+            let mut n: Vec<u32> = faces_of[w]
+                .iter()
+                .filter(|&&f| alive[f])
+                .flat_map(|&f| foam.soup.triangles[f])
+                .filter(|&x| x as usize != u && x as usize != v)
+                .collect();
+            n.sort_unstable();
+            n.dedup();
+            n
+        };
+        let (nu, nk) = (neighbours(gone), neighbours(keep));
+        let common: Vec<u32> = nu.iter().copied().filter(|x| nk.contains(x)).collect();
+        let mut opposite: Vec<u32> = edge_faces
+            .iter()
+            .flat_map(|&f| foam.soup.triangles[f])
+            .filter(|&x| x as usize != u && x as usize != v)
+            .collect();
+        opposite.sort_unstable();
+        opposite.dedup();
+        if common != opposite {
+            continue;
+        }
+        // No face of either endpoint may turn over or collapse to a sliver.
+        let moved = |x: u32| {
+            if x as usize == u || x as usize == v {
+                target
+            } else {
+                p[x as usize]
+            }
+        };
+        let flips = faces_of[keep]
+            .iter()
+            .chain(&faces_of[gone])
+            .filter(|&&f| alive[f] && !edge_faces.contains(&f))
+            .any(|&f| {
+                let t = foam.soup.triangles[f];
+                let [a, b, c] = t.map(|x| p[x as usize]);
+                let before = (b - a).cross(c - a);
+                // Every face keeps a sheet vertex: three border vertices would be
+                // snapped onto one border curve, a straight line or nearly.
+                let rank = |x: u32| {
+                    vertex_labels[if x as usize == gone { keep } else { x as usize }].len()
+                };
+                if t.iter().all(|&x| rank(x) >= 3) {
+                    return true;
+                }
+                let [a, b, c] = t.map(moved);
+                let after = (b - a).cross(c - a);
+                after.dot(before) <= 0.25 * before.length() * after.length()
+            });
+        if flips {
+            continue;
+        }
+        for &f in &edge_faces {
+            alive[f] = false;
+        }
+        let moving: Vec<usize> = faces_of[gone]
+            .iter()
+            .copied()
+            .filter(|&f| alive[f])
+            .collect();
+        for f in moving {
+            for x in &mut foam.soup.triangles[f] {
+                if *x as usize == gone {
+                    *x = keep as u32;
+                }
+            }
+            faces_of[keep].push(f);
+        }
+        foam.soup.positions[keep] = target;
+        touched[u] = true;
+        touched[v] = true;
+        collapses += 1;
+    }
+    if collapses > 0 {
+        let mut f = 0;
+        foam.soup.triangles.retain(|_| {
+            f += 1;
+            alive[f - 1]
+        });
+        let mut f = 0;
+        foam.labels.retain(|_| {
+            f += 1;
+            alive[f - 1]
+        });
+        // Renumber the vertices still used, in order.
+        let mut remap = vec![u32::MAX; nv];
+        let mut positions = Vec::new();
+        for t in &mut foam.soup.triangles {
+            for x in t.iter_mut() {
+                if remap[*x as usize] == u32::MAX {
+                    remap[*x as usize] = positions.len() as u32;
+                    positions.push(foam.soup.positions[*x as usize]);
+                }
+                *x = remap[*x as usize];
+            }
+        }
+        foam.soup.positions = positions;
+    }
+    collapses
+}
+
+/// Emits the interface triangles of one tetrahedron with at least two labels.
+fn march(
+    b: &mut Builder,
+    vertex: &mut impl FnMut(&mut Builder, &[[i64; 3]]) -> u32,
+    tet: &[[i64; 3]; 4],
+    labels: [u32; 4],
+    position: &impl Fn([i64; 3]) -> DVec3,
+) {
+    let x = tet.map(position);
+    let mut distinct = labels.to_vec();
+    distinct.sort_unstable();
+    distinct.dedup();
+    let mid = |b: &mut Builder,
+               vertex: &mut dyn FnMut(&mut Builder, &[[i64; 3]]) -> u32,
+               i: usize,
+               j: usize| { vertex(b, &[tet[i], tet[j]]) };
+    if distinct.len() == 2 {
+        let group: Vec<usize> = (0..4).filter(|&c| labels[c] == labels[0]).collect();
+        let other: Vec<usize> = (0..4).filter(|&c| labels[c] != labels[0]).collect();
+        let mean = |s: &[usize]| s.iter().map(|&c| x[c]).sum::<DVec3>() / s.len() as f64;
+        let dir = mean(&other) - mean(&group);
+        let pair = [labels[group[0]], labels[other[0]]];
+        let normal = move |_: DVec3| dir;
+        match (group.len(), other.len()) {
+            (1, 3) | (3, 1) => {
+                let (lone, rest) = if group.len() == 1 {
+                    (group[0], &other)
+                } else {
+                    (other[0], &group)
+                };
+                let t = [0, 1, 2].map(|k| mid(b, vertex, lone, rest[k]));
+                b.triangle(t, pair, &normal);
+            }
+            _ => {
+                let (i, j, k, l) = (group[0], group[1], other[0], other[1]);
+                let q = [
+                    mid(b, vertex, i, k),
+                    mid(b, vertex, i, l),
+                    mid(b, vertex, j, l),
+                    mid(b, vertex, j, k),
+                ];
+                let p = |v: u32| b.positions[v as usize];
+                if p(q[0]).distance_squared(p(q[2])) <= p(q[1]).distance_squared(p(q[3])) {
+                    b.triangle([q[0], q[1], q[2]], pair, &normal);
+                    b.triangle([q[0], q[2], q[3]], pair, &normal);
+                } else {
+                    b.triangle([q[0], q[1], q[3]], pair, &normal);
+                    b.triangle([q[1], q[2], q[3]], pair, &normal);
+                }
+            }
+        }
+        return;
+    }
+    let centroid = vertex(b, tet);
+    for omit in 0..4 {
+        let f: Vec<usize> = (0..4).filter(|&c| c != omit).collect();
+        let (l0, l1, l2) = (labels[f[0]], labels[f[1]], labels[f[2]]);
+        if l0 == l1 && l1 == l2 {
+            continue;
+        }
+        if l0 != l1 && l1 != l2 && l0 != l2 {
+            let centre = vertex(b, &[tet[f[0]], tet[f[1]], tet[f[2]]]);
+            for (p, q) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
+                let m = mid(b, vertex, p, q);
+                let dir = x[q] - x[p];
+                b.triangle([m, centre, centroid], [labels[p], labels[q]], &move |_| dir);
+            }
+        } else {
+            // Two labels: the lone corner against the pair.
+            let lone = *f
+                .iter()
+                .find(|&&c| f.iter().filter(|&&d| labels[d] == labels[c]).count() == 1)
+                .expect("a face with two labels has a lone corner");
+            let pair: Vec<usize> = f.iter().copied().filter(|&c| c != lone).collect();
+            let m0 = mid(b, vertex, pair[0], lone);
+            let m1 = mid(b, vertex, pair[1], lone);
+            let dir = x[lone] - 0.5 * (x[pair[0]] + x[pair[1]]);
+            b.triangle(
+                [m0, m1, centroid],
+                [labels[pair[0]], labels[lone]],
+                &move |_| dir,
+            );
+        }
+    }
+}
+
+/// Drops every connected component (faces joined by edges) but the largest, and
+/// the vertices left unused, keeping the order of what remains.
+fn keep_largest_component(foam: &mut LabelledSoup) {
+    let faces = foam.soup.triangles.len();
+    let mut parent: Vec<usize> = (0..faces).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut first_of_edge: HashMap<[u32; 2], usize> = HashMap::new();
+    for (f, t) in foam.soup.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            let e = [u.min(v), u.max(v)];
+            match first_of_edge.get(&e) {
+                Some(&g) => {
+                    let (a, b) = (find(&mut parent, f), find(&mut parent, g));
+                    parent[a.max(b)] = a.min(b);
+                }
+                None => {
+                    first_of_edge.insert(e, f);
+                }
+            }
+        }
+    }
+    let mut size = vec![0usize; faces];
+    for f in 0..faces {
+        let r = find(&mut parent, f);
+        size[r] += 1;
+    }
+    let Some(biggest) = (0..faces).max_by_key(|&r| (size[r], std::cmp::Reverse(r))) else {
+        return;
+    };
+    let keep: Vec<bool> = (0..faces)
+        .map(|f| find(&mut parent, f) == biggest)
+        .collect();
+    let mut remap = vec![u32::MAX; foam.soup.positions.len()];
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    let mut labels = Vec::new();
+    for (f, &kept) in keep.iter().enumerate() {
+        if !kept {
+            continue;
+        }
+        let t = foam.soup.triangles[f].map(|v| {
+            if remap[v as usize] == u32::MAX {
+                remap[v as usize] = positions.len() as u32;
+                positions.push(foam.soup.positions[v as usize]);
+            }
+            remap[v as usize]
+        });
+        triangles.push(t);
+        labels.push(foam.labels[f]);
+    }
+    foam.soup.positions = positions;
+    foam.soup.triangles = triangles;
+    foam.labels = labels;
+}
+
+/// What a vertex is constrained to, from the labels of its faces.
+#[derive(Clone, Debug)]
+enum Constraint {
+    /// Two labels: a sphere (one of them air) or a radical plane.
+    Sheet(Locus),
+    /// Three labels: a border circle or line; smoothed along its border edges.
+    Border(Locus),
+    /// Four labels: a corner point, fixed once snapped.
+    Corner,
+    /// More labels, or a second vertex claiming the same corner: it only follows its
+    /// neighbours.
+    Free,
+}
+
+/// The intersection of up to three planes and at most one sphere.
+#[derive(Clone, Debug)]
+struct Locus {
+    planes: Vec<(DVec3, f64)>,
+    sphere: Option<(DVec3, f64)>,
+}
+
+impl Locus {
+    fn of(labels: &[u32], packing: &ClusterPacking) -> Self {
+        let bubbles: Vec<usize> = labels
+            .iter()
+            .filter(|&&l| l > 0)
+            .map(|&l| l as usize - 1)
+            .collect();
+        let air = bubbles.len() < labels.len();
+        let planes = bubbles[1..]
+            .iter()
+            .map(|&j| packing.plane(bubbles[0], j))
+            .collect();
+        let sphere = air.then(|| (packing.centres[bubbles[0]], packing.radii[bubbles[0]]));
+        Locus { planes, sphere }
+    }
+
+    /// The nearest point of the locus to `p`, near enough: the closest point of the
+    /// planes' intersection, then onto the sphere within it.
+    fn project(&self, p: DVec3) -> DVec3 {
+        let onto_planes = |p: DVec3| affine_projection(&self.planes, p);
+        let q = onto_planes(p);
+        let Some((c, r)) = self.sphere else {
+            return q;
+        };
+        match self.planes.len() {
+            0 => c + (p - c).normalize_or(DVec3::X) * r,
+            1 => {
+                let cc = onto_planes(c);
+                let radius2 = r * r - cc.distance_squared(c);
+                if radius2 <= 0.0 {
+                    return q;
+                }
+                cc + (q - cc).normalize_or(DVec3::X) * radius2.sqrt()
+            }
+            _ => {
+                let dir = self.planes[0]
+                    .0
+                    .cross(self.planes[1].0)
+                    .normalize_or(DVec3::X);
+                let cc = onto_planes(c);
+                let half2 = r * r - cc.distance_squared(c);
+                if half2 <= 0.0 {
+                    return q;
+                }
+                let half = half2.sqrt();
+                let (a, b) = (cc + dir * half, cc - dir * half);
+                if a.distance_squared(p) <= b.distance_squared(p) {
+                    a
+                } else {
+                    b
+                }
+            }
+        }
+    }
+}
+
+/// Closest point to `p` on the intersection of the planes `n·x = d` (1 to 3 of
+/// them, independent): `p − Nᵀ(NNᵀ)⁻¹(Np − d)`.
+fn affine_projection(planes: &[(DVec3, f64)], p: DVec3) -> DVec3 {
+    let k = planes.len();
+    if k == 0 {
+        return p;
+    }
+    let mut g = [[0.0; 4]; 3];
+    for i in 0..k {
+        for j in 0..k {
+            g[i][j] = planes[i].0.dot(planes[j].0);
+        }
+        g[i][3] = planes[i].0.dot(p) - planes[i].1;
+    }
+    // Gaussian elimination with partial pivoting on the k×k Gram system.
+    for col in 0..k {
+        let pivot = (col..k)
+            .max_by(|&a, &b| g[a][col].abs().total_cmp(&g[b][col].abs()))
+            .unwrap_or(col);
+        g.swap(col, pivot);
+        if g[col][col].abs() < 1e-12 {
+            return p;
+        }
+        for row in 0..k {
+            if row != col {
+                let f = g[row][col] / g[col][col];
+                let pivot_row = g[col];
+                for (x, y) in g[row][col..].iter_mut().zip(&pivot_row[col..]) {
+                    *x -= f * y;
+                }
+            }
+        }
+    }
+    let mut q = p;
+    for i in 0..k {
+        q -= planes[i].0 * (g[i][3] / g[i][i]);
+    }
+    q
+}
+
+fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
+    let nv = foam.soup.positions.len();
+    let vertex_labels = labels_at_vertices(foam);
+    let mut faces_of_edge: HashMap<[u32; 2], u32> = HashMap::new();
+    for t in &foam.soup.triangles {
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            *faces_of_edge.entry([u.min(v), u.max(v)]).or_default() += 1;
+        }
+    }
+    // Neighbours for smoothing: sheets average all, borders only along borders.
+    let mut all: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut along: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut edges: Vec<(&[u32; 2], &u32)> = faces_of_edge.iter().collect();
+    edges.sort_unstable();
+    for (e, &count) in edges {
+        for (x, y) in [(e[0], e[1]), (e[1], e[0])] {
+            all[x as usize].push(y);
+            if count >= 3 {
+                along[x as usize].push(y);
+            }
+        }
+    }
+    let mut constraint: Vec<Constraint> = Vec::with_capacity(nv);
+    let mut corners: HashMap<Vec<u32>, (usize, f64)> = HashMap::new();
+    for (v, labels) in vertex_labels.iter().enumerate() {
+        let locus = Locus::of(labels, packing);
+        constraint.push(match labels.len() {
+            2 => Constraint::Sheet(locus),
+            3 => Constraint::Border(locus),
+            4 => {
+                // Several discrete corners may claim one analytic corner; only the
+                // nearest snaps to it, or they would coincide.
+                let p = foam.soup.positions[v];
+                let d = locus.project(p).distance_squared(p);
+                let entry = corners.entry(labels.clone()).or_insert((v, d));
+                if d < entry.1 {
+                    *entry = (v, d);
+                }
+                Constraint::Corner
+            }
+            _ => Constraint::Free,
+        });
+    }
+    for (v, labels) in vertex_labels.iter().enumerate() {
+        if labels.len() == 4 && corners[labels].0 != v {
+            constraint[v] = Constraint::Free;
+        }
+    }
+    let positions = &mut foam.soup.positions;
+    for (v, c) in constraint.iter().enumerate() {
+        let p = positions[v];
+        positions[v] = match c {
+            Constraint::Sheet(l) | Constraint::Border(l) => l.project(p),
+            Constraint::Corner => Locus::of(&vertex_labels[v], packing).project(p),
+            Constraint::Free => p,
+        };
+    }
+    for _ in 0..SMOOTHING_PASSES {
+        let next: Vec<DVec3> = (0..nv)
+            .map(|v| {
+                let p = positions[v];
+                let mean = |n: &[u32]| {
+                    if n.is_empty() {
+                        p
+                    } else {
+                        n.iter().map(|&u| positions[u as usize]).sum::<DVec3>() / n.len() as f64
+                    }
+                };
+                match &constraint[v] {
+                    Constraint::Sheet(l) => l.project(0.5 * (p + mean(&all[v]))),
+                    Constraint::Border(l) => l.project(0.5 * (p + mean(&along[v]))),
+                    Constraint::Corner => p,
+                    Constraint::Free => 0.5 * (p + mean(&all[v])),
+                }
+            })
+            .collect();
+        *positions = next;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::builder::checks;
+    use super::*;
+
+    /// Monte Carlo volumes of the exact regions (power cells ∩ balls) over the
+    /// packing's bounding box, from a fixed-seed generator.
+    fn monte_carlo_volumes(packing: &ClusterPacking, samples: usize) -> Vec<f64> {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for (c, r) in packing.centres.iter().zip(&packing.radii) {
+            lo = lo.min(*c - DVec3::splat(*r));
+            hi = hi.max(*c + DVec3::splat(*r));
+        }
+        let mut rng = SplitMix(12345);
+        let mut counts = vec![0usize; packing.centres.len() + 1];
+        for _ in 0..samples {
+            let u = DVec3::new(rng.unit(), rng.unit(), rng.unit());
+            counts[packing.region(lo + (hi - lo) * u) as usize] += 1;
+        }
+        let box_volume = (hi - lo).element_product();
+        counts
+            .iter()
+            .map(|&c| box_volume * c as f64 / samples as f64)
+            .collect()
+    }
+
+    #[test]
+    fn clusters_validate_with_every_bubble_and_power_diagram_volumes() {
+        for (n, seed) in [(2, 1), (5, 1), (8, 3)] {
+            let packing = cluster_packing(n, seed);
+            assert!(packing.connected());
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            foam.validate().unwrap();
+            checks::assert_welded(&foam);
+            assert_eq!(foam.regions, n + 1);
+            let v = foam.region_volumes();
+            let exact = monte_carlo_volumes(&packing, 1_000_000);
+            for k in 1..=n as usize {
+                assert!(v[k] > 0.0, "{n},{seed}: region {k} volume {}", v[k]);
+                // Monte Carlo σ ≲ 1% and the snapped mesh: measured ≤ 1.5%.
+                let err = (v[k] - exact[k]).abs() / exact[k];
+                assert!(
+                    err < 0.05,
+                    "{n},{seed}: region {k} {} vs {}: {err}",
+                    v[k],
+                    exact[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn cluster_20_fits_the_budget_and_is_one_connected_foam() {
+        let foam = cluster(20, 1, CLUSTER_EDGE);
+        foam.validate().unwrap();
+        let faces = foam.soup.triangles.len();
+        // Measured 18k faces (16k for seed 2).
+        assert!(faces <= 25_000, "{faces} faces");
+        let v = foam.region_volumes();
+        assert!(v[1..].iter().all(|&x| x > 0.0), "{v:?}");
+        // One component: every face reachable from face 0 through shared edges.
+        let mut component = foam.clone();
+        keep_largest_component(&mut component);
+        assert_eq!(component.soup.triangles.len(), faces);
+        // Borders exist, and nothing degenerate: the snap can squeeze single faces
+        // at borders (measured min angles 0.13° and 0.53° for seeds 1 and 2, 3.4°
+        // for 5 bubbles) but never folds them flat.
+        let hist = foam.edge_face_histogram();
+        assert!(hist.len() >= 4 && hist[3] > 0 && hist[1] == 0, "{hist:?}");
+        let min = checks::min_angle(&foam);
+        assert!(min > 0.05, "min angle {min}°");
+        assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 2.0);
+    }
+
+    #[test]
+    fn clusters_are_deterministic_per_seed() {
+        let a = cluster(6, 7, CLUSTER_EDGE);
+        assert_eq!(a, cluster(6, 7, CLUSTER_EDGE));
+        assert_ne!(a.soup.positions, cluster(6, 8, CLUSTER_EDGE).soup.positions);
+        assert_ne!(cluster_packing(6, 7), cluster_packing(6, 8));
+    }
+
+    #[test]
+    fn locus_projection_lands_on_every_constraint() {
+        let packing = cluster_packing(4, 2);
+        let p = DVec3::new(0.3, -0.2, 0.1);
+        for labels in [
+            vec![0, 1],
+            vec![1, 2],
+            vec![0, 1, 2],
+            vec![1, 2, 3],
+            vec![1, 2, 3, 4],
+        ] {
+            let locus = Locus::of(&labels, &packing);
+            let q = locus.project(p);
+            for &(n, d) in &locus.planes {
+                assert!((n.dot(q) - d).abs() < 1e-12, "{labels:?}");
+            }
+            if let Some((c, r)) = locus.sphere {
+                assert!((q.distance(c) - r).abs() < 1e-12, "{labels:?}");
+            }
+            // Idempotent.
+            assert!(locus.project(q).distance(q) < 1e-12);
+        }
+    }
 }

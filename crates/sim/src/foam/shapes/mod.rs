@@ -17,13 +17,19 @@
 //! borders use the same vertices) and pass [`LabelledSoup::validate`].
 
 mod builder;
+mod cluster;
 mod double;
 mod triple;
 
+pub use cluster::{cluster, CLUSTER_EDGE};
 pub use double::{double_bubble, double_edge};
 pub use triple::{triple_bubble, triple_edge};
 
 use super::LabelledSoup;
+
+/// Largest `N` accepted by `cluster:N`: beyond, the default mesh outgrows the
+/// scenes' budget (≈ 1.2k faces per bubble).
+pub const CLUSTER_MAX: u32 = 64;
 
 /// Parses a built-in foam name (see the module docs for the list and defaults).
 /// Returns `None` if `name` is not a built-in foam; errors are one line starting
@@ -59,6 +65,31 @@ pub fn parse_foam_builtin(name: &str) -> Option<Result<LabelledSoup, String>> {
             },
             _ => Err(format!("{name}: expected one radius R > 0")),
         }),
+        "cluster" => {
+            let usage = || {
+                Err(format!(
+                    "{name}: expected N[,SEED] with N an integer 2..={CLUSTER_MAX} and SEED an unsigned integer"
+                ))
+            };
+            let n = match parts.first() {
+                None => 8,
+                Some(p) => match p.parse::<u32>() {
+                    Ok(n) if (2..=CLUSTER_MAX).contains(&n) => n,
+                    _ => return Some(usage()),
+                },
+            };
+            let seed = match parts.get(1) {
+                None => 1,
+                Some(p) => match p.parse::<u64>() {
+                    Ok(s) => s,
+                    Err(_) => return Some(usage()),
+                },
+            };
+            if parts.len() > 2 {
+                return Some(usage());
+            }
+            Some(Ok(cluster(n, seed, CLUSTER_EDGE)))
+        }
         _ => None,
     }
 }
@@ -86,6 +117,8 @@ mod tests {
         d.validate().unwrap();
         let t = parse_foam_builtin("triple:0.5").unwrap().unwrap();
         assert_eq!(t, triple_bubble(0.5, triple_edge(0.5)));
+        let c = parse_foam_builtin("cluster:3").unwrap().unwrap();
+        assert_eq!(c, cluster(3, 1, CLUSTER_EDGE));
         assert_eq!(
             parse_foam_builtin("double:1").unwrap().unwrap_err(),
             format!(
@@ -102,6 +135,11 @@ mod tests {
             "triple:0",
             "triple:1,2",
             "triple:",
+            "cluster:1",
+            "cluster:x",
+            "cluster:65",
+            "cluster:4,-1",
+            "cluster:4,1,2",
         ] {
             let e = parse_foam_builtin(bad).unwrap().unwrap_err();
             assert!(e.starts_with(&format!("{bad}: expected")), "{e}");
