@@ -570,3 +570,192 @@ fn local_matrix(transform: gltf::scene::Transform) -> DMat4 {
         }
     }
 }
+
+/// Reads a labelled foam written by `gltf_write::write_labelled_glb` (one mesh, one
+/// primitive per region pair with `extras.bubble_regions = [a, b]`): `None` when no
+/// primitive carries labels, so unlabelled files keep their meaning. Vertices that
+/// the primitives share (bit-equal positions) are welded again, then the foam is
+/// validated.
+pub(crate) fn read_labelled(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<Option<crate::foam::LabelledSoup>, MeshIoError> {
+    use super::gltf_write::{REGIONS_EXTRA, REGION_COUNT_EXTRA};
+    let is_glb = bytes.starts_with(GLB_MAGIC);
+    let json = if is_glb {
+        split_glb(bytes)
+            .map_err(|detail| MeshIoError::CorruptGlb {
+                path: path.to_path_buf(),
+                detail,
+            })?
+            .0
+    } else {
+        bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+    };
+    let gltf_err = |detail: String| MeshIoError::Gltf {
+        path: path.to_path_buf(),
+        detail,
+    };
+    let root: serde_json::Value =
+        serde_json::from_slice(json).map_err(|e| gltf_err(one_line(e)))?;
+    let meshes = root["meshes"].as_array().cloned().unwrap_or_default();
+    let labelled = |p: &serde_json::Value| !p["extras"][REGIONS_EXTRA].is_null();
+    if !meshes
+        .iter()
+        .flat_map(|m| m["primitives"].as_array().cloned().unwrap_or_default())
+        .any(|p| labelled(&p))
+    {
+        return Ok(None);
+    }
+    if meshes.len() != 1 {
+        return Err(gltf_err(format!(
+            "a labelled foam must be one mesh, found {}",
+            meshes.len()
+        )));
+    }
+    let mesh = &meshes[0];
+    let accessors = root["accessors"].as_array().cloned().unwrap_or_default();
+    let mut labels = Vec::new();
+    let mut highest = 0;
+    for (p, primitive) in mesh["primitives"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+        .iter()
+        .enumerate()
+    {
+        let what = format!("mesh 0 primitive {p}");
+        let pair = primitive["extras"][REGIONS_EXTRA]
+            .as_array()
+            .and_then(|a| {
+                let v: Option<Vec<u32>> = a
+                    .iter()
+                    .map(|x| x.as_u64().and_then(|x| u32::try_from(x).ok()))
+                    .collect();
+                v.filter(|v| v.len() == 2)
+            })
+            .ok_or_else(|| {
+                gltf_err(format!(
+                    "{what}: extras.{REGIONS_EXTRA} must be two non-negative integers [a, b]"
+                ))
+            })?;
+        if primitive["mode"].as_u64().unwrap_or(4) != 4 {
+            return Err(gltf_err(format!(
+                "{what}: a labelled primitive must be TRIANGLES"
+            )));
+        }
+        let count = primitive["indices"]
+            .as_u64()
+            .and_then(|i| accessors.get(i as usize))
+            .and_then(|a| a["count"].as_u64())
+            .ok_or_else(|| gltf_err(format!("{what}: a labelled primitive needs indices")))?;
+        highest = highest.max(pair[0]).max(pair[1]);
+        labels.extend(std::iter::repeat_n(
+            [pair[0], pair[1]],
+            (count / 3) as usize,
+        ));
+    }
+    let regions = match mesh["extras"][REGION_COUNT_EXTRA].as_u64() {
+        Some(n) => u32::try_from(n)
+            .map_err(|_| gltf_err(format!("{REGION_COUNT_EXTRA} {n} is too large")))?,
+        None => highest + 1,
+    };
+    let (soup, _) = read_with(path, bytes, None)?;
+    if soup.triangles.len() != labels.len() {
+        return Err(gltf_err(format!(
+            "{} triangles in the scene but {} labelled (is the mesh instanced more than once?)",
+            soup.triangles.len(),
+            labels.len()
+        )));
+    }
+    let mut index: std::collections::HashMap<[u64; 3], u32> = std::collections::HashMap::new();
+    let mut positions = Vec::new();
+    let remap: Vec<u32> = soup
+        .positions
+        .iter()
+        .map(|p| {
+            *index
+                .entry(p.to_array().map(f64::to_bits))
+                .or_insert_with(|| {
+                    positions.push(*p);
+                    (positions.len() - 1) as u32
+                })
+        })
+        .collect();
+    let triangles = soup
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| remap[v as usize]))
+        .collect();
+    let foam = crate::foam::LabelledSoup {
+        soup: TriangleSoup::new(positions, triangles),
+        labels,
+        regions,
+    };
+    foam.validate().map_err(|source| MeshIoError::Foam {
+        path: path.to_path_buf(),
+        line: None,
+        source,
+    })?;
+    Ok(Some(foam))
+}
+
+#[cfg(test)]
+mod labelled_tests {
+    use super::super::gltf_write::{write_glb, write_labelled_glb};
+    use super::*;
+    use crate::foam::shapes::{double_bubble, double_edge};
+
+    #[test]
+    fn labelled_glb_round_trips_a_double_bubble() {
+        let path = Path::new("double.glb");
+        let foam = double_bubble(1.0, 2.0, double_edge(1.0, 2.0));
+        let bytes = write_labelled_glb(path, &foam).unwrap();
+        let back = read_labelled(path, &bytes).unwrap().unwrap();
+        back.validate().unwrap();
+        assert_eq!(back.regions, foam.regions);
+        assert_eq!(back.soup.positions.len(), foam.soup.positions.len());
+        // Faces come back grouped by pair, in order within a pair.
+        let mut expected: Vec<([u32; 2], [u32; 3])> = Vec::new();
+        for pair in [[1, 0], [2, 0], [1, 2]] {
+            for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
+                if *l == pair {
+                    expected.push((pair, *t));
+                }
+            }
+        }
+        assert_eq!(
+            back.labels,
+            expected.iter().map(|e| e.0).collect::<Vec<_>>()
+        );
+        for ((_, t), u) in expected.iter().zip(&back.soup.triangles) {
+            for k in 0..3 {
+                let (p, q) = (
+                    foam.soup.positions[t[k] as usize],
+                    back.soup.positions[u[k] as usize],
+                );
+                assert!(p.distance(q) < 1e-6, "{p} vs {q}");
+            }
+        }
+        let (v, w) = (foam.region_volumes(), back.region_volumes());
+        assert!((v[1] - w[1]).abs() < 1e-5 && (v[2] - w[2]).abs() < 1e-5);
+        // The geometry alone still reads as a plain mesh.
+        let (plain, _) = read_with(path, &bytes, None).unwrap();
+        assert_eq!(plain.triangles.len(), foam.soup.triangles.len());
+    }
+
+    #[test]
+    fn unlabelled_glb_is_not_a_foam_and_bad_labels_are_one_line_errors() {
+        let path = Path::new("plain.glb");
+        let soup = crate::shapes::icosphere(1);
+        let bytes = write_glb(path, &soup, None, &[]).unwrap();
+        assert!(read_labelled(path, &bytes).unwrap().is_none());
+        // A foam whose labels do not close: flip one pair.
+        let mut foam = double_bubble(1.0, 1.0, 0.5);
+        let f = foam.labels.iter().position(|l| *l == [1, 2]).unwrap();
+        foam.labels[f] = [2, 1];
+        let bytes = write_labelled_glb(path, &foam).unwrap();
+        let e = read_labelled(path, &bytes).unwrap_err().to_string();
+        assert!(e.contains("does not close") && !e.contains('\n'), "{e}");
+    }
+}

@@ -10,6 +10,7 @@ use glam::DVec3;
 use serde_json::{json, Value};
 
 use super::{custom_attribute_name, MeshIoError};
+use crate::foam::LabelledSoup;
 use crate::TriangleSoup;
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -144,7 +145,12 @@ pub(crate) fn write_glb(
         "bufferViews": b.views,
         "accessors": b.accessors,
     });
-    let mut json_bytes = serde_json::to_vec(&document).map_err(|e| MeshIoError::InvalidOutput {
+    glb_container(path, &document, b.bin)
+}
+
+/// Wraps a document and its binary buffer into a GLB container.
+fn glb_container(path: &Path, document: &Value, bin: Vec<u8>) -> Result<Vec<u8>, MeshIoError> {
+    let mut json_bytes = serde_json::to_vec(document).map_err(|e| MeshIoError::InvalidOutput {
         path: path.to_path_buf(),
         detail: e.to_string(),
     })?;
@@ -152,7 +158,7 @@ pub(crate) fn write_glb(
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
-    let mut bin = b.bin;
+    let mut bin = bin;
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
@@ -173,4 +179,103 @@ pub(crate) fn write_glb(
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
     Ok(out)
+}
+
+/// Name of the primitive extra holding its region pair, and of the mesh extra holding
+/// the region count.
+pub(crate) const REGIONS_EXTRA: &str = "bubble_regions";
+pub(crate) const REGION_COUNT_EXTRA: &str = "bubble_region_count";
+
+/// A labelled foam as binary glTF: one mesh whose primitives are the region pairs,
+/// each primitive's `extras` holding `{"bubble_regions": [a, b]}` (its faces'
+/// normals point from region `a` into region `b`, as in HGF's label files), and the
+/// mesh's `extras` `{"bubble_region_count": N}`. All primitives share one POSITION
+/// accessor, so a reader can keep the foam welded; viewers that ignore `extras`
+/// still show every film. Pairs appear in the order of their first face, faces in
+/// their order within a pair.
+pub(crate) fn write_labelled_glb(path: &Path, foam: &LabelledSoup) -> Result<Vec<u8>, MeshIoError> {
+    let soup = &foam.soup;
+    let positions: Vec<[f32; 3]> = soup
+        .positions
+        .iter()
+        .map(|v| v.as_vec3().to_array())
+        .collect();
+    if let Some(i) = positions
+        .iter()
+        .position(|p| p.iter().any(|x| !x.is_finite()))
+    {
+        return Err(MeshIoError::InvalidOutput {
+            path: path.to_path_buf(),
+            detail: format!("vertex {i} does not fit in f32"),
+        });
+    }
+    if foam.labels.len() != soup.triangles.len() {
+        return Err(MeshIoError::InvalidOutput {
+            path: path.to_path_buf(),
+            detail: format!(
+                "{} label pairs for {} faces",
+                foam.labels.len(),
+                soup.triangles.len()
+            ),
+        });
+    }
+    let mut b = Builder {
+        bin: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let position_accessor = b.vec3(&positions, true);
+    let mut pairs: Vec<[u32; 2]> = Vec::new();
+    let mut faces_of: Vec<Vec<[u32; 3]>> = Vec::new();
+    for (t, l) in soup.triangles.iter().zip(&foam.labels) {
+        let k = match pairs.iter().position(|p| p == l) {
+            Some(k) => k,
+            None => {
+                pairs.push(*l);
+                faces_of.push(Vec::new());
+                pairs.len() - 1
+            }
+        };
+        faces_of[k].push(*t);
+    }
+    let mut primitives = Vec::new();
+    for (pair, faces) in pairs.iter().zip(&faces_of) {
+        let bytes: Vec<u8> = faces
+            .iter()
+            .flatten()
+            .flat_map(|i| i.to_le_bytes())
+            .collect();
+        let view = b.view(&bytes, ELEMENT_ARRAY_BUFFER);
+        let lo = faces.iter().flatten().copied().min().unwrap_or(0);
+        let hi = faces.iter().flatten().copied().max().unwrap_or(0);
+        let indices = b.accessor(json!({
+            "bufferView": view,
+            "componentType": UNSIGNED_INT,
+            "count": faces.len() * 3,
+            "type": "SCALAR",
+            "min": [lo],
+            "max": [hi],
+        }));
+        primitives.push(json!({
+            "attributes": { "POSITION": position_accessor },
+            "indices": indices,
+            "mode": TRIANGLES,
+            "extras": { REGIONS_EXTRA: pair },
+        }));
+    }
+    let document = json!({
+        "asset": { "version": "2.0", "generator": "Bubble soap-film simulator" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "name": "foam", "mesh": 0 }],
+        "meshes": [{
+            "name": "foam",
+            "primitives": primitives,
+            "extras": { REGION_COUNT_EXTRA: foam.regions },
+        }],
+        "buffers": [{ "byteLength": b.bin.len() }],
+        "bufferViews": b.views,
+        "accessors": b.accessors,
+    });
+    glb_container(path, &document, b.bin)
 }

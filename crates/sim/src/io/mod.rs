@@ -158,6 +158,29 @@ pub fn save_glb(
     atomic::write(path, &bytes)
 }
 
+/// Writes a labelled foam as binary glTF: one primitive per region pair, the pair
+/// in the primitive's `extras` as `{"bubble_regions": [a, b]}` (normals from `a`
+/// into `b`), the region count in the mesh's `extras` as `bubble_region_count`, one
+/// POSITION accessor shared by all primitives. [`load_labelled_gltf`] reads it back.
+pub fn save_labelled_glb(path: &Path, foam: &crate::foam::LabelledSoup) -> Result<(), MeshIoError> {
+    check_output(path, &foam.soup, None, &[])?;
+    let bytes = gltf_write::write_labelled_glb(path, foam)?;
+    atomic::write(path, &bytes)
+}
+
+/// Reads a `.glb`/`.gltf` written by [`save_labelled_glb`] as a validated foam, or
+/// `None` when its primitives carry no `bubble_regions` (a plain mesh, for
+/// [`load_mesh`]).
+pub fn load_labelled_gltf(path: &Path) -> Result<Option<crate::foam::LabelledSoup>, MeshIoError> {
+    let bytes = std::fs::read(path).map_err(|e| MeshIoError::io(path, e))?;
+    if bytes.is_empty() {
+        return Err(MeshIoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    gltf_read::read_labelled(path, &bytes)
+}
+
 /// The glTF attribute name under which [`save_glb`] stores an extra field.
 pub fn custom_attribute_name(name: &str) -> String {
     let upper = name.to_ascii_uppercase();
