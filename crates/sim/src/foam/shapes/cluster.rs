@@ -282,7 +282,9 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
 
 /// Edges shorter than this fraction of `h` are collapsed where allowed.
 const COLLAPSE_BELOW: f64 = 0.5;
-const COLLAPSE_ROUNDS: usize = 4;
+const COLLAPSE_ROUNDS: usize = 8;
+/// Faces with an angle below this get their shortest edge collapsed too.
+const SLIVER_DEGREES: f64 = 12.0;
 
 /// The sorted labels of the faces around each vertex.
 fn labels_at_vertices(foam: &LabelledSoup) -> Vec<Vec<u32>> {
@@ -317,14 +319,30 @@ fn collapse_short_edges(foam: &mut LabelledSoup, packing: &ClusterPacking, below
             faces_of[v as usize].push(f);
         }
     }
+    // Short edges, and the shortest edge of every sliver (a vertex squeezed
+    // against a border, where no flip is allowed).
     let mut candidates: Vec<(f64, u32, u32)> = Vec::new();
     for t in &foam.soup.triangles {
+        let p = t.map(|v| foam.soup.positions[v as usize]);
+        let sliver = (0..3).any(|k| {
+            (p[(k + 1) % 3] - p[k])
+                .angle_between(p[(k + 2) % 3] - p[k])
+                .to_degrees()
+                < SLIVER_DEGREES
+        });
+        let mut shortest = (f64::INFINITY, 0, 0);
         for k in 0..3 {
             let (u, v) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
-            let l = foam.soup.positions[u as usize].distance(foam.soup.positions[v as usize]);
+            let l = p[k].distance(p[(k + 1) % 3]);
             if l < below {
                 candidates.push((l, u, v));
             }
+            if l < shortest.0 {
+                shortest = (l, u, v);
+            }
+        }
+        if sliver && shortest.0 >= below {
+            candidates.push(shortest);
         }
     }
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
@@ -869,7 +887,7 @@ mod tests {
         let foam = cluster(20, 1, CLUSTER_EDGE);
         foam.validate().unwrap();
         let faces = foam.soup.triangles.len();
-        // Measured 18k faces (16k for seed 2).
+        // Measured 17.8k faces (15.8k for seed 2).
         assert!(faces <= 25_000, "{faces} faces");
         let v = foam.region_volumes();
         assert!(v[1..].iter().all(|&x| x > 0.0), "{v:?}");
@@ -878,13 +896,14 @@ mod tests {
         keep_largest_component(&mut component);
         assert_eq!(component.soup.triangles.len(), faces);
         // Borders exist, and nothing degenerate: the snap can squeeze single faces
-        // at borders (measured min angles 0.13° and 0.53° for seeds 1 and 2, 3.4°
-        // for 5 bubbles) but never folds them flat.
+        // against borders where no collapse is allowed (measured min angles 0.34°
+        // and 1.25° for seeds 1 and 2, 8.0° for 5 bubbles) but never folds them
+        // flat.
         let hist = foam.edge_face_histogram();
         assert!(hist.len() >= 4 && hist[3] > 0 && hist[1] == 0, "{hist:?}");
         let min = checks::min_angle(&foam);
-        assert!(min > 0.05, "min angle {min}°");
-        assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 2.0);
+        assert!(min > 0.15, "min angle {min}°");
+        assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 5.0);
     }
 
     #[test]
