@@ -26,8 +26,6 @@ use glam::DVec3;
 
 use crate::TriangleSoup;
 
-pub mod shapes;
-
 /// Relative tolerance of the "volumes sum to zero" invariant. Exact arithmetic makes
 /// the sum vanish identically (each face adds to one side what it takes from the
 /// other), so only rounding is allowed for.
