@@ -260,18 +260,23 @@ impl Regions {
     }
 }
 
-/// True for a foam built-in (`double:…`, `triple:…`, `cluster:…`) and for an OBJ file
-/// with HGF's region labels (`NAME_flabel.txt`) beside it.
+/// True for a foam built-in (`double:…`, `triple:…`, `cluster:…`), an OBJ file with
+/// HGF's region labels (`NAME_flabel.txt`) beside it and a labelled glTF.
 pub fn is_foam_source(source: &str) -> bool {
     let path = Path::new(source);
     if !path.exists() {
         return foam_shapes::parse_foam_builtin(source).is_some();
     }
-    let obj = path
+    let ext = path
         .extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-    obj && bubble_sim::io::label_path(path).exists()
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "obj" => bubble_sim::io::label_path(path).exists(),
+        "glb" | "gltf" => matches!(bubble_sim::io::load_labelled_gltf(path), Ok(Some(_))),
+        _ => false,
+    }
 }
 
 /// Loads a foam (a foam built-in, an OBJ with or without its label file, or any other
@@ -287,15 +292,12 @@ pub fn load_foam(source: &str, scale: [f64; 3], translate: [f64; 3]) -> Result<L
                 LabelledSoup::single_bubble(soup)
             }
         }
-    } else if path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
-    {
-        bubble_sim::io::load_obj_with_optional_labels(path)?
     } else {
-        let (soup, _) = load_closed(source, [1.0; 3], [0.0; 3])?;
-        LabelledSoup::single_bubble(soup)
+        match bubble_sim::io::load_foam(path)? {
+            (foam, true) => foam,
+            // Unlabelled: welded and checked as one closed bubble.
+            (_, false) => LabelledSoup::single_bubble(load_closed(source, [1.0; 3], [0.0; 3])?.0),
+        }
     };
     let (s, t) = (DVec3::from(scale), DVec3::from(translate));
     for p in &mut foam.soup.positions {

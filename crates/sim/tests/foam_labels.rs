@@ -5,9 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use bubble_sim::foam::{FoamError, LabelledSoup};
-use bubble_sim::io::{
-    label_path, load_labelled_obj, load_obj_with_optional_labels, save_labelled_obj, MeshIoError,
-};
+use bubble_sim::io::{label_path, load_foam, load_labelled_obj, save_labelled_obj, MeshIoError};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
 
@@ -76,7 +74,7 @@ fn save_then_load_is_identical() {
     assert_eq!(back, foam);
     // Only the two files, no temporaries left behind.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
-    assert_eq!(load_obj_with_optional_labels(&out).unwrap(), foam);
+    assert_eq!(load_foam(&out).unwrap(), (foam, true));
 }
 
 /// Two tetrahedra glued on the triangle (0, 0, 0), (1, 0, 0), (0, 1, 0): region 1 has
@@ -258,7 +256,8 @@ fn missing_label_file() {
         err.to_string().contains("tets_flabel.txt: no such file"),
         "{err}"
     );
-    let single = load_obj_with_optional_labels(&out).unwrap();
+    let (single, labelled) = load_foam(&out).unwrap();
+    assert!(!labelled);
     assert_eq!(single.regions, 2);
     assert!(single.labels.iter().all(|&l| l == [1, 0]));
     // Not a single closed bubble (it has an inner wall), which validate() tells.

@@ -7,8 +7,9 @@
 use anyhow::{anyhow, Result};
 use bubble_sim::foam::intersect::find_intersections;
 use bubble_sim::foam::measure::FoamMetrics;
+use bubble_sim::foam::shapes::parse_foam_builtin;
 use bubble_sim::foam::LabelledSoup;
-use bubble_sim::io::{label_path, load_obj_with_optional_labels};
+use bubble_sim::io::load_foam;
 use bubble_sim::shapes;
 use std::path::Path;
 use std::time::Instant;
@@ -174,14 +175,15 @@ pub fn run(args: &CheckArgs) -> Result<()> {
 /// The foam and whether it came with labels. Built-in shapes and unlabelled meshes
 /// are one bubble ([`LabelledSoup::single_bubble`]).
 fn load(source: &str) -> Result<(LabelledSoup, bool)> {
-    if let Some(parsed) = shapes::parse_builtin(source) {
-        let soup = parsed.map_err(|e| anyhow!(e))?;
-        return Ok((LabelledSoup::single_bubble(soup), false));
-    }
     let path = Path::new(source);
-    let labelled = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
-        && label_path(path).is_file();
-    Ok((load_obj_with_optional_labels(path)?, labelled))
+    if !path.exists() {
+        if let Some(parsed) = parse_foam_builtin(source) {
+            return Ok((parsed.map_err(|e| anyhow!(e))?, true));
+        }
+        if let Some(parsed) = shapes::parse_builtin(source) {
+            let soup = parsed.map_err(|e| anyhow!(e))?;
+            return Ok((LabelledSoup::single_bubble(soup), false));
+        }
+    }
+    Ok(load_foam(path)?)
 }

@@ -66,21 +66,6 @@ pub fn load_labelled_obj(path: &Path) -> Result<LabelledSoup, MeshIoError> {
     Ok(foam)
 }
 
-/// Reads a mesh as a foam: a labelled OBJ when `NAME_flabel.txt` is beside it,
-/// otherwise any mesh [`super::load_mesh`] reads, as one bubble against the outside
-/// ([`LabelledSoup::single_bubble`]). The unlabelled case is not validated, since an
-/// open film on a wire is a legitimate mesh without being a closed bubble.
-pub fn load_obj_with_optional_labels(path: &Path) -> Result<LabelledSoup, MeshIoError> {
-    let is_obj = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-    if is_obj && label_path(path).is_file() {
-        load_labelled_obj(path)
-    } else {
-        super::load_mesh(path).map(LabelledSoup::single_bubble)
-    }
-}
-
 /// Writes `path` (an OBJ at full f64 precision) and its `NAME_flabel.txt`.
 ///
 /// Each file is replaced atomically. The OBJ is written and synced to its temporary

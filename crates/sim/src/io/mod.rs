@@ -23,7 +23,7 @@ use std::path::Path;
 use glam::DVec3;
 
 pub use error::MeshIoError;
-pub use hgf::{label_path, load_labelled_obj, load_obj_with_optional_labels, save_labelled_obj};
+pub use hgf::{label_path, load_labelled_obj, save_labelled_obj};
 
 use crate::TriangleSoup;
 
@@ -179,6 +179,30 @@ pub fn load_labelled_gltf(path: &Path) -> Result<Option<crate::foam::LabelledSou
         });
     }
     gltf_read::read_labelled(path, &bytes)
+}
+
+/// Reads any mesh file as a foam, and whether it carried region labels: an OBJ with
+/// HGF's `NAME_flabel.txt` beside it, or a glTF written by [`save_labelled_glb`];
+/// otherwise the mesh [`load_mesh`] reads, as one bubble against the outside
+/// ([`LabelledSoup::single_bubble`](crate::foam::LabelledSoup::single_bubble)).
+/// Labelled files are validated; the unlabelled case is not, since an open film on
+/// a wire is a legitimate mesh without being a closed bubble.
+pub fn load_foam(path: &Path) -> Result<(crate::foam::LabelledSoup, bool), MeshIoError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext == "obj" && label_path(path).is_file() {
+        return Ok((load_labelled_obj(path)?, true));
+    }
+    if ext == "glb" || ext == "gltf" {
+        if let Some(foam) = load_labelled_gltf(path)? {
+            return Ok((foam, true));
+        }
+    }
+    let soup = load_mesh(path)?;
+    Ok((crate::foam::LabelledSoup::single_bubble(soup), false))
 }
 
 /// The glTF attribute name under which [`save_glb`] stores an extra field.
