@@ -24,7 +24,15 @@
 //! every region closed. Every vertex is then moved onto its analytic surface by the
 //! labels around it (two: its sphere or power plane; three: the border circle or
 //! line; four: the corner point), and smoothed tangentially, borders along borders.
-//! Only the largest connected component is kept.
+//! Marching makes borders about three times denser than sheets, so short edges and
+//! slivers' shortest edges are then collapsed (into the endpoint with more labels,
+//! under the link condition, never leaving a face without a sheet vertex) and the
+//! mesh re-snapped. Only the largest connected component is kept.
+//!
+//! Known limits: a few faces next to corners, where the lattice's topology differs
+//! from the power diagram's, face against their sheet (13 of 17.8k for
+//! `cluster:20`), and single faces squeezed against borders keep angles down to
+//! ≈ 0.3°. The dynamics' remeshing is expected to clean both up.
 
 use std::collections::HashMap;
 
@@ -278,6 +286,33 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
         snap_and_smooth(&mut foam, packing);
     }
     foam
+}
+
+#[cfg(test)]
+/// The direction a face labelled `[a, b]` at `x` should face: out of sphere `a`,
+/// into sphere `b`, or along the radical plane's normal from `a` to `b`.
+fn expected_normal(packing: &ClusterPacking, [a, b]: [u32; 2], x: DVec3) -> DVec3 {
+    match (a, b) {
+        (0, j) => packing.centres[j as usize - 1] - x,
+        (i, 0) => x - packing.centres[i as usize - 1],
+        (i, j) => packing.plane(i as usize - 1, j as usize - 1).0,
+    }
+}
+
+/// Faces facing the wrong way, by [`expected_normal`] (for the tests).
+#[cfg(test)]
+fn inverted_faces(foam: &LabelledSoup, packing: &ClusterPacking) -> Vec<usize> {
+    (0..foam.soup.triangles.len())
+        .filter(|&f| {
+            let p = foam.soup.triangles[f].map(|v| foam.soup.positions[v as usize]);
+            let n = (p[1] - p[0]).cross(p[2] - p[0]);
+            n.dot(expected_normal(
+                packing,
+                foam.labels[f],
+                (p[0] + p[1] + p[2]) / 3.0,
+            )) <= 0.0
+        })
+        .collect()
 }
 
 /// Edges shorter than this fraction of `h` are collapsed where allowed.
@@ -903,6 +938,12 @@ mod tests {
         assert!(hist.len() >= 4 && hist[3] > 0 && hist[1] == 0, "{hist:?}");
         let min = checks::min_angle(&foam);
         assert!(min > 0.15, "min angle {min}°");
+        // Known defect: next to some corners where the lattice's topology differs
+        // from the power diagram's, a few faces end up facing against their sheet
+        // (measured 13 of 17.8k). Bound it so that it cannot grow unnoticed.
+        let folded = inverted_faces(&foam, &cluster_packing(20, 1)).len();
+        assert!(folded <= 20, "{folded} faces facing the wrong way");
+        assert!(inverted_faces(&cluster(5, 1, CLUSTER_EDGE), &cluster_packing(5, 1)).is_empty());
         assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 5.0);
     }
 
