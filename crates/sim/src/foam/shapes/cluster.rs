@@ -30,9 +30,10 @@
 //! mesh re-snapped. Only the largest connected component is kept.
 //!
 //! Known limits: a few faces next to corners, where the lattice's topology differs
-//! from the power diagram's, face against their sheet (13 of 17.8k for
-//! `cluster:20`), and single faces squeezed against borders keep angles down to
-//! ≈ 0.3°. The dynamics' remeshing is expected to clean both up.
+//! from the power diagram's, face against their sheet after a greedy untangling
+//! (6 of 17.8k for `cluster:20`, ≈ 0.1% at 64 bubbles), and single faces squeezed
+//! against borders keep angles down to ≈ 0.3° (0° seen at 32 and 64 bubbles). The
+//! dynamics' remeshing is expected to clean both up.
 
 use std::collections::HashMap;
 
@@ -285,10 +286,120 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
         }
         snap_and_smooth(&mut foam, packing);
     }
+    for _ in 0..UNFOLD_ROUNDS {
+        if unfold(&mut foam, packing) == 0 {
+            break;
+        }
+    }
     foam
 }
 
-#[cfg(test)]
+const UNFOLD_ROUNDS: usize = 6;
+
+/// Greedy untangling of faces that face against their sheet: each sheet or border
+/// vertex of such a face tries a few positions on its own locus (towards and past
+/// its neighbours' mean, through the midpoints of the folded faces' other edges)
+/// and takes the one with the fewest folded faces around it, then the best
+/// smallest angle, only if strictly better than where it is. Returns the number of
+/// vertices moved.
+fn unfold(foam: &mut LabelledSoup, packing: &ClusterPacking) -> usize {
+    let folded = |foam: &LabelledSoup, f: usize, v: usize, at: DVec3| -> (bool, f64) {
+        let t = foam.soup.triangles[f];
+        let p = t.map(|x| {
+            if x as usize == v {
+                at
+            } else {
+                foam.soup.positions[x as usize]
+            }
+        });
+        let n = (p[1] - p[0]).cross(p[2] - p[0]);
+        let wrong = n.dot(expected_normal(
+            packing,
+            foam.labels[f],
+            (p[0] + p[1] + p[2]) / 3.0,
+        )) <= 0.0;
+        let angle = (0..3)
+            .map(|k| (p[(k + 1) % 3] - p[k]).angle_between(p[(k + 2) % 3] - p[k]))
+            .fold(f64::INFINITY, f64::min);
+        (wrong, if angle.is_nan() { 0.0 } else { angle })
+    };
+    let nv = foam.soup.positions.len();
+    let mut faces_of: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    for (f, t) in foam.soup.triangles.iter().enumerate() {
+        for &v in t {
+            faces_of[v as usize].push(f);
+        }
+    }
+    let vertex_labels = labels_at_vertices(foam);
+    let mut suspects: Vec<usize> = Vec::new();
+    for f in 0..foam.soup.triangles.len() {
+        let t = foam.soup.triangles[f];
+        if folded(foam, f, usize::MAX, DVec3::ZERO).0 {
+            suspects.extend(
+                t.iter()
+                    .map(|&v| v as usize)
+                    .filter(|&v| matches!(vertex_labels[v].len(), 2 | 3)),
+            );
+        }
+    }
+    suspects.sort_unstable();
+    suspects.dedup();
+    let mut moved = 0;
+    for v in suspects {
+        let locus = Locus::of(&vertex_labels[v], packing);
+        let p = foam.soup.positions[v];
+        let score = |foam: &LabelledSoup, at: DVec3| -> (usize, f64) {
+            let mut wrong = 0;
+            let mut worst = f64::INFINITY;
+            for &f in &faces_of[v] {
+                let (w, a) = folded(foam, f, v, at);
+                wrong += usize::from(w);
+                worst = worst.min(a);
+            }
+            (wrong, -worst)
+        };
+        let mut neighbours: Vec<DVec3> = Vec::new();
+        let mut candidates: Vec<DVec3> = Vec::new();
+        for &f in &faces_of[v] {
+            let others: Vec<DVec3> = foam.soup.triangles[f]
+                .iter()
+                .filter(|&&x| x as usize != v)
+                .map(|&x| foam.soup.positions[x as usize])
+                .collect();
+            let m = 0.5 * (others[0] + others[1]);
+            candidates.push(m + 0.25 * (m - p));
+            candidates.push(m + 0.5 * (m - p));
+            neighbours.extend(others);
+        }
+        let mean = neighbours.iter().sum::<DVec3>() / neighbours.len().max(1) as f64;
+        for t in [0.5, 1.0, 1.5] {
+            candidates.push(p + t * (mean - p));
+        }
+        let here = score(foam, p);
+        // Never trade a fold for a needle: keep the worst angle above 1° (or what
+        // it already was, if less).
+        let floor = (-here.1).min(1f64.to_radians());
+        let mut best = (here, p);
+        for c in candidates {
+            let q = locus.project(c);
+            if !q.is_finite() {
+                continue;
+            }
+            let s = score(foam, q);
+            if -s.1 >= floor
+                && (s.0 < best.0 .0 || (s.0 == best.0 .0 && best.1 != p && s.1 < best.0 .1))
+            {
+                best = (s, q);
+            }
+        }
+        if best.1 != p {
+            foam.soup.positions[v] = best.1;
+            moved += 1;
+        }
+    }
+    moved
+}
+
 /// The direction a face labelled `[a, b]` at `x` should face: out of sphere `a`,
 /// into sphere `b`, or along the radical plane's normal from `a` to `b`.
 fn expected_normal(packing: &ClusterPacking, [a, b]: [u32; 2], x: DVec3) -> DVec3 {
@@ -940,7 +1051,8 @@ mod tests {
         assert!(min > 0.15, "min angle {min}°");
         // Known defect: next to some corners where the lattice's topology differs
         // from the power diagram's, a few faces end up facing against their sheet
-        // (measured 13 of 17.8k). Bound it so that it cannot grow unnoticed.
+        // (measured 6 of 17.8k after untangling, 13 before). Bound it so that it
+        // cannot grow unnoticed.
         let folded = inverted_faces(&foam, &cluster_packing(20, 1)).len();
         assert!(folded <= 20, "{folded} faces facing the wrong way");
         assert!(inverted_faces(&cluster(5, 1, CLUSTER_EDGE), &cluster_packing(5, 1)).is_empty());
