@@ -39,6 +39,42 @@ impl TriangleSoup {
         }
     }
 
+    /// The connected piece of every vertex (pieces joined by shared vertices), numbered
+    /// from 0 in the order of their first vertex; a vertex without triangles is a
+    /// piece of its own. This is the `component_of_vertex` a simulation of the soup
+    /// takes, and it works for non-manifold soups (foams), where the halfedge mesh's
+    /// components are not available. Indices must be in range.
+    pub fn vertex_components(&self) -> Vec<u32> {
+        fn root(parent: &mut [u32], mut v: u32) -> u32 {
+            while parent[v as usize] != v {
+                let up = parent[parent[v as usize] as usize];
+                parent[v as usize] = up;
+                v = up;
+            }
+            v
+        }
+        let mut parent: Vec<u32> = (0..self.positions.len() as u32).collect();
+        for t in &self.triangles {
+            for &v in &t[1..] {
+                let (a, b) = (root(&mut parent, t[0]), root(&mut parent, v));
+                // The smaller root wins, so each piece's root is its first vertex.
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+        let mut id = vec![u32::MAX; parent.len()];
+        let mut count = 0;
+        (0..parent.len() as u32)
+            .map(|v| {
+                let r = root(&mut parent, v) as usize;
+                if id[r] == u32::MAX {
+                    id[r] = count;
+                    count += 1;
+                }
+                id[r]
+            })
+            .collect()
+    }
+
     /// Appends another soup, re-indexing its triangles.
     pub fn append(&mut self, other: &TriangleSoup) {
         let base = self.positions.len() as u32;

@@ -27,6 +27,25 @@ pub enum SimError {
     InvalidParams(String),
     #[error("simulation: pinned vertex {vertex} was moved to a non-finite position")]
     NonFinitePinned { vertex: u32 },
+    #[error("simulation: foam labels: {0}")]
+    Foam(#[from] crate::foam::FoamError),
+    #[error("simulation: region {region} spans components {a} and {b} (at face {face}); each bubble must lie in one connected piece")]
+    RegionSpansComponents {
+        region: u32,
+        face: usize,
+        a: u32,
+        b: u32,
+    },
+    #[error("simulation: region {region} encloses volume {volume} (needs a closed region, faces labelled with their normal pointing out of it)")]
+    NonPositiveRegionVolume { region: u32, volume: f64 },
+    #[error("simulation: {expected} region targets needed (one per region id, the outside's ignored), got {got}")]
+    RegionTargetCount { expected: usize, got: usize },
+    #[error("simulation: bubble {region} never reaches the outside through its neighbours, so its volume cannot be corrected")]
+    DetachedRegion { region: u32 },
+    #[error("simulation: the mesh is a foam; {0} needs face labels (use the labelled variant)")]
+    LabelsRequired(&'static str),
+    #[error("simulation: {0} needs face labels, and this simulation has none")]
+    NotAFoam(&'static str),
     #[error("simulation: blew up at step {step}: {reason}")]
     BlowUp { step: u64, reason: String },
 }

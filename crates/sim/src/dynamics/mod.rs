@@ -1,11 +1,15 @@
 //! Soap-film dynamics: surface tension as `σ L x` with the cotangent Laplacian,
 //! integrated semi-implicitly (symplectic Euler) or implicitly (HGF-style backward Euler),
-//! with per-bubble volume correction and blow-up detection.
+//! with per-bubble volume correction (per region for foams) and blow-up detection.
 
 mod chunks;
+mod dense;
 mod error;
 mod params;
 mod passes;
+mod pressure;
+mod region_volumes;
+mod regions;
 mod removal;
 mod report;
 mod simulation;

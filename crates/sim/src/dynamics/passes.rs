@@ -283,6 +283,19 @@ pub(crate) fn commit(
         });
 }
 
+/// Commits corrected positions as they are: `v = (xn − x)/dt`, `x = xn` (the foam
+/// path, whose correction already moved `xn`).
+pub(crate) fn commit_positions(dt: f64, x: &mut [DVec3], v: &mut [DVec3], xn: &[DVec3]) {
+    let inv_dt = 1.0 / dt;
+    (x.par_iter_mut(), v.par_iter_mut(), xn.par_iter())
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(x, v, xn)| {
+            *v = (*xn - *x) * inv_dt;
+            *x = *xn;
+        });
+}
+
 /// Shared-weight gather of `L` applied to two fields at once.
 #[inline(always)]
 fn gather_two(i: usize, x: &[DVec3], f: &[DVec3], mesh: &MeshView) -> (VertexGeometry, DVec3) {

@@ -3,6 +3,7 @@
 //! order, survivors renumbered, and their velocities and target volumes kept.
 
 use super::{SimError, Simulation};
+use crate::foam::FaceLabels;
 use crate::TriangleSoup;
 use glam::DVec3;
 
@@ -14,7 +15,7 @@ pub struct RemovedComponent {
     pub positions: Vec<DVec3>,
     /// The removed faces, on [`Self::positions`].
     pub triangles: Vec<[u32; 3]>,
-    /// The volume the component was held at.
+    /// The volume the component was held at (a foam's: the sum of its bubbles').
     pub target_volume: f64,
     /// The component was the last one: the simulation is left as it was (it cannot hold
     /// an empty mesh) and the caller drops it.
@@ -79,19 +80,34 @@ impl Simulation {
             }
         }
         let (mut s_tris, mut g_tris) = (Vec::new(), Vec::new());
-        for t in self.triangles() {
+        let mut s_labels = Vec::new();
+        for (f, t) in self.triangles().iter().enumerate() {
             let local = t.map(|v| remap[v as usize]);
             if comp[t[0] as usize] == c {
                 g_tris.push(local);
             } else {
                 s_tris.push(local);
+                if let Some(l) = self.face_labels() {
+                    s_labels.push(l.labels[f]);
+                }
             }
         }
         let removed = comp.iter().map(|&cv| cv == c).collect();
         let mut targets = self.target_volumes().to_vec();
         let target_volume = targets.remove(c as usize);
         let was_last = s_pos.is_empty();
-        if !was_last {
+        if was_last {
+            // Nothing to rebuild: the caller drops the simulation.
+        } else if let Some(labels) = self.face_labels() {
+            // A foam keeps its region ids and targets; the removed bubbles' ids
+            // simply bound no face any more.
+            let labels = FaceLabels {
+                labels: s_labels,
+                regions: labels.regions,
+            };
+            let soup = TriangleSoup::new(s_pos, s_tris);
+            self.replace_foam_mesh(soup, s_comp, labels, s_vel, None)?;
+        } else {
             self.replace_mesh(
                 TriangleSoup::new(s_pos, s_tris),
                 s_comp,

@@ -13,15 +13,24 @@ pub struct StepReport {
     /// Sum of the component volumes.
     pub volume: f64,
     pub component_volumes: Vec<f64>,
+    /// Per region id of a foam (entry 0 the outside's, minus the sum); empty for a
+    /// plain mesh.
+    pub region_volumes: Vec<f64>,
     pub area: f64,
-    /// Largest `|V − V_target| / V_target` over the components.
+    /// Largest `|V − V_target| / V_target` over the components (over the bubbles of a
+    /// foam).
     pub volume_error: f64,
-    /// Newton iterations of the normal volume correction, worst component (0 for `Scale`).
+    /// Newton iterations of the normal volume correction, worst component (0 for
+    /// `Scale`); for a foam, the region solves made.
     pub volume_iterations: u32,
     /// Conjugate-gradient iterations (0 for the semi-implicit integrator).
     pub cg_iterations: u32,
     /// Final `|r| / |b|` of the implicit solve (0 for semi-implicit).
     pub cg_residual: f64,
+    /// Wall-clock milliseconds of a foam's region volume correction within `step`
+    /// (its face passes, moves and solves); 0 for plain meshes, which do not time
+    /// their correction.
+    pub volume_ms: f64,
     /// Wall-clock milliseconds spent in `step`.
     pub step_ms: f64,
 }

@@ -4,7 +4,10 @@ use super::chunks::{sum_blocks, ChunkFlags, Chunking};
 use super::error::SimError;
 use super::params::{Dt, Integrator, SimParams, VolumeCorrection};
 use super::passes::{self, CgVectors, MeshView, StepCoeffs, FACE_STRIDE};
+use super::pressure::region_pressures;
+use super::region_volumes::{Foam, FoamFailure};
 use super::report::StepReport;
+use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::{component_volumes, Topology, NEXT};
 use crate::soup::TriangleSoup;
 use glam::DVec3;
@@ -43,6 +46,12 @@ const AUTO_GROWTH: f64 = 1.25;
 /// A step writes the new positions into a scratch buffer and commits them only
 /// after they passed the blow-up checks, so a failed step leaves the state exactly
 /// as it was.
+///
+/// A foam ([`Simulation::with_labels`]) is the same soup with a pair of regions per
+/// face. Surface tension is unchanged (the cotangent Laplacian summed over every
+/// incident face is the area gradient of a non-manifold surface too); the volume
+/// constraint holds per region instead of per component, by HGF's area-matrix solve
+/// (`region_volumes.rs`). Without labels none of that code runs.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     positions: Vec<DVec3>,
@@ -74,6 +83,8 @@ pub struct Simulation {
     /// step had to be shortened, so the next one does not start with a failure.
     auto_scale: f64,
     scratch: Scratch,
+    /// The face labels and region volumes of a foam; `None` for unlabelled meshes.
+    foam: Option<Box<Foam>>,
 }
 
 /// Why one attempt at a step was not committed.
@@ -114,10 +125,13 @@ struct Validated {
     areas: Vec<f64>,
 }
 
+/// With `labelled`, the per-component volumes are left at 0 for the foam's region
+/// volumes to fill in: a foam's inner walls make the plain winding sum meaningless.
 fn validate(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
     component_of_vertex: &[u32],
+    labelled: bool,
 ) -> Result<Validated, SimError> {
     let n = positions.len();
     if component_of_vertex.len() != n {
@@ -165,8 +179,12 @@ fn validate(
             pinned_mask[v as usize] = true;
         }
     }
-    let mut volumes = component_volumes(positions, triangles, component_of_vertex, num_components);
-    for (component, volume) in volumes.iter_mut().enumerate() {
+    let mut volumes = if labelled {
+        vec![0.0; num_components]
+    } else {
+        component_volumes(positions, triangles, component_of_vertex, num_components)
+    };
+    for (component, volume) in volumes.iter_mut().enumerate().filter(|_| !labelled) {
         if open[component] {
             *volume = 0.0;
         } else if !(*volume > 0.0 && volume.is_finite()) {
@@ -206,8 +224,42 @@ impl Simulation {
         component_of_vertex: Vec<u32>,
         params: SimParams,
     ) -> Result<Self, SimError> {
+        Self::build(soup, component_of_vertex, params, false)
+    }
+
+    /// A foam: `labels.labels[f]` are the regions on the two sides of triangle `f`
+    /// (the normal points out of the first), checked against every invariant of
+    /// [`LabelledSoup::validate`]. Every region ≥ 1 that bounds a face is a closed
+    /// bubble held at its initial volume; region 0, the outside, is open. Components
+    /// are the connected pieces of the surface as for plain meshes (a cluster is one);
+    /// a region must not span two of them.
+    pub fn with_labels(
+        soup: TriangleSoup,
+        component_of_vertex: Vec<u32>,
+        labels: FaceLabels,
+        params: SimParams,
+    ) -> Result<Self, SimError> {
+        let foam = LabelledSoup::from_parts(soup, labels);
+        foam.validate()?;
+        let (soup, labels) = foam.split();
+        let mut sim = Self::build(soup, component_of_vertex, params, true)?;
+        sim.attach_labels(labels, None)?;
+        Ok(sim)
+    }
+
+    fn build(
+        soup: TriangleSoup,
+        component_of_vertex: Vec<u32>,
+        params: SimParams,
+        labelled: bool,
+    ) -> Result<Self, SimError> {
         params.validate().map_err(SimError::InvalidParams)?;
-        let v = validate(&soup.positions, &soup.triangles, &component_of_vertex)?;
+        let v = validate(
+            &soup.positions,
+            &soup.triangles,
+            &component_of_vertex,
+            labelled,
+        )?;
         let n = soup.positions.len();
         let mut sim = Self {
             velocities: vec![DVec3::ZERO; n],
@@ -230,9 +282,26 @@ impl Simulation {
             lambda_max: None,
             auto_scale: 1.0,
             scratch: Scratch::default(),
+            foam: None,
         };
         sim.size_scratch();
         Ok(sim)
+    }
+
+    /// Builds the foam state for the current mesh (region targets: `targets`, or the
+    /// measured volumes) and derives the per-component figures from it.
+    fn attach_labels(
+        &mut self,
+        labels: FaceLabels,
+        targets: Option<Vec<f64>>,
+    ) -> Result<(), SimError> {
+        let foam = Foam::new(&self.view(), &self.positions, labels, targets)?;
+        let (volumes, areas, component_targets) = foam.component_totals(self.num_components);
+        self.volumes = volumes;
+        self.areas = areas;
+        self.target_volumes = component_targets;
+        self.foam = Some(Box::new(foam));
+        Ok(())
     }
 
     /// Swaps in a new mesh (after remeshing) and rebuilds the topology cache.
@@ -247,6 +316,9 @@ impl Simulation {
         velocities: Vec<DVec3>,
         target_volumes: Option<Vec<f64>>,
     ) -> Result<(), SimError> {
+        if self.foam.is_some() {
+            return Err(SimError::LabelsRequired("replace_mesh"));
+        }
         let n = soup.positions.len();
         if velocities.len() != n {
             return Err(SimError::LengthMismatch {
@@ -255,7 +327,12 @@ impl Simulation {
                 got: velocities.len(),
             });
         }
-        let v = validate(&soup.positions, &soup.triangles, &component_of_vertex)?;
+        let v = validate(
+            &soup.positions,
+            &soup.triangles,
+            &component_of_vertex,
+            false,
+        )?;
         let targets = match target_volumes {
             Some(t) => t,
             None => self.target_volumes.clone(),
@@ -281,6 +358,89 @@ impl Simulation {
         self.lambda_max = None;
         self.size_scratch();
         Ok(())
+    }
+
+    /// [`Simulation::replace_mesh`] for a foam (the remesher's): the new mesh comes
+    /// with its face labels. Region targets are kept when `region_targets` is `None`
+    /// (the region count must then be unchanged; a simulation that had no labels
+    /// takes the measured volumes). The labels are checked per face (count, ranges,
+    /// two distinct sides) and every closed region must enclose a positive volume;
+    /// the full closure check of [`Simulation::with_labels`] is the remesher's to
+    /// keep, as it runs every few steps.
+    pub fn replace_foam_mesh(
+        &mut self,
+        soup: TriangleSoup,
+        component_of_vertex: Vec<u32>,
+        labels: FaceLabels,
+        velocities: Vec<DVec3>,
+        region_targets: Option<Vec<f64>>,
+    ) -> Result<(), SimError> {
+        let n = soup.positions.len();
+        if velocities.len() != n {
+            return Err(SimError::LengthMismatch {
+                what: "velocities",
+                expected: n,
+                got: velocities.len(),
+            });
+        }
+        let checked = LabelledSoup::from_parts(soup, labels);
+        checked.check_labels()?;
+        let (soup, labels) = checked.split();
+        let targets = match (region_targets, &self.foam) {
+            (Some(t), _) => Some(t),
+            (None, Some(foam)) => Some(foam.targets.clone()),
+            (None, None) => None,
+        };
+        let v = validate(&soup.positions, &soup.triangles, &component_of_vertex, true)?;
+        // Build everything before touching `self`, so an error leaves it as it was.
+        let mut next = self.clone_without_mesh();
+        next.positions = soup.positions;
+        next.triangles = soup.triangles;
+        next.velocities = velocities;
+        for &i in &v.pinned {
+            next.velocities[i as usize] = DVec3::ZERO;
+        }
+        next.component_of_vertex = component_of_vertex;
+        next.num_components = v.num_components;
+        next.open = v.open;
+        next.pinned = v.pinned;
+        next.pinned_mask = v.pinned_mask;
+        next.topology = v.topology;
+        next.anchors = v.anchors;
+        next.vertex_counts = v.vertex_counts;
+        next.lambda_max = None;
+        next.attach_labels(labels, targets)?;
+        next.size_scratch();
+        *self = next;
+        Ok(())
+    }
+
+    /// A copy of the parameters, clock and step control with empty mesh arrays and
+    /// scratch, for [`Simulation::replace_foam_mesh`] to fill.
+    fn clone_without_mesh(&self) -> Self {
+        Self {
+            positions: Vec::new(),
+            velocities: Vec::new(),
+            triangles: Vec::new(),
+            component_of_vertex: Vec::new(),
+            num_components: 0,
+            open: Vec::new(),
+            pinned: Vec::new(),
+            pinned_mask: Vec::new(),
+            target_volumes: Vec::new(),
+            params: self.params,
+            time: self.time,
+            step: self.step,
+            topology: Topology::default(),
+            anchors: Vec::new(),
+            vertex_counts: Vec::new(),
+            volumes: Vec::new(),
+            areas: Vec::new(),
+            lambda_max: None,
+            auto_scale: self.auto_scale,
+            scratch: Scratch::default(),
+            foam: None,
+        }
     }
 
     fn size_scratch(&mut self) {
@@ -417,8 +577,12 @@ impl Simulation {
         Ok(())
     }
 
-    /// One per component; entries of open films are ignored (any value).
+    /// One per component; entries of open films are ignored (any value). A foam's
+    /// targets are per region: [`Simulation::set_region_targets`].
     pub fn set_target_volumes(&mut self, targets: Vec<f64>) -> Result<(), SimError> {
+        if self.foam.is_some() {
+            return Err(SimError::LabelsRequired("set_target_volumes"));
+        }
         check_targets(&targets, &self.open)?;
         self.target_volumes = targets;
         Ok(())
@@ -433,6 +597,79 @@ impl Simulation {
 
     pub fn velocities_mut(&mut self) -> &mut [DVec3] {
         &mut self.velocities
+    }
+
+    /// The face labels of a foam (`None` for a plain mesh).
+    pub fn face_labels(&self) -> Option<&FaceLabels> {
+        self.foam.as_ref().map(|f| &f.labels)
+    }
+
+    /// The mesh with its labels (a copy, e.g. for export); `None` for a plain mesh.
+    pub fn to_labelled_soup(&self) -> Option<LabelledSoup> {
+        self.face_labels()
+            .map(|l| LabelledSoup::from_parts(self.to_soup(), l.clone()))
+    }
+
+    /// Volume per region id at the committed state: bubbles positive, entry 0 the
+    /// outside's (minus their sum), 0 for ids that bound no face. Empty for a plain
+    /// mesh.
+    pub fn region_volumes(&self) -> &[f64] {
+        self.foam.as_ref().map_or(&[], |f| &f.volumes)
+    }
+
+    /// Target volume per region id (0 for the outside and unused ids). Empty for a
+    /// plain mesh.
+    pub fn region_targets(&self) -> &[f64] {
+        self.foam.as_ref().map_or(&[], |f| &f.targets)
+    }
+
+    /// Whether region `region` is a bubble held at a volume (id ≥ 1, bounds a face).
+    pub fn is_closed_region(&self, region: u32) -> bool {
+        self.foam
+            .as_ref()
+            .is_some_and(|f| f.is_closed(region as usize))
+    }
+
+    /// Vertices on a Plateau border (or where two sheets touch), ascending; empty
+    /// for a plain mesh.
+    pub fn border_vertices(&self) -> &[u32] {
+        self.foam.as_ref().map_or(&[], |f| &f.topo.border)
+    }
+
+    /// How many border vertices are corners (three or more borders, four in a
+    /// relaxed foam).
+    pub fn corner_count(&self) -> usize {
+        self.foam.as_ref().map_or(0, |f| f.topo.num_corners())
+    }
+
+    /// One target per region id; entries of the outside and unused ids are ignored.
+    /// Each bubble's must be positive and finite.
+    pub fn set_region_targets(&mut self, targets: Vec<f64>) -> Result<(), SimError> {
+        let nc = self.num_components;
+        let foam = self
+            .foam
+            .as_mut()
+            .ok_or(SimError::NotAFoam("set_region_targets"))?;
+        foam.set_targets(targets)?;
+        self.target_volumes = foam.component_totals(nc).2;
+        Ok(())
+    }
+
+    /// Pressure of each bubble relative to the outside, per region id (0 for the
+    /// outside and unused ids), at the current positions: the least-squares Lagrange
+    /// multipliers of the volume constraints (`pressure.rs`), `2σ/R` for a sphere of
+    /// radius `R`. Costs one pass over the vertices. Empty for a plain mesh; NaN for
+    /// every bubble in the (degenerate) case that a bubble has no free vertex.
+    pub fn region_pressures(&self) -> Vec<f64> {
+        let Some(foam) = &self.foam else {
+            return Vec::new();
+        };
+        let sigma = self.params.surface_tension;
+        region_pressures(&self.view(), &foam.topo, &self.positions, sigma).unwrap_or_else(|_| {
+            (0..foam.topo.regions as usize)
+                .map(|r| if foam.is_closed(r) { f64::NAN } else { 0.0 })
+                .collect()
+        })
     }
 
     fn view(&self) -> MeshView<'_> {
@@ -513,6 +750,7 @@ impl Simulation {
                 * 8
             + s.comp_corr.capacity() * 40
             + s.flags.capacity() * size_of::<ChunkFlags>()
+            + self.foam.as_ref().map_or(0, |f| f.heap_bytes())
     }
 
     /// Advances one time step. On `Err` the state is unchanged.
@@ -626,7 +864,7 @@ impl Simulation {
                 let ch = passes::implicit_positions(
                     &view,
                     dt,
-                    p.volume_correction == VolumeCorrection::Normal,
+                    p.volume_correction == VolumeCorrection::Normal || self.foam.is_some(),
                     &self.positions,
                     &mut s.xn,
                     &mut s.normals,
@@ -648,6 +886,9 @@ impl Simulation {
                 distance: flags.max_move,
                 step,
             });
+        }
+        if self.foam.is_some() {
+            return self.finish_foam_step(report, lambda);
         }
         sum_blocks(
             &s.acc[..ch.count * nc * 4],
@@ -761,6 +1002,72 @@ impl Simulation {
             .filter(|&c| !self.open[c])
             .map(|c| ((self.volumes[c] - self.target_volumes[c]) / self.target_volumes[c]).abs())
             .fold(0.0, f64::max);
+        Ok(report)
+    }
+}
+
+impl Simulation {
+    /// Steps 2–4 of [`Simulation::try_step`] for a foam: the region volume solve on
+    /// the integrated positions in `scratch.xn` (directions in `scratch.normals`),
+    /// then the commit. Whatever the [`VolumeCorrection`] parameter says: scaling
+    /// about a centroid has no meaning for walls shared by several bubbles.
+    fn finish_foam_step(
+        &mut self,
+        mut report: StepReport,
+        lambda: f64,
+    ) -> Result<StepReport, Failure> {
+        let (step, dt) = (report.step, report.dt);
+        let blow_up = |reason: String| Failure::Error(SimError::BlowUp { step, reason });
+        let view = MeshView {
+            triangles: &self.triangles,
+            topology: &self.topology,
+            component_of_vertex: &self.component_of_vertex,
+            anchors: &self.anchors,
+            num_components: self.num_components,
+            pinned: &self.pinned_mask,
+        };
+        let Some(foam) = self.foam.as_mut() else {
+            unreachable!("finish_foam_step runs only for foams");
+        };
+        let s = &mut self.scratch;
+        let start = Instant::now();
+        let correction = foam
+            .correct(
+                &view,
+                &self.positions,
+                &mut s.xn,
+                &mut s.normals,
+                self.params.volume_tolerance,
+                MAX_VOLUME_ITERATIONS,
+            )
+            .map_err(|f| match f {
+                FoamFailure::BadFace(face) => {
+                    blow_up(format!("triangle {face} inverted or degenerate"))
+                }
+                FoamFailure::Collapsed { region, volume } => {
+                    blow_up(format!("region {region} volume {volume} collapsed"))
+                }
+                FoamFailure::Singular { region } => {
+                    Failure::Error(SimError::DetachedRegion { region })
+                }
+            })?;
+        report.volume_ms = start.elapsed().as_secs_f64() * 1e3;
+        passes::commit_positions(dt, &mut self.positions, &mut self.velocities, &s.xn);
+        foam.swap_measured();
+        let (volumes, areas, _) = foam.component_totals(self.num_components);
+        self.volumes = volumes;
+        self.areas = areas;
+        self.lambda_max = Some(lambda);
+        self.time += dt;
+        self.step = step;
+
+        report.time = self.time;
+        report.volume = self.volumes.iter().sum();
+        report.component_volumes = self.volumes.clone();
+        report.region_volumes = foam.volumes.clone();
+        report.area = self.areas.iter().sum();
+        report.volume_error = correction.error;
+        report.volume_iterations = correction.iterations;
         Ok(report)
     }
 }

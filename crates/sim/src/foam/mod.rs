@@ -34,6 +34,33 @@ pub struct LabelledSoup {
     pub regions: u32,
 }
 
+/// The labels of a [`LabelledSoup`] without its soup: what a simulation keeps beside its
+/// own position and triangle arrays (face `f` of the simulation's triangles is
+/// `labels[f]`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct FaceLabels {
+    /// Per face `[a, b]`: the normal points from region `a` into region `b`.
+    pub labels: Vec<[u32; 2]>,
+    /// Number of region ids, the outside air (0) included.
+    pub regions: u32,
+}
+
+impl FaceLabels {
+    /// `faces` faces of bubble 1 against the outside ([`LabelledSoup::single_bubble`]).
+    pub fn single_bubble(faces: usize) -> Self {
+        Self {
+            labels: vec![[1, 0]; faces],
+            regions: 2,
+        }
+    }
+
+    /// Whether these are the labels of one bubble against the outside (every face
+    /// `[1, 0]`), which plain mesh files imply: writers need no label file then.
+    pub fn is_single_bubble(&self) -> bool {
+        self.regions == 2 && self.labels.iter().all(|&l| l == [1, 0])
+    }
+}
+
 /// A broken foam invariant. `Display` is one line naming the face, edge or region.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FoamError {
@@ -107,6 +134,26 @@ impl LabelledSoup {
             soup,
             labels,
             regions: 2,
+        }
+    }
+
+    /// The soup and its labels apart (e.g. for [`crate::dynamics::Simulation::with_labels`]).
+    pub fn split(self) -> (TriangleSoup, FaceLabels) {
+        (
+            self.soup,
+            FaceLabels {
+                labels: self.labels,
+                regions: self.regions,
+            },
+        )
+    }
+
+    /// The inverse of [`Self::split`]; nothing is checked ([`Self::validate`] does).
+    pub fn from_parts(soup: TriangleSoup, labels: FaceLabels) -> Self {
+        Self {
+            soup,
+            labels: labels.labels,
+            regions: labels.regions,
         }
     }
 

@@ -1,0 +1,238 @@
+//! Which film of a foam each vertex lies on, derived once per mesh from the face
+//! labels: the volume solve ([`super::region_volumes`]) moves a sheet vertex along its
+//! film's normal and a border vertex by its neighbours' mean, and needs both lists as
+//! flat arrays.
+//!
+//! Terms as in `foam/mod.rs`: a face labelled `[a, b]` has its normal pointing out of
+//! region `a` into `b`; a *sheet* is the set of faces between one unordered pair of
+//! regions; a vertex all of whose faces lie on one sheet is a *sheet vertex*, any
+//! other vertex with faces a *border vertex* (it lies on a Plateau border, an edge of
+//! three or more faces, or touches two sheets at a point); a *corner* is a border
+//! vertex with three or more incident border edges (where four borders meet).
+
+use super::error::SimError;
+use crate::foam::FaceLabels;
+use crate::geometry::{Topology, NEXT};
+use std::collections::HashMap;
+
+/// `vertex_pair` of a border vertex.
+pub(crate) const BORDER: u32 = u32::MAX;
+/// `vertex_pair` of a vertex without faces (it never moves in the solve).
+pub(crate) const NO_FACE: u32 = u32::MAX - 1;
+/// Slot of a region that is not in the volume system (the outside, or unused).
+pub(crate) const OPEN: u32 = u32::MAX;
+
+/// The region structure of one labelled mesh.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct RegionTopology {
+    pub regions: u32,
+    /// The sheets: distinct unordered label pairs `[lo, hi]`, `lo < hi`, ascending.
+    pub pairs: Vec<[u32; 2]>,
+    /// Per face: `pair << 1 | reversed`; reversed when the face is labelled `[hi, lo]`,
+    /// i.e. its normal points out of `hi`. Sheet normals are oriented out of `lo`.
+    pub face_pair: Vec<u32>,
+    /// Per vertex: `pair << 1 | reversed` for a sheet vertex whose faces all have the
+    /// same orientation, [`BORDER`], or [`NO_FACE`]. A sheet vertex whose faces are
+    /// wound both ways has `reversed = 0` and is listed in [`Self::mixed`].
+    pub vertex_pair: Vec<u32>,
+    /// Sheet vertices whose faces are wound both ways: the integrator's unoriented
+    /// area vector means nothing there, so the solve recomputes their direction.
+    pub mixed: Vec<u32>,
+    /// Border vertices, ascending, each with its sheet neighbours (CSR).
+    pub border: Vec<u32>,
+    pub border_offsets: Vec<u32>,
+    pub border_neighbours: Vec<u32>,
+    /// Per border vertex (by its index in [`Self::border`]): the indices, in
+    /// `border`, of its neighbours across border edges when it is a corner (CSR; empty
+    /// for the regular border vertices).
+    pub corner_offsets: Vec<u32>,
+    pub corner_neighbours: Vec<u32>,
+    /// Per region id: its row in the volume system, or [`OPEN`].
+    pub slot: Vec<u32>,
+    /// The closed regions (id ≥ 1 bounding a face), ascending: row `k` is `closed[k]`.
+    pub closed: Vec<u32>,
+    /// Per region id: the mesh component its faces lie in (`u32::MAX`: none).
+    pub region_component: Vec<u32>,
+    /// Per sheet: the component its faces lie in.
+    pub pair_component: Vec<u32>,
+}
+
+impl RegionTopology {
+    /// Derives everything from the labels. Checks what the solve relies on beyond
+    /// [`crate::foam::LabelledSoup::check_labels`] (which the caller ran): that no
+    /// region spans two mesh components (each component's volume sums use their own
+    /// origin, which is exact only for surfaces that close within the component).
+    pub(crate) fn new(
+        triangles: &[[u32; 3]],
+        topology: &Topology,
+        component_of_vertex: &[u32],
+        labels: &FaceLabels,
+    ) -> Result<Self, SimError> {
+        let regions = labels.regions;
+        let mut region_component = vec![u32::MAX; regions as usize];
+        let mut ids: HashMap<[u32; 2], u32> = HashMap::new();
+        for (face, (t, &[a, b])) in triangles.iter().zip(&labels.labels).enumerate() {
+            let c = component_of_vertex[t[0] as usize];
+            for r in [a, b] {
+                let rc = &mut region_component[r as usize];
+                if r != 0 && *rc != u32::MAX && *rc != c {
+                    return Err(SimError::RegionSpansComponents {
+                        region: r,
+                        face,
+                        a: *rc,
+                        b: c,
+                    });
+                }
+                *rc = c;
+            }
+            let next = ids.len() as u32;
+            ids.entry([a.min(b), a.max(b)]).or_insert(next);
+        }
+        region_component[0] = u32::MAX;
+        // Ascending pair order, so everything downstream is independent of hashing.
+        let mut pairs: Vec<[u32; 2]> = ids.keys().copied().collect();
+        pairs.sort_unstable();
+        for (k, p) in pairs.iter().enumerate() {
+            ids.insert(*p, k as u32);
+        }
+        let face_pair: Vec<u32> = labels
+            .labels
+            .iter()
+            .map(|&[a, b]| ids[&[a.min(b), a.max(b)]] << 1 | u32::from(a > b))
+            .collect();
+        let pair_component: Vec<u32> = pairs
+            .iter()
+            .map(|&[_, hi]| region_component[hi as usize])
+            .collect();
+
+        let n = topology.num_vertices();
+        let mut vertex_pair = vec![NO_FACE; n];
+        let mut mixed = Vec::new();
+        let mut border = Vec::new();
+        for (v, code) in vertex_pair.iter_mut().enumerate() {
+            let mut corners = topology.corners(v).iter();
+            let Some(&first) = corners.next() else {
+                continue;
+            };
+            let fp = face_pair[Topology::unpack(first).0];
+            let (mut same_pair, mut same_side) = (true, true);
+            for &c in corners {
+                let q = face_pair[Topology::unpack(c).0];
+                same_pair &= q >> 1 == fp >> 1;
+                same_side &= q == fp;
+            }
+            *code = if !same_pair {
+                border.push(v as u32);
+                BORDER
+            } else if same_side {
+                fp
+            } else {
+                mixed.push(v as u32);
+                fp & !1
+            };
+        }
+
+        let mut border_index = vec![u32::MAX; n];
+        for (k, &v) in border.iter().enumerate() {
+            border_index[v as usize] = k as u32;
+        }
+        let mut border_offsets = vec![0u32];
+        let mut border_neighbours = Vec::new();
+        let mut corner_offsets = vec![0u32];
+        let mut corner_neighbours = Vec::new();
+        let mut ring = Vec::new();
+        for &v in &border {
+            // Each neighbour once per face holding the edge, so runs of equal ids
+            // count the faces of each edge.
+            ring.clear();
+            for &c in topology.corners(v as usize) {
+                let (face, k) = Topology::unpack(c);
+                let t = triangles[face];
+                ring.push(t[NEXT[k]]);
+                ring.push(t[NEXT[NEXT[k]]]);
+            }
+            ring.sort_unstable();
+            let start = corner_neighbours.len();
+            for run in ring.chunk_by(|a, b| a == b) {
+                let j = run[0];
+                if vertex_pair[j as usize] != BORDER {
+                    if vertex_pair[j as usize] != NO_FACE {
+                        border_neighbours.push(j);
+                    }
+                } else if run.len() >= 3 {
+                    corner_neighbours.push(border_index[j as usize]);
+                }
+            }
+            if corner_neighbours.len() - start < 3 {
+                corner_neighbours.truncate(start);
+            }
+            border_offsets.push(border_neighbours.len() as u32);
+            corner_offsets.push(corner_neighbours.len() as u32);
+        }
+
+        let mut slot = vec![OPEN; regions as usize];
+        let mut closed = Vec::new();
+        for r in 1..regions {
+            if region_component[r as usize] != u32::MAX {
+                slot[r as usize] = closed.len() as u32;
+                closed.push(r);
+            }
+        }
+        Ok(Self {
+            regions,
+            pairs,
+            face_pair,
+            vertex_pair,
+            mixed,
+            border,
+            border_offsets,
+            border_neighbours,
+            corner_offsets,
+            corner_neighbours,
+            slot,
+            closed,
+            region_component,
+            pair_component,
+        })
+    }
+
+    /// Sheet neighbours of border vertex number `k`.
+    #[inline]
+    pub(crate) fn sheet_neighbours(&self, k: usize) -> &[u32] {
+        &self.border_neighbours
+            [self.border_offsets[k] as usize..self.border_offsets[k + 1] as usize]
+    }
+
+    /// Border-edge neighbours (indices in [`Self::border`]) of border vertex number
+    /// `k` when it is a corner; empty otherwise.
+    #[inline]
+    pub(crate) fn corner_neighbours(&self, k: usize) -> &[u32] {
+        &self.corner_neighbours
+            [self.corner_offsets[k] as usize..self.corner_offsets[k + 1] as usize]
+    }
+
+    /// Number of corners (border vertices where four borders meet).
+    pub(crate) fn num_corners(&self) -> usize {
+        self.corner_offsets
+            .windows(2)
+            .filter(|w| w[1] > w[0])
+            .count()
+    }
+
+    pub(crate) fn heap_bytes(&self) -> usize {
+        (self.pairs.capacity() * 2
+            + self.face_pair.capacity()
+            + self.vertex_pair.capacity()
+            + self.mixed.capacity()
+            + self.border.capacity()
+            + self.border_offsets.capacity()
+            + self.border_neighbours.capacity()
+            + self.corner_offsets.capacity()
+            + self.corner_neighbours.capacity()
+            + self.slot.capacity()
+            + self.closed.capacity()
+            + self.region_component.capacity()
+            + self.pair_component.capacity())
+            * 4
+    }
+}
