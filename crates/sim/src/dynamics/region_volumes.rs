@@ -1,36 +1,43 @@
 //! The volume constraint of a foam: every closed region (a bubble, id ≥ 1) keeps its
 //! target volume; region 0, the outside air, is open.
 //!
-//! This is HGF's correction (`HGF::computeDelta_d_n` in `HGF/HGF_Evolve.cpp`, Ishida et
-//! al. 2017, itself Müller 2009's per-bubble correction extended to shared walls):
-//! 1. measure the region volumes `V` and the sheet areas (one face pass);
-//! 2. solve `A d = V_target − V` over the closed regions, `A_ii` the boundary area of
-//!    region `i`, `A_ij = −(area shared by i and j)` (SPD once every bubble reaches
-//!    the outside through its neighbours: a grounded graph Laplacian);
-//! 3. move every sheet vertex on an `(a, b)` sheet by `(d_a − d_b) n`, `n` its normal
-//!    oriented out of `a` (with `d = 0` for the outside), so region `a` gains and
-//!    `b` loses `(d_a − d_b)·area` to first order, which is row `a` of `A d`;
-//! 4. move every border vertex by the mean move of its sheet neighbours, and every
-//!    corner (four borders) by the mean of its border neighbours' moves.
+//! The correction is HGF's (`HGF::computeDelta_d_n` in `HGF/HGF_Evolve.cpp`, Ishida et
+//! al. 2017, itself Müller 2009's per-bubble correction extended to shared walls): one
+//! unknown `d_r` per bubble (`d = 0` for the outside), and
+//! - every sheet vertex on an `(a, b)` sheet moves by `(d_a − d_b) n`, `n` its normal
+//!   oriented out of `a`, so to first order region `a` gains and `b` loses
+//!   `(d_a − d_b)·area`;
+//! - every border vertex moves by the mean move of its sheet neighbours, and every
+//!   corner (four borders) by the mean of its border neighbours' moves;
+//! - `d` solves `A d = V_target − V`, `A_ii` the boundary area of region `i`,
+//!   `A_ij = −(area shared by i and j)`.
 //!
 //! Differences from HGF, all deliberate:
-//! - HGF corrects once per step; we re-measure and repeat until the largest relative
-//!   region error is below `SimParams::volume_tolerance`, as the manifold path does.
+//! - HGF makes that one linear solve per step. Here the same system is solved by
+//!   Newton's method to `SimParams::volume_tolerance` (the issue asks 1e-9), with
+//!   the areas replaced by the exact derivatives `∂V/∂d` of the moves (which is what
+//!   they approximate: `A` is their leading term), so it converges in 2–3
+//!   iterations, as the manifold path's normal correction does. Without re-measuring
+//!   the mesh: along the moves, each sheet's volume over the faces whose vertices all
+//!   lie on it is an exact cubic in `t = d_a − d_b`, whose coefficients come out of
+//!   the one face pass that also does the blow-up checks (as `passes::measure_faces`
+//!   for one bubble); only the few faces at borders, whose vertices follow several
+//!   sheets, are evaluated afresh per iteration.
 //! - The sheet direction is `M⁻¹∇ᵢV_a` (the unit area-weighted normal times
-//!   `|Σ N_f| / Σ |N_f| ≤ 1`), the direction the manifold path's normal correction
-//!   uses, rather than igl's angle-weighted unit normal: on a sheet `∇ᵢV_a = −∇ᵢV_b`,
-//!   so the move is the mass-weighted projection `M⁻¹ Σ_r d_r ∇V_r` there, and a
-//!   single labelled bubble moves exactly like the unlabelled one.
+//!   `|Σ N_f| / Σ |N_f| ≤ 1`), the direction of the manifold path's normal
+//!   correction, rather than igl's angle-weighted unit normal: on a sheet
+//!   `∇ᵢV_a = −∇ᵢV_b`, so the move there is the mass-weighted projection
+//!   `M⁻¹ Σ_r d_r ∇V_r`, and a single labelled bubble moves like the unlabelled one.
 //! - HGF divides a border vertex's sum of sheet moves by its number of *all*
 //!   neighbours (a damped mean) and, at quad junctions, indexes the incident edge by
 //!   the loop counter instead of the edge id; we take true means over the intended
-//!   neighbours (the iteration converges either way; the damping only slowed it).
+//!   neighbours.
 
 use super::chunks::{sum_blocks, ChunkFlags, Chunking};
-use super::dense::cholesky_solve;
+use super::dense::{cholesky_solve, lu_solve};
 use super::error::SimError;
 use super::passes::MeshView;
-use super::regions::{RegionTopology, BORDER, NO_FACE, OPEN};
+use super::regions::{vertex_kind, RegionTopology, VertexKind, OPEN};
 use crate::foam::FaceLabels;
 use crate::geometry::{Topology, NEXT};
 use glam::DVec3;
@@ -55,14 +62,31 @@ pub(crate) struct Foam {
 struct FoamScratch {
     acc: Vec<f64>,
     flags: Vec<ChunkFlags>,
+    /// Per sheet, [`SHEET_STRIDE`] sums of the face pass.
     sums: Vec<f64>,
+    /// Per region id, the last evaluation.
     volumes: Vec<f64>,
-    /// Per region id: this iteration's `d` (0 for open regions).
-    step: Vec<f64>,
+    /// Per sheet: volume (oriented out of `lo`) at the last evaluation.
+    sheet_volumes: Vec<f64>,
+    /// Per closed region (by slot): the Newton iterate `d`.
+    d: Vec<f64>,
+    /// Per sheet: `t = d_lo − d_hi`.
+    t: Vec<f64>,
     matrix: Vec<f64>,
+    /// `∂V/∂d` at `d = 0`, kept because the solve destroys `matrix`.
+    jacobian: Vec<f64>,
     rhs: Vec<f64>,
-    border_moves: Vec<DVec3>,
+    /// Per border vertex: its move as `Σ t_q β_q` over the sheets `q` of its
+    /// neighbours, `(q, β_q)` in CSR; `regular` holds the non-corner rule for all.
+    terms: Vec<(u32, DVec3)>,
+    term_offsets: Vec<u32>,
+    regular: Vec<(u32, DVec3)>,
+    regular_offsets: Vec<u32>,
 }
+
+/// Per sheet in the face pass: `[V₀, V₁, V₂, V₃, area]`, the cubic `V(t)` of its
+/// faces away from borders and the area of all its faces.
+const SHEET_STRIDE: usize = 5;
 
 /// What one correction did.
 #[derive(Clone, Copy, Debug)]
@@ -92,7 +116,7 @@ pub(crate) enum FoamFailure {
 impl Foam {
     /// Derives the region structure and measures the volumes at `x`, which become
     /// the targets when `targets` is `None`. Every closed region must enclose a
-    /// positive volume.
+    /// positive volume and reach the outside through a chain of walls.
     pub(crate) fn new(
         mesh: &MeshView,
         x: &[DVec3],
@@ -114,7 +138,16 @@ impl Foam {
             scratch: FoamScratch::default(),
         };
         foam.size_scratch(mesh.triangles.len());
-        foam.measure(mesh, None, x);
+        // The exact volumes at x: the face pass with no moves, then the border faces.
+        let zero = vec![DVec3::ZERO; x.len()];
+        measure_sheets(mesh, &foam.topo, None, x, &zero, &mut foam.scratch);
+        foam.scratch.t.fill(0.0);
+        foam.scratch.terms.clear();
+        foam.scratch.term_offsets.clear();
+        foam.scratch
+            .term_offsets
+            .resize(foam.topo.border.len() + 1, 0);
+        foam.evaluate(mesh, x, &zero, false);
         for &r in &foam.topo.closed {
             let volume = foam.scratch.volumes[r as usize];
             if !(volume > 0.0 && volume.is_finite()) {
@@ -122,7 +155,7 @@ impl Foam {
             }
         }
         // A bubble that reaches the outside through no chain of walls makes the
-        // solve singular at every step: say so now.
+        // system singular at every step: say so now.
         let s = &mut foam.scratch;
         area_matrix(&foam.topo, &s.sums, &mut s.matrix);
         s.rhs.fill(0.0);
@@ -149,14 +182,15 @@ impl Foam {
         let nc = self.topo.closed.len();
         let ch = Chunking::new(faces, np);
         let s = &mut self.scratch;
-        s.acc.resize(ch.count * 2 * np, 0.0);
+        s.acc.resize(ch.count * SHEET_STRIDE * np, 0.0);
         s.flags.resize(ch.count, ChunkFlags::default());
-        s.sums.resize(2 * np, 0.0);
+        s.sums.resize(SHEET_STRIDE * np, 0.0);
         s.volumes.resize(nr, 0.0);
-        s.step.resize(nr, 0.0);
+        s.sheet_volumes.resize(np, 0.0);
+        s.d.resize(nc, 0.0);
+        s.t.resize(np, 0.0);
         s.matrix.resize(nc * nc, 0.0);
         s.rhs.resize(nc, 0.0);
-        s.border_moves.resize(self.topo.border.len(), DVec3::ZERO);
     }
 
     pub(crate) fn is_closed(&self, region: usize) -> bool {
@@ -183,8 +217,8 @@ impl Foam {
         Ok(())
     }
 
-    /// The volume and area totals per mesh component (`nc` of them), from the
-    /// committed sheets: a component's volume is the sum of its bubbles'.
+    /// Volume, area and target totals per mesh component (`nc` of them), from the
+    /// committed state: a component's volume is the sum of its bubbles'.
     pub(crate) fn component_totals(&self, nc: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let (mut volumes, mut areas, mut targets) = (vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]);
         for &r in &self.topo.closed {
@@ -198,40 +232,25 @@ impl Foam {
         (volumes, areas, targets)
     }
 
-    /// One face pass at `xn` into the scratch sums and volumes; with `x`, returns the
-    /// first face that is non-finite, degenerate or whose normal turned against its
-    /// normal at `x` (`usize::MAX`: none), as the manifold path's blow-up check.
-    fn measure(&mut self, mesh: &MeshView, x: Option<&[DVec3]>, xn: &[DVec3]) -> usize {
-        let s = &mut self.scratch;
-        let np = self.topo.pairs.len();
-        let ch = measure_sheets(mesh, &self.topo, x, xn, &mut s.acc, &mut s.flags);
-        let bad = ChunkFlags::merge(&s.flags[..ch.count]).first_bad;
-        sum_blocks(&s.acc[..ch.count * 2 * np], 2 * np, &mut s.sums);
-        // `clear` first: after a swap this may be the committed vector of a mesh
-        // with another region count (or the initial empty one).
-        s.volumes.clear();
-        s.volumes.resize(self.topo.regions as usize, 0.0);
-        for (p, &[lo, hi]) in self.topo.pairs.iter().enumerate() {
-            let v = s.sums[2 * p];
-            s.volumes[lo as usize] += v;
-            s.volumes[hi as usize] -= v;
-        }
-        bad
-    }
-
-    /// Makes the last measurement the committed one.
+    /// Makes the last evaluation the committed state. The areas are those measured
+    /// before the final moves, as on the manifold path (they change by about
+    /// `|move| · 2H · A`, tiny once relaxed).
     pub(crate) fn swap_measured(&mut self) {
         std::mem::swap(&mut self.volumes, &mut self.scratch.volumes);
+        let s = &self.scratch;
         self.sheets.clear();
-        self.sheets
-            .extend(self.scratch.sums.chunks_exact(2).map(|c| [c[0], c[1]]));
+        self.sheets.extend(
+            s.sheet_volumes
+                .iter()
+                .zip(s.sums.chunks_exact(SHEET_STRIDE))
+                .map(|(&v, c)| [v, c[4]]),
+        );
     }
 
     /// Corrects the integrated positions `xn` in place (see the module docs). `dirs`
     /// holds the integrator's unoriented `M⁻¹∇V` per vertex at `x`; the directions of
     /// sheet vertices with mixed winding are recomputed there. On success the
-    /// measurement of the corrected `xn` waits in the scratch for
-    /// [`Self::swap_measured`].
+    /// volumes of the corrected `xn` wait in the scratch for [`Self::swap_measured`].
     pub(crate) fn correct(
         &mut self,
         mesh: &MeshView,
@@ -242,11 +261,33 @@ impl Foam {
         max_iterations: u32,
     ) -> Result<FoamCorrection, FoamFailure> {
         orient_mixed(mesh, &self.topo, x, dirs);
+        let bad = measure_sheets(mesh, &self.topo, Some(x), xn, dirs, &mut self.scratch);
+        if bad != usize::MAX {
+            return Err(FoamFailure::BadFace(bad));
+        }
+        border_terms(mesh, &self.topo, dirs, &mut self.scratch);
+        let nc = self.topo.closed.len();
+        self.scratch.d.fill(0.0);
         let mut iterations = 0;
-        loop {
-            let bad = self.measure(mesh, Some(x), xn);
-            if bad != usize::MAX {
-                return Err(FoamFailure::BadFace(bad));
+        let error = loop {
+            let s = &mut self.scratch;
+            for (p, &[lo, hi]) in self.topo.pairs.iter().enumerate() {
+                let d = |r: u32| match self.topo.slot[r as usize] {
+                    OPEN => 0.0,
+                    k => s.d[k as usize],
+                };
+                s.t[p] = d(lo) - d(hi);
+            }
+            // The Jacobian at d = 0 only (a chord method): it changes by the
+            // relative size of the moves, ~1e-4, so later iterations still gain
+            // about four digits each, and the border faces are not differentiated
+            // again.
+            self.evaluate(mesh, xn, dirs, iterations == 0);
+            let s = &mut self.scratch;
+            if iterations == 0 {
+                s.jacobian.clone_from(&s.matrix);
+            } else {
+                s.matrix.clone_from(&s.jacobian);
             }
             let s = &mut self.scratch;
             for &r in &self.topo.closed {
@@ -257,21 +298,103 @@ impl Foam {
             }
             let error = relative_error(&self.topo, &s.volumes, &self.targets);
             if error < tolerance || iterations >= max_iterations {
-                return Ok(FoamCorrection { iterations, error });
+                break error;
             }
-            area_matrix(&self.topo, &s.sums, &mut s.matrix);
             for (k, &r) in self.topo.closed.iter().enumerate() {
                 s.rhs[k] = self.targets[r as usize] - s.volumes[r as usize];
             }
-            cholesky_solve(&mut s.matrix, &mut s.rhs).map_err(|k| FoamFailure::Singular {
+            lu_solve(&mut s.matrix, &mut s.rhs).map_err(|k| FoamFailure::Singular {
                 region: self.topo.closed[k],
             })?;
-            s.step.fill(0.0);
-            for (k, &r) in self.topo.closed.iter().enumerate() {
-                s.step[r as usize] = s.rhs[k];
+            for k in 0..nc {
+                s.d[k] += s.rhs[k];
             }
-            apply_moves(mesh, &self.topo, &s.step, dirs, xn, &mut s.border_moves);
             iterations += 1;
+        };
+        if iterations > 0 {
+            apply_moves(&self.topo, dirs, xn, &self.scratch);
+        }
+        Ok(FoamCorrection { iterations, error })
+    }
+
+    /// Region volumes at the moves `t` (scratch) of the face pass's sheets, into
+    /// `scratch.volumes` and `scratch.sheet_volumes`; with `jacobian`, also
+    /// `∂V/∂d` over the closed regions into `scratch.matrix`. `xn` is unmoved.
+    fn evaluate(&mut self, mesh: &MeshView, xn: &[DVec3], dirs: &[DVec3], jacobian: bool) {
+        let topo = &self.topo;
+        let FoamScratch {
+            sums,
+            volumes,
+            sheet_volumes,
+            t,
+            matrix,
+            terms,
+            term_offsets,
+            ..
+        } = &mut self.scratch;
+        let terms = Terms {
+            terms,
+            offsets: term_offsets,
+        };
+        let nc = topo.closed.len();
+        if jacobian {
+            matrix.fill(0.0);
+        }
+        // ∂V_r/∂t_q → ∂V_r/∂d_s for r, s the two sides of sheets p and q.
+        let add = |matrix: &mut [f64], p: usize, q: usize, value: f64| {
+            let [plo, phi] = topo.pairs[p];
+            let [qlo, qhi] = topo.pairs[q];
+            for (r, sr) in [(plo, 1.0), (phi, -1.0)] {
+                let a = topo.slot[r as usize];
+                if a == OPEN {
+                    continue;
+                }
+                for (c, sc) in [(qlo, 1.0), (qhi, -1.0)] {
+                    let b = topo.slot[c as usize];
+                    if b != OPEN {
+                        matrix[a as usize * nc + b as usize] += sr * sc * value;
+                    }
+                }
+            }
+        };
+        for (p, q) in sums.chunks_exact(SHEET_STRIDE).enumerate() {
+            let tp = t[p];
+            sheet_volumes[p] = q[0] + tp * (q[1] + tp * (q[2] + tp * q[3]));
+            if jacobian {
+                add(matrix, p, p, q[1] + tp * (2.0 * q[2] + 3.0 * tp * q[3]));
+            }
+        }
+        // Faces at borders: positions at the moves, volume and gradient directly.
+        for &f in &topo.border_faces {
+            let f = f as usize;
+            let tri = mesh.triangles[f];
+            let comp = mesh.component_of_vertex[tri[0] as usize] as usize;
+            let o = xn[mesh.anchors[comp] as usize];
+            let p = topo.face_pair[f];
+            let sign = if p & 1 == 0 { 1.0 } else { -1.0 };
+            let p = (p >> 1) as usize;
+            let pos =
+                tri.map(|v| xn[v as usize] + vertex_move(topo, dirs, terms, t, v as usize) - o);
+            sheet_volumes[p] += sign * pos[0].dot(pos[1].cross(pos[2])) / 6.0;
+            if !jacobian {
+                continue;
+            }
+            for k in 0..3 {
+                let g = pos[NEXT[k]].cross(pos[NEXT[NEXT[k]]]) * (sign / 6.0);
+                let v = tri[k] as usize;
+                for_each_term(topo, dirs, terms, v, |q, beta| {
+                    add(matrix, p, q, g.dot(beta));
+                });
+            }
+        }
+        // `clear` first: after a swap this may be the committed vector of a mesh
+        // with another region count (or the initial empty one).
+        volumes.clear();
+        volumes.resize(topo.regions as usize, 0.0);
+        for (p, &[lo, hi]) in topo.pairs.iter().enumerate() {
+            let v = sheet_volumes[p];
+            volumes[lo as usize] += v;
+            volumes[hi as usize] -= v;
         }
     }
 
@@ -283,22 +406,27 @@ impl Foam {
             + (s.acc.capacity()
                 + s.sums.capacity()
                 + s.volumes.capacity()
-                + s.step.capacity()
+                + s.sheet_volumes.capacity()
+                + s.d.capacity()
+                + s.t.capacity()
                 + s.matrix.capacity()
+                + s.jacobian.capacity()
                 + s.rhs.capacity())
                 * 8
-            + s.border_moves.capacity() * 24
+            + (s.terms.capacity() + s.regular.capacity()) * 32
+            + (s.term_offsets.capacity() + s.regular_offsets.capacity()) * 4
             + s.flags.capacity() * std::mem::size_of::<ChunkFlags>()
     }
 }
 
-/// HGF's matrix from the measured sheet areas (`sums`: `[volume, area]` per sheet):
-/// `A_ii` the boundary area of bubble `i`, `A_ij = −(area of the i–j sheet)`.
+/// HGF's matrix from the measured sheet areas: `A_ii` the boundary area of bubble
+/// `i`, `A_ij = −(area of the i–j sheet)`. Only used to check at the start that the
+/// system is regular (every bubble grounded to the outside).
 fn area_matrix(topo: &RegionTopology, sums: &[f64], matrix: &mut [f64]) {
     let nc = topo.closed.len();
     matrix.fill(0.0);
     for (p, &[lo, hi]) in topo.pairs.iter().enumerate() {
-        let area = sums[2 * p + 1];
+        let area = sums[SHEET_STRIDE * p + 4];
         let (a, b) = (topo.slot[lo as usize], topo.slot[hi as usize]);
         for r in [a, b] {
             if r != OPEN {
@@ -319,26 +447,74 @@ fn relative_error(topo: &RegionTopology, volumes: &[f64], targets: &[f64]) -> f6
         .fold(0.0, f64::max)
 }
 
-/// Per sheet, `[volume term oriented out of lo, area]` summed over its faces at
-/// `xn`, in per-chunk blocks of `2 × sheets`. Each face's term `a·(b×c)/6` is taken
-/// about its component's anchor vertex, so round-off scales with the foam's size, not
-/// its distance from the origin (a region's terms only sum to its volume because its
-/// faces close up within the component, which [`RegionTopology::new`] checks).
+/// A sheet vertex's direction oriented out of its sheet's `lo` region.
+#[inline(always)]
+fn sheet_dir(dirs: &[DVec3], code: u32, v: usize) -> DVec3 {
+    if code & 1 == 0 {
+        dirs[v]
+    } else {
+        -dirs[v]
+    }
+}
+
+/// The border vertices' move terms (`FoamScratch::terms` and its offsets).
+#[derive(Clone, Copy)]
+struct Terms<'a> {
+    terms: &'a [(u32, DVec3)],
+    offsets: &'a [u32],
+}
+
+/// Calls `f(q, β)` for the terms of vertex `v`'s move `Σ_q t_q β_q`.
+#[inline(always)]
+fn for_each_term(
+    topo: &RegionTopology,
+    dirs: &[DVec3],
+    s: Terms,
+    v: usize,
+    mut f: impl FnMut(usize, DVec3),
+) {
+    match vertex_kind(topo.vertex_pair[v]) {
+        VertexKind::Sheet(code) => f((code >> 1) as usize, sheet_dir(dirs, code, v)),
+        VertexKind::Border(k) => {
+            for &(q, beta) in &s.terms[s.offsets[k] as usize..s.offsets[k + 1] as usize] {
+                f(q as usize, beta);
+            }
+        }
+        VertexKind::NoFace => {}
+    }
+}
+
+/// The move of vertex `v` at the sheet moves `t`.
+#[inline(always)]
+fn vertex_move(topo: &RegionTopology, dirs: &[DVec3], s: Terms, t: &[f64], v: usize) -> DVec3 {
+    let mut m = DVec3::ZERO;
+    for_each_term(topo, dirs, s, v, |q, beta| m += beta * t[q]);
+    m
+}
+
+/// The face pass at `xn` (the integrated positions, before any move): per sheet the
+/// cubic `V(t)` of its faces away from borders along `t · dir` and the area of all
+/// its faces, into `s.sums`; returns the first bad face (with `x`: non-finite,
+/// degenerate or turned against its normal at `x`; `usize::MAX`: none). Each face's
+/// term `a·(b×c)/6` is taken about its component's anchor vertex, so round-off scales
+/// with the foam's size, not its distance from the origin (a region's terms only sum
+/// to its volume because its faces close up within the component, which
+/// [`RegionTopology::new`] checks).
 fn measure_sheets(
     mesh: &MeshView,
     topo: &RegionTopology,
     x: Option<&[DVec3]>,
     xn: &[DVec3],
-    acc: &mut [f64],
-    flags: &mut [ChunkFlags],
-) -> Chunking {
+    dirs: &[DVec3],
+    s: &mut FoamScratch,
+) -> usize {
     let nf = mesh.triangles.len();
     let np = topo.pairs.len();
     let ch = Chunking::new(nf, np);
-    let stride = 2 * np;
+    let stride = SHEET_STRIDE * np;
     (
-        acc[..ch.count * stride].par_chunks_mut(stride),
-        flags[..ch.count].par_iter_mut(),
+        s.acc[..ch.count * stride].par_chunks_mut(stride),
+        s.flags[..ch.count].par_iter_mut(),
     )
         .into_par_iter()
         .enumerate()
@@ -361,75 +537,108 @@ fn measure_sheets(
                     }
                 }
                 let code = topo.face_pair[f];
-                let k = (code >> 1) as usize * 2;
-                let v = a.dot(b.cross(d)) / 6.0;
-                acc[k] += if code & 1 == 0 { v } else { -v };
-                acc[k + 1] += 0.5 * n_new.length();
+                let k = (code >> 1) as usize * SHEET_STRIDE;
+                acc[k + 4] += 0.5 * n_new.length();
+                if topo.is_border_face[f] {
+                    continue;
+                }
+                let sign = if code & 1 == 0 { 1.0 } else { -1.0 };
+                // The moves, each along its vertex's sheet direction (out of lo); the
+                // face's own winding only signs its term.
+                let [da, db, dd] = t.map(|v| {
+                    let v = v as usize;
+                    sheet_dir(dirs, topo.vertex_pair[v], v)
+                });
+                let bc = b.cross(d);
+                let dbc = db.cross(d) + b.cross(dd);
+                let dbdc = db.cross(dd);
+                acc[k] += sign * a.dot(bc) / 6.0;
+                acc[k + 1] += (da.dot(bc) + a.dot(dbc)) * (sign / 6.0);
+                acc[k + 2] += (da.dot(dbc) + a.dot(dbdc)) * (sign / 6.0);
+                acc[k + 3] += da.dot(dbdc) * (sign / 6.0);
             }
         });
-    ch
+    sum_blocks(&s.acc[..ch.count * stride], stride, &mut s.sums);
+    ChunkFlags::merge(&s.flags[..ch.count]).first_bad
 }
 
-/// `d_lo − d_hi` along a sheet vertex's stored direction (sign from its winding).
-#[inline(always)]
-fn sheet_scale(topo: &RegionTopology, step: &[f64], code: u32) -> f64 {
-    let [lo, hi] = topo.pairs[(code >> 1) as usize];
-    let s = step[lo as usize] - step[hi as usize];
-    if code & 1 == 0 {
-        s
-    } else {
-        -s
+/// The move terms of every border vertex: the mean of its sheet neighbours'
+/// `t_q · dir` (grouped by sheet `q`), and for a corner the mean of its border
+/// neighbours' terms. Pinned border vertices get none.
+fn border_terms(mesh: &MeshView, topo: &RegionTopology, dirs: &[DVec3], s: &mut FoamScratch) {
+    let pinned = |i: usize| !mesh.pinned.is_empty() && mesh.pinned[i];
+    let push = |list: &mut Vec<(u32, DVec3)>, start: usize, q: u32, beta: DVec3| match list[start..]
+        .iter_mut()
+        .find(|e| e.0 == q)
+    {
+        Some(e) => e.1 += beta,
+        None => list.push((q, beta)),
+    };
+    s.regular.clear();
+    s.regular_offsets.clear();
+    s.regular_offsets.push(0);
+    for (k, &v) in topo.border.iter().enumerate() {
+        let start = s.regular.len();
+        let nb = topo.sheet_neighbours(k);
+        if !pinned(v as usize) {
+            let w = 1.0 / nb.len() as f64;
+            for &j in nb {
+                let code = topo.vertex_pair[j as usize];
+                let beta = sheet_dir(dirs, code, j as usize) * w;
+                push(&mut s.regular, start, code >> 1, beta);
+            }
+        }
+        s.regular_offsets.push(s.regular.len() as u32);
+    }
+    s.terms.clear();
+    s.term_offsets.clear();
+    s.term_offsets.push(0);
+    for (k, &v) in topo.border.iter().enumerate() {
+        let corner = topo.corner_neighbours(k);
+        let start = s.terms.len();
+        if pinned(v as usize) {
+            // No terms: it stays.
+        } else if corner.is_empty() {
+            let (a, b) = (
+                s.regular_offsets[k] as usize,
+                s.regular_offsets[k + 1] as usize,
+            );
+            s.terms.extend_from_slice(&s.regular[a..b]);
+        } else {
+            let w = 1.0 / corner.len() as f64;
+            for &q in corner {
+                let q = q as usize;
+                let (a, b) = (
+                    s.regular_offsets[q] as usize,
+                    s.regular_offsets[q + 1] as usize,
+                );
+                for e in a..b {
+                    let (pair, beta) = s.regular[e];
+                    push(&mut s.terms, start, pair, beta * w);
+                }
+            }
+        }
+        s.term_offsets.push(s.terms.len() as u32);
     }
 }
 
-/// Adds the moves of one solve to `xn`: sheet vertices along their direction, border
-/// vertices the mean of their sheet neighbours' moves, corners the mean of their
-/// border neighbours' (border) moves. Pinned vertices stay.
-fn apply_moves(
-    mesh: &MeshView,
-    topo: &RegionTopology,
-    step: &[f64],
-    dirs: &[DVec3],
-    xn: &mut [DVec3],
-    border_moves: &mut [DVec3],
-) {
-    let pinned = |i: usize| !mesh.pinned.is_empty() && mesh.pinned[i];
-    border_moves
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, m)| {
-            let nb = topo.sheet_neighbours(k);
-            let sum: DVec3 = nb
-                .iter()
-                .map(|&j| dirs[j as usize] * sheet_scale(topo, step, topo.vertex_pair[j as usize]))
-                .sum();
-            *m = if nb.is_empty() {
-                DVec3::ZERO
-            } else {
-                sum / nb.len() as f64
-            };
-        });
+/// Adds the final moves at `s.t` to `xn`: sheet vertices along their direction,
+/// border vertices by their terms. Pinned vertices have zero directions and terms.
+fn apply_moves(topo: &RegionTopology, dirs: &[DVec3], xn: &mut [DVec3], s: &FoamScratch) {
     xn.par_iter_mut()
         .enumerate()
         .with_min_len(2048)
         .for_each(|(i, p)| {
-            let code = topo.vertex_pair[i];
-            if code != BORDER && code != NO_FACE && !pinned(i) {
-                *p += dirs[i] * sheet_scale(topo, step, code);
+            if let VertexKind::Sheet(code) = vertex_kind(topo.vertex_pair[i]) {
+                *p += sheet_dir(dirs, code, i) * s.t[(code >> 1) as usize];
             }
         });
-    let moves: &[DVec3] = border_moves;
     for (k, &v) in topo.border.iter().enumerate() {
-        if pinned(v as usize) {
-            continue;
-        }
-        let corner = topo.corner_neighbours(k);
-        xn[v as usize] += if corner.is_empty() {
-            moves[k]
-        } else {
-            corner.iter().map(|&q| moves[q as usize]).sum::<DVec3>() / corner.len() as f64
-        };
+        let terms = &s.terms[s.term_offsets[k] as usize..s.term_offsets[k + 1] as usize];
+        xn[v as usize] += terms
+            .iter()
+            .map(|&(q, beta)| beta * s.t[q as usize])
+            .sum::<DVec3>();
     }
 }
 

@@ -15,10 +15,13 @@ use crate::foam::FaceLabels;
 use crate::geometry::{Topology, NEXT};
 use std::collections::HashMap;
 
-/// `vertex_pair` of a border vertex.
-pub(crate) const BORDER: u32 = u32::MAX;
+/// Flag of `vertex_pair` for a border vertex: `BORDER_BIT | k`, `k` its index in
+/// [`RegionTopology::border`].
+pub(crate) const BORDER_BIT: u32 = 1 << 31;
 /// `vertex_pair` of a vertex without faces (it never moves in the solve).
-pub(crate) const NO_FACE: u32 = u32::MAX - 1;
+pub(crate) const NO_FACE: u32 = u32::MAX;
+/// `vertex_pair` of a border vertex while the lists are built.
+const BORDER: u32 = u32::MAX - 1;
 /// Slot of a region that is not in the volume system (the outside, or unused).
 pub(crate) const OPEN: u32 = u32::MAX;
 
@@ -32,7 +35,8 @@ pub(crate) struct RegionTopology {
     /// i.e. its normal points out of `hi`. Sheet normals are oriented out of `lo`.
     pub face_pair: Vec<u32>,
     /// Per vertex: `pair << 1 | reversed` for a sheet vertex whose faces all have the
-    /// same orientation, [`BORDER`], or [`NO_FACE`]. A sheet vertex whose faces are
+    /// same orientation, `BORDER_BIT | k` for border vertex `k`, or [`NO_FACE`]
+    /// (see [`vertex_kind`]). A sheet vertex whose faces are
     /// wound both ways has `reversed = 0` and is listed in [`Self::mixed`].
     pub vertex_pair: Vec<u32>,
     /// Sheet vertices whose faces are wound both ways: the integrator's unoriented
@@ -42,6 +46,10 @@ pub(crate) struct RegionTopology {
     pub border: Vec<u32>,
     pub border_offsets: Vec<u32>,
     pub border_neighbours: Vec<u32>,
+    /// Faces with a border vertex, ascending, and a flag per face: their volume
+    /// depends on the moves of several sheets, so the solve evaluates them one by one.
+    pub border_faces: Vec<u32>,
+    pub is_border_face: Vec<bool>,
     /// Per border vertex (by its index in [`Self::border`]): the indices, in
     /// `border`, of its neighbours across border edges when it is a corner (CSR; empty
     /// for the regular border vertices).
@@ -55,6 +63,27 @@ pub(crate) struct RegionTopology {
     pub region_component: Vec<u32>,
     /// Per sheet: the component its faces lie in.
     pub pair_component: Vec<u32>,
+}
+
+/// What a `vertex_pair` code says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum VertexKind {
+    /// On one sheet: `pair << 1 | reversed`.
+    Sheet(u32),
+    /// Border vertex number `k`.
+    Border(usize),
+    NoFace,
+}
+
+#[inline(always)]
+pub(crate) fn vertex_kind(code: u32) -> VertexKind {
+    if code & BORDER_BIT == 0 {
+        VertexKind::Sheet(code)
+    } else if code == NO_FACE {
+        VertexKind::NoFace
+    } else {
+        VertexKind::Border((code & !BORDER_BIT) as usize)
+    }
 }
 
 impl RegionTopology {
@@ -170,6 +199,18 @@ impl RegionTopology {
             corner_offsets.push(corner_neighbours.len() as u32);
         }
 
+        let mut is_border_face = vec![false; triangles.len()];
+        for (f, t) in triangles.iter().enumerate() {
+            is_border_face[f] = t.iter().any(|&v| vertex_pair[v as usize] == BORDER);
+        }
+        let border_faces = (0..triangles.len() as u32)
+            .filter(|&f| is_border_face[f as usize])
+            .collect();
+
+        for (k, &v) in border.iter().enumerate() {
+            vertex_pair[v as usize] = BORDER_BIT | k as u32;
+        }
+
         let mut slot = vec![OPEN; regions as usize];
         let mut closed = Vec::new();
         for r in 1..regions {
@@ -187,6 +228,8 @@ impl RegionTopology {
             border,
             border_offsets,
             border_neighbours,
+            border_faces,
+            is_border_face,
             corner_offsets,
             corner_neighbours,
             slot,
@@ -227,6 +270,8 @@ impl RegionTopology {
             + self.border.capacity()
             + self.border_offsets.capacity()
             + self.border_neighbours.capacity()
+            + self.border_faces.capacity()
+            + self.is_border_face.capacity() / 4
             + self.corner_offsets.capacity()
             + self.corner_neighbours.capacity()
             + self.slot.capacity()
