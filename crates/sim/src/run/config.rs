@@ -3,6 +3,7 @@
 //! loaded meshes (a scheduled bubble exists, the remeshing target).
 
 use crate::dynamics::SimParams;
+use crate::foam::FaceLabels;
 use crate::thickness::ThicknessParams;
 use crate::wire::Wire;
 use crate::TriangleSoup;
@@ -73,7 +74,10 @@ pub struct RunConfig {
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component
 /// `component[i]`; each closed component is a bubble that keeps its own volume, each
-/// open one a film on wires.
+/// open one a film on wires. With [`RunInput::labels`] the mesh is a foam: its
+/// bubbles are the labelled regions, which share walls; components are still the
+/// connected pieces ([`TriangleSoup::vertex_components`]), so a cluster is one
+/// component with one entry in `ior`.
 #[derive(Clone, Debug, Default)]
 pub struct RunInput {
     pub soup: TriangleSoup,
@@ -87,4 +91,7 @@ pub struct RunInput {
     pub wires: Vec<Wire>,
     /// Which wire film each wire belongs to (wire films numbered from 0).
     pub wire_film: Vec<usize>,
+    /// Per face of `soup`, the regions on its two sides (a foam); `None`: every
+    /// closed component is one bubble, as before foams.
+    pub labels: Option<FaceLabels>,
 }

@@ -33,6 +33,13 @@ pub enum RunError {
     Params(String),
     #[error(transparent)]
     Io(#[from] MeshIoError),
+    /// Pops (scheduled, by threshold or by hand) need the foam topology changes of
+    /// issue 14's part 2 (HGF's `burstBubbles`: walls to the air go, shared walls
+    /// are relabelled).
+    #[error("{0}: bursting in foams is part 2 (not implemented yet)")]
+    FoamBursting(&'static str),
+    #[error("remeshing a foam needs the foam remesher (not wired yet); remesh_simulation is for plain meshes")]
+    FoamRemesh,
 }
 
 fn plural(n: &usize) -> &'static str {

@@ -17,17 +17,20 @@ mod remesher;
 mod wires;
 
 #[cfg(test)]
+mod foam_tests;
+#[cfg(test)]
 mod tests;
 
 pub use bursting::{BurstEvent, BurstReason};
 pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
 pub use error::RunError;
 pub use hole::HoleFilm;
-pub use record::{BubbleStat, StepRecord};
+pub use record::{BubbleStat, RegionStat, StepRecord};
 pub use remesher::remesh_simulation;
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
+use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
 use crate::wire::Wire;
@@ -93,8 +96,22 @@ impl SimRun {
     /// a remeshed surface: input meshes are rarely isotropic (a scanned bunny has 3°
     /// slivers and valence-6 fraction 0.3), and the flow folds such triangles within a
     /// few steps.
+    ///
+    /// A foam ([`RunInput::labels`]) is simulated with its region volumes
+    /// ([`Simulation::with_labels`]) and is not remeshed yet (the foam remesher is
+    /// not wired in); its film flow runs as on any mesh (the edge transport sums
+    /// over every face of an edge, so Plateau borders pass liquid between their
+    /// films). Pops of any kind are refused for foams ([`RunError::FoamBursting`]).
     pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
         let n_bubbles = input.ior.len();
+        if input.labels.is_some() {
+            if !config.bursts.is_empty() {
+                return Err(RunError::FoamBursting("[[burst]]"));
+            }
+            if config.bursting.threshold_nm.is_some() && config.film.is_some() {
+                return Err(RunError::FoamBursting("a rupture threshold"));
+            }
+        }
         let schedule = Schedule::new(&config.bursts, n_bubbles)?;
         let auto_edge =
             MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
@@ -106,7 +123,12 @@ impl SimRun {
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
         let mut thickness_nm = input.thickness_nm;
-        let mut sim = Simulation::with_params(input.soup, input.component, config.params)?;
+        let mut sim = match input.labels {
+            Some(labels) => {
+                Simulation::with_labels(input.soup, input.component, labels, config.params)?
+            }
+            None => Simulation::with_params(input.soup, input.component, config.params)?,
+        };
         if config.remesh.every > 0 {
             remesh.run(&mut sim, &mut thickness_nm)?;
         }
@@ -170,6 +192,11 @@ impl SimRun {
     /// Simulation component of each vertex; component `c` is bubble `bubble_ids()[c]`.
     pub fn component_of_vertex(&self) -> &[u32] {
         self.sim.as_ref().map_or(&[], |s| s.component_of_vertex())
+    }
+
+    /// The face labels when the run is a foam (face `f` of [`Self::triangles`]).
+    pub fn face_labels(&self) -> Option<&FaceLabels> {
+        self.sim.as_ref().and_then(|s| s.face_labels())
     }
 
     /// Scene index of each live bubble, by component.
@@ -239,7 +266,11 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
-        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
+        // Foams are not remeshed yet (see `Remesher::run`): no remesh is due, so the
+        // film flow's edge lists are not rebuilt for nothing.
+        let remesh_due = self.remesh_every > 0
+            && report.step % self.remesh_every as u64 == 0
+            && sim.face_labels().is_none();
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -408,6 +439,21 @@ impl SimRun {
     ) -> StepRecord {
         let thickness = self.thickness_stats().unwrap_or_default();
         let mins = self.min_thickness_per_bubble();
+        let regions = match &self.sim {
+            Some(sim) if sim.face_labels().is_some() => {
+                let pressures = sim.region_pressures();
+                (0..sim.region_volumes().len() as u32)
+                    .filter(|&r| sim.is_closed_region(r))
+                    .map(|r| RegionStat {
+                        region: r,
+                        volume: sim.region_volumes()[r as usize],
+                        target: sim.region_targets()[r as usize],
+                        pressure: pressures[r as usize],
+                    })
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
         let bubbles = match &self.sim {
             Some(sim) => self
                 .bubble_ids
@@ -438,6 +484,7 @@ impl SimRun {
             thickness_ms,
             events: std::mem::take(&mut self.pending),
             bubbles,
+            regions,
         }
     }
 
@@ -450,6 +497,9 @@ impl SimRun {
         bubble: usize,
         reason: BurstReason,
     ) -> Result<Option<BurstEvent>, RunError> {
+        if self.face_labels().is_some() {
+            return Err(RunError::FoamBursting("popping a bubble"));
+        }
         let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
             return Ok(None);
         };
@@ -559,6 +609,14 @@ impl SimRun {
             flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
         }
         let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        if let (Some(labels), "obj") = (sim.face_labels(), format) {
+            if !labels.is_single_bubble() {
+                // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
+                let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
+                crate::io::save_labelled_obj(&path, &foam)?;
+                return Ok(true);
+            }
+        }
         let normals =
             crate::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology());
         let soup = self.soup();

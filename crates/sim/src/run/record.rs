@@ -15,6 +15,17 @@ pub struct BubbleStat {
     pub min_thickness_nm: f64,
 }
 
+/// Per-bubble figures of a foam's stats line, keyed by region id: the bubbles of a
+/// foam are its closed regions, several per mesh component.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionStat {
+    pub region: u32,
+    pub volume: f64,
+    pub target: f64,
+    /// Pressure relative to the outside (`Simulation::region_pressures`).
+    pub pressure: f64,
+}
+
 /// Everything one step of `bubble simulate` reports.
 pub struct StepRecord {
     pub report: StepReport,
@@ -29,14 +40,18 @@ pub struct StepRecord {
     pub thickness_ms: f64,
     /// Pops since the previous line (this step's, and user pops made between steps).
     pub events: Vec<BurstEvent>,
-    /// The live bubbles after the step.
+    /// The live bubbles after the step: per mesh component (a foam's volume and
+    /// target are the sums over its bubbles; see [`Self::regions`] for each).
     pub bubbles: Vec<BubbleStat>,
+    /// The bubbles of a foam, by region; empty without labels (and then absent
+    /// from the JSON, so single-bubble stats stay byte for byte as they were).
+    pub regions: Vec<RegionStat>,
 }
 
 impl StepRecord {
     pub fn to_json(&self) -> serde_json::Value {
         let r = &self.report;
-        serde_json::json!({
+        let mut json = serde_json::json!({
             "step": r.step,
             "time": r.time,
             "dt": r.dt,
@@ -66,6 +81,21 @@ impl StepRecord {
                 "thickness_min_nm": b.min_thickness_nm,
             })).collect::<Vec<_>>(),
             "events": self.events.iter().map(BurstEvent::to_json).collect::<Vec<_>>(),
-        })
+        });
+        if !self.regions.is_empty() {
+            json["regions"] = self
+                .regions
+                .iter()
+                .map(|g| {
+                    serde_json::json!({
+                        "region": g.region,
+                        "volume": g.volume,
+                        "target": g.target,
+                        "pressure": g.pressure,
+                    })
+                })
+                .collect();
+        }
+        json
     }
 }

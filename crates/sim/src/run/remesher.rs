@@ -45,6 +45,15 @@ impl Remesher {
         sim: &mut Simulation,
         thickness: &mut Vec<f64>,
     ) -> Result<bool, RunError> {
+        if sim.face_labels().is_some() {
+            // TODO(lead): remesh foams with `crate::foam::remesh::remesh_foam`
+            // (borders kept as feature curves, labels carried per face), carrying
+            // velocity (mass-weighted) and thickness (conserved) like the plain path
+            // below, then `sim.replace_foam_mesh(soup, component, labels, velocities,
+            // None)` and `on_topology_change` of the flow (the caller does that).
+            // Until then a foam keeps its initial mesh.
+            return Ok(false);
+        }
         let report = remesh_simulation(sim, &self.params, Some(thickness))?;
         let changed = report.topology_changed;
         self.last = report;
@@ -55,12 +64,16 @@ impl Remesher {
 /// Remeshes a simulation's surface in place. Velocities are carried mass-weighted
 /// (`v = (m0 v0 + m1 v1)/(m0 + m1)`, which conserves the momentum of a merged pair), and
 /// the film thickness, when given, with `∫h dA` conserved per component. The simulation
-/// is rebuilt only when a vertex moved.
+/// is rebuilt only when a vertex moved. Plain meshes only: a foam is
+/// [`RunError::FoamRemesh`] (the plain remesher would merge its borders).
 pub fn remesh_simulation(
     sim: &mut Simulation,
     params: &RemeshParams,
     thickness: Option<&mut Vec<f64>>,
 ) -> Result<RemeshReport, RunError> {
+    if sim.face_labels().is_some() {
+        return Err(RunError::FoamRemesh);
+    }
     let mut soup = sim.to_soup();
     let mut component = sim.component_of_vertex().to_vec();
     let mut velocities = sim.velocities().to_vec();
