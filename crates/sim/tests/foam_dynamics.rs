@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use bubble_sim::dynamics::{Integrator, SimError, SimParams, Simulation};
+use bubble_sim::dynamics::{Dt, Integrator, SimError, SimParams, Simulation};
 use bubble_sim::foam::{FaceLabels, FoamError, LabelledSoup};
 use bubble_sim::geometry::{apply_laplacian, lumped_mass, Topology};
 use bubble_sim::io::load_labelled_obj;
@@ -100,26 +100,30 @@ fn hgf_sample_holds_every_bubble_for_200_steps() {
     assert_eq!(p[0], 0.0);
 }
 
-/// With strong damping the flow is nearly a gradient flow of the area at fixed
-/// volumes. It is not exactly one: HGF's rule moves border vertices by their
-/// neighbours' mean, not along the constraint gradient, so single steps may raise
-/// the area a little; over the run it must fall.
+/// With strong damping and a step well inside the stability limit the flow is a
+/// gradient flow of the area at fixed volumes: every step lowers it. (With
+/// `Dt::Auto` the step sits at half the limit, where the stiffest modes ring and
+/// single steps may raise the area a little.)
 #[test]
-fn hgf_sample_area_falls_when_damped() {
+fn hgf_sample_area_decreases_monotonically_when_damped() {
     let params = SimParams {
         damping: 50.0,
+        dt: Dt::Fixed(5e-4),
         ..SimParams::default()
     };
     let mut sim = foam_sim(hgf_foam(), params);
-    let start = sim.areas()[0];
-    let (mut rises, mut area) = (0, start);
+    let mut area = sim.areas()[0];
     for _ in 0..100 {
         let r = sim.step().unwrap();
-        rises += usize::from(r.area > area);
+        assert!(
+            r.area < area,
+            "step {}: area {} after {area}",
+            r.step,
+            r.area
+        );
+        assert!(r.volume_error < 1e-9);
         area = r.area;
     }
-    println!("6bubbles, damping 50: area {start:.6} -> {area:.6}, {rises} of 100 steps raised it");
-    assert!(area < start);
 }
 
 #[test]

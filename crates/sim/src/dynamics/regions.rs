@@ -281,3 +281,68 @@ impl RegionTopology {
             * 4
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two tetrahedra glued along the triangle 0-1-2 (foam/mod.rs's test foam):
+    /// region 1 above it (apex 3), region 2 below (apex 4).
+    fn glued() -> (Vec<[u32; 3]>, FaceLabels) {
+        let triangles = vec![
+            [0, 1, 2],
+            [0, 1, 3],
+            [1, 2, 3],
+            [2, 0, 3],
+            [0, 4, 1],
+            [1, 4, 2],
+            [2, 4, 0],
+        ];
+        let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
+        (triangles, FaceLabels { labels, regions: 3 })
+    }
+
+    #[test]
+    fn glued_tetrahedra_have_sheets_borders_and_slots() {
+        let (t, labels) = glued();
+        let topo = Topology::new(5, &t).unwrap();
+        let r = RegionTopology::new(&t, &topo, &[0; 5], &labels).unwrap();
+        assert_eq!(r.pairs, vec![[0, 1], [0, 2], [1, 2]]);
+        // Every label has a > b, so every face is reversed against its sheet's lo.
+        assert_eq!(r.face_pair, vec![5, 1, 1, 1, 3, 3, 3]);
+        assert_eq!(vertex_kind(r.vertex_pair[3]), VertexKind::Sheet(1));
+        assert_eq!(vertex_kind(r.vertex_pair[4]), VertexKind::Sheet(3));
+        assert_eq!(r.border, vec![0, 1, 2]);
+        for k in 0..3 {
+            assert_eq!(vertex_kind(r.vertex_pair[k]), VertexKind::Border(k));
+            assert_eq!(r.sheet_neighbours(k), &[3, 4]);
+            // Two border edges each: regular border vertices, no corners.
+            assert!(r.corner_neighbours(k).is_empty());
+        }
+        assert_eq!(r.num_corners(), 0);
+        assert_eq!(r.closed, vec![1, 2]);
+        assert_eq!(r.slot, vec![OPEN, 0, 1]);
+        assert_eq!(r.border_faces.len(), 7);
+        assert!(r.mixed.is_empty());
+        assert_eq!(r.region_component, vec![u32::MAX, 0, 0]);
+    }
+
+    #[test]
+    fn a_sheet_wound_both_ways_is_mixed_and_regions_stay_in_one_component() {
+        let (mut t, mut labels) = glued();
+        // The same film, its winding and labels both reversed.
+        t[1] = [1, 0, 3];
+        labels.labels[1] = [0, 1];
+        let topo = Topology::new(5, &t).unwrap();
+        let r = RegionTopology::new(&t, &topo, &[0; 5], &labels).unwrap();
+        assert_eq!(r.mixed, vec![3]);
+        assert_eq!(vertex_kind(r.vertex_pair[3]), VertexKind::Sheet(0));
+        // Faces take the component of their first vertex: with vertex 0 apart, the
+        // wall (0-1-2) and face 1-0-3 put region 1 into two components.
+        let e = RegionTopology::new(&t, &topo, &[1, 0, 0, 0, 0], &labels).unwrap_err();
+        assert!(
+            matches!(e, SimError::RegionSpansComponents { region: 1, .. }),
+            "{e}"
+        );
+    }
+}
