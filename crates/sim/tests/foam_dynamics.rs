@@ -447,3 +447,41 @@ fn replacing_and_removing_foam_meshes() {
     assert!((sim.region_volumes()[2] / targets[2] - 1.0).abs() < 1e-9);
     assert_eq!(sim.region_volumes()[1], 0.0);
 }
+
+/// Not a test: per-step figures for the closing note (run with `--ignored
+/// --nocapture`, best with `RAYON_NUM_THREADS=1` on a busy machine). Medians over
+/// the steps, so that other processes' bursts do not count.
+#[test]
+#[ignore]
+fn step_cost_figures() {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut sim = foam_sim(hgf_foam(), SimParams::default());
+    let (mut step, mut volume) = (Vec::new(), Vec::new());
+    for _ in 0..300 {
+        let r = sim.step().unwrap();
+        step.push(r.step_ms);
+        volume.push(r.volume_ms);
+    }
+    let faces = sim.triangles().len() as f64;
+    let (s, v) = (median(step), median(volume));
+    println!(
+        "6bubbles: {s:.3} ms/step ({:.3} µs/face), volume correction {v:.3} ms ({:.1}%)",
+        s * 1e3 / faces,
+        100.0 * v / s
+    );
+    for level in [4, 5] {
+        let soup = icosphere(level);
+        let n = soup.positions.len();
+        let mut plain = Simulation::new(soup, vec![0; n]).unwrap();
+        let steps: Vec<f64> = (0..100).map(|_| plain.step().unwrap().step_ms).collect();
+        let faces = plain.triangles().len() as f64;
+        let s = median(steps);
+        println!(
+            "icosphere:{level}: {s:.3} ms/step ({:.3} µs/face)",
+            s * 1e3 / faces
+        );
+    }
+}

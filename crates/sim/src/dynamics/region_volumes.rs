@@ -82,6 +82,8 @@ struct FoamScratch {
     term_offsets: Vec<u32>,
     regular: Vec<(u32, DVec3)>,
     regular_offsets: Vec<u32>,
+    /// Per vertex of `topo.border_face_vertices`: its position at the current `t`.
+    moved: Vec<DVec3>,
 }
 
 /// Per sheet in the face pass: `[V₀, V₁, V₂, V₃, area]`, the cubic `V(t)` of its
@@ -330,6 +332,7 @@ impl Foam {
             matrix,
             terms,
             term_offsets,
+            moved,
             ..
         } = &mut self.scratch;
         let terms = Terms {
@@ -365,7 +368,13 @@ impl Foam {
             }
         }
         // Faces at borders: positions at the moves, volume and gradient directly.
-        for &f in &topo.border_faces {
+        moved.clear();
+        moved.extend(
+            topo.border_face_vertices
+                .iter()
+                .map(|&v| xn[v as usize] + vertex_move(topo, dirs, terms, t, v as usize)),
+        );
+        for (&f, corners) in topo.border_faces.iter().zip(&topo.border_face_corners) {
             let f = f as usize;
             let tri = mesh.triangles[f];
             let comp = mesh.component_of_vertex[tri[0] as usize] as usize;
@@ -373,8 +382,7 @@ impl Foam {
             let p = topo.face_pair[f];
             let sign = if p & 1 == 0 { 1.0 } else { -1.0 };
             let p = (p >> 1) as usize;
-            let pos =
-                tri.map(|v| xn[v as usize] + vertex_move(topo, dirs, terms, t, v as usize) - o);
+            let pos = corners.map(|k| moved[k as usize] - o);
             sheet_volumes[p] += sign * pos[0].dot(pos[1].cross(pos[2])) / 6.0;
             if !jacobian {
                 continue;
@@ -414,6 +422,7 @@ impl Foam {
                 + s.rhs.capacity())
                 * 8
             + (s.terms.capacity() + s.regular.capacity()) * 32
+            + s.moved.capacity() * 24
             + (s.term_offsets.capacity() + s.regular_offsets.capacity()) * 4
             + s.flags.capacity() * std::mem::size_of::<ChunkFlags>()
     }

@@ -50,6 +50,11 @@ pub(crate) struct RegionTopology {
     /// depends on the moves of several sheets, so the solve evaluates them one by one.
     pub border_faces: Vec<u32>,
     pub is_border_face: Vec<bool>,
+    /// The vertices of the border faces, ascending, once each, and each border
+    /// face's corners as indices into it: the solve moves each of them once per
+    /// evaluation rather than once per face.
+    pub border_face_vertices: Vec<u32>,
+    pub border_face_corners: Vec<[u32; 3]>,
     /// Per border vertex (by its index in [`Self::border`]): the indices, in
     /// `border`, of its neighbours across border edges when it is a corner (CSR; empty
     /// for the regular border vertices).
@@ -203,8 +208,21 @@ impl RegionTopology {
         for (f, t) in triangles.iter().enumerate() {
             is_border_face[f] = t.iter().any(|&v| vertex_pair[v as usize] == BORDER);
         }
-        let border_faces = (0..triangles.len() as u32)
+        let border_faces: Vec<u32> = (0..triangles.len() as u32)
             .filter(|&f| is_border_face[f as usize])
+            .collect();
+        let mut border_face_vertices: Vec<u32> = border_faces
+            .iter()
+            .flat_map(|&f| triangles[f as usize])
+            .collect();
+        border_face_vertices.sort_unstable();
+        border_face_vertices.dedup();
+        let border_face_corners = border_faces
+            .iter()
+            .map(|&f| {
+                triangles[f as usize]
+                    .map(|v| border_face_vertices.partition_point(|&u| u < v) as u32)
+            })
             .collect();
 
         for (k, &v) in border.iter().enumerate() {
@@ -230,6 +248,8 @@ impl RegionTopology {
             border_neighbours,
             border_faces,
             is_border_face,
+            border_face_vertices,
+            border_face_corners,
             corner_offsets,
             corner_neighbours,
             slot,
@@ -271,6 +291,8 @@ impl RegionTopology {
             + self.border_offsets.capacity()
             + self.border_neighbours.capacity()
             + self.border_faces.capacity()
+            + self.border_face_vertices.capacity()
+            + self.border_face_corners.capacity() * 3
             + self.is_border_face.capacity() / 4
             + self.corner_offsets.capacity()
             + self.corner_neighbours.capacity()
