@@ -314,7 +314,7 @@ fn append_foam(
     entry: &BubbleSection,
     foam: LabelledSoup,
 ) -> Result<()> {
-    let (comp, _) = foam.vertex_components();
+    let comp = foam.soup.vertex_components();
     regions.add_foam(&foam);
     append(scene, out, entry, foam.soup, comp)
 }

@@ -43,14 +43,31 @@ pub struct LabelledSoup {
     pub regions: u32,
 }
 
-/// The labels of a soup's faces without the soup, for code that keeps positions and
-/// triangles in arrays of its own (the simulation, the run).
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The labels of a [`LabelledSoup`] without its soup: what a simulation keeps beside its
+/// own position and triangle arrays (face `f` of the simulation's triangles is
+/// `labels[f]`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct FaceLabels {
     /// Per face `[a, b]`: the normal points from region `a` into region `b`.
     pub labels: Vec<[u32; 2]>,
     /// Number of region ids, the outside air (0) included.
     pub regions: u32,
+}
+
+impl FaceLabels {
+    /// `faces` faces of bubble 1 against the outside ([`LabelledSoup::single_bubble`]).
+    pub fn single_bubble(faces: usize) -> Self {
+        Self {
+            labels: vec![[1, 0]; faces],
+            regions: 2,
+        }
+    }
+
+    /// Whether these are the labels of one bubble against the outside (every face
+    /// `[1, 0]`), which plain mesh files imply: writers need no label file then.
+    pub fn is_single_bubble(&self) -> bool {
+        self.regions == 2 && self.labels.iter().all(|&l| l == [1, 0])
+    }
 }
 
 /// A broken foam invariant. `Display` is one line naming the face, edge or region.
@@ -129,62 +146,24 @@ impl LabelledSoup {
         }
     }
 
-    /// The soup and its labels apart.
+    /// The soup and its labels apart (e.g. for [`crate::dynamics::Simulation::with_labels`]).
     pub fn split(self) -> (TriangleSoup, FaceLabels) {
-        let labels = FaceLabels {
-            labels: self.labels,
-            regions: self.regions,
-        };
-        (self.soup, labels)
+        (
+            self.soup,
+            FaceLabels {
+                labels: self.labels,
+                regions: self.regions,
+            },
+        )
     }
 
-    /// The inverse of [`Self::split`].
+    /// The inverse of [`Self::split`]; nothing is checked ([`Self::validate`] does).
     pub fn from_parts(soup: TriangleSoup, labels: FaceLabels) -> Self {
         Self {
             soup,
             labels: labels.labels,
             regions: labels.regions,
         }
-    }
-
-    /// Connected piece of surface of every vertex (vertices joined by faces), numbered
-    /// from 0 in order of first vertex, and the number of pieces. A cluster is one
-    /// piece however many regions it holds; vertices of no face are pieces of their
-    /// own.
-    pub fn vertex_components(&self) -> (Vec<u32>, u32) {
-        let n = self.soup.positions.len();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn find(parent: &mut [u32], mut v: u32) -> u32 {
-            while parent[v as usize] != v {
-                let up = parent[parent[v as usize] as usize];
-                parent[v as usize] = up;
-                v = up;
-            }
-            v
-        }
-        for t in &self.soup.triangles {
-            let r0 = find(&mut parent, t[0]);
-            for &v in &t[1..] {
-                let r = find(&mut parent, v);
-                if r != r0 {
-                    let (lo, hi) = (r.min(r0), r.max(r0));
-                    parent[hi as usize] = lo;
-                }
-            }
-        }
-        let mut id = vec![u32::MAX; n];
-        let mut count = 0;
-        let out = (0..n as u32)
-            .map(|v| {
-                let r = find(&mut parent, v) as usize;
-                if id[r] == u32::MAX {
-                    id[r] = count;
-                    count += 1;
-                }
-                id[r]
-            })
-            .collect();
-        (out, count)
     }
 
     /// Signed volume of every region, by the divergence theorem: the volume enclosed
@@ -460,15 +439,14 @@ mod tests {
     #[test]
     fn components_join_vertices_through_faces_only() {
         let mut foam = glued();
-        let (comp, n) = foam.vertex_components();
-        assert_eq!((n, comp.iter().all(|&c| c == 0)), (1, true));
+        let comp = foam.soup.vertex_components();
+        assert!(comp.iter().all(|&c| c == 0));
         // A second, disjoint copy and one stray vertex.
         let copy = foam.soup.clone();
         foam.soup.append(&copy);
         foam.labels.extend_from_within(..);
         foam.soup.positions.push(DVec3::ZERO);
-        let (comp, n) = foam.vertex_components();
-        assert_eq!(n, 3);
+        let comp = foam.soup.vertex_components();
         assert_eq!(&comp[..5], &[0; 5]);
         assert_eq!(&comp[5..10], &[1; 5]);
         assert_eq!(comp[10], 2);
