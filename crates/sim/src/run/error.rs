@@ -38,8 +38,12 @@ pub enum RunError {
     /// are relabelled).
     #[error("{0}: bursting in foams is part 2 (not implemented yet)")]
     FoamBursting(&'static str),
-    #[error("remeshing a foam needs the foam remesher (not wired yet); remesh_simulation is for plain meshes")]
+    /// [`super::remesh_simulation`] was given a foam, or
+    /// [`super::remesh_foam_simulation`] a plain mesh.
+    #[error("remesh_simulation is for plain meshes and remesh_foam_simulation for foams")]
     FoamRemesh,
+    #[error("remeshing the foam failed: {0}")]
+    FoamRemesher(crate::foam::remesh::FoamRemeshError),
 }
 
 fn plural(n: &usize) -> &'static str {

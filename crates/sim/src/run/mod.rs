@@ -26,11 +26,12 @@ pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepRecord};
-pub use remesher::remesh_simulation;
+pub use remesher::{remesh_foam_simulation, remesh_simulation};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
 use crate::foam::{FaceLabels, LabelledSoup};
+use crate::foam::measure::FoamMetrics;
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
 use crate::wire::Wire;
@@ -483,6 +484,9 @@ impl SimRun {
             wire_absorbed_volume: self.flow.as_ref().map_or(0.0, |f| f.absorbed),
             thickness_ms,
             events: std::mem::take(&mut self.pending),
+            foam: self
+                .face_labels()
+                .map(|_| FoamMetrics::measure(self.positions(), self.triangles())),
             bubbles,
             regions,
         }

@@ -3,6 +3,7 @@
 
 use super::bursting::BurstEvent;
 use crate::dynamics::StepReport;
+use crate::foam::measure::FoamMetrics;
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
 
@@ -46,6 +47,10 @@ pub struct StepRecord {
     /// The bubbles of a foam, by region; empty without labels (and then absent
     /// from the JSON, so single-bubble stats stay byte for byte as they were).
     pub regions: Vec<RegionStat>,
+    /// Plateau's laws measured on a foam: border counts and their angles against
+    /// 120° (films at a border) and 109.47° (borders at a vertex). `None` without
+    /// labels, and then absent from the JSON.
+    pub foam: Option<FoamMetrics>,
 }
 
 impl StepRecord {
@@ -95,6 +100,15 @@ impl StepRecord {
                     })
                 })
                 .collect();
+        }
+        if let Some(m) = &self.foam {
+            json["border_edges"] = m.border_edges.into();
+            json["border_edges_4plus"] = m.border_edges_4plus.into();
+            json["border_angle_mean_dev_deg"] = m.border_angle_mean_dev_deg.into();
+            json["border_angle_max_dev_deg"] = m.border_angle_max_dev_deg.into();
+            json["border_vertices"] = m.border_vertices.into();
+            json["border_vertex_angle_mean_dev_deg"] = m.corner_angle_mean_dev_deg.into();
+            json["border_vertex_angle_max_dev_deg"] = m.corner_angle_max_dev_deg.into();
         }
         json
     }

@@ -5,6 +5,7 @@
 
 use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
+use crate::foam::remesh::{remesh_foam_arrays, FoamRemeshParams, FoamRemeshReport};
 use crate::geometry::quality::MeshQuality;
 use crate::mesh::{Channel, TransferRule, VertexAttributes};
 use crate::remesh::{remesh_compact, RemeshParams, RemeshReport};
@@ -46,13 +47,13 @@ impl Remesher {
         thickness: &mut Vec<f64>,
     ) -> Result<bool, RunError> {
         if sim.face_labels().is_some() {
-            // TODO(lead): remesh foams with `crate::foam::remesh::remesh_foam`
-            // (borders kept as feature curves, labels carried per face), carrying
-            // velocity (mass-weighted) and thickness (conserved) like the plain path
-            // below, then `sim.replace_foam_mesh(soup, component, labels, velocities,
-            // None)` and `on_topology_change` of the flow (the caller does that).
-            // Until then a foam keeps its initial mesh.
-            return Ok(false);
+            let params = FoamRemeshParams {
+                iterations: self.params.iterations,
+                target_edge: self.params.target_edge,
+                ..FoamRemeshParams::default()
+            };
+            let report = remesh_foam_simulation(sim, &params, Some(thickness))?;
+            return Ok(report.topology_changed);
         }
         let report = remesh_simulation(sim, &self.params, Some(thickness))?;
         let changed = report.topology_changed;
@@ -97,6 +98,59 @@ pub fn remesh_simulation(
     if report.positions_changed {
         sim.replace_mesh(soup, component, velocities, None)
             .at(|| "after remeshing".into())?;
+    }
+    Ok(report)
+}
+
+/// [`remesh_simulation`] for foams: the feature-preserving foam remesher
+/// ([`crate::foam::remesh`]: Plateau borders kept as curves, corners fixed, labels
+/// carried per face), with velocity and thickness carried alike. The component of
+/// each vertex rides along as a mass-weighted channel: every operation combines
+/// vertices of one connected piece only, so it stays an exact integer.
+pub fn remesh_foam_simulation(
+    sim: &mut Simulation,
+    params: &FoamRemeshParams,
+    thickness: Option<&mut Vec<f64>>,
+) -> Result<FoamRemeshReport, RunError> {
+    let Some(labels) = sim.face_labels() else {
+        return Err(RunError::FoamRemesh);
+    };
+    let mut labels = labels.clone();
+    let mut soup = sim.to_soup();
+    let mut velocities = sim.velocities().to_vec();
+    let mut component: Vec<f64> = sim
+        .component_of_vertex()
+        .iter()
+        .map(|&c| c as f64)
+        .collect();
+    let mut attrs = VertexAttributes::new()
+        .with(Channel::new(
+            "velocity",
+            &mut velocities,
+            TransferRule::MassWeighted,
+        ))
+        .with(Channel::new(
+            "component",
+            &mut component,
+            TransferRule::MassWeighted,
+        ));
+    if let Some(h) = thickness {
+        attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
+    }
+    let report = remesh_foam_arrays(
+        &mut soup.positions,
+        &mut soup.triangles,
+        &mut labels.labels,
+        labels.regions,
+        &mut attrs,
+        params,
+    )
+    .map_err(RunError::FoamRemesher)?;
+    drop(attrs);
+    if report.positions_changed || report.topology_changed {
+        let component = component.iter().map(|&c| c.round() as u32).collect();
+        sim.replace_foam_mesh(soup, component, labels, velocities, None)
+            .at(|| "after remeshing the foam".into())?;
     }
     Ok(report)
 }
