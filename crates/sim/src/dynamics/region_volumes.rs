@@ -7,8 +7,8 @@
 //! - every sheet vertex on an `(a, b)` sheet moves by `(d_a − d_b) n`, `n` its normal
 //!   oriented out of `a`, so to first order region `a` gains and `b` loses
 //!   `(d_a − d_b)·area`;
-//! - every border vertex moves by the mean move of its sheet neighbours, and every
-//!   corner (four borders) by the mean of its border neighbours' moves;
+//! - (HGF) every border vertex moves by the mean move of its sheet neighbours, and
+//!   every corner (four borders) by the mean of its border neighbours' moves;
 //! - `d` solves `A d = V_target − V`, `A_ii` the boundary area of region `i`,
 //!   `A_ij = −(area shared by i and j)`.
 //!
@@ -28,6 +28,14 @@
 //!   correction, rather than igl's angle-weighted unit normal: on a sheet
 //!   `∇ᵢV_a = −∇ᵢV_b`, so the move there is the mass-weighted projection
 //!   `M⁻¹ Σ_r d_r ∇V_r`, and a single labelled bubble moves like the unlabelled one.
+//! - Border vertices (and corners) move by the same mass-weighted gradient
+//!   `M⁻¹ Σ_r d_r ∇ᵢV_r` as sheet vertices, not by HGF's mean of their neighbours'
+//!   moves. HGF's rule is not a gradient in the mass metric, so with this
+//!   integrator, which keeps the correction as velocity, the borders drift: on
+//!   `double:1,2` without remeshing the smallest angle fell from 41° to 0.02° in 200
+//!   steps; with the gradient it stays above 31° (300 steps), and the borders come
+//!   to rest where `σ∇A = Σ p_r ∇V_r`, Plateau's 120° emerging from the discrete
+//!   area gradient alone. On sheets both rules are the same move.
 //! - HGF divides a border vertex's sum of sheet moves by its number of *all*
 //!   neighbours (a damped mean) and, at quad junctions, indexes the incident edge by
 //!   the loop counter instead of the edge id; we take true means over the intended
@@ -267,7 +275,7 @@ impl Foam {
         if bad != usize::MAX {
             return Err(FoamFailure::BadFace(bad));
         }
-        border_terms(mesh, &self.topo, dirs, &mut self.scratch);
+        border_terms(mesh, &self.topo, x, &mut self.scratch);
         let nc = self.topo.closed.len();
         self.scratch.d.fill(0.0);
         let mut iterations = 0;
@@ -574,56 +582,35 @@ fn measure_sheets(
 /// The move terms of every border vertex: the mean of its sheet neighbours'
 /// `t_q · dir` (grouped by sheet `q`), and for a corner the mean of its border
 /// neighbours' terms. Pinned border vertices get none.
-fn border_terms(mesh: &MeshView, topo: &RegionTopology, dirs: &[DVec3], s: &mut FoamScratch) {
+fn border_terms(mesh: &MeshView, topo: &RegionTopology, x: &[DVec3], s: &mut FoamScratch) {
     let pinned = |i: usize| !mesh.pinned.is_empty() && mesh.pinned[i];
-    let push = |list: &mut Vec<(u32, DVec3)>, start: usize, q: u32, beta: DVec3| match list[start..]
-        .iter_mut()
-        .find(|e| e.0 == q)
-    {
-        Some(e) => e.1 += beta,
-        None => list.push((q, beta)),
-    };
-    s.regular.clear();
-    s.regular_offsets.clear();
-    s.regular_offsets.push(0);
-    for (k, &v) in topo.border.iter().enumerate() {
-        let start = s.regular.len();
-        let nb = topo.sheet_neighbours(k);
-        if !pinned(v as usize) {
-            let w = 1.0 / nb.len() as f64;
-            for &j in nb {
-                let code = topo.vertex_pair[j as usize];
-                let beta = sheet_dir(dirs, code, j as usize) * w;
-                push(&mut s.regular, start, code >> 1, beta);
-            }
-        }
-        s.regular_offsets.push(s.regular.len() as u32);
-    }
     s.terms.clear();
     s.term_offsets.clear();
     s.term_offsets.push(0);
-    for (k, &v) in topo.border.iter().enumerate() {
-        let corner = topo.corner_neighbours(k);
+    for &v in &topo.border {
         let start = s.terms.len();
-        if pinned(v as usize) {
-            // No terms: it stays.
-        } else if corner.is_empty() {
-            let (a, b) = (
-                s.regular_offsets[k] as usize,
-                s.regular_offsets[k + 1] as usize,
-            );
-            s.terms.extend_from_slice(&s.regular[a..b]);
-        } else {
-            let w = 1.0 / corner.len() as f64;
-            for &q in corner {
-                let q = q as usize;
-                let (a, b) = (
-                    s.regular_offsets[q] as usize,
-                    s.regular_offsets[q + 1] as usize,
-                );
-                for e in a..b {
-                    let (pair, beta) = s.regular[e];
-                    push(&mut s.terms, start, pair, beta * w);
+        if !pinned(v as usize) {
+            // The mass-weighted gradient M⁻¹ Σ_r d_r ∇V_r: each incident face adds
+            // its area vector, oriented out of its sheet's `lo`, to its sheet's term.
+            let xi = x[v as usize];
+            let mut mass = 0.0;
+            for &c in mesh.topology.corners(v as usize) {
+                let (face, k) = Topology::unpack(c);
+                let t = mesh.triangles[face];
+                let (j, l) = (t[NEXT[k]] as usize, t[NEXT[NEXT[k]]] as usize);
+                let n = (x[j] - xi).cross(x[l] - xi);
+                mass += n.length();
+                let code = topo.face_pair[face];
+                let beta = if code & 1 == 0 { n } else { -n };
+                let q = code >> 1;
+                match s.terms[start..].iter_mut().find(|e| e.0 == q) {
+                    Some(e) => e.1 += beta,
+                    None => s.terms.push((q, beta)),
+                }
+            }
+            if mass > 0.0 {
+                for e in &mut s.terms[start..] {
+                    e.1 /= mass;
                 }
             }
         }

@@ -259,8 +259,10 @@ impl RegionTopology {
         })
     }
 
-    /// Sheet neighbours of border vertex number `k`.
-    #[inline]
+    /// Sheet neighbours of border vertex number `k` (HGF's rule moves a border
+    /// vertex by their mean; the solve uses the gradient instead, see
+    /// `region_volumes`).
+    #[cfg(test)]
     pub(crate) fn sheet_neighbours(&self, k: usize) -> &[u32] {
         &self.border_neighbours
             [self.border_offsets[k] as usize..self.border_offsets[k + 1] as usize]
@@ -268,7 +270,7 @@ impl RegionTopology {
 
     /// Border-edge neighbours (indices in [`Self::border`]) of border vertex number
     /// `k` when it is a corner; empty otherwise.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn corner_neighbours(&self, k: usize) -> &[u32] {
         &self.corner_neighbours
             [self.corner_offsets[k] as usize..self.corner_offsets[k + 1] as usize]
