@@ -324,6 +324,10 @@ pub struct RenderSection {
     pub seed: u64,
     /// Bounces that follow both reflection and transmission instead of choosing one.
     pub split_bounces: u32,
+    /// Draw the Plateau borders of foams as tubes of water.
+    pub plateau_borders: bool,
+    /// Their radius (scene units); default a fifth of the remeshing target edge.
+    pub plateau_border_radius: Option<f64>,
 }
 
 impl Default for RenderSection {
@@ -339,6 +343,8 @@ impl Default for RenderSection {
             exposure: 0.0,
             seed: 0,
             split_bounces: 2,
+            plateau_borders: true,
+            plateau_border_radius: None,
         }
     }
 }
@@ -545,6 +551,11 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
     let r = &f.render;
     if r.width == 0 || r.height == 0 || r.spp == 0 {
         bail!("{name}: render.width, render.height and render.spp must be positive");
+    }
+    if let Some(radius) = r.plateau_border_radius {
+        if !(radius.is_finite() && radius > 0.0) {
+            bail!("{name}: render.plateau_border_radius must be positive, got {radius}");
+        }
     }
     if !(f.camera.fov_deg > 0.0 && f.camera.fov_deg < 180.0) {
         bail!("{name}: camera.fov_deg must be between 0 and 180");

@@ -415,6 +415,70 @@ pub fn wire_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
     Ok(props)
 }
 
+/// The props that follow the simulation: the wires' tubes and the foams' Plateau
+/// borders. Rebuilt whenever a wire moved, and every step while a foam with visible
+/// borders is running ([`props_move_every_step`]).
+pub fn dynamic_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
+    let mut props = wire_props(scene, sim)?;
+    props.extend(border_props(scene, sim));
+    Ok(props)
+}
+
+/// Whether [`dynamic_props`] changes with every step (a foam whose borders are drawn).
+pub fn props_move_every_step(scene: &Scene, sim: &SimRun) -> bool {
+    scene.file.render.plateau_borders && sim.face_labels().is_some()
+}
+
+/// Water (IOR 1.33), clear: what the liquid of a Plateau border is.
+const BORDER_WATER: Material = Material::Dielectric {
+    ior: 1.33,
+    tint: glam::Vec3::ONE,
+};
+
+/// Each Plateau border of the run's foams as a thin tube of water: bright liquid
+/// threads along the lines where three films meet, as real foams show them. The
+/// radius is `[render] plateau_border_radius`, by default a fifth of the remeshing
+/// target edge (thin next to the bubbles, yet wider than the films' facets).
+pub fn border_props(scene: &Scene, sim: &SimRun) -> Vec<PropMesh> {
+    use bubble_sim::foam::borders::border_curves;
+    use bubble_sim::foam::FoamMesh;
+    use bubble_sim::wire_tube::{open_tube, tube};
+    let Some(labels) = sim.face_labels().filter(|_| scene.file.render.plateau_borders) else {
+        return Vec::new();
+    };
+    let radius = scene
+        .file
+        .render
+        .plateau_border_radius
+        .unwrap_or_else(|| 0.2 * sim.target_edge());
+    let foam = LabelledSoup::from_parts(sim.soup(), labels.clone());
+    let Ok(mesh) = FoamMesh::new(&foam) else {
+        return Vec::new();
+    };
+    let mut all = TriangleSoup::default();
+    for curve in border_curves(&mesh) {
+        let points: Vec<DVec3> = curve
+            .vertices
+            .iter()
+            .map(|&v| foam.soup.positions[v as usize])
+            .collect();
+        let soup = if curve.closed {
+            tube(&Wire::Polyline { points }, radius, 8)
+        } else {
+            open_tube(&points, radius, 8)
+        };
+        all.append(&soup);
+    }
+    if all.triangles.is_empty() {
+        return Vec::new();
+    }
+    vec![PropMesh {
+        positions: all.positions.iter().map(|p| p.as_vec3()).collect(),
+        triangles: all.triangles,
+        material: BORDER_WATER,
+    }]
+}
+
 fn material(m: &MaterialSection) -> Material {
     let albedo = glam::Vec3::from(m.albedo);
     match m.kind {

@@ -7,7 +7,7 @@
 
 use super::args::{parse_vec3, BackendArg, FilmModelArg, OutputFormat};
 use crate::scene::Scene;
-use crate::world::{load_props, wire_props};
+use crate::world::{dynamic_props, load_props, props_move_every_step};
 use anyhow::{anyhow, bail, Context, Result};
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
@@ -226,13 +226,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         geometry.bubbles = bubble_meshes(&sim);
         // Rebuild only when remeshing changed the triangles or a wire moved;
         // otherwise refit.
+        // A foam's border tubes follow its films every step.
         let version = (sim.topology_version, sim.wires_version);
-        if built_for == Some(version) {
+        let moving = props_move_every_step(&scene, &sim);
+        if built_for == Some(version) && !moving {
             renderer.update_positions(&geometry)?;
         } else {
-            if built_for.is_none_or(|b| b.1 != version.1) {
+            if moving || built_for.is_none_or(|b| b.1 != version.1) {
                 geometry.props.truncate(static_props);
-                geometry.props.extend(wire_props(&scene, &sim)?);
+                geometry.props.extend(dynamic_props(&scene, &sim)?);
             }
             renderer.set_geometry(&geometry)?;
             built_for = Some(version);

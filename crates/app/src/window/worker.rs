@@ -415,9 +415,10 @@ impl Worker {
         let triangles = topology.then(|| Arc::new(films.triangles()));
         let component = topology.then(|| Arc::new(films.component()));
         let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
-        let wires_changed = self.seen_wires != Some(run.wires_version);
+        let wires_changed = self.seen_wires != Some(run.wires_version)
+            || crate::world::props_move_every_step(&self.recipe.scene, run);
         let wires = if wires_changed {
-            match crate::world::wire_props(&self.recipe.scene, run) {
+            match crate::world::dynamic_props(&self.recipe.scene, run) {
                 Ok(w) => Some(Arc::new(w)),
                 Err(e) => {
                     self.error = Some(format!("{e:#}"));
