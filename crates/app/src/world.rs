@@ -443,7 +443,10 @@ pub fn border_props(scene: &Scene, sim: &SimRun) -> Vec<PropMesh> {
     use bubble_sim::foam::borders::border_curves;
     use bubble_sim::foam::FoamMesh;
     use bubble_sim::wire_tube::{open_tube, tube};
-    let Some(labels) = sim.face_labels().filter(|_| scene.file.render.plateau_borders) else {
+    let Some(labels) = sim
+        .face_labels()
+        .filter(|_| scene.file.render.plateau_borders)
+    else {
         return Vec::new();
     };
     let radius = scene

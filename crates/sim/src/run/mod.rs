@@ -30,8 +30,8 @@ pub use remesher::{remesh_foam_simulation, remesh_simulation};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
-use crate::foam::{FaceLabels, LabelledSoup};
 use crate::foam::measure::FoamMetrics;
+use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
 use crate::wire::Wire;
@@ -267,11 +267,7 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
-        // Foams are not remeshed yet (see `Remesher::run`): no remesh is due, so the
-        // film flow's edge lists are not rebuilt for nothing.
-        let remesh_due = self.remesh_every > 0
-            && report.step % self.remesh_every as u64 == 0
-            && sim.face_labels().is_none();
+        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
