@@ -42,18 +42,23 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
         max_steps_per_update: 1,
         ..ThicknessParams::default()
     });
-    // Remeshing is configured (as scenes default to) but foams skip it for now.
+    // Remeshing every 5 steps, with the foam remesher: the liquid is carried across.
+    // The sample keeps a few sub-degree triangles by its corners (they need part 2's
+    // T1), so the step must adapt to them.
     cfg.remesh.every = 5;
+    cfg.params.dt = Dt::Auto;
     let mut run = SimRun::new(sample_input(), cfg).unwrap();
-    let faces = run.triangles().len();
     let liquid = run.thickness_stats().unwrap().liquid_volume;
     let h0 = run.thickness_nm.clone();
     for _ in 0..30 {
         let rec = run.step().unwrap();
         assert!(rec.report.volume_error < 1e-9);
         assert_eq!(rec.regions.len(), 6);
+        // The step holds every volume to 1e-9; a remesh after it may move one by a
+        // little (its budget), which the next step takes back.
+        let tolerance = if rec.remesh_ms > 0.0 { 1e-4 } else { 1e-9 };
         for g in &rec.regions {
-            assert!((g.volume / g.target - 1.0).abs() < 1e-9, "{g:?}");
+            assert!((g.volume / g.target - 1.0).abs() < tolerance, "{g:?}");
             assert!(g.pressure > 0.0, "{g:?}");
         }
         // One component: its bubble stat sums the regions.
@@ -64,8 +69,6 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
         assert_eq!(json["regions"].as_array().unwrap().len(), 6);
         assert!(json["regions"][0]["pressure"].as_f64().unwrap() > 0.0);
     }
-    assert_eq!(run.triangles().len(), faces, "no remeshing of foams yet");
-    assert_eq!(run.topology_version, 0);
     let after = run.thickness_stats().unwrap();
     println!(
         "6bubbles film flow, 30 steps: liquid {liquid:.9e} -> {:.9e}, h {:.1}..{:.1} nm",
@@ -74,7 +77,10 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
     assert!((after.liquid_volume / liquid - 1.0).abs() < 1e-9);
     assert!(run.thickness_nm.iter().all(|h| h.is_finite() && *h >= 0.0));
     assert_ne!(run.thickness_nm, h0, "the film flowed");
-    assert_eq!(run.face_labels().unwrap().labels.len(), faces);
+    assert_eq!(
+        run.face_labels().unwrap().labels.len(),
+        run.triangles().len()
+    );
 }
 
 #[test]

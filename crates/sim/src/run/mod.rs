@@ -597,7 +597,10 @@ impl SimRun {
     }
 
     /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
-    /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. Once
+    /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. A
+    /// foam is written with its labels instead: an OBJ with `frame_NNNNN_flabel.txt`
+    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`; no normals or
+    /// thickness yet). Once
     /// every bubble has popped there is no mesh to write: returns false, writes nothing.
     pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
         let Some(sim) = &self.sim else {
@@ -609,13 +612,16 @@ impl SimRun {
             flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
         }
         let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
-        if let (Some(labels), "obj") = (sim.face_labels(), format) {
-            if !labels.is_single_bubble() {
+        if let Some(labels) = sim.face_labels().filter(|l| !l.is_single_bubble()) {
+            let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
+            if format == "glb" {
+                // One primitive per region pair, the pair in its `extras`.
+                crate::io::save_labelled_glb(&path, &foam)?;
+            } else {
                 // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
-                let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
                 crate::io::save_labelled_obj(&path, &foam)?;
-                return Ok(true);
             }
+            return Ok(true);
         }
         let normals =
             crate::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology());
