@@ -1,0 +1,147 @@
+//! Foams end to end: built-ins and HGF's labelled OBJ through `simulate` (volumes per
+//! region, pressures, Plateau figures in the stats, labelled exports), `[[cluster]]`
+//! scenes, a CPU render with the borders drawn, and bad labels as one-line errors.
+
+mod common;
+use common::*;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn sample() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/foams/hgf/6bubbles.obj")
+}
+
+fn stats(o: &std::process::Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect()
+}
+
+#[test]
+fn double_bubble_simulates_with_regions_pressures_and_border_figures() {
+    let o = run(&["simulate", "double:1,2", "--steps", "12", "--stats", "-"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = stats(&o);
+    assert_eq!(lines.len(), 12);
+    for l in &lines {
+        let regions = l["regions"].as_array().expect("regions");
+        assert_eq!(regions.len(), 2);
+        for r in regions {
+            let (v, t) = (r["volume"].as_f64().unwrap(), r["target"].as_f64().unwrap());
+            // After the remesh at step 10 a volume may differ by the remesher's budget.
+            assert!((v / t - 1.0).abs() < 1e-4, "{r}");
+        }
+        // Δp = 2σ/r: 2 for the small bubble, 1 for the large one (σ = 1).
+        let p: Vec<f64> = regions
+            .iter()
+            .map(|r| r["pressure"].as_f64().unwrap())
+            .collect();
+        assert!(
+            (p[0] - 2.0).abs() < 0.05 && (p[1] - 1.0).abs() < 0.05,
+            "{p:?}"
+        );
+        assert!(l["border_edges"].as_u64().unwrap() > 20);
+        assert_eq!(l["border_vertices"], 0);
+        assert!(
+            l["border_angle_mean_dev_deg"].as_f64().unwrap() < 5.0,
+            "{l}"
+        );
+        assert!(l["volume_error"].as_f64().unwrap() < 1e-9);
+    }
+}
+
+#[test]
+fn labelled_obj_is_picked_up_and_exported_with_its_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let o = run(&[
+        "simulate",
+        sample().to_str().unwrap(),
+        "--steps",
+        "3",
+        "--remesh-every",
+        "0",
+        "--export",
+        out.to_str().unwrap(),
+        "--export-every",
+        "3",
+        "--export-format",
+        "obj",
+        "--stats",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = stats(&o);
+    assert_eq!(lines[0]["regions"].as_array().unwrap().len(), 6);
+    assert_eq!(lines[0]["border_edges_4plus"], 5);
+    let obj = out.join("frame_00003.obj");
+    let labels = out.join("frame_00003_flabel.txt");
+    assert!(obj.exists() && labels.exists());
+    // The export is a valid foam again: `bubble check` passes on it.
+    let o = run(&["check", obj.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = fs::read_to_string(&labels).unwrap();
+    let mut it = text.lines();
+    assert_eq!(it.next(), Some("11"));
+    assert_eq!(it.next(), Some("9972"));
+}
+
+#[test]
+fn cluster_scenes_render_with_their_borders() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("foam.toml");
+    fs::write(
+        &scene,
+        "[simulation]\nremesh_every = 0\n[[cluster]]\nmesh = \"triple:1\"\n\
+         [[cluster]]\nmesh = \"double:0.5,0.5\"\ntranslate = [3.0, 0.0, 0.0]\n\
+         [camera]\nposition = [1.5, 0.5, 7.0]\ntarget = [1.5, 0.0, 0.0]\n\
+         [environment]\nsource = \"uniform:0.8,0.8,0.8\"\n\
+         [render]\nwidth = 48\nheight = 32\nspp = 4\nframes = 2\nsteps_per_frame = 1\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("frame_00001.png").exists());
+    // Two foams, five bubbles: regions are numbered across entries.
+    let o = run(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--stats",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let l = &stats(&o)[0];
+    let ids: Vec<u64> = l["regions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["region"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, vec![1, 2, 3, 4, 5]);
+    assert_eq!(l["bubbles"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn bad_foams_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("foam.obj");
+    fs::copy(sample(), &obj).unwrap();
+    fs::write(dir.path().join("foam_flabel.txt"), "11\n9971\n1 0\n").unwrap();
+    let o = run(&["simulate", obj.to_str().unwrap(), "--steps", "1"]);
+    assert_clean_failure(&o, "foam_flabel.txt");
+    let o = run(&["simulate", "double:1", "--steps", "1"]);
+    assert_clean_failure(&o, "double:1");
+    let o = run(&["simulate", "cluster:0", "--steps", "1"]);
+    assert_clean_failure(&o, "cluster:0");
+}
