@@ -145,3 +145,25 @@ fn bad_foams_are_one_line_errors() {
     let o = run(&["simulate", "cluster:0", "--steps", "1"]);
     assert_clean_failure(&o, "cluster:0");
 }
+
+#[test]
+fn remesh_keeps_a_foam_labelled_and_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fine.obj");
+    let o = run(&[
+        "remesh",
+        "double:1,1",
+        out.to_str().unwrap(),
+        "--target-edge",
+        "0.15",
+        "--stats",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap();
+    assert!(j["volume_change"].as_f64().unwrap() < 1e-2, "{j}");
+    assert!(dir.path().join("fine_flabel.txt").exists());
+    let o = run(&["check", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

@@ -46,6 +46,9 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
             return Err(anyhow!("--target-edge must be a positive number, got {t}"));
         }
     }
+    if crate::world::is_foam_source(&args.input) {
+        return remesh_foam(args);
+    }
     let soup = crate::world::load_soup(&args.input)?;
     // Open films are fine here (their boundary is kept); only manifoldness is required.
     let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::default())
@@ -97,4 +100,55 @@ fn total_volume(mesh: &HalfedgeMesh) -> f64 {
     (0..mesh.n_components())
         .map(|c| mesh.signed_volume(c))
         .sum()
+}
+
+/// A foam (labelled OBJ or glTF, or a foam built-in) through the feature-preserving foam
+/// remesher, written back with its labels (`OUT_flabel.txt` beside an OBJ, or a
+/// labelled glTF). `volume_change` is then the largest relative change of a bubble.
+fn remesh_foam(args: &RemeshArgs) -> Result<()> {
+    use bubble_sim::foam::remesh::{remesh_foam, FoamRemeshParams};
+    if args.adaptive {
+        return Err(anyhow!(
+            "{}: --adaptive is not available for foams yet",
+            args.input
+        ));
+    }
+    let mut foam = crate::world::load_foam(&args.input, [1.0; 3], [0.0; 3])?;
+    let params = FoamRemeshParams {
+        iterations: args.iterations,
+        target_edge: args.target_edge,
+        smoothing_passes: args.smoothing_passes,
+        ..FoamRemeshParams::default()
+    };
+    let report = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params)
+        .map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
+    let is_glb = args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if is_glb {
+        bubble_sim::io::save_labelled_glb(&args.output, &foam)?;
+    } else {
+        bubble_sim::io::save_labelled_obj(&args.output, &foam)?;
+    }
+    if let Some(spec) = &args.stats {
+        let q = MeshQuality::measure(&foam.soup.positions, &foam.soup.triangles);
+        let json = serde_json::json!({
+            "vertices": foam.soup.positions.len(),
+            "faces": foam.soup.triangles.len(),
+            "edge_length_mean": q.edge_length_mean,
+            "edge_length_cv": q.edge_length_cv,
+            "valence6_fraction": q.valence6_fraction,
+            "min_angle_deg": q.min_angle_deg,
+            "max_angle_deg": q.max_angle_deg,
+            "volume_change": report.max_region_volume_change,
+            "target_edge": report.target_edge,
+            "splits": report.splits,
+            "collapses": report.collapses,
+            "flips": report.flips,
+            "ms": report.ms,
+        });
+        super::render::write_json(spec, &json)?;
+    }
+    Ok(())
 }
