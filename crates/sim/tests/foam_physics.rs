@@ -436,11 +436,13 @@ fn triple_bubble_relaxes_to_flat_walls_at_120_and_tetrahedral_corners() {
         "{wall_dev}° {axis_tilt}°"
     );
     // NOT the 1°: measured after 1201 steps (walls at rest, 0.09° off 120°)
-    // worst 2.78°, mean 1.07° over the 12 angles, the exact mesh's 0.02° before the
-    // perturbation; the same at even spacing (shapes' 4p₁ − p₂ formula). The
-    // angles at one corner are not symmetric (106.8°..112.3°), so the corner
-    // vertex or its first border segments settle off the smooth minimiser at this
-    // resolution; not resolved here. Bounds with margin over what was measured:
+    // worst 2.78°, mean 1.07° over the 12 angles (106.8°..112.3°, not symmetric);
+    // the exact mesh has 0.02°. The cause is the remeshed triangulation round the
+    // corners, not the perturbation: the unperturbed triple relaxed 1200 steps
+    // without remeshing keeps its symmetric corners (109.28°/109.66°, ≤ 0.2° off),
+    // with remeshing every 10 steps it settles (and stays, frozen) at ≤ 2.3° off, and
+    // at 0.7·triple_edge ≤ 1.3° off: a discrete equilibrium that shrinks with h.
+    // Bounds with margin over what was measured:
     assert!(corner_dev < 4.0, "corners {corner_dev}° off");
     assert!(corner_mean < 1.5, "corners {corner_mean}° off on average");
 }
