@@ -29,8 +29,8 @@ fn double_bubble_simulates_with_regions_pressures_and_border_figures() {
         assert_eq!(regions.len(), 2);
         for r in regions {
             let (v, t) = (r["volume"].as_f64().unwrap(), r["target"].as_f64().unwrap());
-            // After the remesh at step 10 a volume may differ by the remesher's budget.
-            assert!((v / t - 1.0).abs() < 1e-4, "{r}");
+            // Also at step 10, after the remesh (whose volumes are projected back).
+            assert!((v / t - 1.0).abs() < 1e-9, "{r}");
         }
         // Δp = 2σ/r: 2 for the small bubble, 1 for the large one (σ = 1).
         let p: Vec<f64> = regions

@@ -57,12 +57,10 @@ fn volume_error(rec: &StepRecord) -> f64 {
 }
 
 /// Runs `steps` steps with remeshing every `every`. Every step's own volume solve
-/// must reach 1e-6 (`report.volume_error`), and so must the record's region volumes
-/// except on remeshing steps: the record is taken after the remesher, which moves
-/// the surface (border and film vertices smoothed and split) without re-solving the
-/// volumes, so there they are off by what the remesher moved; the next step's solve
-/// restores them. That drift is returned (largest relative error) with the last
-/// record.
+/// must reach 1e-6 (`report.volume_error`), and so must the record's region volumes,
+/// remeshing steps included (the run projects the volumes back after the remesher,
+/// whose flips and border moves change them within a budget). The largest record
+/// error on remeshing steps is returned with the last record.
 fn relax(run: &mut SimRun, steps: usize, every: usize, name: &str) -> (StepRecord, f64) {
     let mut last = None;
     let mut remesh_drift = 0.0f64;
@@ -77,9 +75,8 @@ fn relax(run: &mut SimRun, steps: usize, every: usize, name: &str) -> (StepRecor
         let e = volume_error(&rec);
         if every > 0 && step.is_multiple_of(every as u64) {
             remesh_drift = remesh_drift.max(e);
-        } else {
-            assert!(e < 1e-6, "{name} step {step}: volume error {e:e}");
         }
+        assert!(e < 1e-6, "{name} step {step}: volume error {e:e}");
         last = Some(rec);
     }
     let rec = last.unwrap();
@@ -478,8 +475,7 @@ fn hgf_sample(steps: usize) {
 /// mean deviation 2.43° → 1.99° (max 44.4° → 20.8°): NOT under the 1° (the
 /// run is at t = 2.4 only: the automatic step is ≈ 2.4e-3 on this mesh, and the
 /// chord-measured corners stay ≈ 25–26° off); no intersecting triangle pairs;
-/// volumes within 1e-6 after every step's solve, off by up to 6.3e-5 in the records
-/// of remeshing steps (see [`relax`]).
+/// volumes within 1e-6 at every step (see [`relax`]).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {
     hgf_sample(1000);

@@ -8,7 +8,7 @@ use super::pressure::region_pressures;
 use super::region_volumes::{Foam, FoamFailure};
 use super::report::StepReport;
 use crate::foam::{FaceLabels, LabelledSoup};
-use crate::geometry::{component_volumes, Topology, NEXT};
+use crate::geometry::{component_volumes, Topology, VertexGeometry, NEXT};
 use crate::soup::TriangleSoup;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -1007,6 +1007,69 @@ impl Simulation {
 }
 
 impl Simulation {
+    /// Moves a foam's vertices back onto its region volumes (the step's region solve
+    /// without integrating): for after remeshing, whose flips and border moves change
+    /// volumes by up to their budget, so a stats line after a remesh still shows every
+    /// bubble at its target. Velocities are left alone. Returns the solves made; a
+    /// plain mesh is left as it is (0).
+    pub fn project_region_volumes(&mut self) -> Result<u32, SimError> {
+        let view = MeshView {
+            triangles: &self.triangles,
+            topology: &self.topology,
+            component_of_vertex: &self.component_of_vertex,
+            anchors: &self.anchors,
+            num_components: self.num_components,
+            pinned: &self.pinned_mask,
+        };
+        let Some(foam) = self.foam.as_mut() else {
+            return Ok(0);
+        };
+        let x = &self.positions;
+        // The integrator's unoriented directions M⁻¹∇V at x; none for pinned vertices.
+        let mut dirs: Vec<DVec3> = (0..x.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                if !view.pinned.is_empty() && view.pinned[i] {
+                    return DVec3::ZERO;
+                }
+                let g = VertexGeometry::gather(i, x, view.triangles, view.topology);
+                if g.mass > 0.0 {
+                    g.area_vector / (6.0 * g.mass)
+                } else {
+                    DVec3::ZERO
+                }
+            })
+            .collect();
+        let mut xn = x.clone();
+        let correction = foam
+            .correct(
+                &view,
+                x,
+                &mut xn,
+                &mut dirs,
+                self.params.volume_tolerance,
+                MAX_VOLUME_ITERATIONS,
+            )
+            .map_err(|f| match f {
+                FoamFailure::BadFace(face) => SimError::BlowUp {
+                    step: self.step,
+                    reason: format!("triangle {face} inverted or degenerate"),
+                },
+                FoamFailure::Collapsed { region, volume } => SimError::BlowUp {
+                    step: self.step,
+                    reason: format!("region {region} volume {volume} collapsed"),
+                },
+                FoamFailure::Singular { region } => SimError::DetachedRegion { region },
+            })?;
+        self.positions = xn;
+        foam.swap_measured();
+        let (volumes, areas, _) = foam.component_totals(self.num_components);
+        self.volumes = volumes;
+        self.areas = areas;
+        Ok(correction.iterations)
+    }
+
     /// Steps 2–4 of [`Simulation::try_step`] for a foam: the region volume solve on
     /// the integrated positions in `scratch.xn` (directions in `scratch.normals`),
     /// then the commit. Whatever the [`VolumeCorrection`] parameter says: scaling

@@ -54,11 +54,10 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
         let rec = run.step().unwrap();
         assert!(rec.report.volume_error < 1e-9);
         assert_eq!(rec.regions.len(), 6);
-        // The step holds every volume to 1e-9; a remesh after it may move one by a
-        // little (its budget), which the next step takes back.
-        let tolerance = if rec.remesh_ms > 0.0 { 1e-4 } else { 1e-9 };
+        // The step holds every volume to 1e-9, and so does the projection after a
+        // remesh.
         for g in &rec.regions {
-            assert!((g.volume / g.target - 1.0).abs() < tolerance, "{g:?}");
+            assert!((g.volume / g.target - 1.0).abs() < 1e-9, "{g:?}");
             assert!(g.pressure > 0.0, "{g:?}");
         }
         // One component: its bubble stat sums the regions.

@@ -151,6 +151,9 @@ pub fn remesh_foam_simulation(
         let component = component.iter().map(|&c| c.round() as u32).collect();
         sim.replace_foam_mesh(soup, component, labels, velocities, None)
             .at(|| "after remeshing the foam".into())?;
+        // The remesher keeps each volume within its budget, not exactly.
+        sim.project_region_volumes()
+            .at(|| "volumes after remeshing the foam".into())?;
     }
     Ok(report)
 }
