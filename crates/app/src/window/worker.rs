@@ -187,8 +187,10 @@ struct Worker {
     params: SimParams,
     /// The run's topology version the UI has (or is about to get) triangles for.
     seen_version: u64,
-    /// The run's wire version the UI has tubes for; `None`: none sent yet.
-    seen_wires: Option<u64>,
+    /// The run's wire version (and step, while a foam's border tubes follow its
+    /// films) the UI has tubes for; `None`: none sent yet. Keyed by the step rather
+    /// than resent with every snapshot, so a paused path trace keeps accumulating.
+    seen_wires: Option<(u64, u64)>,
     last_remesh_ms: Option<f64>,
     playing: bool,
     pending_steps: u32,
@@ -415,8 +417,15 @@ impl Worker {
         let triangles = topology.then(|| Arc::new(films.triangles()));
         let component = topology.then(|| Arc::new(films.component()));
         let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
-        let wires_changed = self.seen_wires != Some(run.wires_version)
-            || crate::world::props_move_every_step(&self.recipe.scene, run);
+        let wires_key = (
+            run.wires_version,
+            if crate::world::props_move_every_step(&self.recipe.scene, run) {
+                run.steps_done()
+            } else {
+                0
+            },
+        );
+        let wires_changed = self.seen_wires != Some(wires_key);
         let wires = if wires_changed {
             match crate::world::dynamic_props(&self.recipe.scene, run) {
                 Ok(w) => Some(Arc::new(w)),
@@ -445,7 +454,7 @@ impl Worker {
         };
         match self.out.try_send(snap) {
             Ok(()) => {
-                self.seen_wires = Some(self.run.wires_version);
+                self.seen_wires = Some(wires_key);
                 self.topology_pending = false;
                 self.thickness_pending = false;
                 self.events.clear();

@@ -110,7 +110,7 @@ pub fn remesh_simulation(
 pub fn remesh_foam_simulation(
     sim: &mut Simulation,
     params: &FoamRemeshParams,
-    thickness: Option<&mut Vec<f64>>,
+    mut thickness: Option<&mut Vec<f64>>,
 ) -> Result<FoamRemeshReport, RunError> {
     let Some(labels) = sim.face_labels() else {
         return Err(RunError::FoamRemesh);
@@ -134,7 +134,7 @@ pub fn remesh_foam_simulation(
             &mut component,
             TransferRule::MassWeighted,
         ));
-    if let Some(h) = thickness {
+    if let Some(h) = thickness.as_deref_mut() {
         attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
     }
     let report = remesh_foam_arrays(
@@ -152,8 +152,29 @@ pub fn remesh_foam_simulation(
         sim.replace_foam_mesh(soup, component, labels, velocities, None)
             .at(|| "after remeshing the foam".into())?;
         // The remesher keeps each volume within its budget, not exactly.
+        let before = thickness.as_deref().map(|h| liquid_per_component(sim, h));
         sim.project_region_volumes()
             .at(|| "volumes after remeshing the foam".into())?;
+        // The projection stretches the films a little: keep ∫h dA as the remesher left it.
+        if let (Some(h), Some(before)) = (thickness, before) {
+            let after = liquid_per_component(sim, h);
+            for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
+                let (b, a) = (before[c as usize], after[c as usize]);
+                if a > 0.0 {
+                    *h *= b / a;
+                }
+            }
+        }
     }
     Ok(report)
+}
+
+/// `Σ h·A` per component, `A` the lumped vertex areas the thickness stats use.
+fn liquid_per_component(sim: &Simulation, thickness: &[f64]) -> Vec<f64> {
+    let areas = crate::geometry::lumped_mass(sim.positions(), sim.triangles(), sim.topology());
+    let mut liquid = vec![0.0; sim.num_components()];
+    for ((&h, &a), &c) in thickness.iter().zip(&areas).zip(sim.component_of_vertex()) {
+        liquid[c as usize] += h * a;
+    }
+    liquid
 }
