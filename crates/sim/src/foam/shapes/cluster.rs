@@ -291,10 +291,308 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
             break;
         }
     }
+    // What the snap still gets wrong is local: relax it, then the slivers.
+    relax_crossings(&mut foam, packing, RELAX_ROUNDS, RELAX_BELOW_DEGREES);
+    for _ in 0..SLIVER_ROUNDS {
+        if improve_slivers(&mut foam, packing, SLIVER_GOAL_DEGREES) == 0 {
+            break;
+        }
+    }
     foam
 }
 
+/// Greedy removal of slivers: each vertex of a face with an angle under
+/// `min_deg` tries positions (towards its neighbours' mean; a sheet vertex also
+/// away from the line of each opposite edge) on its locus where that is a real
+/// feature there, else free, and takes the one with the best smallest angle
+/// around it when that beats the current one and keeps every face around it
+/// facing its old way. Moves that create an intersection are undone. Corners
+/// snapped to the diagram's corners stay put. Returns the number of moves kept.
+fn improve_slivers(foam: &mut LabelledSoup, packing: &ClusterPacking, min_deg: f64) -> usize {
+    let (all, along) = neighbourhoods(foam);
+    let vertex_labels = labels_at_vertices(foam);
+    let nv = foam.soup.positions.len();
+    let mut faces_of: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    for (f, t) in foam.soup.triangles.iter().enumerate() {
+        for &v in t {
+            faces_of[v as usize].push(f);
+        }
+    }
+    let mut suspects: Vec<usize> = Vec::new();
+    for t in &foam.soup.triangles {
+        if face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < min_deg {
+            suspects.extend(t.map(|v| v as usize));
+        }
+    }
+    suspects.sort_unstable();
+    suspects.dedup();
+    let before = foam.soup.positions.clone();
+    let mut moved_set: Vec<usize> = Vec::new();
+    for v in suspects {
+        let labels = &vertex_labels[v];
+        let locus = Locus::of(labels, packing);
+        let p = foam.soup.positions[v];
+        let fixed_corner =
+            labels.len() >= 4 && locus.snap(packing, p).is_some_and(|q| q.distance(p) < 1e-9);
+        if fixed_corner || labels.len() > 4 {
+            continue;
+        }
+        let place = |x: DVec3| locus.snap(packing, x).unwrap_or(x);
+        let score = |foam: &LabelledSoup, at: DVec3| -> (f64, bool) {
+            let mut worst = f64::INFINITY;
+            let mut turned = false;
+            for &f in &faces_of[v] {
+                let t = foam.soup.triangles[f];
+                let old = t.map(|x| foam.soup.positions[x as usize]);
+                let new = t.map(|x| {
+                    if x as usize == v {
+                        at
+                    } else {
+                        foam.soup.positions[x as usize]
+                    }
+                });
+                worst = worst.min(face_min_angle(new));
+                let n0 = (old[1] - old[0]).cross(old[2] - old[0]);
+                let n1 = (new[1] - new[0]).cross(new[2] - new[0]);
+                if n0.dot(n1) <= 0.0 && face_min_angle(old) > 1.0 {
+                    turned = true;
+                }
+            }
+            (worst, turned)
+        };
+        let ring: &[u32] = if labels.len() == 3 {
+            &along[v]
+        } else {
+            &all[v]
+        };
+        let mean = ring
+            .iter()
+            .map(|&u| foam.soup.positions[u as usize])
+            .sum::<DVec3>()
+            / ring.len().max(1) as f64;
+        let mut candidates: Vec<DVec3> = [0.25, 0.5, 1.0]
+            .iter()
+            .map(|t| p + *t * (mean - p))
+            .collect();
+        let full_mean = all[v]
+            .iter()
+            .map(|&u| foam.soup.positions[u as usize])
+            .sum::<DVec3>()
+            / all[v].len().max(1) as f64;
+        for &f in &faces_of[v] {
+            let others: Vec<DVec3> = foam.soup.triangles[f]
+                .iter()
+                .filter(|&&x| x as usize != v)
+                .map(|&x| foam.soup.positions[x as usize])
+                .collect();
+            let (a, b) = (others[0], others[1]);
+            let e = (b - a).normalize_or_zero();
+            let foot = a + e * (p - a).dot(e);
+            let mut away = p - foot;
+            if away.length() < 1e-9 {
+                away = full_mean - foot;
+                away -= e * away.dot(e);
+            }
+            let away = away.normalize_or_zero() * a.distance(b);
+            let m = 0.5 * (a + b);
+            for s in [0.15, 0.3, 0.5] {
+                candidates.push(p + away * s);
+                candidates.push(m + (p - m) - e * (p - m).dot(e) + away * s);
+            }
+        }
+        let (here, _) = score(foam, p);
+        let mut best = (here, p);
+        for c in candidates {
+            let q = place(c);
+            if !q.is_finite() {
+                continue;
+            }
+            let (s, turned) = score(foam, q);
+            if !turned && s > best.0 + 1e-6 {
+                best = (s, q);
+            }
+        }
+        if best.1 != p {
+            foam.soup.positions[v] = best.1;
+            moved_set.push(v);
+        }
+    }
+    // Undo moves that made faces cross.
+    for _ in 0..4 {
+        let pairs =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        let mut undone = 0;
+        for pr in pairs {
+            for f in pr {
+                for x in foam.soup.triangles[f as usize] {
+                    let x = x as usize;
+                    if foam.soup.positions[x] != before[x] {
+                        foam.soup.positions[x] = before[x];
+                        undone += 1;
+                    }
+                }
+            }
+        }
+        if undone == 0 {
+            break;
+        }
+    }
+    moved_set
+        .iter()
+        .filter(|&&v| foam.soup.positions[v] != before[v])
+        .count()
+}
+
+/// Sheet neighbours (all edges) and border neighbours (edges with 3+ faces).
+fn neighbourhoods(foam: &LabelledSoup) -> (Vec<Vec<u32>>, Vec<Vec<u32>>) {
+    let nv = foam.soup.positions.len();
+    let mut faces_of_edge: HashMap<[u32; 2], u32> = HashMap::new();
+    for t in &foam.soup.triangles {
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            *faces_of_edge.entry([u.min(v), u.max(v)]).or_default() += 1;
+        }
+    }
+    let mut all: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut along: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut edges: Vec<(&[u32; 2], &u32)> = faces_of_edge.iter().collect();
+    edges.sort_unstable();
+    for (e, &count) in edges {
+        for (x, y) in [(e[0], e[1]), (e[1], e[0])] {
+            all[x as usize].push(y);
+            if count >= 3 {
+                along[x as usize].push(y);
+            }
+        }
+    }
+    (all, along)
+}
+
+fn face_min_angle(p: [DVec3; 3]) -> f64 {
+    let a = (0..3)
+        .map(|k| (p[(k + 1) % 3] - p[k]).angle_between(p[(k + 2) % 3] - p[k]))
+        .fold(f64::INFINITY, f64::min);
+    if a.is_nan() {
+        0.0
+    } else {
+        a.to_degrees()
+    }
+}
+
+/// Local relaxation of faces that still cross: the vertices of intersecting
+/// pairs and `ring` rings of neighbours around them get a few unconstrained
+/// Laplacian passes (sheet vertices over all neighbours, border vertices along
+/// their border, corners fixed), which untangles what the snap folded since the
+/// marching mesh itself is embedded. A round that does not reduce the number of
+/// crossing pairs is undone and retried with a wider ring.
+fn relax_crossings(foam: &mut LabelledSoup, packing: &ClusterPacking, rounds: usize, min_deg: f64) {
+    let (all, along) = neighbourhoods(foam);
+    let vertex_labels = labels_at_vertices(foam);
+    // Corners on the diagram's corners stay; the others follow their neighbours.
+    let pinned: Vec<bool> = vertex_labels
+        .iter()
+        .zip(&foam.soup.positions)
+        .map(|(l, &p)| l.len() > 4 || Locus::of(l, packing).project(p).distance(p) < 1e-9)
+        .collect();
+    let nv = foam.soup.positions.len();
+    let mut ring = 1;
+    let slivers = |foam: &LabelledSoup| -> Vec<usize> {
+        (0..foam.soup.triangles.len())
+            .filter(|&f| {
+                let t = foam.soup.triangles[f];
+                face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < min_deg
+            })
+            .collect()
+    };
+    let mut best: Option<((usize, usize), Vec<DVec3>)> = None;
+    for _ in 0..rounds {
+        let mut pairs =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        let mut thin = slivers(foam);
+        let score = (pairs.len(), thin.len());
+        if let Some((count, saved)) = &best {
+            if score >= *count {
+                foam.soup.positions = saved.clone();
+                ring += 1;
+                if ring > 5 {
+                    break;
+                }
+                pairs = crate::foam::intersect::find_intersections(
+                    &foam.soup.positions,
+                    &foam.soup.triangles,
+                );
+                thin = slivers(foam);
+            } else {
+                best = Some((score, foam.soup.positions.clone()));
+            }
+        } else {
+            best = Some((score, foam.soup.positions.clone()));
+        }
+        if pairs.is_empty() && thin.is_empty() {
+            break;
+        }
+        let mut mark = vec![false; nv];
+        for f in pairs.iter().flatten().map(|&f| f as usize).chain(thin) {
+            for v in foam.soup.triangles[f] {
+                mark[v as usize] = true;
+            }
+        }
+        for _ in 0..ring {
+            let m = mark.clone();
+            for v in 0..nv {
+                if m[v] {
+                    for &u in &all[v] {
+                        mark[u as usize] = true;
+                    }
+                }
+            }
+        }
+        let set: Vec<usize> = (0..nv).filter(|&v| mark[v]).collect();
+        for _ in 0..RELAX_PASSES {
+            let positions = &foam.soup.positions;
+            let next: Vec<(usize, DVec3)> = set
+                .iter()
+                .map(|&v| {
+                    let p = positions[v];
+                    let mean = |n: &[u32]| {
+                        if n.is_empty() {
+                            p
+                        } else {
+                            n.iter().map(|&u| positions[u as usize]).sum::<DVec3>() / n.len() as f64
+                        }
+                    };
+                    let q = match vertex_labels[v].len() {
+                        2 => 0.5 * (p + mean(&all[v])),
+                        3 => 0.5 * (p + mean(&along[v])),
+                        _ if pinned[v] => p,
+                        _ => 0.5 * (p + mean(&all[v])),
+                    };
+                    (v, q)
+                })
+                .collect();
+            for (v, q) in next {
+                foam.soup.positions[v] = q;
+            }
+        }
+    }
+    if let Some((count, saved)) = best {
+        let now =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        if (now.len(), slivers(foam).len()) > count {
+            foam.soup.positions = saved;
+        }
+    }
+}
+
 const UNFOLD_ROUNDS: usize = 6;
+/// Rounds of [`relax_crossings`] and its Laplacian passes per round.
+const RELAX_ROUNDS: usize = 20;
+const RELAX_PASSES: usize = 5;
+/// Faces with an angle under this are relaxed with the crossings.
+const RELAX_BELOW_DEGREES: f64 = 5.0;
+/// Rounds of [`improve_slivers`], and the smallest angle it works towards.
+const SLIVER_ROUNDS: usize = 10;
+const SLIVER_GOAL_DEGREES: f64 = 6.0;
 
 /// Greedy untangling of faces that face against their sheet: each sheet or border
 /// vertex of such a face tries a few positions on its own locus (towards and past
@@ -381,7 +679,7 @@ fn unfold(foam: &mut LabelledSoup, packing: &ClusterPacking) -> usize {
         let floor = (-here.1).min(1f64.to_radians());
         let mut best = (here, p);
         for c in candidates {
-            let q = locus.project(c);
+            let q = locus.snap(packing, c).unwrap_or(c);
             if !q.is_finite() {
                 continue;
             }
@@ -516,7 +814,8 @@ fn collapse_short_edges(foam: &mut LabelledSoup, packing: &ClusterPacking, below
         let p = &foam.soup.positions;
         let locus = Locus::of(&vertex_labels[keep], packing);
         let target = if lu == lv {
-            locus.project(0.5 * (p[u] + p[v]))
+            let m = 0.5 * (p[u] + p[v]);
+            locus.snap(packing, m).unwrap_or(m)
         } else {
             p[keep]
         };
@@ -798,6 +1097,8 @@ enum Constraint {
 struct Locus {
     planes: Vec<(DVec3, f64)>,
     sphere: Option<(DVec3, f64)>,
+    /// The labels it separates, sorted.
+    labels: Vec<u32>,
 }
 
 impl Locus {
@@ -813,7 +1114,34 @@ impl Locus {
             .map(|&j| packing.plane(bubbles[0], j))
             .collect();
         let sphere = air.then(|| (packing.centres[bubbles[0]], packing.radii[bubbles[0]]));
-        Locus { planes, sphere }
+        Locus {
+            planes,
+            sphere,
+            labels: labels.to_vec(),
+        }
+    }
+
+    /// [`Locus::project`] when the point lands on the part of the locus that is
+    /// really a feature of the power diagram (no other label has a smaller power
+    /// distance there, the air counting as 0), else `None`. Near a corner where
+    /// the lattice's topology differs from the diagram's, the plain projection
+    /// lands on the extension of a sheet or border past its end, folding the faces
+    /// around it over their neighbours: such vertices are left free instead.
+    fn snap(&self, packing: &ClusterPacking, p: DVec3) -> Option<DVec3> {
+        let q = self.project(p);
+        let power = |l: u32| {
+            if l == 0 {
+                0.0
+            } else {
+                let i = l as usize - 1;
+                q.distance_squared(packing.centres[i]) - packing.radii[i] * packing.radii[i]
+            }
+        };
+        let own = self.labels.iter().map(|&l| power(l)).sum::<f64>() / self.labels.len() as f64;
+        let valid = (0..=packing.centres.len() as u32)
+            .filter(|l| !self.labels.contains(l))
+            .all(|l| power(l) >= own - 1e-12);
+        (valid && q.is_finite()).then_some(q)
     }
 
     /// The nearest point of the locus to `p`, near enough: the closest point of the
@@ -944,13 +1272,24 @@ fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
         if labels.len() == 4 && corners[labels].0 != v {
             constraint[v] = Constraint::Free;
         }
+        // A corner of labels that do not meet there in the power diagram (the
+        // lattice's topology differs from the diagram's) only follows.
+        if matches!(constraint[v], Constraint::Corner)
+            && Locus::of(labels, packing)
+                .snap(packing, foam.soup.positions[v])
+                .is_none()
+        {
+            constraint[v] = Constraint::Free;
+        }
     }
     let positions = &mut foam.soup.positions;
     for (v, c) in constraint.iter().enumerate() {
         let p = positions[v];
         positions[v] = match c {
-            Constraint::Sheet(l) | Constraint::Border(l) => l.project(p),
-            Constraint::Corner => Locus::of(&vertex_labels[v], packing).project(p),
+            Constraint::Sheet(l) | Constraint::Border(l) => l.snap(packing, p).unwrap_or(p),
+            Constraint::Corner => Locus::of(&vertex_labels[v], packing)
+                .snap(packing, p)
+                .unwrap_or(p),
             Constraint::Free => p,
         };
     }
@@ -966,8 +1305,14 @@ fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
                     }
                 };
                 match &constraint[v] {
-                    Constraint::Sheet(l) => l.project(0.5 * (p + mean(&all[v]))),
-                    Constraint::Border(l) => l.project(0.5 * (p + mean(&along[v]))),
+                    Constraint::Sheet(l) => {
+                        let x = 0.5 * (p + mean(&all[v]));
+                        l.snap(packing, x).unwrap_or(x)
+                    }
+                    Constraint::Border(l) => {
+                        let x = 0.5 * (p + mean(&along[v]));
+                        l.snap(packing, x).unwrap_or(x)
+                    }
                     Constraint::Corner => p,
                     Constraint::Free => 0.5 * (p + mean(&all[v])),
                 }
@@ -1057,6 +1402,69 @@ mod tests {
         assert!(folded <= 20, "{folded} faces facing the wrong way");
         assert!(inverted_faces(&cluster(5, 1, CLUSTER_EDGE), &cluster_packing(5, 1)).is_empty());
         assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 5.0);
+    }
+
+    /// Prints figures (`--nocapture`): faces, intersecting pairs, min angle, time.
+    #[test]
+    fn cluster_quality_figures() {
+        let mut cases: Vec<(u32, u64)> = Vec::new();
+        for n in [2, 3, 5, 8, 20] {
+            for seed in 1..=3 {
+                cases.push((n, seed));
+            }
+        }
+        cases.push((64, 1));
+        for (n, seed) in cases {
+            let t = std::time::Instant::now();
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            let folded = inverted_faces(&foam, &cluster_packing(n, seed)).len();
+            if std::env::var("CLUSTER_SLIVERS").is_ok() {
+                let vl = labels_at_vertices(&foam);
+                for (f, t) in foam.soup.triangles.iter().enumerate() {
+                    let p = t.map(|v| foam.soup.positions[v as usize]);
+                    let a = face_min_angle(p);
+                    if a < 5.0 {
+                        println!(
+                            "  sliver f{f} {:?} {a:.2}° {:?} edges {:.3} {:.3} {:.3}",
+                            foam.labels[f],
+                            t.map(|v| (v, vl[v as usize].clone())),
+                            p[0].distance(p[1]),
+                            p[1].distance(p[2]),
+                            p[2].distance(p[0])
+                        );
+                    }
+                }
+            }
+            if std::env::var("CLUSTER_PAIRS").is_ok() {
+                let vl = labels_at_vertices(&foam);
+                for pr in pairs.iter().take(12) {
+                    let d: Vec<String> = pr
+                        .iter()
+                        .map(|&f| {
+                            let t = foam.soup.triangles[f as usize];
+                            format!(
+                                "f{f} {:?} {:?} ang {:.1}",
+                                foam.labels[f as usize],
+                                t.map(|v| (v, vl[v as usize].clone())),
+                                face_min_angle(t.map(|v| foam.soup.positions[v as usize]))
+                            )
+                        })
+                        .collect();
+                    println!("  {}", d.join("  X  "));
+                }
+            }
+            println!(
+                "cluster:{n},{seed}: {} faces, {} intersecting pairs, {folded} folded, min angle {:.2}°, {ms:.0} ms",
+                foam.soup.triangles.len(),
+                pairs.len(),
+                checks::min_angle(&foam)
+            );
+        }
     }
 
     #[test]
