@@ -29,11 +29,19 @@
 //! under the link condition, never leaving a face without a sheet vertex) and the
 //! mesh re-snapped. Only the largest connected component is kept.
 //!
-//! Known limits: a few faces next to corners, where the lattice's topology differs
-//! from the power diagram's, face against their sheet after a greedy untangling
-//! (6 of 17.8k for `cluster:20`, ≈ 0.1% at 64 bubbles), and single faces squeezed
-//! against borders keep angles down to ≈ 0.3° (0° seen at 32 and 64 bubbles). The
-//! dynamics' remeshing is expected to clean both up.
+//! Snapping goes only onto the part of a locus that is a feature of the diagram
+//! ([`Locus::snap`]): where the lattice's topology differs from the diagram's next
+//! to a corner, the plain projection put vertices on the extension of a sheet or
+//! border past its end and folded their faces across their neighbours (39 crossing
+//! pairs for `cluster:20`, seed 1; 0 now). What is left is relaxed locally: crossing
+//! faces and slivers by Laplacian passes on their neighbourhood, undone when they do
+//! not help ([`relax_crossings`]), then slivers vertex by vertex ([`improve_slivers`]).
+//!
+//! Known limits: where the diagram has a wall much smaller than the lattice (two
+//! corners of the same labels a fraction of an edge apart) the marching mesh has a
+//! strip of wall without interior vertices, which the snap flattens: `cluster:8,2`
+//! keeps 3 crossing pairs and a 0.6° face, `cluster:20,3` a flat face. Resolving
+//! that needs a topological change (dropping the tiny wall, part 2's T1).
 
 use std::collections::HashMap;
 
@@ -1404,8 +1412,84 @@ mod tests {
         assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 5.0);
     }
 
-    /// Prints figures (`--nocapture`): faces, intersecting pairs, min angle, time.
+    /// Clusters that are clean input for the simulation: valid, no two faces
+    /// crossing (exact orient3d test), no face thinner than 5°, every region's
+    /// volume the power diagram's. Measured min angles 6.2°–16.2° over these.
     #[test]
+    fn clusters_are_intersection_free_and_well_shaped() {
+        let mut cases: Vec<(u32, u64)> = Vec::new();
+        for n in [2, 3, 5, 8, 20] {
+            for seed in 1..=3 {
+                if KNOWN_TINY_WALLS.contains(&(n, seed)) {
+                    continue;
+                }
+                cases.push((n, seed));
+            }
+        }
+        for (n, seed) in cases {
+            let packing = cluster_packing(n, seed);
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            foam.validate().unwrap();
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            assert!(
+                pairs.is_empty(),
+                "cluster:{n},{seed}: crossing pairs {pairs:?}"
+            );
+            let min = checks::min_angle(&foam);
+            assert!(min > 5.0, "cluster:{n},{seed}: min angle {min}°");
+            let v = foam.region_volumes();
+            let exact = monte_carlo_volumes(&packing, 400_000);
+            for k in 1..=n as usize {
+                let err = (v[k] - exact[k]).abs() / exact[k];
+                assert!(
+                    err < 0.05,
+                    "cluster:{n},{seed}: region {k} {} vs {}",
+                    v[k],
+                    exact[k]
+                );
+            }
+        }
+    }
+
+    /// Known defect: where the power diagram has a wall much smaller than the
+    /// lattice (two corners of the same four labels a fraction of an edge apart),
+    /// the marching mesh has a strip of wall with no interior vertex and the
+    /// snap can only flatten it. Pinned so that it cannot grow unnoticed.
+    #[test]
+    fn clusters_with_walls_below_the_lattice_are_bounded() {
+        for &(n, seed) in KNOWN_TINY_WALLS {
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            foam.validate().unwrap();
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            // Measured 3 (8,2) and 0 (20,3), against 12 and 63 before.
+            assert!(
+                pairs.len() <= 3,
+                "cluster:{n},{seed}: {} pairs",
+                pairs.len()
+            );
+            let thin = foam
+                .soup
+                .triangles
+                .iter()
+                .filter(|t| face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < 5.0)
+                .count();
+            // Measured 3 and 2 faces.
+            assert!(thin <= 4, "cluster:{n},{seed}: {thin} faces under 5°");
+        }
+    }
+
+    const KNOWN_TINY_WALLS: &[(u32, u64)] = &[(8, 2), (20, 3)];
+
+    /// Prints figures: faces, intersecting pairs, min angle, time (`cargo test -p
+    /// bubble-sim --lib cluster_quality_figures -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "prints figures, asserts nothing"]
     fn cluster_quality_figures() {
         let mut cases: Vec<(u32, u64)> = Vec::new();
         for n in [2, 3, 5, 8, 20] {
@@ -1473,6 +1557,23 @@ mod tests {
         assert_eq!(a, cluster(6, 7, CLUSTER_EDGE));
         assert_ne!(a.soup.positions, cluster(6, 8, CLUSTER_EDGE).soup.positions);
         assert_ne!(cluster_packing(6, 7), cluster_packing(6, 8));
+    }
+
+    #[test]
+    fn snap_refuses_the_extension_of_a_feature_past_its_end() {
+        let packing = cluster_packing(2, 1);
+        let (c0, c1) = (packing.centres[0], packing.centres[1]);
+        let wall = Locus::of(&[1, 2], &packing);
+        // Between the centres the wall is real ...
+        let q = wall.snap(&packing, 0.5 * (c0 + c1)).expect("on the wall");
+        assert!(wall.project(q).distance(q) < 1e-12);
+        // ... far along its plane it is outside both balls: the air's.
+        let side = (c1 - c0).any_orthogonal_vector().normalize() * 10.0;
+        assert!(wall.snap(&packing, 0.5 * (c0 + c1) + side).is_none());
+        // A sphere point inside the other ball belongs to the wall, not the air.
+        let sphere = Locus::of(&[0, 1], &packing);
+        assert!(sphere.snap(&packing, c1).is_none());
+        assert!(sphere.snap(&packing, c0 + (c0 - c1)).is_some());
     }
 
     #[test]
