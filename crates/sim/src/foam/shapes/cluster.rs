@@ -594,12 +594,12 @@ fn relax_crossings(foam: &mut LabelledSoup, packing: &ClusterPacking, rounds: us
 
 const UNFOLD_ROUNDS: usize = 6;
 /// Rounds of [`relax_crossings`] and its Laplacian passes per round.
-const RELAX_ROUNDS: usize = 20;
+const RELAX_ROUNDS: usize = 4;
 const RELAX_PASSES: usize = 5;
 /// Faces with an angle under this are relaxed with the crossings.
 const RELAX_BELOW_DEGREES: f64 = 5.0;
 /// Rounds of [`improve_slivers`], and the smallest angle it works towards.
-const SLIVER_ROUNDS: usize = 10;
+const SLIVER_ROUNDS: usize = 6;
 const SLIVER_GOAL_DEGREES: f64 = 6.0;
 
 /// Greedy untangling of faces that face against their sheet: each sheet or border
@@ -1107,6 +1107,10 @@ struct Locus {
     sphere: Option<(DVec3, f64)>,
     /// The labels it separates, sorted.
     labels: Vec<u32>,
+    /// The other labels that can have a smaller power distance on it: the air,
+    /// and the balls overlapping its first ball (a point of that ball, or of its
+    /// sphere, is outside every ball that does not overlap it).
+    rivals: Vec<u32>,
 }
 
 impl Locus {
@@ -1122,10 +1126,24 @@ impl Locus {
             .map(|&j| packing.plane(bubbles[0], j))
             .collect();
         let sphere = air.then(|| (packing.centres[bubbles[0]], packing.radii[bubbles[0]]));
+        let mut rivals: Vec<u32> = Vec::new();
+        if !labels.contains(&0) {
+            rivals.push(0);
+        }
+        if let Some(&i) = bubbles.first() {
+            let (ci, ri) = (packing.centres[i], packing.radii[i]);
+            for (j, (c, r)) in packing.centres.iter().zip(&packing.radii).enumerate() {
+                let l = j as u32 + 1;
+                if !labels.contains(&l) && c.distance(ci) < r + ri {
+                    rivals.push(l);
+                }
+            }
+        }
         Locus {
             planes,
             sphere,
             labels: labels.to_vec(),
+            rivals,
         }
     }
 
@@ -1146,9 +1164,7 @@ impl Locus {
             }
         };
         let own = self.labels.iter().map(|&l| power(l)).sum::<f64>() / self.labels.len() as f64;
-        let valid = (0..=packing.centres.len() as u32)
-            .filter(|l| !self.labels.contains(l))
-            .all(|l| power(l) >= own - 1e-12);
+        let valid = self.rivals.iter().all(|&l| power(l) >= own - 1e-12);
         (valid && q.is_finite()).then_some(q)
     }
 
@@ -1394,18 +1410,16 @@ mod tests {
         let mut component = foam.clone();
         keep_largest_component(&mut component);
         assert_eq!(component.soup.triangles.len(), faces);
-        // Borders exist, and nothing degenerate: the snap can squeeze single faces
-        // against borders where no collapse is allowed (measured min angles 0.34°
-        // and 1.25° for seeds 1 and 2, 8.0° for 5 bubbles) but never folds them
-        // flat.
+        // Borders exist, and nothing degenerate (measured min angle 6.2°; see
+        // `clusters_are_intersection_free_and_well_shaped` for the 5° bound).
         let hist = foam.edge_face_histogram();
         assert!(hist.len() >= 4 && hist[3] > 0 && hist[1] == 0, "{hist:?}");
         let min = checks::min_angle(&foam);
-        assert!(min > 0.15, "min angle {min}°");
-        // Known defect: next to some corners where the lattice's topology differs
-        // from the power diagram's, a few faces end up facing against their sheet
-        // (measured 6 of 17.8k after untangling, 13 before). Bound it so that it
-        // cannot grow unnoticed.
+        assert!(min > 5.0, "min angle {min}°");
+        // Faces facing against the analytic sheet's normal: that normal is only a
+        // guess next to corners (where the relaxation leaves the loci), measured 2
+        // of 17.8k with no crossing; 6 and 13 with 39 crossings before. Bounded so
+        // that it cannot grow unnoticed.
         let folded = inverted_faces(&foam, &cluster_packing(20, 1)).len();
         assert!(folded <= 20, "{folded} faces facing the wrong way");
         assert!(inverted_faces(&cluster(5, 1, CLUSTER_EDGE), &cluster_packing(5, 1)).is_empty());
