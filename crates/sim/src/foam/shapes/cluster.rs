@@ -37,11 +37,14 @@
 //! faces and slivers by Laplacian passes on their neighbourhood, undone when they do
 //! not help ([`relax_crossings`]), then slivers vertex by vertex ([`improve_slivers`]).
 //!
+//! Where that still leaves a defect, the same clean-up after the foam remesher
+//! (`remesh_foam`, 3 iterations at `h`) is tried and kept if cleaner.
+//!
 //! Known limits: where the diagram has a wall much smaller than the lattice (two
 //! corners of the same labels a fraction of an edge apart) the marching mesh has a
 //! strip of wall without interior vertices, which the snap flattens: `cluster:8,2`
-//! keeps 3 crossing pairs and a 0.6° face, `cluster:20,3` a flat face. Resolving
-//! that needs a topological change (dropping the tiny wall, part 2's T1).
+//! keeps faces down to 1.7° (no crossings), `cluster:64,1` 0.2°. Resolving that
+//! needs a topological change (dropping the tiny wall, part 2's T1).
 
 use std::collections::HashMap;
 
@@ -300,13 +303,54 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
         }
     }
     // What the snap still gets wrong is local: relax it, then the slivers.
-    relax_crossings(&mut foam, packing, RELAX_ROUNDS, RELAX_BELOW_DEGREES);
-    for _ in 0..SLIVER_ROUNDS {
-        if improve_slivers(&mut foam, packing, SLIVER_GOAL_DEGREES) == 0 {
-            break;
+    let unfolded = foam.clone();
+    clean_up(&mut foam, packing);
+    let defects = defect_count(&foam);
+    if defects != (0, 0) {
+        // Where a wall is below the lattice's resolution the foam remesher's flips
+        // and collapses can give the relaxation room: keep whichever is cleaner.
+        let mut other = unfolded;
+        let params = crate::foam::remesh::FoamRemeshParams {
+            target_edge: Some(h),
+            iterations: 3,
+            ..Default::default()
+        };
+        let remeshed = crate::foam::remesh::remesh_foam(
+            &mut other,
+            &mut crate::mesh::VertexAttributes::default(),
+            &params,
+        );
+        if remeshed.is_ok() {
+            clean_up(&mut other, packing);
+            if defect_count(&other) < defects && other.validate().is_ok() {
+                foam = other;
+            }
         }
     }
     foam
+}
+
+/// [`relax_crossings`], then rounds of [`improve_slivers`].
+fn clean_up(foam: &mut LabelledSoup, packing: &ClusterPacking) {
+    relax_crossings(foam, packing, RELAX_ROUNDS, RELAX_BELOW_DEGREES);
+    for _ in 0..SLIVER_ROUNDS {
+        if improve_slivers(foam, packing, SLIVER_GOAL_DEGREES) == 0 {
+            break;
+        }
+    }
+}
+
+/// Crossing pairs, and faces with an angle under 5°.
+fn defect_count(foam: &LabelledSoup) -> (usize, usize) {
+    let pairs =
+        crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+    let thin = foam
+        .soup
+        .triangles
+        .iter()
+        .filter(|t| face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < 5.0)
+        .count();
+    (pairs.len(), thin)
 }
 
 /// Greedy removal of slivers: each vertex of a face with an angle under
@@ -1428,7 +1472,7 @@ mod tests {
 
     /// Clusters that are clean input for the simulation: valid, no two faces
     /// crossing (exact orient3d test), no face thinner than 5°, every region's
-    /// volume the power diagram's. Measured min angles 6.2°–16.2° over these.
+    /// volume the power diagram's. Measured min angles 6.0°–16.2° over these.
     #[test]
     fn clusters_are_intersection_free_and_well_shaped() {
         let mut cases: Vec<(u32, u64)> = Vec::new();
@@ -1481,9 +1525,9 @@ mod tests {
                 &foam.soup.positions,
                 &foam.soup.triangles,
             );
-            // Measured 3 (8,2) and 0 (20,3), against 12 and 63 before.
+            // Measured 0 (3 before the remeshing fallback, 12 before the snap fix).
             assert!(
-                pairs.len() <= 3,
+                pairs.is_empty(),
                 "cluster:{n},{seed}: {} pairs",
                 pairs.len()
             );
@@ -1493,12 +1537,13 @@ mod tests {
                 .iter()
                 .filter(|t| face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < 5.0)
                 .count();
-            // Measured 3 and 2 faces.
+            // Measured min angle 1.74°.
             assert!(thin <= 4, "cluster:{n},{seed}: {thin} faces under 5°");
+            assert!(checks::min_angle(&foam) > 1.0);
         }
     }
 
-    const KNOWN_TINY_WALLS: &[(u32, u64)] = &[(8, 2), (20, 3)];
+    const KNOWN_TINY_WALLS: &[(u32, u64)] = &[(8, 2)];
 
     /// Prints figures: faces, intersecting pairs, min angle, time (`cargo test -p
     /// bubble-sim --lib cluster_quality_figures -- --ignored --nocapture`).
