@@ -29,11 +29,22 @@
 //! under the link condition, never leaving a face without a sheet vertex) and the
 //! mesh re-snapped. Only the largest connected component is kept.
 //!
-//! Known limits: a few faces next to corners, where the lattice's topology differs
-//! from the power diagram's, face against their sheet after a greedy untangling
-//! (6 of 17.8k for `cluster:20`, ≈ 0.1% at 64 bubbles), and single faces squeezed
-//! against borders keep angles down to ≈ 0.3° (0° seen at 32 and 64 bubbles). The
-//! dynamics' remeshing is expected to clean both up.
+//! Snapping goes only onto the part of a locus that is a feature of the diagram
+//! ([`Locus::snap`]): where the lattice's topology differs from the diagram's next
+//! to a corner, the plain projection put vertices on the extension of a sheet or
+//! border past its end and folded their faces across their neighbours (39 crossing
+//! pairs for `cluster:20`, seed 1; 0 now). What is left is relaxed locally: crossing
+//! faces and slivers by Laplacian passes on their neighbourhood, undone when they do
+//! not help ([`relax_crossings`]), then slivers vertex by vertex ([`improve_slivers`]).
+//!
+//! Where that still leaves a defect, the same clean-up after the foam remesher
+//! (`remesh_foam`, 3 iterations at `h`) is tried and kept if cleaner.
+//!
+//! Known limits: where the diagram has a wall much smaller than the lattice (two
+//! corners of the same labels a fraction of an edge apart) the marching mesh has a
+//! strip of wall without interior vertices, which the snap flattens: `cluster:8,2`
+//! keeps faces down to 1.7° (no crossings), `cluster:64,1` 0.2°. Resolving that
+//! needs a topological change (dropping the tiny wall, part 2's T1).
 
 use std::collections::HashMap;
 
@@ -291,10 +302,349 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
             break;
         }
     }
+    // What the snap still gets wrong is local: relax it, then the slivers.
+    let unfolded = foam.clone();
+    clean_up(&mut foam, packing);
+    let defects = defect_count(&foam);
+    if defects != (0, 0) {
+        // Where a wall is below the lattice's resolution the foam remesher's flips
+        // and collapses can give the relaxation room: keep whichever is cleaner.
+        let mut other = unfolded;
+        let params = crate::foam::remesh::FoamRemeshParams {
+            target_edge: Some(h),
+            iterations: 3,
+            ..Default::default()
+        };
+        let remeshed = crate::foam::remesh::remesh_foam(
+            &mut other,
+            &mut crate::mesh::VertexAttributes::default(),
+            &params,
+        );
+        if remeshed.is_ok() {
+            clean_up(&mut other, packing);
+            if defect_count(&other) < defects && other.validate().is_ok() {
+                foam = other;
+            }
+        }
+    }
     foam
 }
 
+/// [`relax_crossings`], then rounds of [`improve_slivers`].
+fn clean_up(foam: &mut LabelledSoup, packing: &ClusterPacking) {
+    relax_crossings(foam, packing, RELAX_ROUNDS, RELAX_BELOW_DEGREES);
+    for _ in 0..SLIVER_ROUNDS {
+        if improve_slivers(foam, packing, SLIVER_GOAL_DEGREES) == 0 {
+            break;
+        }
+    }
+}
+
+/// Crossing pairs, and faces with an angle under 5°.
+fn defect_count(foam: &LabelledSoup) -> (usize, usize) {
+    let pairs =
+        crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+    let thin = foam
+        .soup
+        .triangles
+        .iter()
+        .filter(|t| face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < 5.0)
+        .count();
+    (pairs.len(), thin)
+}
+
+/// Greedy removal of slivers: each vertex of a face with an angle under
+/// `min_deg` tries positions (towards its neighbours' mean; a sheet vertex also
+/// away from the line of each opposite edge) on its locus where that is a real
+/// feature there, else free, and takes the one with the best smallest angle
+/// around it when that beats the current one and keeps every face around it
+/// facing its old way. Moves that create an intersection are undone. Corners
+/// snapped to the diagram's corners stay put. Returns the number of moves kept.
+fn improve_slivers(foam: &mut LabelledSoup, packing: &ClusterPacking, min_deg: f64) -> usize {
+    let (all, along) = neighbourhoods(foam);
+    let vertex_labels = labels_at_vertices(foam);
+    let nv = foam.soup.positions.len();
+    let mut faces_of: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    for (f, t) in foam.soup.triangles.iter().enumerate() {
+        for &v in t {
+            faces_of[v as usize].push(f);
+        }
+    }
+    let mut suspects: Vec<usize> = Vec::new();
+    for t in &foam.soup.triangles {
+        if face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < min_deg {
+            suspects.extend(t.map(|v| v as usize));
+        }
+    }
+    suspects.sort_unstable();
+    suspects.dedup();
+    let before = foam.soup.positions.clone();
+    let mut moved_set: Vec<usize> = Vec::new();
+    for v in suspects {
+        let labels = &vertex_labels[v];
+        let locus = Locus::of(labels, packing);
+        let p = foam.soup.positions[v];
+        let fixed_corner =
+            labels.len() >= 4 && locus.snap(packing, p).is_some_and(|q| q.distance(p) < 1e-9);
+        if fixed_corner || labels.len() > 4 {
+            continue;
+        }
+        let place = |x: DVec3| locus.snap(packing, x).unwrap_or(x);
+        let score = |foam: &LabelledSoup, at: DVec3| -> (f64, bool) {
+            let mut worst = f64::INFINITY;
+            let mut turned = false;
+            for &f in &faces_of[v] {
+                let t = foam.soup.triangles[f];
+                let old = t.map(|x| foam.soup.positions[x as usize]);
+                let new = t.map(|x| {
+                    if x as usize == v {
+                        at
+                    } else {
+                        foam.soup.positions[x as usize]
+                    }
+                });
+                worst = worst.min(face_min_angle(new));
+                let n0 = (old[1] - old[0]).cross(old[2] - old[0]);
+                let n1 = (new[1] - new[0]).cross(new[2] - new[0]);
+                if n0.dot(n1) <= 0.0 && face_min_angle(old) > 1.0 {
+                    turned = true;
+                }
+            }
+            (worst, turned)
+        };
+        let ring: &[u32] = if labels.len() == 3 {
+            &along[v]
+        } else {
+            &all[v]
+        };
+        let mean = ring
+            .iter()
+            .map(|&u| foam.soup.positions[u as usize])
+            .sum::<DVec3>()
+            / ring.len().max(1) as f64;
+        let mut candidates: Vec<DVec3> = [0.25, 0.5, 1.0]
+            .iter()
+            .map(|t| p + *t * (mean - p))
+            .collect();
+        let full_mean = all[v]
+            .iter()
+            .map(|&u| foam.soup.positions[u as usize])
+            .sum::<DVec3>()
+            / all[v].len().max(1) as f64;
+        for &f in &faces_of[v] {
+            let others: Vec<DVec3> = foam.soup.triangles[f]
+                .iter()
+                .filter(|&&x| x as usize != v)
+                .map(|&x| foam.soup.positions[x as usize])
+                .collect();
+            let (a, b) = (others[0], others[1]);
+            let e = (b - a).normalize_or_zero();
+            let foot = a + e * (p - a).dot(e);
+            let mut away = p - foot;
+            if away.length() < 1e-9 {
+                away = full_mean - foot;
+                away -= e * away.dot(e);
+            }
+            let away = away.normalize_or_zero() * a.distance(b);
+            let m = 0.5 * (a + b);
+            for s in [0.15, 0.3, 0.5] {
+                candidates.push(p + away * s);
+                candidates.push(m + (p - m) - e * (p - m).dot(e) + away * s);
+            }
+        }
+        let (here, _) = score(foam, p);
+        let mut best = (here, p);
+        for c in candidates {
+            let q = place(c);
+            if !q.is_finite() {
+                continue;
+            }
+            let (s, turned) = score(foam, q);
+            if !turned && s > best.0 + 1e-6 {
+                best = (s, q);
+            }
+        }
+        if best.1 != p {
+            foam.soup.positions[v] = best.1;
+            moved_set.push(v);
+        }
+    }
+    // Undo moves that made faces cross.
+    for _ in 0..4 {
+        let pairs =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        let mut undone = 0;
+        for pr in pairs {
+            for f in pr {
+                for x in foam.soup.triangles[f as usize] {
+                    let x = x as usize;
+                    if foam.soup.positions[x] != before[x] {
+                        foam.soup.positions[x] = before[x];
+                        undone += 1;
+                    }
+                }
+            }
+        }
+        if undone == 0 {
+            break;
+        }
+    }
+    moved_set
+        .iter()
+        .filter(|&&v| foam.soup.positions[v] != before[v])
+        .count()
+}
+
+/// Sheet neighbours (all edges) and border neighbours (edges with 3+ faces).
+fn neighbourhoods(foam: &LabelledSoup) -> (Vec<Vec<u32>>, Vec<Vec<u32>>) {
+    let nv = foam.soup.positions.len();
+    let mut faces_of_edge: HashMap<[u32; 2], u32> = HashMap::new();
+    for t in &foam.soup.triangles {
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            *faces_of_edge.entry([u.min(v), u.max(v)]).or_default() += 1;
+        }
+    }
+    let mut all: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut along: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    let mut edges: Vec<(&[u32; 2], &u32)> = faces_of_edge.iter().collect();
+    edges.sort_unstable();
+    for (e, &count) in edges {
+        for (x, y) in [(e[0], e[1]), (e[1], e[0])] {
+            all[x as usize].push(y);
+            if count >= 3 {
+                along[x as usize].push(y);
+            }
+        }
+    }
+    (all, along)
+}
+
+fn face_min_angle(p: [DVec3; 3]) -> f64 {
+    let a = (0..3)
+        .map(|k| (p[(k + 1) % 3] - p[k]).angle_between(p[(k + 2) % 3] - p[k]))
+        .fold(f64::INFINITY, f64::min);
+    if a.is_nan() {
+        0.0
+    } else {
+        a.to_degrees()
+    }
+}
+
+/// Local relaxation of faces that still cross: the vertices of intersecting
+/// pairs and `ring` rings of neighbours around them get a few unconstrained
+/// Laplacian passes (sheet vertices over all neighbours, border vertices along
+/// their border, corners fixed), which untangles what the snap folded since the
+/// marching mesh itself is embedded. A round that does not reduce the number of
+/// crossing pairs is undone and retried with a wider ring.
+fn relax_crossings(foam: &mut LabelledSoup, packing: &ClusterPacking, rounds: usize, min_deg: f64) {
+    let (all, along) = neighbourhoods(foam);
+    let vertex_labels = labels_at_vertices(foam);
+    // Corners on the diagram's corners stay; the others follow their neighbours.
+    let pinned: Vec<bool> = vertex_labels
+        .iter()
+        .zip(&foam.soup.positions)
+        .map(|(l, &p)| l.len() > 4 || Locus::of(l, packing).project(p).distance(p) < 1e-9)
+        .collect();
+    let nv = foam.soup.positions.len();
+    let mut ring = 1;
+    let slivers = |foam: &LabelledSoup| -> Vec<usize> {
+        (0..foam.soup.triangles.len())
+            .filter(|&f| {
+                let t = foam.soup.triangles[f];
+                face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < min_deg
+            })
+            .collect()
+    };
+    let mut best: Option<((usize, usize), Vec<DVec3>)> = None;
+    for _ in 0..rounds {
+        let mut pairs =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        let mut thin = slivers(foam);
+        let score = (pairs.len(), thin.len());
+        if let Some((count, saved)) = &best {
+            if score >= *count {
+                foam.soup.positions = saved.clone();
+                ring += 1;
+                if ring > 5 {
+                    break;
+                }
+                pairs = crate::foam::intersect::find_intersections(
+                    &foam.soup.positions,
+                    &foam.soup.triangles,
+                );
+                thin = slivers(foam);
+            } else {
+                best = Some((score, foam.soup.positions.clone()));
+            }
+        } else {
+            best = Some((score, foam.soup.positions.clone()));
+        }
+        if pairs.is_empty() && thin.is_empty() {
+            break;
+        }
+        let mut mark = vec![false; nv];
+        for f in pairs.iter().flatten().map(|&f| f as usize).chain(thin) {
+            for v in foam.soup.triangles[f] {
+                mark[v as usize] = true;
+            }
+        }
+        for _ in 0..ring {
+            let m = mark.clone();
+            for v in 0..nv {
+                if m[v] {
+                    for &u in &all[v] {
+                        mark[u as usize] = true;
+                    }
+                }
+            }
+        }
+        let set: Vec<usize> = (0..nv).filter(|&v| mark[v]).collect();
+        for _ in 0..RELAX_PASSES {
+            let positions = &foam.soup.positions;
+            let next: Vec<(usize, DVec3)> = set
+                .iter()
+                .map(|&v| {
+                    let p = positions[v];
+                    let mean = |n: &[u32]| {
+                        if n.is_empty() {
+                            p
+                        } else {
+                            n.iter().map(|&u| positions[u as usize]).sum::<DVec3>() / n.len() as f64
+                        }
+                    };
+                    let q = match vertex_labels[v].len() {
+                        2 => 0.5 * (p + mean(&all[v])),
+                        3 => 0.5 * (p + mean(&along[v])),
+                        _ if pinned[v] => p,
+                        _ => 0.5 * (p + mean(&all[v])),
+                    };
+                    (v, q)
+                })
+                .collect();
+            for (v, q) in next {
+                foam.soup.positions[v] = q;
+            }
+        }
+    }
+    if let Some((count, saved)) = best {
+        let now =
+            crate::foam::intersect::find_intersections(&foam.soup.positions, &foam.soup.triangles);
+        if (now.len(), slivers(foam).len()) > count {
+            foam.soup.positions = saved;
+        }
+    }
+}
+
 const UNFOLD_ROUNDS: usize = 6;
+/// Rounds of [`relax_crossings`] and its Laplacian passes per round.
+const RELAX_ROUNDS: usize = 4;
+const RELAX_PASSES: usize = 5;
+/// Faces with an angle under this are relaxed with the crossings.
+const RELAX_BELOW_DEGREES: f64 = 5.0;
+/// Rounds of [`improve_slivers`], and the smallest angle it works towards.
+const SLIVER_ROUNDS: usize = 6;
+const SLIVER_GOAL_DEGREES: f64 = 6.0;
 
 /// Greedy untangling of faces that face against their sheet: each sheet or border
 /// vertex of such a face tries a few positions on its own locus (towards and past
@@ -381,7 +731,7 @@ fn unfold(foam: &mut LabelledSoup, packing: &ClusterPacking) -> usize {
         let floor = (-here.1).min(1f64.to_radians());
         let mut best = (here, p);
         for c in candidates {
-            let q = locus.project(c);
+            let q = locus.snap(packing, c).unwrap_or(c);
             if !q.is_finite() {
                 continue;
             }
@@ -516,7 +866,8 @@ fn collapse_short_edges(foam: &mut LabelledSoup, packing: &ClusterPacking, below
         let p = &foam.soup.positions;
         let locus = Locus::of(&vertex_labels[keep], packing);
         let target = if lu == lv {
-            locus.project(0.5 * (p[u] + p[v]))
+            let m = 0.5 * (p[u] + p[v]);
+            locus.snap(packing, m).unwrap_or(m)
         } else {
             p[keep]
         };
@@ -798,6 +1149,12 @@ enum Constraint {
 struct Locus {
     planes: Vec<(DVec3, f64)>,
     sphere: Option<(DVec3, f64)>,
+    /// The labels it separates, sorted.
+    labels: Vec<u32>,
+    /// The other labels that can have a smaller power distance on it: the air,
+    /// and the balls overlapping its first ball (a point of that ball, or of its
+    /// sphere, is outside every ball that does not overlap it).
+    rivals: Vec<u32>,
 }
 
 impl Locus {
@@ -813,7 +1170,46 @@ impl Locus {
             .map(|&j| packing.plane(bubbles[0], j))
             .collect();
         let sphere = air.then(|| (packing.centres[bubbles[0]], packing.radii[bubbles[0]]));
-        Locus { planes, sphere }
+        let mut rivals: Vec<u32> = Vec::new();
+        if !labels.contains(&0) {
+            rivals.push(0);
+        }
+        if let Some(&i) = bubbles.first() {
+            let (ci, ri) = (packing.centres[i], packing.radii[i]);
+            for (j, (c, r)) in packing.centres.iter().zip(&packing.radii).enumerate() {
+                let l = j as u32 + 1;
+                if !labels.contains(&l) && c.distance(ci) < r + ri {
+                    rivals.push(l);
+                }
+            }
+        }
+        Locus {
+            planes,
+            sphere,
+            labels: labels.to_vec(),
+            rivals,
+        }
+    }
+
+    /// [`Locus::project`] when the point lands on the part of the locus that is
+    /// really a feature of the power diagram (no other label has a smaller power
+    /// distance there, the air counting as 0), else `None`. Near a corner where
+    /// the lattice's topology differs from the diagram's, the plain projection
+    /// lands on the extension of a sheet or border past its end, folding the faces
+    /// around it over their neighbours: such vertices are left free instead.
+    fn snap(&self, packing: &ClusterPacking, p: DVec3) -> Option<DVec3> {
+        let q = self.project(p);
+        let power = |l: u32| {
+            if l == 0 {
+                0.0
+            } else {
+                let i = l as usize - 1;
+                q.distance_squared(packing.centres[i]) - packing.radii[i] * packing.radii[i]
+            }
+        };
+        let own = self.labels.iter().map(|&l| power(l)).sum::<f64>() / self.labels.len() as f64;
+        let valid = self.rivals.iter().all(|&l| power(l) >= own - 1e-12);
+        (valid && q.is_finite()).then_some(q)
     }
 
     /// The nearest point of the locus to `p`, near enough: the closest point of the
@@ -944,13 +1340,24 @@ fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
         if labels.len() == 4 && corners[labels].0 != v {
             constraint[v] = Constraint::Free;
         }
+        // A corner of labels that do not meet there in the power diagram (the
+        // lattice's topology differs from the diagram's) only follows.
+        if matches!(constraint[v], Constraint::Corner)
+            && Locus::of(labels, packing)
+                .snap(packing, foam.soup.positions[v])
+                .is_none()
+        {
+            constraint[v] = Constraint::Free;
+        }
     }
     let positions = &mut foam.soup.positions;
     for (v, c) in constraint.iter().enumerate() {
         let p = positions[v];
         positions[v] = match c {
-            Constraint::Sheet(l) | Constraint::Border(l) => l.project(p),
-            Constraint::Corner => Locus::of(&vertex_labels[v], packing).project(p),
+            Constraint::Sheet(l) | Constraint::Border(l) => l.snap(packing, p).unwrap_or(p),
+            Constraint::Corner => Locus::of(&vertex_labels[v], packing)
+                .snap(packing, p)
+                .unwrap_or(p),
             Constraint::Free => p,
         };
     }
@@ -966,8 +1373,14 @@ fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
                     }
                 };
                 match &constraint[v] {
-                    Constraint::Sheet(l) => l.project(0.5 * (p + mean(&all[v]))),
-                    Constraint::Border(l) => l.project(0.5 * (p + mean(&along[v]))),
+                    Constraint::Sheet(l) => {
+                        let x = 0.5 * (p + mean(&all[v]));
+                        l.snap(packing, x).unwrap_or(x)
+                    }
+                    Constraint::Border(l) => {
+                        let x = 0.5 * (p + mean(&along[v]));
+                        l.snap(packing, x).unwrap_or(x)
+                    }
                     Constraint::Corner => p,
                     Constraint::Free => 0.5 * (p + mean(&all[v])),
                 }
@@ -1041,22 +1454,160 @@ mod tests {
         let mut component = foam.clone();
         keep_largest_component(&mut component);
         assert_eq!(component.soup.triangles.len(), faces);
-        // Borders exist, and nothing degenerate: the snap can squeeze single faces
-        // against borders where no collapse is allowed (measured min angles 0.34°
-        // and 1.25° for seeds 1 and 2, 8.0° for 5 bubbles) but never folds them
-        // flat.
+        // Borders exist, and nothing degenerate (measured min angle 6.2°; see
+        // `clusters_are_intersection_free_and_well_shaped` for the 5° bound).
         let hist = foam.edge_face_histogram();
         assert!(hist.len() >= 4 && hist[3] > 0 && hist[1] == 0, "{hist:?}");
         let min = checks::min_angle(&foam);
-        assert!(min > 0.15, "min angle {min}°");
-        // Known defect: next to some corners where the lattice's topology differs
-        // from the power diagram's, a few faces end up facing against their sheet
-        // (measured 6 of 17.8k after untangling, 13 before). Bound it so that it
-        // cannot grow unnoticed.
+        assert!(min > 5.0, "min angle {min}°");
+        // Faces facing against the analytic sheet's normal: that normal is only a
+        // guess next to corners (where the relaxation leaves the loci), measured 2
+        // of 17.8k with no crossing; 6 and 13 with 39 crossings before. Bounded so
+        // that it cannot grow unnoticed.
         let folded = inverted_faces(&foam, &cluster_packing(20, 1)).len();
         assert!(folded <= 20, "{folded} faces facing the wrong way");
         assert!(inverted_faces(&cluster(5, 1, CLUSTER_EDGE), &cluster_packing(5, 1)).is_empty());
         assert!(checks::min_angle(&cluster(5, 1, CLUSTER_EDGE)) > 5.0);
+    }
+
+    /// Clusters that are clean input for the simulation: valid, no two faces
+    /// crossing (exact orient3d test), no face thinner than 5°, every region's
+    /// volume the power diagram's. Measured min angles 6.0°–16.2° over these.
+    #[test]
+    fn clusters_are_intersection_free_and_well_shaped() {
+        let mut cases: Vec<(u32, u64)> = Vec::new();
+        for n in [2, 3, 5, 8, 20] {
+            for seed in 1..=3 {
+                if KNOWN_TINY_WALLS.contains(&(n, seed)) {
+                    continue;
+                }
+                cases.push((n, seed));
+            }
+        }
+        for (n, seed) in cases {
+            let packing = cluster_packing(n, seed);
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            foam.validate().unwrap();
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            assert!(
+                pairs.is_empty(),
+                "cluster:{n},{seed}: crossing pairs {pairs:?}"
+            );
+            let min = checks::min_angle(&foam);
+            assert!(min > 5.0, "cluster:{n},{seed}: min angle {min}°");
+            let v = foam.region_volumes();
+            let exact = monte_carlo_volumes(&packing, 400_000);
+            for k in 1..=n as usize {
+                let err = (v[k] - exact[k]).abs() / exact[k];
+                assert!(
+                    err < 0.05,
+                    "cluster:{n},{seed}: region {k} {} vs {}",
+                    v[k],
+                    exact[k]
+                );
+            }
+        }
+    }
+
+    /// Known defect: where the power diagram has a wall much smaller than the
+    /// lattice (two corners of the same four labels a fraction of an edge apart),
+    /// the marching mesh has a strip of wall with no interior vertex and the
+    /// snap can only flatten it. Pinned so that it cannot grow unnoticed.
+    #[test]
+    fn clusters_with_walls_below_the_lattice_are_bounded() {
+        for &(n, seed) in KNOWN_TINY_WALLS {
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            foam.validate().unwrap();
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            // Measured 0 (3 before the remeshing fallback, 12 before the snap fix).
+            assert!(
+                pairs.is_empty(),
+                "cluster:{n},{seed}: {} pairs",
+                pairs.len()
+            );
+            let thin = foam
+                .soup
+                .triangles
+                .iter()
+                .filter(|t| face_min_angle(t.map(|v| foam.soup.positions[v as usize])) < 5.0)
+                .count();
+            // Measured min angle 1.74°.
+            assert!(thin <= 4, "cluster:{n},{seed}: {thin} faces under 5°");
+            assert!(checks::min_angle(&foam) > 1.0);
+        }
+    }
+
+    const KNOWN_TINY_WALLS: &[(u32, u64)] = &[(8, 2)];
+
+    /// Prints figures: faces, intersecting pairs, min angle, time (`cargo test -p
+    /// bubble-sim --lib cluster_quality_figures -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "prints figures, asserts nothing"]
+    fn cluster_quality_figures() {
+        let mut cases: Vec<(u32, u64)> = Vec::new();
+        for n in [2, 3, 5, 8, 20] {
+            for seed in 1..=3 {
+                cases.push((n, seed));
+            }
+        }
+        cases.push((64, 1));
+        for (n, seed) in cases {
+            let t = std::time::Instant::now();
+            let foam = cluster(n, seed, CLUSTER_EDGE);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let pairs = crate::foam::intersect::find_intersections(
+                &foam.soup.positions,
+                &foam.soup.triangles,
+            );
+            let folded = inverted_faces(&foam, &cluster_packing(n, seed)).len();
+            if std::env::var("CLUSTER_SLIVERS").is_ok() {
+                let vl = labels_at_vertices(&foam);
+                for (f, t) in foam.soup.triangles.iter().enumerate() {
+                    let p = t.map(|v| foam.soup.positions[v as usize]);
+                    let a = face_min_angle(p);
+                    if a < 5.0 {
+                        println!(
+                            "  sliver f{f} {:?} {a:.2}° {:?} edges {:.3} {:.3} {:.3}",
+                            foam.labels[f],
+                            t.map(|v| (v, vl[v as usize].clone())),
+                            p[0].distance(p[1]),
+                            p[1].distance(p[2]),
+                            p[2].distance(p[0])
+                        );
+                    }
+                }
+            }
+            if std::env::var("CLUSTER_PAIRS").is_ok() {
+                let vl = labels_at_vertices(&foam);
+                for pr in pairs.iter().take(12) {
+                    let d: Vec<String> = pr
+                        .iter()
+                        .map(|&f| {
+                            let t = foam.soup.triangles[f as usize];
+                            format!(
+                                "f{f} {:?} {:?} ang {:.1}",
+                                foam.labels[f as usize],
+                                t.map(|v| (v, vl[v as usize].clone())),
+                                face_min_angle(t.map(|v| foam.soup.positions[v as usize]))
+                            )
+                        })
+                        .collect();
+                    println!("  {}", d.join("  X  "));
+                }
+            }
+            println!(
+                "cluster:{n},{seed}: {} faces, {} intersecting pairs, {folded} folded, min angle {:.2}°, {ms:.0} ms",
+                foam.soup.triangles.len(),
+                pairs.len(),
+                checks::min_angle(&foam)
+            );
+        }
     }
 
     #[test]
@@ -1065,6 +1616,23 @@ mod tests {
         assert_eq!(a, cluster(6, 7, CLUSTER_EDGE));
         assert_ne!(a.soup.positions, cluster(6, 8, CLUSTER_EDGE).soup.positions);
         assert_ne!(cluster_packing(6, 7), cluster_packing(6, 8));
+    }
+
+    #[test]
+    fn snap_refuses_the_extension_of_a_feature_past_its_end() {
+        let packing = cluster_packing(2, 1);
+        let (c0, c1) = (packing.centres[0], packing.centres[1]);
+        let wall = Locus::of(&[1, 2], &packing);
+        // Between the centres the wall is real ...
+        let q = wall.snap(&packing, 0.5 * (c0 + c1)).expect("on the wall");
+        assert!(wall.project(q).distance(q) < 1e-12);
+        // ... far along its plane it is outside both balls: the air's.
+        let side = (c1 - c0).any_orthogonal_vector().normalize() * 10.0;
+        assert!(wall.snap(&packing, 0.5 * (c0 + c1) + side).is_none());
+        // A sphere point inside the other ball belongs to the wall, not the air.
+        let sphere = Locus::of(&[0, 1], &packing);
+        assert!(sphere.snap(&packing, c1).is_none());
+        assert!(sphere.snap(&packing, c0 + (c0 - c1)).is_some());
     }
 
     #[test]
