@@ -310,20 +310,11 @@ impl RegionTopology {
 mod tests {
     use super::*;
 
-    /// Two tetrahedra glued along the triangle 0-1-2 (foam/mod.rs's test foam):
-    /// region 1 above it (apex 3), region 2 below (apex 4).
+    /// The foam module's glued tetrahedra: region 1 above the triangle 0-1-2 (apex
+    /// 3), region 2 below (apex 4).
     fn glued() -> (Vec<[u32; 3]>, FaceLabels) {
-        let triangles = vec![
-            [0, 1, 2],
-            [0, 1, 3],
-            [1, 2, 3],
-            [2, 0, 3],
-            [0, 4, 1],
-            [1, 4, 2],
-            [2, 4, 0],
-        ];
-        let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
-        (triangles, FaceLabels { labels, regions: 3 })
+        let (soup, labels) = crate::foam::glued_tetrahedra().split();
+        (soup.triangles, labels)
     }
 
     #[test]

@@ -388,43 +388,45 @@ fn undirected(u: u32, v: u32) -> [u32; 2] {
     [u.min(v), u.max(v)]
 }
 
+/// Two unit-corner tetrahedra glued along a triangle, the smallest foam with a border:
+/// region 1 is the tetrahedron on one side of the shared face, region 2 its mirror,
+/// region 0 outside. A fixture of this module's, the remesher's and the regions' tests.
+#[cfg(test)]
+pub(crate) fn glued_tetrahedra() -> LabelledSoup {
+    let positions = vec![
+        DVec3::ZERO,
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+        DVec3::new(0.0, 0.0, -1.0),
+    ];
+    // Shared wall 0,1,2 (normal +z): from region 2 (below) into region 1 (above).
+    let triangles = vec![
+        [0, 1, 2],
+        // Region 1 (apex +z), outward faces.
+        [0, 1, 3],
+        [1, 2, 3],
+        [2, 0, 3],
+        // Region 2 (apex -z), outward faces.
+        [0, 4, 1],
+        [1, 4, 2],
+        [2, 4, 0],
+    ];
+    let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
+    LabelledSoup {
+        soup: TriangleSoup::new(positions, triangles),
+        labels,
+        regions: 3,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Two unit-corner tetrahedra glued along a triangle: region 1 is the tetrahedron
-    /// on one side of the shared face, region 2 its mirror, region 0 outside.
-    fn glued() -> LabelledSoup {
-        let positions = vec![
-            DVec3::ZERO,
-            DVec3::X,
-            DVec3::Y,
-            DVec3::Z,
-            DVec3::new(0.0, 0.0, -1.0),
-        ];
-        // Shared wall 0,1,2 (normal +z): from region 2 (below) into region 1 (above).
-        let triangles = vec![
-            [0, 1, 2],
-            // Region 1 (apex +z), outward faces.
-            [0, 1, 3],
-            [1, 2, 3],
-            [2, 0, 3],
-            // Region 2 (apex -z), outward faces.
-            [0, 4, 1],
-            [1, 4, 2],
-            [2, 4, 0],
-        ];
-        let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
-        LabelledSoup {
-            soup: TriangleSoup::new(positions, triangles),
-            labels,
-            regions: 3,
-        }
-    }
-
     #[test]
     fn glued_tetrahedra_validate_with_analytic_volumes_and_areas() {
-        let foam = glued();
+        let foam = glued_tetrahedra();
         foam.validate().unwrap();
         let v = foam.region_volumes();
         assert!((v[1] - 1.0 / 6.0).abs() < 1e-15 && (v[2] - 1.0 / 6.0).abs() < 1e-15);
@@ -438,7 +440,7 @@ mod tests {
 
     #[test]
     fn components_join_vertices_through_faces_only() {
-        let mut foam = glued();
+        let mut foam = glued_tetrahedra();
         let comp = foam.soup.vertex_components();
         assert!(comp.iter().all(|&c| c == 0));
         // A second, disjoint copy and one stray vertex.
@@ -456,30 +458,30 @@ mod tests {
 
     #[test]
     fn each_broken_invariant_has_its_error() {
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels.pop();
         assert!(matches!(f.validate(), Err(FoamError::LabelCount { .. })));
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels[3] = [1, 3];
         assert!(matches!(
             f.validate(),
             Err(FoamError::RegionOutOfRange { face: 3, .. })
         ));
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels[3] = [1, 1];
         assert!(matches!(
             f.validate(),
             Err(FoamError::SameRegion { face: 3, .. })
         ));
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels[3] = [2, 0];
         let e = f.validate().unwrap_err();
         assert!(matches!(e, FoamError::NotClosed { region: 1, .. }), "{e}");
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels[0] = [1, 2];
         assert!(matches!(f.validate(), Err(FoamError::NotClosed { .. })));
         // Turn every face around: closed, but inside out.
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         for l in &mut f.labels {
             l.swap(0, 1);
         }
@@ -493,7 +495,7 @@ mod tests {
         let e = f.validate().unwrap_err();
         assert!(matches!(e, FoamError::NonPositiveVolume { .. }), "{e}");
         // Closure already implies matching sheets, so reach that check directly.
-        let mut f = glued();
+        let mut f = glued_tetrahedra();
         f.labels[1] = [2, 0];
         let e = f.check_sheets().unwrap_err();
         assert!(matches!(e, FoamError::SheetMismatch { .. }), "{e}");

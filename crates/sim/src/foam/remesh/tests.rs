@@ -407,38 +407,11 @@ fn bad_parameters_and_attribute_lengths_are_errors() {
     assert!(e.to_string().contains("label pairs"), "{e}");
 }
 
-/// Two tetrahedra glued along a triangle (the foam module's test foam): three
-/// sheets meet along the wall's rim, a closed border with three kinks.
-fn glued() -> LabelledSoup {
-    let positions = vec![
-        DVec3::ZERO,
-        DVec3::X,
-        DVec3::Y,
-        DVec3::Z,
-        DVec3::new(0.0, 0.0, -1.0),
-    ];
-    let triangles = vec![
-        [0, 1, 2],
-        [0, 1, 3],
-        [1, 2, 3],
-        [2, 0, 3],
-        [0, 4, 1],
-        [1, 4, 2],
-        [2, 4, 0],
-    ];
-    let labels = vec![[2, 1], [1, 0], [1, 0], [1, 0], [2, 0], [2, 0], [2, 0]];
-    LabelledSoup {
-        soup: TriangleSoup::new(positions, triangles),
-        labels,
-        regions: 3,
-    }
-}
-
 #[test]
 fn glued_tetrahedra_neither_collapse_across_the_border_nor_lose_its_kinks() {
     // Far too coarse a target: every edge is short, yet any collapse would fold a
     // tetrahedron onto the wall (duplicate faces) or merge the border with itself.
-    let mut foam = glued();
+    let mut foam = crate::foam::glued_tetrahedra();
     let r = remesh_foam(
         &mut foam,
         &mut VertexAttributes::new(),
@@ -454,7 +427,7 @@ fn glued_tetrahedra_neither_collapse_across_the_border_nor_lose_its_kinks() {
     assert_eq!(foam.soup.triangles.len(), 7);
     // Refined: still valid, the border is the same triangle (its kinks stay put and
     // its new vertices lie on its sides), volumes within the budget.
-    let mut foam = glued();
+    let mut foam = crate::foam::glued_tetrahedra();
     let r = remesh_foam(
         &mut foam,
         &mut VertexAttributes::new(),
