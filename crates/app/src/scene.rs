@@ -465,7 +465,7 @@ impl Scene {
                 || s.starts_with("sky:")
                 || s.starts_with("uniform:")
                 || bubble_sim::shapes::parse_builtin(s).is_some()
-                || bubble_sim::foam::shapes::parse_foam_builtin(s).is_some());
+                || bubble_sim::foam::shapes::is_foam_builtin(s));
         if named {
             return s.to_string();
         }

@@ -265,7 +265,7 @@ impl Regions {
 pub fn is_foam_source(source: &str) -> bool {
     let path = Path::new(source);
     if !path.exists() {
-        return foam_shapes::parse_foam_builtin(source).is_some();
+        return foam_shapes::is_foam_builtin(source);
     }
     let ext = path
         .extension()

@@ -31,6 +31,14 @@ use super::LabelledSoup;
 /// scenes' budget (≈ 1.2k faces per bubble).
 pub const CLUSTER_MAX: u32 = 64;
 
+/// Whether `name` names a built-in foam (`double…`, `triple…`, `cluster…`, well formed
+/// or not), without building it: a cluster takes about a second to mesh, too long
+/// for telling a name from a path.
+pub fn is_foam_builtin(name: &str) -> bool {
+    let kind = name.split_once(':').map_or(name, |(k, _)| k);
+    matches!(kind, "double" | "triple" | "cluster")
+}
+
 /// Parses a built-in foam name (see the module docs for the list and defaults).
 /// Returns `None` if `name` is not a built-in foam; errors are one line starting
 /// with the name, in the style of [`crate::shapes::parse_builtin`].
@@ -144,6 +152,29 @@ mod tests {
             let e = parse_foam_builtin(bad).unwrap().unwrap_err();
             assert!(e.starts_with(&format!("{bad}: expected")), "{e}");
             assert!(!e.contains('\n'));
+        }
+    }
+
+    #[test]
+    fn the_cheap_name_test_agrees_with_the_parser() {
+        for name in [
+            "double",
+            "double:1,2",
+            "double:x",
+            "triple:1",
+            "triple",
+            "cluster:3,2",
+            "cluster:0",
+            "icosphere:3",
+            "doubles:1",
+            "cube",
+            "foam.obj",
+        ] {
+            assert_eq!(
+                is_foam_builtin(name),
+                parse_foam_builtin(name).is_some(),
+                "{name}"
+            );
         }
     }
 }
