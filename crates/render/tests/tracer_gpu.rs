@@ -201,6 +201,16 @@ fn blocks(img: &HdrImage, b: u32) -> Vec<f32> {
     out
 }
 
+/// Largest relative difference between 4×4 block means of two renders (relative to
+/// the reference, floored at 0.05 so dark blocks do not dominate).
+fn worst_block_difference(gpu: &HdrImage, cpu: &HdrImage) -> f32 {
+    blocks(gpu, 4)
+        .iter()
+        .zip(&blocks(cpu, 4))
+        .map(|(a, b)| (a - b).abs() / b.max(0.05))
+        .fold(0.0f32, f32::max)
+}
+
 #[test]
 fn gpu_image_agrees_with_the_cpu_reference_tracer() {
     let Some(ctx) = GpuContext::for_tests() else {
@@ -216,12 +226,7 @@ fn gpu_image_agrees_with_the_cpu_reference_tracer() {
         };
         let (gpu, _) = r.render(&camera(), &s).unwrap();
         let cpu = render_reference(&scene, &camera(), &s, &UniformEnv(SKY), &GreyFilm).unwrap();
-        let (g, c) = (blocks(&gpu, 4), blocks(&cpu, 4));
-        let worst = g
-            .iter()
-            .zip(&c)
-            .map(|(a, b)| (a - b).abs() / b.max(0.05))
-            .fold(0.0f32, f32::max);
+        let worst = worst_block_difference(&gpu, &cpu);
         eprintln!("{film_model:?} split {split}: worst block {worst}");
         assert!(
             worst < 0.01,
@@ -253,12 +258,7 @@ fn gpu_dielectric_agrees_with_the_cpu_reference_tracer() {
     };
     let (gpu, _) = r.render(&camera(), &s).unwrap();
     let cpu = render_reference(&scene, &camera(), &s, &UniformEnv(SKY), &GreyFilm).unwrap();
-    let (g, c) = (blocks(&gpu, 4), blocks(&cpu, 4));
-    let worst = g
-        .iter()
-        .zip(&c)
-        .map(|(a, b)| (a - b).abs() / b.max(0.05))
-        .fold(0.0f32, f32::max);
+    let worst = worst_block_difference(&gpu, &cpu);
     eprintln!("dielectric: worst block {worst}");
     assert!(worst < 0.01, "worst block differs by {worst}");
 }
@@ -436,12 +436,7 @@ fn gpu_matches_cpu_with_the_environment_and_film_modules() {
         };
         let (gpu, _) = r.render(&camera(), &s).unwrap();
         let cpu = render_reference(&scene, &camera(), &s, &env, &lut).unwrap();
-        let (g, c) = (blocks(&gpu, 4), blocks(&cpu, 4));
-        let worst = g
-            .iter()
-            .zip(&c)
-            .map(|(a, b)| (a - b).abs() / b.max(0.05))
-            .fold(0.0f32, f32::max);
+        let worst = worst_block_difference(&gpu, &cpu);
         eprintln!("{film_model:?} with modules: worst block {worst}");
         assert!(
             worst < 0.02,

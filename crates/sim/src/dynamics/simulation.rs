@@ -338,6 +338,22 @@ impl Simulation {
             None => self.target_volumes.clone(),
         };
         check_targets(&targets, &v.open)?;
+        self.install_mesh(soup, component_of_vertex, velocities, v);
+        self.target_volumes = targets;
+        self.size_scratch();
+        Ok(())
+    }
+
+    /// Takes a validated mesh: its arrays, the structure derived from it and its
+    /// measured volumes, with pinned vertices at rest. What [`Self::replace_mesh`] and
+    /// [`Self::replace_foam_mesh`] share; targets and scratch are theirs to set.
+    fn install_mesh(
+        &mut self,
+        soup: TriangleSoup,
+        component_of_vertex: Vec<u32>,
+        velocities: Vec<DVec3>,
+        v: Validated,
+    ) {
         self.positions = soup.positions;
         self.triangles = soup.triangles;
         self.velocities = velocities;
@@ -349,15 +365,12 @@ impl Simulation {
         self.open = v.open;
         self.pinned = v.pinned;
         self.pinned_mask = v.pinned_mask;
-        self.target_volumes = targets;
         self.topology = v.topology;
         self.anchors = v.anchors;
         self.vertex_counts = v.vertex_counts;
         self.volumes = v.volumes;
         self.areas = v.areas;
         self.lambda_max = None;
-        self.size_scratch();
-        Ok(())
     }
 
     /// [`Simulation::replace_mesh`] for a foam (the remesher's): the new mesh comes
@@ -394,21 +407,7 @@ impl Simulation {
         let v = validate(&soup.positions, &soup.triangles, &component_of_vertex, true)?;
         // Build everything before touching `self`, so an error leaves it as it was.
         let mut next = self.clone_without_mesh();
-        next.positions = soup.positions;
-        next.triangles = soup.triangles;
-        next.velocities = velocities;
-        for &i in &v.pinned {
-            next.velocities[i as usize] = DVec3::ZERO;
-        }
-        next.component_of_vertex = component_of_vertex;
-        next.num_components = v.num_components;
-        next.open = v.open;
-        next.pinned = v.pinned;
-        next.pinned_mask = v.pinned_mask;
-        next.topology = v.topology;
-        next.anchors = v.anchors;
-        next.vertex_counts = v.vertex_counts;
-        next.lambda_max = None;
+        next.install_mesh(soup, component_of_vertex, velocities, v);
         next.attach_labels(labels, targets)?;
         next.size_scratch();
         *self = next;

@@ -288,6 +288,24 @@ impl<'a> VertexAttributes<'a> {
     }
 }
 
+/// Per-component factors that bring a [`TransferRule::Conserved`] channel's integrals
+/// from `after` back to `before`: `before / after`, or 1 where the integral vanished
+/// or the old one is not finite (nothing sensible to restore). Every remesher and the
+/// run's post-remesh volume projection rescale densities by these.
+pub fn restoring_scales(before: &[f64], after: &[f64]) -> Vec<f64> {
+    before
+        .iter()
+        .zip(after)
+        .map(|(&b, &a)| {
+            if a.abs() > 0.0 && b.is_finite() {
+                b / a
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
 impl std::fmt::Debug for VertexAttributes<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_list()

@@ -19,7 +19,9 @@ mod ops;
 mod tests;
 
 pub use crate::renumber::Renumbering;
-pub use attributes::{Attribute, Channel, TransferRule, VertexAttributes, VertexChannel, WeldMode};
+pub use attributes::{
+    restoring_scales, Attribute, Channel, TransferRule, VertexAttributes, VertexChannel, WeldMode,
+};
 pub use build::{BuildOptions, BuildReport, BuiltMesh, ComponentInfo};
 pub use error::MeshError;
 

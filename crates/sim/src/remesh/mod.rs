@@ -18,7 +18,9 @@ mod sizing;
 pub use crate::mesh::{Attribute, Channel, TransferRule, VertexAttributes, VertexChannel};
 pub use quality::MeshQuality;
 
-use crate::mesh::{EdgeId, FaceId, HalfedgeId, HalfedgeMesh, MeshError, VertexId};
+use crate::mesh::{
+    restoring_scales, EdgeId, FaceId, HalfedgeId, HalfedgeMesh, MeshError, VertexId,
+};
 use crate::renumber::Renumbering;
 use crate::wire::{nearest_wire, Wire};
 use glam::DVec3;
@@ -226,17 +228,7 @@ fn restore_conserved(mesh: &HalfedgeMesh, attrs: &mut VertexAttributes, before: 
         if c.rule() != TransferRule::Conserved {
             continue;
         }
-        let scale: Vec<f64> = before[ci]
-            .iter()
-            .zip(&after[ci])
-            .map(|(&b, &a)| {
-                if a.abs() > 0.0 && b.is_finite() {
-                    b / a
-                } else {
-                    1.0
-                }
-            })
-            .collect();
+        let scale = restoring_scales(&before[ci], &after[ci]);
         // A vector "density" has no single integral to restore; blended only.
         if let Some(h) = c.densities_mut() {
             for v in mesh.vertices() {

@@ -7,7 +7,7 @@ use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
 use crate::foam::remesh::{remesh_foam_arrays, FoamRemeshParams, FoamRemeshReport};
 use crate::geometry::quality::MeshQuality;
-use crate::mesh::{Channel, TransferRule, VertexAttributes};
+use crate::mesh::{restoring_scales, Channel, TransferRule, VertexAttributes};
 use crate::remesh::{remesh_compact, RemeshParams, RemeshReport};
 use crate::TriangleSoup;
 
@@ -157,12 +157,9 @@ pub fn remesh_foam_simulation(
             .at(|| "volumes after remeshing the foam".into())?;
         // The projection stretches the films a little: keep ∫h dA as the remesher left it.
         if let (Some(h), Some(before)) = (thickness, before) {
-            let after = liquid_per_component(sim, h);
+            let scale = restoring_scales(&before, &liquid_per_component(sim, h));
             for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
-                let (b, a) = (before[c as usize], after[c as usize]);
-                if a > 0.0 {
-                    *h *= b / a;
-                }
+                *h *= scale[c as usize];
             }
         }
     }

@@ -31,7 +31,7 @@ use glam::DVec3;
 
 use super::mesh::{FoamMesh, FoamMeshError};
 use super::LabelledSoup;
-use crate::mesh::{MeshError, TransferRule, VertexAttributes, INVALID};
+use crate::mesh::{restoring_scales, MeshError, TransferRule, VertexAttributes, INVALID};
 use crate::renumber::Renumbering;
 use crate::TriangleSoup;
 use work::{VolumeBudget, Work};
@@ -317,17 +317,7 @@ fn restore_conserved(
         if c.rule() != TransferRule::Conserved {
             continue;
         }
-        let scale: Vec<f64> = before[ci]
-            .iter()
-            .zip(&after[ci])
-            .map(|(&b, &a)| {
-                if a.abs() > 0.0 && b.is_finite() {
-                    b / a
-                } else {
-                    1.0
-                }
-            })
-            .collect();
+        let scale = restoring_scales(&before[ci], &after[ci]);
         if let Some(h) = c.densities_mut() {
             for (v, x) in h.iter_mut().enumerate() {
                 *x *= scale[component[v] as usize];
