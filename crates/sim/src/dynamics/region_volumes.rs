@@ -50,6 +50,7 @@ use crate::foam::FaceLabels;
 use crate::geometry::{Topology, NEXT};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::collections::HashMap;
 
 /// A foam's labels, the structure derived from them, and its region volumes.
 #[derive(Clone, Debug)]
@@ -63,6 +64,7 @@ pub(crate) struct Foam {
     /// Per sheet (`topo.pairs`): `[volume oriented out of lo, area]` at the committed
     /// state.
     pub sheets: Vec<[f64; 2]>,
+    layout: TermLayout,
     scratch: FoamScratch,
 }
 
@@ -84,14 +86,113 @@ struct FoamScratch {
     /// `∂V/∂d` at `d = 0`, kept because the solve destroys `matrix`.
     jacobian: Vec<f64>,
     rhs: Vec<f64>,
-    /// Per border vertex: its move as `Σ t_q β_q` over the sheets `q` of its
-    /// neighbours, `(q, β_q)` in CSR; `regular` holds the non-corner rule for all.
-    terms: Vec<(u32, DVec3)>,
-    term_offsets: Vec<u32>,
-    regular: Vec<(u32, DVec3)>,
-    regular_offsets: Vec<u32>,
+    /// Per term of [`TermLayout`]: `β_q`, a border vertex's move being `Σ t_q β_q`.
+    beta: Vec<DVec3>,
+    /// Per vertex of `topo.mixed`: its oriented direction, before the scatter.
+    mixed_dirs: Vec<DVec3>,
     /// Per vertex of `topo.border_face_vertices`: its position at the current `t`.
     moved: Vec<DVec3>,
+    /// Per chunk of the border faces: sheet volumes, then (with the Jacobian) `∂V/∂d`.
+    face_acc: Vec<f64>,
+}
+
+/// Which sheets a border vertex's move has terms for, and which term each of its
+/// corners adds to: fixed by the labels and the pins, so derived once per mesh
+/// rather than searched for every step. Terms are in first-seen corner order, the
+/// order the per-step sums were always made in.
+#[derive(Clone, Debug, Default)]
+struct TermLayout {
+    /// Per term: its sheet `q`; border vertex `k` owns `offsets[k]..offsets[k + 1]`
+    /// (none when pinned).
+    sheet: Vec<u32>,
+    offsets: Vec<u32>,
+    /// Per corner of each border vertex (in `Topology::corners` order, `k`'s from
+    /// `corner_offsets[k]`): the index of the term it adds to.
+    corner_term: Vec<u32>,
+    corner_offsets: Vec<u32>,
+    /// Border vertex indices cutting the parallel blocks of [`border_terms`]:
+    /// block `b` is `blocks[b]..blocks[b + 1]`.
+    blocks: Vec<usize>,
+    /// The sheet pairs `(p, q)` with `∂V_p/∂t_q ≠ 0` through a border face: `p` the
+    /// face's sheet, `q` one of its vertices' terms.
+    jacobian_pairs: Vec<[u32; 2]>,
+    /// Per border face (CSR by `face_offsets`), per corner and term in
+    /// [`for_each_term`] order: its entry in `jacobian_pairs`. The Jacobian's inner
+    /// loop then adds each term once instead of into up to four matrix entries.
+    face_entries: Vec<u32>,
+    face_offsets: Vec<u32>,
+}
+
+/// Border vertices per parallel block of [`border_terms`].
+const TERM_BLOCK: usize = 128;
+
+impl TermLayout {
+    fn new(mesh: &MeshView, topo: &RegionTopology) -> Self {
+        let mut l = Self {
+            offsets: vec![0],
+            corner_offsets: vec![0],
+            ..Self::default()
+        };
+        for &v in &topo.border {
+            let start = l.sheet.len();
+            let pinned = !mesh.pinned.is_empty() && mesh.pinned[v as usize];
+            if !pinned {
+                for &c in mesh.topology.corners(v as usize) {
+                    let q = topo.face_pair[Topology::unpack(c).0] >> 1;
+                    let term = match l.sheet[start..].iter().position(|&e| e == q) {
+                        Some(i) => start + i,
+                        None => {
+                            l.sheet.push(q);
+                            l.sheet.len() - 1
+                        }
+                    };
+                    l.corner_term.push(term as u32);
+                }
+            }
+            l.offsets.push(l.sheet.len() as u32);
+            l.corner_offsets.push(l.corner_term.len() as u32);
+        }
+        l.blocks = (0..topo.border.len())
+            .step_by(TERM_BLOCK)
+            .chain([topo.border.len()])
+            .collect();
+        let mut index: HashMap<[u32; 2], u32> = HashMap::new();
+        l.face_offsets.push(0);
+        for &f in &topo.border_faces {
+            let p = topo.face_pair[f as usize] >> 1;
+            for v in mesh.triangles[f as usize] {
+                let sheets: &[u32] = match vertex_kind(topo.vertex_pair[v as usize]) {
+                    VertexKind::Sheet(code) => &[code >> 1],
+                    VertexKind::Border(b) => {
+                        &l.sheet[l.offsets[b] as usize..l.offsets[b + 1] as usize]
+                    }
+                    VertexKind::NoFace => &[],
+                };
+                for &q in sheets {
+                    let next = l.jacobian_pairs.len() as u32;
+                    let e = *index.entry([p, q]).or_insert_with(|| {
+                        l.jacobian_pairs.push([p, q]);
+                        next
+                    });
+                    l.face_entries.push(e);
+                }
+            }
+            l.face_offsets.push(l.face_entries.len() as u32);
+        }
+        l
+    }
+
+    fn heap_bytes(&self) -> usize {
+        (self.sheet.capacity()
+            + self.offsets.capacity()
+            + self.corner_term.capacity()
+            + self.corner_offsets.capacity()
+            + self.jacobian_pairs.capacity() * 2
+            + self.face_entries.capacity()
+            + self.face_offsets.capacity())
+            * 4
+            + self.blocks.capacity() * 8
+    }
 }
 
 /// Per sheet in the face pass: `[V₀, V₁, V₂, V₃, area]`, the cubic `V(t)` of its
@@ -139,24 +240,22 @@ impl Foam {
             mesh.component_of_vertex,
             &labels,
         )?;
+        let layout = TermLayout::new(mesh, &topo);
         let mut foam = Self {
             labels,
             topo,
             targets: Vec::new(),
             volumes: Vec::new(),
             sheets: Vec::new(),
+            layout,
             scratch: FoamScratch::default(),
         };
         foam.size_scratch(mesh.triangles.len());
-        // The exact volumes at x: the face pass with no moves, then the border faces.
+        // The exact volumes at x: the face pass with no moves, then the border faces
+        // (all terms zero, so they do not move either).
         let zero = vec![DVec3::ZERO; x.len()];
         measure_sheets(mesh, &foam.topo, None, x, &zero, &mut foam.scratch);
         foam.scratch.t.fill(0.0);
-        foam.scratch.terms.clear();
-        foam.scratch.term_offsets.clear();
-        foam.scratch
-            .term_offsets
-            .resize(foam.topo.border.len() + 1, 0);
         foam.evaluate(mesh, x, &zero, false);
         for &r in &foam.topo.closed {
             let volume = foam.scratch.volumes[r as usize];
@@ -190,8 +289,12 @@ impl Foam {
         let np = self.topo.pairs.len();
         let nr = self.topo.regions as usize;
         let nc = self.topo.closed.len();
-        let ch = Chunking::new(faces, np);
+        let ch = sheet_chunking(faces, np);
+        let stride = np + self.layout.jacobian_pairs.len();
+        let bc = border_chunking(self.topo.border_faces.len(), stride);
         let s = &mut self.scratch;
+        s.face_acc.resize(bc.count * stride, 0.0);
+        s.beta.resize(self.layout.sheet.len(), DVec3::ZERO);
         s.acc.resize(ch.count * SHEET_STRIDE * np, 0.0);
         s.flags.resize(ch.count, ChunkFlags::default());
         s.sums.resize(SHEET_STRIDE * np, 0.0);
@@ -270,14 +373,26 @@ impl Foam {
         tolerance: f64,
         max_iterations: u32,
     ) -> Result<FoamCorrection, FoamFailure> {
-        orient_mixed(mesh, &self.topo, x, dirs);
+        let nc = self.topo.closed.len();
+        let (topo, layout) = (&self.topo, &self.layout);
+        let FoamScratch {
+            beta, mixed_dirs, ..
+        } = &mut self.scratch;
+        // The two per-vertex gathers at x (mixed sheet vertices, border vertices)
+        // side by side.
+        rayon::join(
+            || orient_mixed(mesh, topo, x, dirs, mixed_dirs),
+            || border_terms(mesh, topo, layout, x, beta),
+        );
+        for (&v, &d) in self.topo.mixed.iter().zip(&self.scratch.mixed_dirs) {
+            dirs[v as usize] = d;
+        }
         let bad = measure_sheets(mesh, &self.topo, Some(x), xn, dirs, &mut self.scratch);
         if bad != usize::MAX {
             return Err(FoamFailure::BadFace(bad));
         }
-        border_terms(mesh, &self.topo, x, &mut self.scratch);
-        let nc = self.topo.closed.len();
-        self.scratch.d.fill(0.0);
+        let s = &mut self.scratch;
+        s.d.fill(0.0);
         let mut iterations = 0;
         let error = loop {
             let s = &mut self.scratch;
@@ -288,8 +403,8 @@ impl Foam {
                 };
                 s.t[p] = d(lo) - d(hi);
             }
-            // The Jacobian at d = 0 only (a chord method): it changes by the
-            // relative size of the moves, ~1e-4, so later iterations still gain
+            // The Jacobian at the first iterate only (a chord method): it changes by
+            // the relative size of the moves, ~1e-4, so later iterations still gain
             // about four digits each, and the border faces are not differentiated
             // again.
             self.evaluate(mesh, xn, dirs, iterations == 0);
@@ -299,7 +414,6 @@ impl Foam {
             } else {
                 s.matrix.clone_from(&s.jacobian);
             }
-            let s = &mut self.scratch;
             for &r in &self.topo.closed {
                 let volume = s.volumes[r as usize];
                 if !(volume > 0.0 && volume.is_finite()) {
@@ -322,7 +436,7 @@ impl Foam {
             iterations += 1;
         };
         if iterations > 0 {
-            apply_moves(&self.topo, dirs, xn, &self.scratch);
+            apply_moves(&self.topo, &self.layout, dirs, xn, &self.scratch);
         }
         Ok(FoamCorrection { iterations, error })
     }
@@ -338,15 +452,17 @@ impl Foam {
             sheet_volumes,
             t,
             matrix,
-            terms,
-            term_offsets,
+            beta,
             moved,
+            face_acc,
             ..
         } = &mut self.scratch;
         let terms = Terms {
-            terms,
-            offsets: term_offsets,
+            sheet: &self.layout.sheet,
+            beta,
+            offsets: &self.layout.offsets,
         };
+        let np = topo.pairs.len();
         let nc = topo.closed.len();
         if jacobian {
             matrix.fill(0.0);
@@ -375,32 +491,63 @@ impl Foam {
                 add(matrix, p, p, q[1] + tp * (2.0 * q[2] + 3.0 * tp * q[3]));
             }
         }
-        // Faces at borders: positions at the moves, volume and gradient directly.
-        moved.clear();
-        moved.extend(
-            topo.border_face_vertices
-                .iter()
-                .map(|&v| xn[v as usize] + vertex_move(topo, dirs, terms, t, v as usize)),
-        );
-        for (&f, corners) in topo.border_faces.iter().zip(&topo.border_face_corners) {
-            let f = f as usize;
-            let tri = mesh.triangles[f];
-            let comp = mesh.component_of_vertex[tri[0] as usize] as usize;
-            let o = xn[mesh.anchors[comp] as usize];
-            let p = topo.face_pair[f];
-            let sign = if p & 1 == 0 { 1.0 } else { -1.0 };
-            let p = (p >> 1) as usize;
-            let pos = corners.map(|k| moved[k as usize] - o);
-            sheet_volumes[p] += sign * pos[0].dot(pos[1].cross(pos[2])) / 6.0;
-            if !jacobian {
-                continue;
-            }
-            for k in 0..3 {
-                let g = pos[NEXT[k]].cross(pos[NEXT[NEXT[k]]]) * (sign / 6.0);
-                let v = tri[k] as usize;
-                for_each_term(topo, dirs, terms, v, |q, beta| {
-                    add(matrix, p, q, g.dot(beta));
-                });
+        // Faces at borders: positions at the moves, volume and gradient directly,
+        // in fixed chunks of faces (sums bit-identical run to run).
+        let t: &[f64] = t;
+        topo.border_face_vertices
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&v| xn[v as usize] + vertex_move(topo, dirs, terms, t, v as usize))
+            .collect_into_vec(moved);
+        let moved: &[DVec3] = moved;
+        let nb = topo.border_faces.len();
+        let layout = &self.layout;
+        let npq = layout.jacobian_pairs.len();
+        let ch = border_chunking(nb, np + npq);
+        let stride = np + if jacobian { npq } else { 0 };
+        face_acc[..ch.count * stride]
+            .par_chunks_mut(stride)
+            .enumerate()
+            .for_each(|(c, acc)| {
+                acc.fill(0.0);
+                let (vols, entries) = acc.split_at_mut(np);
+                let range = c * ch.len..((c + 1) * ch.len).min(nb);
+                for i in range {
+                    let f = topo.border_faces[i] as usize;
+                    let tri = mesh.triangles[f];
+                    let comp = mesh.component_of_vertex[tri[0] as usize] as usize;
+                    let o = xn[mesh.anchors[comp] as usize];
+                    let p = topo.face_pair[f];
+                    let sign = if p & 1 == 0 { 1.0 } else { -1.0 };
+                    let p = (p >> 1) as usize;
+                    let pos = topo.border_face_corners[i].map(|k| moved[k as usize] - o);
+                    vols[p] += sign * pos[0].dot(pos[1].cross(pos[2])) / 6.0;
+                    if !jacobian {
+                        continue;
+                    }
+                    let mut e = layout.face_offsets[i] as usize;
+                    for k in 0..3 {
+                        let g = pos[NEXT[k]].cross(pos[NEXT[NEXT[k]]]) * (sign / 6.0);
+                        for_each_term(topo, dirs, terms, tri[k] as usize, |_, beta| {
+                            entries[layout.face_entries[e] as usize] += g.dot(beta);
+                            e += 1;
+                        });
+                    }
+                }
+            });
+        for acc in face_acc[..ch.count * stride].chunks_exact(stride) {
+            sheet_volumes
+                .iter_mut()
+                .zip(&acc[..np])
+                .for_each(|(s, v)| *s += v);
+        }
+        if jacobian {
+            for (e, &[p, q]) in layout.jacobian_pairs.iter().enumerate() {
+                let value: f64 = face_acc[np + e..ch.count * stride]
+                    .iter()
+                    .step_by(stride)
+                    .sum();
+                add(matrix, p as usize, q as usize, value);
             }
         }
         // `clear` first: after a swap this may be the committed vector of a mesh
@@ -427,11 +574,11 @@ impl Foam {
                 + s.t.capacity()
                 + s.matrix.capacity()
                 + s.jacobian.capacity()
-                + s.rhs.capacity())
+                + s.rhs.capacity()
+                + s.face_acc.capacity())
                 * 8
-            + (s.terms.capacity() + s.regular.capacity()) * 32
-            + s.moved.capacity() * 24
-            + (s.term_offsets.capacity() + s.regular_offsets.capacity()) * 4
+            + (s.beta.capacity() + s.mixed_dirs.capacity() + s.moved.capacity()) * 24
+            + self.layout.heap_bytes()
             + s.flags.capacity() * std::mem::size_of::<ChunkFlags>()
     }
 }
@@ -474,10 +621,11 @@ fn sheet_dir(dirs: &[DVec3], code: u32, v: usize) -> DVec3 {
     }
 }
 
-/// The border vertices' move terms (`FoamScratch::terms` and its offsets).
+/// The border vertices' move terms: [`TermLayout`]'s sheets and the step's `β`.
 #[derive(Clone, Copy)]
 struct Terms<'a> {
-    terms: &'a [(u32, DVec3)],
+    sheet: &'a [u32],
+    beta: &'a [DVec3],
     offsets: &'a [u32],
 }
 
@@ -493,7 +641,8 @@ fn for_each_term(
     match vertex_kind(topo.vertex_pair[v]) {
         VertexKind::Sheet(code) => f((code >> 1) as usize, sheet_dir(dirs, code, v)),
         VertexKind::Border(k) => {
-            for &(q, beta) in &s.terms[s.offsets[k] as usize..s.offsets[k + 1] as usize] {
+            let range = s.offsets[k] as usize..s.offsets[k + 1] as usize;
+            for (&q, &beta) in s.sheet[range.clone()].iter().zip(&s.beta[range]) {
                 f(q as usize, beta);
             }
         }
@@ -527,7 +676,7 @@ fn measure_sheets(
 ) -> usize {
     let nf = mesh.triangles.len();
     let np = topo.pairs.len();
-    let ch = Chunking::new(nf, np);
+    let ch = sheet_chunking(nf, np);
     let stride = SHEET_STRIDE * np;
     (
         s.acc[..ch.count * stride].par_chunks_mut(stride),
@@ -579,87 +728,141 @@ fn measure_sheets(
     ChunkFlags::merge(&s.flags[..ch.count]).first_bad
 }
 
-/// The move terms of every border vertex: the mean of its sheet neighbours'
-/// `t_q · dir` (grouped by sheet `q`), and for a corner the mean of its border
-/// neighbours' terms. Pinned border vertices get none.
-fn border_terms(mesh: &MeshView, topo: &RegionTopology, x: &[DVec3], s: &mut FoamScratch) {
-    let pinned = |i: usize| !mesh.pinned.is_empty() && mesh.pinned[i];
-    s.terms.clear();
-    s.term_offsets.clear();
-    s.term_offsets.push(0);
-    for &v in &topo.border {
-        let start = s.terms.len();
-        if !pinned(v as usize) {
-            // The mass-weighted gradient M⁻¹ Σ_r d_r ∇V_r: each incident face adds
-            // its area vector, oriented out of its sheet's `lo`, to its sheet's term.
-            let xi = x[v as usize];
+/// Chunks of the sheet face pass. [`Chunking::new`] keeps the per-chunk sums small
+/// next to the mesh by cutting only `faces / (64 · sheets)` chunks, which leaves a
+/// foam of tens of sheets with two or three (one core idle half the pass); here the
+/// sums may take up to one f64 per face, and chunks stay at least 512 faces long so
+/// small foams do not pay the pool's overhead per handful of faces.
+fn sheet_chunking(faces: usize, sheets: usize) -> Chunking {
+    chunking(faces, SHEET_STRIDE * sheets, 512)
+}
+
+/// Chunks of the border faces in [`Foam::evaluate`] (`stride` sums: the sheet
+/// volumes and the Jacobian's entries).
+fn border_chunking(faces: usize, stride: usize) -> Chunking {
+    chunking(faces, stride, 256)
+}
+
+/// `items` cut into at most 64 chunks of at least `min_len`, with at most one sum
+/// of `stride` f64 per `stride` items; depends on the sizes only.
+fn chunking(items: usize, stride: usize, min_len: usize) -> Chunking {
+    let wanted = (items / min_len).min(items / stride.max(1)).clamp(1, 64);
+    let len = items.div_ceil(wanted).max(1);
+    Chunking {
+        len,
+        count: items.div_ceil(len).max(1),
+    }
+}
+
+/// `β` of every border vertex's move terms ([`TermLayout`]): the mass-weighted
+/// gradient `M⁻¹ Σ_r d_r ∇V_r`, each incident face adding its area vector, oriented
+/// out of its sheet's `lo`, to its sheet's term. Pinned border vertices have none.
+/// In parallel blocks of border vertices, each owning its terms.
+fn border_terms(
+    mesh: &MeshView,
+    topo: &RegionTopology,
+    layout: &TermLayout,
+    x: &[DVec3],
+    beta: &mut [DVec3],
+) {
+    let mut parts = Vec::with_capacity(layout.blocks.len());
+    let mut rest = beta;
+    for w in layout.blocks.windows(2) {
+        let len = (layout.offsets[w[1]] - layout.offsets[w[0]]) as usize;
+        let (head, tail) = rest.split_at_mut(len);
+        parts.push((w[0]..w[1], head));
+        rest = tail;
+    }
+    parts.into_par_iter().for_each(|(block, out)| {
+        let base = layout.offsets[block.start] as usize;
+        for b in block {
+            let v = topo.border[b] as usize;
+            let first = layout.offsets[b] as usize;
+            let terms = &mut out[first - base..layout.offsets[b + 1] as usize - base];
+            if terms.is_empty() {
+                continue;
+            }
+            terms.fill(DVec3::ZERO);
+            let corners = layout.corner_offsets[b] as usize..layout.corner_offsets[b + 1] as usize;
+            let corner_term = &layout.corner_term[corners];
+            let xi = x[v];
             let mut mass = 0.0;
-            for &c in mesh.topology.corners(v as usize) {
+            for (&c, &term) in mesh.topology.corners(v).iter().zip(corner_term) {
                 let (face, k) = Topology::unpack(c);
                 let t = mesh.triangles[face];
                 let (j, l) = (t[NEXT[k]] as usize, t[NEXT[NEXT[k]]] as usize);
                 let n = (x[j] - xi).cross(x[l] - xi);
                 mass += n.length();
-                let code = topo.face_pair[face];
-                let beta = if code & 1 == 0 { n } else { -n };
-                let q = code >> 1;
-                match s.terms[start..].iter_mut().find(|e| e.0 == q) {
-                    Some(e) => e.1 += beta,
-                    None => s.terms.push((q, beta)),
-                }
+                terms[term as usize - first] += if topo.face_pair[face] & 1 == 0 { n } else { -n };
             }
             if mass > 0.0 {
-                for e in &mut s.terms[start..] {
-                    e.1 /= mass;
+                for e in terms {
+                    *e /= mass;
                 }
             }
         }
-        s.term_offsets.push(s.terms.len() as u32);
-    }
+    });
 }
 
 /// Adds the final moves at `s.t` to `xn`: sheet vertices along their direction,
 /// border vertices by their terms. Pinned vertices have zero directions and terms.
-fn apply_moves(topo: &RegionTopology, dirs: &[DVec3], xn: &mut [DVec3], s: &FoamScratch) {
+fn apply_moves(
+    topo: &RegionTopology,
+    layout: &TermLayout,
+    dirs: &[DVec3],
+    xn: &mut [DVec3],
+    s: &FoamScratch,
+) {
     xn.par_iter_mut()
         .enumerate()
         .with_min_len(2048)
-        .for_each(|(i, p)| {
-            if let VertexKind::Sheet(code) = vertex_kind(topo.vertex_pair[i]) {
-                *p += sheet_dir(dirs, code, i) * s.t[(code >> 1) as usize];
+        .for_each(|(i, p)| match vertex_kind(topo.vertex_pair[i]) {
+            VertexKind::Sheet(code) => *p += sheet_dir(dirs, code, i) * s.t[(code >> 1) as usize],
+            VertexKind::Border(k) => {
+                let range = layout.offsets[k] as usize..layout.offsets[k + 1] as usize;
+                *p += layout.sheet[range.clone()]
+                    .iter()
+                    .zip(&s.beta[range])
+                    .map(|(&q, &beta)| beta * s.t[q as usize])
+                    .sum::<DVec3>();
             }
+            VertexKind::NoFace => {}
         });
-    for (k, &v) in topo.border.iter().enumerate() {
-        let terms = &s.terms[s.term_offsets[k] as usize..s.term_offsets[k + 1] as usize];
-        xn[v as usize] += terms
-            .iter()
-            .map(|&(q, beta)| beta * s.t[q as usize])
-            .sum::<DVec3>();
-    }
 }
 
-/// Oriented `M⁻¹∇ᵢV_lo` at the sheet vertices whose faces are wound both ways: each
-/// face's area vector counted as if it pointed out of the sheet's `lo` region.
-fn orient_mixed(mesh: &MeshView, topo: &RegionTopology, x: &[DVec3], dirs: &mut [DVec3]) {
-    for &v in &topo.mixed {
-        let i = v as usize;
-        if !mesh.pinned.is_empty() && mesh.pinned[i] {
-            continue;
-        }
-        let xi = x[i];
-        let (mut area_vector, mut double_area) = (DVec3::ZERO, 0.0);
-        for &c in mesh.topology.corners(i) {
-            let (face, k) = Topology::unpack(c);
-            let t = mesh.triangles[face];
-            let n = (x[t[NEXT[k]] as usize] - xi).cross(x[t[NEXT[NEXT[k]]] as usize] - xi);
-            double_area += n.length();
-            area_vector += if topo.face_pair[face] & 1 == 0 { n } else { -n };
-        }
-        // area_vector / (6 m) with m = Σ|N|/6, as `correction_direction`.
-        dirs[i] = if double_area > 0.0 {
-            area_vector / double_area
-        } else {
-            DVec3::ZERO
-        };
-    }
+/// Oriented `M⁻¹∇ᵢV_lo` at the sheet vertices whose faces are wound both ways (into
+/// `out`, per entry of `topo.mixed`; pinned ones keep their direction): each face's
+/// area vector counted as if it pointed out of the sheet's `lo` region.
+fn orient_mixed(
+    mesh: &MeshView,
+    topo: &RegionTopology,
+    x: &[DVec3],
+    dirs: &[DVec3],
+    out: &mut Vec<DVec3>,
+) {
+    topo.mixed
+        .par_iter()
+        .with_min_len(256)
+        .map(|&v| {
+            let i = v as usize;
+            if !mesh.pinned.is_empty() && mesh.pinned[i] {
+                return dirs[i];
+            }
+            let xi = x[i];
+            let (mut area_vector, mut double_area) = (DVec3::ZERO, 0.0);
+            for &c in mesh.topology.corners(i) {
+                let (face, k) = Topology::unpack(c);
+                let t = mesh.triangles[face];
+                let n = (x[t[NEXT[k]] as usize] - xi).cross(x[t[NEXT[NEXT[k]]] as usize] - xi);
+                double_area += n.length();
+                area_vector += if topo.face_pair[face] & 1 == 0 { n } else { -n };
+            }
+            // area_vector / (6 m) with m = Σ|N|/6, as `correction_direction`.
+            if double_area > 0.0 {
+                area_vector / double_area
+            } else {
+                DVec3::ZERO
+            }
+        })
+        .collect_into_vec(out);
 }

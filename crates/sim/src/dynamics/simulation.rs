@@ -775,7 +775,16 @@ impl Simulation {
         };
         let mut retries = 0;
         loop {
-            match self.try_step(dt, max_move) {
+            let attempt = if self.foam.is_some() {
+                // A foam's step is a dozen small parallel passes: run it on a pool
+                // thread, so each pass forks there instead of handing its work from
+                // this thread to the pool and back (a wake-up per pass, a sizeable
+                // share of a step on foams of a few thousand faces).
+                rayon::scope(|_| self.try_step(dt, max_move))
+            } else {
+                self.try_step(dt, max_move)
+            };
+            match attempt {
                 Ok(mut report) => {
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);

@@ -208,7 +208,29 @@ pub fn cluster_packing(n: u32, seed: u64) -> ClusterPacking {
 /// faces between bubble `i` and the air are `[i, 0]`; walls are `[i, j]`, `i < j`.
 pub fn cluster(n: u32, seed: u64, h: f64) -> LabelledSoup {
     let packing = cluster_packing(n, seed);
-    mesh(&packing, h.max(0.02))
+    let mut foam = mesh(&packing, h.max(0.02));
+    orient_sheets(&mut foam);
+    foam
+}
+
+/// Rewinds the faces the marching left labelled the other way round (each
+/// tetrahedron orients its own pieces) to the documented labels. The same surface
+/// and regions, but each sheet then wound one way, which the volume solve relies on
+/// to use the integrator's normals instead of re-gathering every vertex of a sheet
+/// wound both ways.
+fn orient_sheets(foam: &mut LabelledSoup) {
+    for (t, l) in foam.soup.triangles.iter_mut().zip(&mut foam.labels) {
+        let [a, b] = *l;
+        let want = if a.min(b) == 0 {
+            [a.max(b), 0]
+        } else {
+            [a.min(b), a.max(b)]
+        };
+        if *l != want {
+            t.swap(1, 2);
+            *l = want;
+        }
+    }
 }
 
 /// Lattice point code from doubled integer coordinates (corners even, cube centres
@@ -1445,6 +1467,8 @@ mod tests {
     fn cluster_20_fits_the_budget_and_is_one_connected_foam() {
         let foam = cluster(20, 1, CLUSTER_EDGE);
         foam.validate().unwrap();
+        // The documented labels: [i, 0] against the air, [i, j] with i < j in walls.
+        assert!(foam.labels.iter().all(|&[a, b]| a > 0 && (b == 0 || a < b)));
         let faces = foam.soup.triangles.len();
         // Measured 17.8k faces (15.8k for seed 2).
         assert!(faces <= 25_000, "{faces} faces");
