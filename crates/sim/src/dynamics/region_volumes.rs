@@ -374,35 +374,11 @@ impl Foam {
         max_iterations: u32,
     ) -> Result<FoamCorrection, FoamFailure> {
         let nc = self.topo.closed.len();
-        let (topo, layout) = (&self.topo, &self.layout);
-        let FoamScratch {
-            beta, mixed_dirs, ..
-        } = &mut self.scratch;
-        // The two per-vertex gathers at x (mixed sheet vertices, border vertices)
-        // side by side.
-        rayon::join(
-            || orient_mixed(mesh, topo, x, dirs, mixed_dirs),
-            || border_terms(mesh, topo, layout, x, beta),
-        );
-        for (&v, &d) in self.topo.mixed.iter().zip(&self.scratch.mixed_dirs) {
-            dirs[v as usize] = d;
-        }
-        let bad = measure_sheets(mesh, &self.topo, Some(x), xn, dirs, &mut self.scratch);
-        if bad != usize::MAX {
-            return Err(FoamFailure::BadFace(bad));
-        }
-        let s = &mut self.scratch;
-        s.d.fill(0.0);
+        self.prepare(mesh, x, xn, dirs)?;
+        self.scratch.d.fill(0.0);
         let mut iterations = 0;
         let error = loop {
-            let s = &mut self.scratch;
-            for (p, &[lo, hi]) in self.topo.pairs.iter().enumerate() {
-                let d = |r: u32| match self.topo.slot[r as usize] {
-                    OPEN => 0.0,
-                    k => s.d[k as usize],
-                };
-                s.t[p] = d(lo) - d(hi);
-            }
+            self.set_moves();
             // The Jacobian at the first iterate only (a chord method): it changes by
             // the relative size of the moves, ~1e-4, so later iterations still gain
             // about four digits each, and the border faces are not differentiated
@@ -439,6 +415,46 @@ impl Foam {
             apply_moves(&self.topo, &self.layout, dirs, xn, &self.scratch);
         }
         Ok(FoamCorrection { iterations, error })
+    }
+
+    /// What the iterations need at `x`: the mixed vertices' oriented directions
+    /// (into `dirs`), the border vertices' terms, and the face pass at `xn`.
+    fn prepare(
+        &mut self,
+        mesh: &MeshView,
+        x: &[DVec3],
+        xn: &[DVec3],
+        dirs: &mut [DVec3],
+    ) -> Result<(), FoamFailure> {
+        let (topo, layout) = (&self.topo, &self.layout);
+        let FoamScratch {
+            beta, mixed_dirs, ..
+        } = &mut self.scratch;
+        // The two per-vertex gathers at x (mixed sheet vertices, border vertices)
+        // side by side.
+        rayon::join(
+            || orient_mixed(mesh, topo, x, dirs, mixed_dirs),
+            || border_terms(mesh, topo, layout, x, beta),
+        );
+        for (&v, &d) in self.topo.mixed.iter().zip(&self.scratch.mixed_dirs) {
+            dirs[v as usize] = d;
+        }
+        match measure_sheets(mesh, &self.topo, Some(x), xn, dirs, &mut self.scratch) {
+            usize::MAX => Ok(()),
+            bad => Err(FoamFailure::BadFace(bad)),
+        }
+    }
+
+    /// The sheets' moves `t_p = d_lo − d_hi` from the iterate `d` (scratch).
+    fn set_moves(&mut self) {
+        let s = &mut self.scratch;
+        for (p, &[lo, hi]) in self.topo.pairs.iter().enumerate() {
+            let d = |r: u32| match self.topo.slot[r as usize] {
+                OPEN => 0.0,
+                k => s.d[k as usize],
+            };
+            s.t[p] = d(lo) - d(hi);
+        }
     }
 
     /// Region volumes at the moves `t` (scratch) of the face pass's sheets, into
@@ -865,4 +881,72 @@ fn orient_mixed(
             }
         })
         .collect_into_vec(out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::foam::shapes::triple_bubble;
+    use crate::geometry::VertexGeometry;
+
+    /// The first evaluation's Jacobian `∂V/∂d` against central differences of the
+    /// evaluated volumes on the triple bubble (sheets, borders and corners between
+    /// three bubbles), away from `d = 0`: checks the precomputed term layout, the
+    /// chunked border-face sums and the sheet-pair-to-region mapping together. The
+    /// volumes are cubic in `d`, so the differences are exact up to `h²` terms.
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let (soup, labels) = triple_bubble(1.0, 0.3).split();
+        let (x, triangles) = (soup.positions, soup.triangles);
+        let n = x.len();
+        let topology = Topology::new(n, &triangles).unwrap();
+        let comp = vec![0u32; n];
+        let mesh = MeshView {
+            triangles: &triangles,
+            topology: &topology,
+            component_of_vertex: &comp,
+            anchors: &[0],
+            num_components: 1,
+            pinned: &[],
+        };
+        let mut foam = Foam::new(&mesh, &x, labels, None).unwrap();
+        assert!(foam.topo.num_corners() > 0 && foam.topo.closed.len() == 3);
+        let mut dirs: Vec<DVec3> = (0..n)
+            .map(|i| {
+                let g = VertexGeometry::gather(i, &x, &triangles, &topology);
+                g.area_vector / (6.0 * g.mass)
+            })
+            .collect();
+        foam.prepare(&mesh, &x, &x, &mut dirs).unwrap();
+        let volumes = |foam: &mut Foam, d: &[f64], jacobian: bool| -> Vec<f64> {
+            foam.scratch.d.copy_from_slice(d);
+            foam.set_moves();
+            foam.evaluate(&mesh, &x, &dirs, jacobian);
+            let v = &foam.scratch.volumes;
+            foam.topo.closed.iter().map(|&r| v[r as usize]).collect()
+        };
+        let d0 = [0.02, -0.03, 0.01];
+        volumes(&mut foam, &d0, true);
+        let jacobian = foam.scratch.matrix.clone();
+        let scale = jacobian.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let h = 1e-4;
+        for j in 0..3 {
+            let mut dp = d0;
+            dp[j] += h;
+            let mut dm = d0;
+            dm[j] -= h;
+            let (vp, vm) = (
+                volumes(&mut foam, &dp, false),
+                volumes(&mut foam, &dm, false),
+            );
+            for i in 0..3 {
+                let fd = (vp[i] - vm[i]) / (2.0 * h);
+                let exact = jacobian[i * 3 + j];
+                assert!(
+                    (fd - exact).abs() < 1e-6 * scale,
+                    "∂V{i}/∂d{j}: {exact} against {fd}"
+                );
+            }
+        }
+    }
 }
