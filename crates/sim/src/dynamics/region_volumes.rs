@@ -124,7 +124,7 @@ struct TermLayout {
 }
 
 /// Border vertices per parallel block of [`border_terms`].
-const TERM_BLOCK: usize = 128;
+const TERM_BLOCK: usize = 512;
 
 impl TermLayout {
     fn new(mesh: &MeshView, topo: &RegionTopology) -> Self {
@@ -756,7 +756,7 @@ fn sheet_chunking(faces: usize, sheets: usize) -> Chunking {
 /// Chunks of the border faces in [`Foam::evaluate`] (`stride` sums: the sheet
 /// volumes and the Jacobian's entries).
 fn border_chunking(faces: usize, stride: usize) -> Chunking {
-    chunking(faces, stride, 256)
+    chunking(faces, stride, 1024)
 }
 
 /// `items` cut into at most 64 chunks of at least `min_len`, with at most one sum
@@ -896,7 +896,7 @@ mod tests {
     /// volumes are cubic in `d`, so the differences are exact up to `h²` terms.
     #[test]
     fn jacobian_matches_central_differences() {
-        let (soup, labels) = triple_bubble(1.0, 0.3).split();
+        let (soup, labels) = triple_bubble(1.0, 0.03).split();
         let (x, triangles) = (soup.positions, soup.triangles);
         let n = x.len();
         let topology = Topology::new(n, &triangles).unwrap();
@@ -911,6 +911,10 @@ mod tests {
         };
         let mut foam = Foam::new(&mesh, &x, labels, None).unwrap();
         assert!(foam.topo.num_corners() > 0 && foam.topo.closed.len() == 3);
+        // Several chunks of border faces, so their sums are checked too.
+        let np = foam.topo.pairs.len();
+        let stride = np + foam.layout.jacobian_pairs.len();
+        assert!(border_chunking(foam.topo.border_faces.len(), stride).count > 1);
         let mut dirs: Vec<DVec3> = (0..n)
             .map(|i| {
                 let g = VertexGeometry::gather(i, &x, &triangles, &topology);
