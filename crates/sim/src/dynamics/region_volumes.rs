@@ -431,11 +431,15 @@ impl Foam {
             beta, mixed_dirs, ..
         } = &mut self.scratch;
         // The two per-vertex gathers at x (mixed sheet vertices, border vertices)
-        // side by side.
-        rayon::join(
-            || orient_mixed(mesh, topo, x, dirs, mixed_dirs),
-            || border_terms(mesh, topo, layout, x, beta),
-        );
+        // side by side; most foams have no mixed vertices, and then no fork.
+        if topo.mixed.is_empty() {
+            border_terms(mesh, topo, layout, x, beta);
+        } else {
+            rayon::join(
+                || orient_mixed(mesh, topo, x, dirs, mixed_dirs),
+                || border_terms(mesh, topo, layout, x, beta),
+            );
+        }
         for (&v, &d) in self.topo.mixed.iter().zip(&self.scratch.mixed_dirs) {
             dirs[v as usize] = d;
         }
@@ -951,6 +955,72 @@ mod tests {
                     "∂V{i}/∂d{j}: {exact} against {fd}"
                 );
             }
+        }
+    }
+
+    /// Volumes, Jacobian and mixed-vertex count of the first evaluation at `d`, on
+    /// a fresh foam at `x` with directions as the integrator leaves them.
+    fn first_evaluation(
+        triangles: &[[u32; 3]],
+        labels: FaceLabels,
+        x: &[DVec3],
+        d: &[f64],
+    ) -> (Vec<f64>, Vec<f64>, usize) {
+        let n = x.len();
+        let topology = Topology::new(n, triangles).unwrap();
+        let comp = vec![0u32; n];
+        let mesh = MeshView {
+            triangles,
+            topology: &topology,
+            component_of_vertex: &comp,
+            anchors: &[0],
+            num_components: 1,
+            pinned: &[],
+        };
+        let mut foam = Foam::new(&mesh, x, labels, None).unwrap();
+        let mut dirs: Vec<DVec3> = (0..n)
+            .map(|i| {
+                let g = VertexGeometry::gather(i, x, triangles, &topology);
+                g.area_vector / (6.0 * g.mass)
+            })
+            .collect();
+        foam.prepare(&mesh, x, x, &mut dirs).unwrap();
+        foam.scratch.d.copy_from_slice(d);
+        foam.set_moves();
+        foam.evaluate(&mesh, x, &dirs, true);
+        let v = &foam.scratch.volumes;
+        let volumes = foam.topo.closed.iter().map(|&r| v[r as usize]).collect();
+        (volumes, foam.scratch.matrix.clone(), foam.topo.mixed.len())
+    }
+
+    /// Rewinding a face and swapping its labels describes the same foam, so the
+    /// solve must see the same volumes and Jacobian when every third face is
+    /// flipped; the sheets are then wound both ways, which sends their vertices
+    /// through the re-oriented directions (`orient_mixed`) instead of the
+    /// integrator's.
+    #[test]
+    fn sheets_wound_both_ways_evaluate_as_wound_one_way() {
+        let (soup, labels) = triple_bubble(1.0, 0.3).split();
+        let (x, triangles) = (soup.positions, soup.triangles);
+        let mut flipped_triangles = triangles.clone();
+        let mut flipped = labels.clone();
+        for (f, (t, l)) in flipped_triangles
+            .iter_mut()
+            .zip(&mut flipped.labels)
+            .enumerate()
+        {
+            if f % 3 == 0 {
+                t.swap(1, 2);
+                l.swap(0, 1);
+            }
+        }
+        let d = [0.02, -0.03, 0.01];
+        let (v, j, mixed) = first_evaluation(&triangles, labels, &x, &d);
+        let (vf, jf, mixed_f) = first_evaluation(&flipped_triangles, flipped, &x, &d);
+        assert_eq!(mixed, 0);
+        assert!(mixed_f > 100, "{mixed_f} mixed vertices");
+        for (a, b) in v.iter().zip(&vf).chain(j.iter().zip(&jf)) {
+            assert!((a - b).abs() < 1e-12 * a.abs().max(1.0), "{a} against {b}");
         }
     }
 }
