@@ -127,7 +127,7 @@ fn remesh_foam(args: &RemeshArgs) -> Result<()> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
     if is_glb {
-        bubble_sim::io::save_labelled_glb(&args.output, &foam)?;
+        bubble_sim::io::save_labelled_glb(&args.output, &foam, &[])?;
     } else {
         bubble_sim::io::save_labelled_obj(&args.output, &foam)?;
     }

@@ -705,12 +705,13 @@ mod labelled_tests {
     use super::super::gltf_write::{write_glb, write_labelled_glb};
     use super::*;
     use crate::foam::shapes::{double_bubble, double_edge};
+    const REGIONS: &str = super::super::gltf_write::REGIONS_EXTRA;
 
     #[test]
     fn labelled_glb_round_trips_a_double_bubble() {
         let path = Path::new("double.glb");
         let foam = double_bubble(1.0, 2.0, double_edge(1.0, 2.0));
-        let bytes = write_labelled_glb(path, &foam).unwrap();
+        let bytes = write_labelled_glb(path, &foam, &[]).unwrap();
         let back = read_labelled(path, &bytes).unwrap().unwrap();
         back.validate().unwrap();
         assert_eq!(back.regions, foam.regions);
@@ -745,6 +746,90 @@ mod labelled_tests {
     }
 
     #[test]
+    fn labelled_glb_has_per_sheet_normals_and_the_thickness() {
+        let path = Path::new("double.glb");
+        let (r1, r2) = (1.0, 2.0);
+        let foam = double_bubble(r1, r2, double_edge(r1, r2));
+        // Thickness = 100 + 10·x, so each written vertex can be checked by position.
+        let h: Vec<f32> = foam
+            .soup
+            .positions
+            .iter()
+            .map(|p| (100.0 + 10.0 * p.x) as f32)
+            .collect();
+        let bytes = write_labelled_glb(path, &foam, &[("thickness", &h)]).unwrap();
+        let doc = gltf::Gltf::from_slice(&bytes).unwrap();
+        let blob = doc.blob.clone().unwrap();
+        let mesh = doc.meshes().next().unwrap();
+        let mut border_normals: std::collections::HashMap<[u32; 3], Vec<glam::Vec3>> =
+            Default::default();
+        let mut written = 0;
+        for primitive in mesh.primitives() {
+            let pair: Vec<u32> = serde_json::from_str::<serde_json::Value>(
+                primitive.extras().as_ref().unwrap().get(),
+            )
+            .unwrap()[REGIONS]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_u64().unwrap() as u32)
+                .collect();
+            let reader = primitive.reader(|_| Some(&blob[..]));
+            let positions: Vec<glam::Vec3> = reader
+                .read_positions()
+                .unwrap()
+                .map(glam::Vec3::from)
+                .collect();
+            let normals: Vec<glam::Vec3> = reader
+                .read_normals()
+                .unwrap()
+                .map(glam::Vec3::from)
+                .collect();
+            assert_eq!(positions.len(), normals.len());
+            let thickness = primitive
+                .attributes()
+                .find(|(s, _)| *s == gltf::Semantic::Extras("THICKNESS".into()))
+                .map(|(_, a)| a)
+                .expect("a _THICKNESS attribute per primitive");
+            assert_eq!(thickness.count(), positions.len());
+            let view = thickness.view().unwrap();
+            let start = view.offset() + thickness.offset();
+            for (k, (p, n)) in positions.iter().zip(&normals).enumerate() {
+                let at = start + 4 * k;
+                let t = f32::from_le_bytes(blob[at..at + 4].try_into().unwrap());
+                assert!(
+                    (t - (100.0 + 10.0 * p.x)).abs() < 1e-3,
+                    "thickness {t} at {p}"
+                );
+                assert!((n.length() - 1.0).abs() < 1e-5);
+                // The wall [1, 2] points out of the small bubble into the large one,
+                // which the builder puts above (z > 0).
+                let key = p.to_array().map(f32::to_bits);
+                border_normals.entry(key).or_default().push(*n);
+                if pair == [1, 2] {
+                    assert!(n.z > 0.0, "wall normal {n} at {p}");
+                }
+            }
+            written += positions.len();
+        }
+        // Each border vertex is written once per sheet (three), with three normals
+        // about 120° apart in the plane across the border.
+        let borders: Vec<&Vec<glam::Vec3>> =
+            border_normals.values().filter(|n| n.len() == 3).collect();
+        assert!(!borders.is_empty());
+        assert_eq!(
+            written,
+            foam.soup.positions.len() + 2 * borders.len(),
+            "only border vertices repeat"
+        );
+        for n in borders {
+            for (a, b) in [(0, 1), (1, 2), (0, 2)] {
+                assert!(n[a].dot(n[b]) < 0.9, "distinct sheet normals {n:?}");
+            }
+        }
+    }
+
+    #[test]
     fn unlabelled_glb_is_not_a_foam_and_bad_labels_are_one_line_errors() {
         let path = Path::new("plain.glb");
         let soup = crate::shapes::icosphere(1);
@@ -754,7 +839,7 @@ mod labelled_tests {
         let mut foam = double_bubble(1.0, 1.0, 0.5);
         let f = foam.labels.iter().position(|l| *l == [1, 2]).unwrap();
         foam.labels[f] = [2, 1];
-        let bytes = write_labelled_glb(path, &foam).unwrap();
+        let bytes = write_labelled_glb(path, &foam, &[]).unwrap();
         let e = read_labelled(path, &bytes).unwrap_err().to_string();
         assert!(e.contains("does not close") && !e.contains('\n'), "{e}");
     }

@@ -189,11 +189,23 @@ pub(crate) const REGION_COUNT_EXTRA: &str = "bubble_region_count";
 /// A labelled foam as binary glTF: one mesh whose primitives are the region pairs,
 /// each primitive's `extras` holding `{"bubble_regions": [a, b]}` (its faces'
 /// normals point from region `a` into region `b`, as in HGF's label files), and the
-/// mesh's `extras` `{"bubble_region_count": N}`. All primitives share one POSITION
-/// accessor, so a reader can keep the foam welded; viewers that ignore `extras`
-/// still show every film. Pairs appear in the order of their first face, faces in
-/// their order within a pair.
-pub(crate) fn write_labelled_glb(path: &Path, foam: &LabelledSoup) -> Result<Vec<u8>, MeshIoError> {
+/// mesh's `extras` `{"bubble_region_count": N}`.
+///
+/// Each primitive carries its own vertices (POSITION, NORMAL and the `extra`
+/// scalars, e.g. `_THICKNESS`), because a vertex on a Plateau border belongs to
+/// three or more sheets and has a different normal in each: one shared NORMAL
+/// accessor would smear the crease that makes a border visible. The normals are
+/// area-weighted over the sheet's own faces, so they point from `a` into `b`. A
+/// border vertex is therefore written once per sheet, at bit-identical positions,
+/// which is how a reader welds the foam back (as [`super::load_labelled_gltf`]
+/// does); viewers that ignore `extras` still show every film with the right
+/// shading. Pairs appear in the order of their first face, faces in their order
+/// within a pair.
+pub(crate) fn write_labelled_glb(
+    path: &Path,
+    foam: &LabelledSoup,
+    extra: &[(&str, &[f32])],
+) -> Result<Vec<u8>, MeshIoError> {
     let soup = &foam.soup;
     let positions: Vec<[f32; 3]> = soup
         .positions
@@ -224,7 +236,6 @@ pub(crate) fn write_labelled_glb(path: &Path, foam: &LabelledSoup) -> Result<Vec
         views: Vec::new(),
         accessors: Vec::new(),
     };
-    let position_accessor = b.vec3(&positions, true);
     let mut pairs: Vec<[u32; 2]> = Vec::new();
     let mut faces_of: Vec<Vec<[u32; 3]>> = Vec::new();
     for (t, l) in soup.triangles.iter().zip(&foam.labels) {
@@ -238,26 +249,68 @@ pub(crate) fn write_labelled_glb(path: &Path, foam: &LabelledSoup) -> Result<Vec
         };
         faces_of[k].push(*t);
     }
+    // Per primitive: the soup's vertex -> the primitive's, reset between sheets.
+    let mut local = vec![u32::MAX; soup.positions.len()];
     let mut primitives = Vec::new();
     for (pair, faces) in pairs.iter().zip(&faces_of) {
-        let bytes: Vec<u8> = faces
+        let mut used: Vec<u32> = Vec::new();
+        let mut normals: Vec<DVec3> = Vec::new();
+        let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
+        for t in faces {
+            let [p, q, r] = t.map(|v| soup.positions[v as usize]);
+            let n = (q - p).cross(r - p);
+            triangles.push(t.map(|v| {
+                let v = v as usize;
+                if local[v] == u32::MAX {
+                    local[v] = used.len() as u32;
+                    used.push(v as u32);
+                    normals.push(DVec3::ZERO);
+                }
+                normals[local[v] as usize] += n;
+                local[v]
+            }));
+        }
+        let normals: Vec<[f32; 3]> = normals
+            .iter()
+            .map(|n| n.try_normalize().unwrap_or(DVec3::Z).as_vec3().to_array())
+            .collect();
+        let sheet_positions: Vec<[f32; 3]> = used.iter().map(|&v| positions[v as usize]).collect();
+        let mut attributes = serde_json::Map::new();
+        attributes.insert("POSITION".into(), json!(b.vec3(&sheet_positions, true)));
+        attributes.insert("NORMAL".into(), json!(b.vec3(&normals, false)));
+        for (name, values) in extra {
+            let bytes: Vec<u8> = used
+                .iter()
+                .flat_map(|&v| values[v as usize].to_le_bytes())
+                .collect();
+            let view = b.view(&bytes, ARRAY_BUFFER);
+            let accessor = b.accessor(json!({
+                "bufferView": view,
+                "componentType": FLOAT,
+                "count": used.len(),
+                "type": "SCALAR",
+            }));
+            attributes.insert(custom_attribute_name(name), json!(accessor));
+        }
+        for &v in &used {
+            local[v as usize] = u32::MAX;
+        }
+        let bytes: Vec<u8> = triangles
             .iter()
             .flatten()
             .flat_map(|i| i.to_le_bytes())
             .collect();
         let view = b.view(&bytes, ELEMENT_ARRAY_BUFFER);
-        let lo = faces.iter().flatten().copied().min().unwrap_or(0);
-        let hi = faces.iter().flatten().copied().max().unwrap_or(0);
         let indices = b.accessor(json!({
             "bufferView": view,
             "componentType": UNSIGNED_INT,
-            "count": faces.len() * 3,
+            "count": triangles.len() * 3,
             "type": "SCALAR",
-            "min": [lo],
-            "max": [hi],
+            "min": [0],
+            "max": [used.len().saturating_sub(1)],
         }));
         primitives.push(json!({
-            "attributes": { "POSITION": position_accessor },
+            "attributes": attributes,
             "indices": indices,
             "mode": TRIANGLES,
             "extras": { REGIONS_EXTRA: pair },

@@ -160,11 +160,17 @@ pub fn save_glb(
 
 /// Writes a labelled foam as binary glTF: one primitive per region pair, the pair
 /// in the primitive's `extras` as `{"bubble_regions": [a, b]}` (normals from `a`
-/// into `b`), the region count in the mesh's `extras` as `bubble_region_count`, one
-/// POSITION accessor shared by all primitives. [`load_labelled_gltf`] reads it back.
-pub fn save_labelled_glb(path: &Path, foam: &crate::foam::LabelledSoup) -> Result<(), MeshIoError> {
-    check_output(path, &foam.soup, None, &[])?;
-    let bytes = gltf_write::write_labelled_glb(path, foam)?;
+/// into `b`), the region count in the mesh's `extras` as `bubble_region_count`.
+/// Each primitive has its own vertices with the sheet's normals and the per-vertex
+/// `extra` fields (as in [`save_glb`]: `"thickness"` → `_THICKNESS`), since a border
+/// vertex has one normal per sheet; [`load_labelled_gltf`] welds them back.
+pub fn save_labelled_glb(
+    path: &Path,
+    foam: &crate::foam::LabelledSoup,
+    extra: &[(&str, &[f32])],
+) -> Result<(), MeshIoError> {
+    check_output(path, &foam.soup, None, extra)?;
+    let bytes = gltf_write::write_labelled_glb(path, foam, extra)?;
     atomic::write(path, &bytes)
 }
 

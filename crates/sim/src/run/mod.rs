@@ -599,9 +599,9 @@ impl SimRun {
     /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
     /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. A
     /// foam is written with its labels instead: an OBJ with `frame_NNNNN_flabel.txt`
-    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`; no normals or
-    /// thickness yet). Once
-    /// every bubble has popped there is no mesh to write: returns false, writes nothing.
+    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`: per-sheet
+    /// normals and the thickness as `_THICKNESS`). Once every bubble has popped there
+    /// is no mesh to write: returns false, writes nothing.
     pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
         let Some(sim) = &self.sim else {
             return Ok(false);
@@ -616,7 +616,8 @@ impl SimRun {
             let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
             if format == "glb" {
                 // One primitive per region pair, the pair in its `extras`.
-                crate::io::save_labelled_glb(&path, &foam)?;
+                let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
+                crate::io::save_labelled_glb(&path, &foam, &[("thickness", &h)])?;
             } else {
                 // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
                 crate::io::save_labelled_obj(&path, &foam)?;
