@@ -4,9 +4,10 @@ use super::args::parse_vec3;
 use crate::scene::Scene;
 use anyhow::{Context, Result};
 use bubble_sim::dynamics::{Dt, Integrator, VolumeCorrection};
+use bubble_sim::run::SimRun;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SimulateArgs {
@@ -43,13 +44,14 @@ pub struct SimulateArgs {
     /// Target edge length for remeshing (default: the initial mean edge length).
     #[arg(long = "target-edge")]
     pub target_edge: Option<f64>,
-    /// Directory for mesh exports (`frame_NNNNN.obj` or `.glb`).
+    /// Directory for mesh exports (`frame_NNNNN.obj` or `.glb`, or one
+    /// `sequence.usda` with a time sample per exported frame).
     #[arg(long)]
     pub export: Option<PathBuf>,
     /// Export every K steps (the final state is always exported).
     #[arg(long = "export-every", default_value_t = 10)]
     pub export_every: usize,
-    #[arg(long = "export-format", value_parser = ["obj", "glb"], default_value = "obj")]
+    #[arg(long = "export-format", value_parser = ["obj", "glb", "usd"], default_value = "obj")]
     pub export_format: String,
     /// Write one JSON object per step to FILE (`-` for stdout).
     #[arg(long)]
@@ -160,6 +162,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(dir) = &args.export {
         super::args::ensure_dir(dir)?;
     }
+    let mut exports = args
+        .export
+        .as_deref()
+        .map(|dir| Exports::new(dir, &args.export_format, &run))
+        .transpose()?;
     let mut stats = match &args.stats {
         Some(s) => Some(StatsSink::open(s)?),
         None => None,
@@ -181,9 +188,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 if let Some(s) = stats.as_mut() {
                     s.line(&record.to_json())?;
                 }
-                if let Some(dir) = &args.export {
+                if let Some(e) = exports.as_mut() {
                     if (i + 1) % export_every == 0 && i + 1 != steps {
-                        run.export(dir, &args.export_format)?;
+                        e.frame(&mut run)?;
                     }
                 }
             }
@@ -196,8 +203,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     progress.finish_and_clear();
     // The final (or last good) state is always exported.
-    if let Some(dir) = &args.export {
-        run.export(dir, &args.export_format)?;
+    if let Some(mut e) = exports {
+        e.frame(&mut run)?;
+        e.finish()?;
     }
     match (failure, stats) {
         (Some(e), Some(s)) if run.steps_done() == 0 => {
@@ -218,3 +226,44 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
     }
 }
+
+/// Where exported frames go: a file per frame (OBJ, glTF) or one USD layer that
+/// collects them as time samples and is written at the end.
+enum Exports<'a> {
+    Files { dir: &'a Path, format: &'a str },
+    Usd(bubble_sim::io::usd::UsdSequence),
+}
+
+impl<'a> Exports<'a> {
+    fn new(dir: &'a Path, format: &'a str, run: &SimRun) -> Result<Self> {
+        Ok(if format == "usd" {
+            Exports::Usd(bubble_sim::io::usd::UsdSequence::create(
+                &dir.join(USD_SEQUENCE),
+                run.is_foam(),
+            )?)
+        } else {
+            Exports::Files { dir, format }
+        })
+    }
+
+    fn frame(&mut self, run: &mut SimRun) -> Result<()> {
+        match self {
+            Exports::Files { dir, format } => run.export(dir, format)?,
+            Exports::Usd(seq) => run.export_usd(seq)?,
+        };
+        Ok(())
+    }
+
+    fn finish(self) -> Result<()> {
+        if let Exports::Usd(seq) = self {
+            // Every bubble popped before the first export: nothing to show.
+            if seq.frames() > 0 {
+                seq.finish()?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The USD layer's name inside `--export DIR`.
+pub const USD_SEQUENCE: &str = "sequence.usda";

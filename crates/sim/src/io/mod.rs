@@ -17,6 +17,7 @@ mod gltf_read;
 mod gltf_write;
 mod hgf;
 mod obj;
+pub mod usd;
 
 use std::path::Path;
 

@@ -592,6 +592,39 @@ impl SimRun {
         stats.at(|| "thickness stats".into())
     }
 
+    /// Whether exports carry region labels: a foam, not a single labelled bubble.
+    pub fn is_foam(&self) -> bool {
+        self.sim
+            .as_ref()
+            .and_then(|s| s.face_labels())
+            .is_some_and(|l| !l.is_single_bubble())
+    }
+
+    /// Appends the current state to a USD sequence as its next time sample (create
+    /// it with `foam = self.is_foam()`). Like [`export`](Self::export), returns false
+    /// and writes nothing once every bubble has popped.
+    pub fn export_usd(&mut self, seq: &mut crate::io::usd::UsdSequence) -> Result<bool, RunError> {
+        let Some(sim) = &self.sim else {
+            return Ok(false);
+        };
+        if let Some(flow) = &mut self.flow {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
+        let labels = sim
+            .face_labels()
+            .filter(|l| !l.is_single_bubble())
+            .map(|l| l.labels.as_slice());
+        seq.push(&crate::io::usd::UsdFrame {
+            positions: sim.positions(),
+            triangles: sim.triangles(),
+            thickness_nm: &self.thickness_nm,
+            labels,
+            time: sim.time(),
+            step: sim.step_count(),
+        })?;
+        Ok(true)
+    }
+
     pub fn soup(&self) -> TriangleSoup {
         TriangleSoup::new(self.positions().to_vec(), self.triangles().to_vec())
     }
