@@ -200,6 +200,70 @@ fn frame_range_replays_a_visibly_moving_bubble() {
     }
 }
 
+/// The split a batch scheduler makes (`deploy/frame_range.sh`, which the Slurm array
+/// script and the Kubernetes Indexed Job both call): three parts rendered into one
+/// folder give the same bytes, PNG and EXR, as one whole run.
+#[test]
+fn three_frame_range_parts_equal_one_whole_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("falling.toml");
+    fs::write(&scene, FALLING).unwrap();
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/frame_range.sh");
+    let render = |out: &std::path::Path, extra: &[&str]| {
+        let mut a = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--steps-per-frame",
+            "4",
+            "--spp",
+            "4",
+            "--format",
+            "both",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = run(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    render(&whole, &["--frames", "7"]);
+    let mut ranges = Vec::new();
+    for i in 0..3 {
+        let o = std::process::Command::new("sh")
+            .arg(&script)
+            .args([i.to_string(), "3".into(), "7".into()])
+            .output()
+            .expect("sh runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let range = String::from_utf8(o.stdout).unwrap().trim().to_string();
+        render(&parts, &["--frame-range", &range]);
+        ranges.push(range);
+    }
+    assert_eq!(ranges, ["0..2", "2..4", "4..7"]);
+    let list = |d: &std::path::Path| {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let names = list(&whole);
+    assert_eq!(names.len(), 14, "{names:?}");
+    assert_eq!(list(&parts), names);
+    for name in &names {
+        assert_eq!(
+            fs::read(whole.join(name)).unwrap(),
+            fs::read(parts.join(name)).unwrap(),
+            "{name} differs between the split and the whole run"
+        );
+    }
+}
+
 #[test]
 fn bad_environment_is_a_clean_error_before_any_output() {
     let dir = tempfile::tempdir().unwrap();
