@@ -2,10 +2,7 @@
 
 mod cmd;
 mod progress;
-mod scene;
-mod scene_run;
 mod window;
-mod world;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -92,15 +92,19 @@ mod tests {
     /// an error naming the file and line, and the CLI spellings map onto the library's.
     #[test]
     fn render_options_are_typed() {
-        let e = crate::scene::parse_scene_text("[render]\nfilm_model = \"rgb4\"\n", "f.toml")
-            .unwrap_err();
+        let e =
+            bubble_scene::scene::parse_scene_text("[render]\nfilm_model = \"rgb4\"\n", "f.toml")
+                .unwrap_err();
         let msg = format!("{e:#}");
         assert!(
             msg.starts_with("f.toml: malformed scene at line 2"),
             "{msg}"
         );
         assert!(msg.contains("rgb3"), "{msg}");
-        let ok = crate::scene::parse_scene_text("[render]\nfilm_model = \"spectral\"\n", "f.toml");
+        let ok = bubble_scene::scene::parse_scene_text(
+            "[render]\nfilm_model = \"spectral\"\n",
+            "f.toml",
+        );
         assert_eq!(ok.unwrap().render.film_model, FilmModel::Spectral);
         let film = |s| FilmModel::from(FilmModelArg::from_str(s, false).unwrap());
         assert_eq!(film("rgb3"), FilmModel::Rgb3);

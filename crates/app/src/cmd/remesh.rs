@@ -46,10 +46,10 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
             return Err(anyhow!("--target-edge must be a positive number, got {t}"));
         }
     }
-    if crate::world::is_foam_source(&args.input) {
+    if bubble_scene::world::is_foam_source(&args.input) {
         return remesh_foam(args);
     }
-    let soup = crate::world::load_soup(&args.input)?;
+    let soup = bubble_scene::world::load_soup(&args.input)?;
     // Open films are fine here (their boundary is kept); only manifoldness is required.
     let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::default())
         .map_err(|e| anyhow!("{}: {e}", args.input))?;
@@ -113,7 +113,7 @@ fn remesh_foam(args: &RemeshArgs) -> Result<()> {
             args.input
         ));
     }
-    let mut foam = crate::world::load_foam(&args.input, [1.0; 3], [0.0; 3])?;
+    let mut foam = bubble_scene::world::load_foam(&args.input, [1.0; 3], [0.0; 3])?;
     let params = FoamRemeshParams {
         iterations: args.iterations,
         target_edge: args.target_edge,

@@ -6,14 +6,14 @@
 //! by frame ranges produce the same frames a single machine would.
 
 use super::args::{parse_vec3, BackendArg, FilmModelArg, OutputFormat};
-use crate::scene::Scene;
-use crate::world::{dynamic_props, load_props, props_move_every_step};
 use anyhow::{anyhow, bail, Context, Result};
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::film::FilmLut;
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
 use bubble_render::sim_geometry::bubble_meshes;
 use bubble_render::tracer::{open_tracer, Camera, RenderSettings, SceneGeometry};
+use bubble_scene::scene::Scene;
+use bubble_scene::world::{dynamic_props, load_props, props_move_every_step};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -175,7 +175,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let want_exr = args.format.exr();
 
     // All input is checked before the GPU is touched or any output exists.
-    let mut sim = crate::scene_run::build_run(&scene)?;
+    let mut sim = bubble_scene::scene_run::build_run(&scene)?;
     let env = load_environment(&scene)?;
     let (props, ground) = load_props(&scene)?;
     let camera = camera(&scene);

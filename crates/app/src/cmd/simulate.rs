@@ -1,8 +1,8 @@
 //! `bubble simulate`: run the soap-film dynamics, with per-step stats and mesh exports.
 
 use super::args::parse_vec3;
-use crate::scene::Scene;
 use anyhow::{Context, Result};
+use bubble_scene::scene::Scene;
 use bubble_sim::dynamics::{Dt, Integrator, VolumeCorrection};
 use bubble_sim::run::SimRun;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
@@ -158,7 +158,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     args.apply_to(&mut scene);
     let steps = scene.file.simulation.steps.unwrap_or(200);
     // Everything that can fail on input is checked before any output exists.
-    let mut run = crate::scene_run::build_run(&scene)?;
+    let mut run = bubble_scene::scene_run::build_run(&scene)?;
     if let Some(dir) = &args.export {
         super::args::ensure_dir(dir)?;
     }

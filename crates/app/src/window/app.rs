@@ -18,8 +18,8 @@ use super::trace::{TraceCmd, TraceWorker};
 use super::viewport::{self, Rgba, Viewport};
 use super::worker::{Command, Recipe, SimWorker};
 use super::Options;
-use crate::scene::Scene;
-use crate::world;
+use bubble_scene::scene::Scene;
+use bubble_scene::world;
 
 /// eframe storage keys: what a session leaves for the next one.
 const SETTINGS_KEY: &str = "bubble-settings";

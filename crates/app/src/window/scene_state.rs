@@ -6,9 +6,9 @@
 
 use super::pick;
 use super::worker::Snapshot;
-use crate::scene::Scene;
 use bubble_render::env::{EnvSpec, Environment};
 use bubble_render::tracer::{BubbleMesh, GroundPlane, PropMesh, SceneGeometry};
+use bubble_scene::scene::Scene;
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -118,7 +118,7 @@ impl SceneMirror {
     /// The scene's props and ground. A prop that fails to load is reported and the scene
     /// shows without props.
     pub(super) fn load_props(&mut self) -> Result<(), String> {
-        let (props, ground, res) = match crate::world::load_props(&self.scene) {
+        let (props, ground, res) = match bubble_scene::world::load_props(&self.scene) {
             Ok((p, g)) => (p, g, Ok(())),
             Err(e) => (Vec::new(), None, Err(format!("{e:#}"))),
         };

@@ -4,7 +4,7 @@
 use super::pick::NO_BUBBLE;
 use super::scene_state::{is_environment, SceneMirror};
 use super::worker::Snapshot;
-use crate::scene::Scene;
+use bubble_scene::scene::Scene;
 use glam::Vec3;
 use std::sync::Arc;
 

@@ -3,8 +3,8 @@
 //! A scene given on the command line overrides the simulation, film, render and camera
 //! values it specifies; with no argument the last session's scene and settings come back.
 
-use crate::scene::Scene;
 use bubble_render::tracer::FilmModel;
+use bubble_scene::scene::Scene;
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

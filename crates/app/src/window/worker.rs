@@ -8,9 +8,9 @@
 //! snapshot the UI received, the `topologyUpdated` flag of Sun, Hu & Lyu's CS184 bubble demo (2025); otherwise only positions
 //! (`verticesUpdated`).
 
-use crate::scene::Scene;
 use bubble_render::sim_geometry::FlatFilms;
 use bubble_render::tracer::PropMesh;
+use bubble_scene::scene::Scene;
 use bubble_sim::dynamics::{SimParams, StepReport};
 use bubble_sim::run::{BurstEvent, BurstReason, RunInput, SimRun};
 use glam::Vec3;
@@ -54,7 +54,7 @@ pub struct Recipe {
 
 impl Recipe {
     fn build(&self, params: SimParams) -> Result<SimRun, String> {
-        crate::scene_run::build_run_with(&self.scene, self.bubbles.clone(), params)
+        bubble_scene::scene_run::build_run_with(&self.scene, self.bubbles.clone(), params)
             .map_err(|e| format!("{e:#}"))
     }
 }
@@ -419,7 +419,7 @@ impl Worker {
         let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
         let wires_key = (
             run.wires_version,
-            if crate::world::props_move_every_step(&self.recipe.scene, run) {
+            if bubble_scene::world::props_move_every_step(&self.recipe.scene, run) {
                 run.steps_done()
             } else {
                 0
@@ -427,7 +427,7 @@ impl Worker {
         );
         let wires_changed = self.seen_wires != Some(wires_key);
         let wires = if wires_changed {
-            match crate::world::dynamic_props(&self.recipe.scene, run) {
+            match bubble_scene::world::dynamic_props(&self.recipe.scene, run) {
                 Ok(w) => Some(Arc::new(w)),
                 Err(e) => {
                     self.error = Some(format!("{e:#}"));
@@ -472,7 +472,7 @@ impl Worker {
 mod tests {
     use super::super::pick::NO_BUBBLE;
     use super::*;
-    use crate::scene::parse_scene_text;
+    use bubble_scene::scene::parse_scene_text;
     use bubble_sim::TriangleSoup;
     use std::path::PathBuf;
 
@@ -482,7 +482,7 @@ mod tests {
             base_dir: PathBuf::from("."),
             name: "test.toml".into(),
         };
-        let bubbles = crate::world::load_bubbles(&scene).unwrap();
+        let bubbles = bubble_scene::world::load_bubbles(&scene).unwrap();
         Recipe { scene, bubbles }
     }
 
