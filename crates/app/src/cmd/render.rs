@@ -6,14 +6,10 @@
 //! by frame ranges produce the same frames a single machine would.
 
 use super::args::{parse_vec3, BackendArg, FilmModelArg, OutputFormat};
-use anyhow::{anyhow, bail, Context, Result};
-use bubble_render::env::{EnvSpec, Environment};
-use bubble_render::film::FilmLut;
+use anyhow::{bail, Context, Result};
 use bubble_render::image_out::{save_exr, save_png, Tonemap};
-use bubble_render::sim_geometry::bubble_meshes;
-use bubble_render::tracer::{open_tracer, Camera, RenderSettings, SceneGeometry};
+use bubble_scene::frames::{FrameRenderer, FrameTotals};
 use bubble_scene::scene::Scene;
-use bubble_scene::world::{dynamic_props, load_props, props_move_every_step};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -140,29 +136,6 @@ pub fn frame_path(dir: &Path, frame: usize, ext: &str) -> PathBuf {
     dir.join(format!("frame_{frame:05}.{ext}"))
 }
 
-pub fn load_environment(scene: &Scene) -> Result<Environment> {
-    let e = &scene.file.environment;
-    let source = scene.resolve(&e.source);
-    let spec = EnvSpec::parse(&source)?
-        .with_rotation_deg(e.rotation_deg)
-        .with_intensity(e.intensity);
-    Ok(Environment::from_spec(&spec)?)
-}
-
-pub fn camera(scene: &Scene) -> Camera {
-    let c = &scene.file.camera;
-    let position = glam::DVec3::from(c.position).as_vec3();
-    let target = glam::DVec3::from(c.target).as_vec3();
-    Camera {
-        position,
-        target,
-        up: glam::DVec3::from(c.up).as_vec3(),
-        fov_y_deg: c.fov_deg as f32,
-        aperture_radius: c.aperture as f32,
-        focus_distance: c.focus_distance.unwrap_or(0.0) as f32,
-    }
-}
-
 pub fn run(args: &RenderArgs) -> Result<()> {
     let mut scene = Scene::from_arg(args.scene.as_deref())?;
     args.apply_to(&mut scene);
@@ -176,15 +149,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 
     // All input is checked before the GPU is touched or any output exists.
     let mut sim = bubble_scene::scene_run::build_run(&scene)?;
-    let env = load_environment(&scene)?;
-    let (props, ground) = load_props(&scene)?;
-    let camera = camera(&scene);
-    // One colour table for all films: the first bubble's IOR.
-    let ior = sim.bubble_ior().first().copied().unwrap_or(1.33);
-    let lut = FilmLut::build(ior, 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
-
     let mut gpu = None;
-    let mut renderer = open_tracer(args.backend.into(), &mut gpu, Some(&env), lut)?;
+    let mut renderer = FrameRenderer::open(&scene, &sim, args.backend.into(), &mut gpu)?;
     super::args::ensure_dir(&args.out)?;
 
     let frames_to_render = end - first;
@@ -193,17 +159,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         "rendering",
         args.stats.as_deref() == Some("-"),
     );
-    let static_props = props.len();
-    let mut geometry = SceneGeometry {
-        bubbles: Vec::new(),
-        props,
-        ground,
-    };
-    // The topology and wire versions the renderer's BVH was built for; None before
-    // the first frame.
-    let mut built_for: Option<(u64, u64)> = None;
-    let (mut rays, mut render_seconds, mut rendered) = (0u64, 0.0f64, 0usize);
-    let (mut bvh_ms, mut sim_ms) = (0.0f64, 0.0f64);
+    let mut sim_ms = 0.0f64;
     let started = Instant::now();
     for frame in 0..end {
         if frame > 0 {
@@ -222,55 +178,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             pb.inc(r.spp as u64);
             continue;
         }
-        let t = Instant::now();
-        geometry.bubbles = bubble_meshes(&sim);
-        // Rebuild only when remeshing changed the triangles or a wire moved;
-        // otherwise refit.
-        // A foam's border tubes follow its films every step.
-        let version = (sim.topology_version, sim.wires_version);
-        let moving = props_move_every_step(&scene, &sim);
-        if built_for == Some(version) && !moving {
-            renderer.update_positions(&geometry)?;
-        } else {
-            if moving || built_for.is_none_or(|b| b.1 != version.1) {
-                geometry.props.truncate(static_props);
-                geometry.props.extend(dynamic_props(&scene, &sim)?);
-            }
-            renderer.set_geometry(&geometry)?;
-            built_for = Some(version);
-        }
-        bvh_ms += t.elapsed().as_secs_f64() * 1e3;
-        let settings = RenderSettings {
-            width: r.width,
-            height: r.height,
-            spp: r.spp,
-            max_depth: r.max_depth,
-            film_model: r.film_model,
-            // A different stream per frame, so noise does not freeze in a sequence.
-            seed: (r.seed as u32).wrapping_add(frame as u32),
-            split_bounces: r.split_bounces,
-        };
-        renderer.reset();
-        // A few samples per submission keeps the progress bar moving and lavapipe
-        // clear of device timeouts.
-        let chunk = 4u32;
-        let mut done = 0;
-        while done < r.spp {
-            let n = chunk.min(r.spp - done);
-            let s = renderer.accumulate_stats(&camera, &settings, n)?;
-            rays += s.rays;
-            render_seconds += s.seconds;
-            done += n;
-            pb.inc(n as u64);
-        }
-        let img = renderer.read_image()?;
+        let img = renderer.render(&sim, frame, |n| pb.inc(n as u64))?;
         if want_exr {
             save_exr(&exr, &img)?;
         }
         if want_png {
             save_png(&png, &img, r.exposure, Tonemap::default())?;
         }
-        rendered += 1;
     }
     pb.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
@@ -278,6 +192,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         encode_video(&args.out, video, want_png)?;
     }
     if let Some(spec) = &args.stats {
+        let FrameTotals {
+            frames: rendered,
+            rays,
+            render_seconds,
+            bvh_update_ms: bvh_ms,
+        } = renderer.totals;
         let json = serde_json::json!({
             "frames": rendered,
             "width": r.width,
@@ -291,8 +211,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "bvh_update_ms": bvh_ms,
             "simulation_ms": sim_ms,
             "triangles": sim.triangles().len(),
-            "adapter": renderer.adapter(),
-            "backend": renderer.kind().name(),
+            "adapter": renderer.tracer().adapter(),
+            "backend": renderer.tracer().kind().name(),
         });
         write_json(spec, &json)?;
     }
