@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test suite: set up, then format check, lints and every test (GPU tests on lavapipe,
-# the window test under Xvfb). With CI set, a missing GPU adapter fails the GPU tests.
+# the window test under Xvfb), then the Python package's pytest suite. With CI set, a missing
+# GPU adapter fails the GPU tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/deps.sh
@@ -18,3 +19,5 @@ fi
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace "$@"
+# The Python package (PyO3 + maturin), tested with pytest.
+bash scripts/python_tests.sh

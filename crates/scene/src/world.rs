@@ -260,6 +260,49 @@ impl Regions {
     }
 }
 
+/// A run's input from a mesh given in memory rather than named by the scene (the
+/// Python package's `Scene.from_mesh`): with `labels` a foam, checked by the foam
+/// invariants; without, one or more closed bubbles, welded and checked as a file's
+/// would be. The film (thickness, IOR) comes from the scene's first `[[bubble]]` entry,
+/// or the entry defaults; its scale, translation and thickness file do not apply, since
+/// the caller's coordinates are final. `name` is what errors call the mesh.
+pub fn input_from_mesh(
+    scene: &Scene,
+    name: &str,
+    soup: TriangleSoup,
+    labels: Option<Vec<[u32; 2]>>,
+) -> Result<RunInput> {
+    let mut entry = match scene.file.bubbles.first() {
+        Some(b) => b.clone(),
+        None => toml::from_str::<BubbleSection>("mesh = \"memory\"")
+            .map_err(|e| anyhow!("{name}: {e}"))?,
+    };
+    entry.thickness_file = None;
+    let mut out = RunInput::default();
+    let mut regions = Regions::default();
+    match labels {
+        Some(labels) => {
+            let regions_count = labels.iter().flatten().copied().max().map_or(1, |m| m + 1);
+            let foam = LabelledSoup {
+                soup,
+                labels,
+                regions: regions_count,
+            };
+            foam.validate().map_err(|e| anyhow!("{name}: {e}"))?;
+            append_foam(scene, &mut out, &mut regions, &entry, foam)?;
+        }
+        None => {
+            let built = HalfedgeMesh::from_soup(&soup, &BuildOptions::closed())
+                .map_err(|e| anyhow!("{name}: {e}"))?;
+            let (soup, comp) = built.mesh.to_compact();
+            regions.add_bubbles(&soup, &comp);
+            append(scene, &mut out, &entry, soup, comp)?;
+        }
+    }
+    out.labels = regions.finish();
+    Ok(out)
+}
+
 /// True for a foam built-in (`double:…`, `triple:…`, `cluster:…`), an OBJ file with
 /// HGF's region labels (`NAME_flabel.txt`) beside it and a labelled glTF.
 pub fn is_foam_source(source: &str) -> bool {

@@ -5,7 +5,7 @@ use glam::Vec3;
 use std::path::Path;
 
 /// A decoded image: width, height, linear RGB texels row-major from the top row.
-pub(crate) struct RgbImage {
+pub struct RgbImage {
     pub width: usize,
     pub height: usize,
     pub texels: Vec<Vec3>,
@@ -61,7 +61,7 @@ fn halve(img: &RgbImage) -> RgbImage {
 }
 
 /// Decodes `path` by extension into linear RGB, rejecting NaN/∞ texels.
-pub(crate) fn load_rgb(path: &Path) -> Result<RgbImage, EnvError> {
+pub fn load_rgb(path: &Path) -> Result<RgbImage, EnvError> {
     if !path.is_file() {
         return Err(EnvError::Missing {
             path: path.to_owned(),

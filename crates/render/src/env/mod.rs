@@ -18,6 +18,6 @@ mod spec;
 pub use environment::{EnvSample, Environment};
 pub use error::EnvError;
 pub use gpu::{EnvironmentGpu, ENVIRONMENT_WGSL, ENV_BIND_GROUP};
-pub use load::srgb_to_linear;
+pub use load::{load_rgb, srgb_to_linear, RgbImage};
 pub use sky::SkyParams;
 pub use spec::{EnvSource, EnvSpec};

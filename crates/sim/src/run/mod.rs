@@ -592,6 +592,18 @@ impl SimRun {
         stats.at(|| "thickness stats".into())
     }
 
+    /// Brings the film up to the current surface, so that [`Self::thickness_nm`]
+    /// belongs to this state (the flow otherwise advances every few steps, see
+    /// `FilmCadence`): for reading or exporting the film between steps. Like an
+    /// exported step, this changes how the later film steps are cut, not what they
+    /// conserve.
+    pub fn flush_film(&mut self) -> Result<(), RunError> {
+        if let (Some(sim), Some(flow)) = (&self.sim, &mut self.flow) {
+            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+        }
+        Ok(())
+    }
+
     /// Whether exports carry region labels: a foam, not a single labelled bubble.
     pub fn is_foam(&self) -> bool {
         self.sim
@@ -604,12 +616,10 @@ impl SimRun {
     /// it with `foam = self.is_foam()`). Like [`export`](Self::export), returns false
     /// and writes nothing once every bubble has popped.
     pub fn export_usd(&mut self, seq: &mut crate::io::usd::UsdSequence) -> Result<bool, RunError> {
+        self.flush_film()?;
         let Some(sim) = &self.sim else {
             return Ok(false);
         };
-        if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
-        }
         let labels = sim
             .face_labels()
             .filter(|l| !l.is_single_bubble())
@@ -636,15 +646,44 @@ impl SimRun {
     /// normals and the thickness as `_THICKNESS`). Once every bubble has popped there
     /// is no mesh to write: returns false, writes nothing.
     pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
+        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        self.export_to(&path)
+    }
+
+    /// Writes the current state to `path`, the format by its extension: `.obj` (a
+    /// foam's labels beside it), `.glb`, or `.usda` (a one-sample USD layer; see
+    /// [`export_usd`](Self::export_usd) for sequences). As [`export`](Self::export)
+    /// otherwise.
+    pub fn export_to(&mut self, path: &Path) -> Result<bool, RunError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        if !matches!(ext.as_str(), "obj" | "glb" | "usda") {
+            return Err(crate::io::MeshIoError::UnknownExtension {
+                path: path.to_path_buf(),
+                ext: format!("{ext} (exports are .obj, .glb or .usda)"),
+            }
+            .into());
+        }
+        if ext == "usda" {
+            if self.sim.is_none() {
+                return Ok(false);
+            }
+            let mut seq = crate::io::usd::UsdSequence::create(path, self.is_foam())?;
+            self.export_usd(&mut seq)?;
+            seq.finish()?;
+            return Ok(true);
+        }
+        // The exported film belongs to the exported surface (a run resumed from it
+        // with `thickness_file` starts where this one stopped).
+        self.flush_film()?;
         let Some(sim) = &self.sim else {
             return Ok(false);
         };
-        // The exported film belongs to the exported surface (a run resumed from it
-        // with `thickness_file` starts where this one stopped).
-        if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
-        }
-        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        let path = path.to_path_buf();
+        let format = ext.as_str();
         if let Some(labels) = sim.face_labels().filter(|l| !l.is_single_bubble()) {
             let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
             if format == "glb" {
