@@ -48,6 +48,14 @@ fn double_bubble_simulates_with_regions_pressures_and_border_figures() {
             "{l}"
         );
         assert!(l["volume_error"].as_f64().unwrap() < 1e-9);
+        // The border holds liquid; without a [film] nothing moves it, and the
+        // remesh at step 10 carries it across.
+        let border = l["border_liquid"].as_f64().unwrap();
+        let first = lines[0]["border_liquid"].as_f64().unwrap();
+        assert!(border > 0.0, "{l}");
+        assert!((border / first - 1.0).abs() < 1e-9, "{border} vs {first}");
+        assert!(l["total_liquid"].as_f64().unwrap() > border);
+        assert!(l["border_radius_min"].as_f64().unwrap() > 0.0);
     }
 }
 

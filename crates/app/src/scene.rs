@@ -326,7 +326,9 @@ pub struct RenderSection {
     pub split_bounces: u32,
     /// Draw the Plateau borders of foams as tubes of water.
     pub plateau_borders: bool,
-    /// Their radius (scene units); default a fifth of the remeshing target edge.
+    /// Their initial radius (scene units); default a fifth of the remeshing target
+    /// edge. The borders start with that much liquid (cross-section `(√3 − π/2) r²`)
+    /// and are then drawn with the radius their liquid gives (`[film]` drains it).
     pub plateau_border_radius: Option<f64>,
 }
 

@@ -49,6 +49,8 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             .iter()
             .map(|w| w.wire_velocity.iter().map(|&v| DVec3::from(v)).collect())
             .collect(),
+        // The drawn radius of the borders is where their liquid starts.
+        border_radius: f.render.plateau_border_radius,
     })
 }
 

@@ -435,40 +435,31 @@ const BORDER_WATER: Material = Material::Dielectric {
     tint: glam::Vec3::ONE,
 };
 
+/// Largest radius a border tube is drawn with, in initial border radii: a border
+/// that has gathered much liquid would otherwise swallow the films beside it.
+const BORDER_RADIUS_CAP: f64 = 4.0;
+/// Thinnest, in initial radii: a drained border stays a visible (thin) thread.
+const BORDER_RADIUS_FLOOR: f64 = 0.05;
+
 /// Each Plateau border of the run's foams as a thin tube of water: bright liquid
 /// threads along the lines where three films meet, as real foams show them. The
-/// radius is `[render] plateau_border_radius`, by default a fifth of the remeshing
-/// target edge (thin next to the bubbles, yet wider than the films' facets).
+/// radius follows the border's liquid ([`SimRun::border_tubes`]), smoothed once
+/// along the border and kept between [`BORDER_RADIUS_FLOOR`] and
+/// [`BORDER_RADIUS_CAP`] times the initial radius (`[render] plateau_border_radius`,
+/// by default a fifth of the remeshing target edge).
 pub fn border_props(scene: &Scene, sim: &SimRun) -> Vec<PropMesh> {
-    use bubble_sim::foam::borders::border_curves;
-    use bubble_sim::foam::FoamMesh;
-    use bubble_sim::wire_tube::{open_tube, tube};
-    let Some(labels) = sim
-        .face_labels()
-        .filter(|_| scene.file.render.plateau_borders)
-    else {
+    use bubble_sim::wire_tube::{closed_tube_with_radii, open_tube_with_radii};
+    if !scene.file.render.plateau_borders {
         return Vec::new();
-    };
-    let radius = scene
-        .file
-        .render
-        .plateau_border_radius
-        .unwrap_or_else(|| 0.2 * sim.target_edge());
-    let foam = LabelledSoup::from_parts(sim.soup(), labels.clone());
-    let Ok(mesh) = FoamMesh::new(&foam) else {
-        return Vec::new();
-    };
+    }
+    let r0 = sim.initial_border_radius();
     let mut all = TriangleSoup::default();
-    for curve in border_curves(&mesh) {
-        let points: Vec<DVec3> = curve
-            .vertices
-            .iter()
-            .map(|&v| foam.soup.positions[v as usize])
-            .collect();
-        let soup = if curve.closed {
-            tube(&Wire::Polyline { points }, radius, 8)
+    for t in sim.border_tubes() {
+        let radii = drawn_radii(&t.radii, t.closed, r0);
+        let soup = if t.closed {
+            closed_tube_with_radii(&t.points, &radii, 8)
         } else {
-            open_tube(&points, radius, 8)
+            open_tube_with_radii(&t.points, &radii, 8)
         };
         all.append(&soup);
     }
@@ -480,6 +471,24 @@ pub fn border_props(scene: &Scene, sim: &SimRun) -> Vec<PropMesh> {
         triangles: all.triangles,
         material: BORDER_WATER,
     }]
+}
+
+/// One pass of `[1, 2, 1]/4` along the border (an open one's ends count their own
+/// value for the missing neighbour), then capped: the liquid per vertex jumps where
+/// the remesher split an edge, which a tube should not show.
+fn drawn_radii(radii: &[f64], closed: bool, r0: f64) -> Vec<f64> {
+    let n = radii.len();
+    (0..n)
+        .map(|i| {
+            let (prev, next) = if closed {
+                (radii[(i + n - 1) % n], radii[(i + 1) % n])
+            } else {
+                (radii[i.saturating_sub(1)], radii[(i + 1).min(n - 1)])
+            };
+            (0.25 * (prev + 2.0 * radii[i] + next))
+                .clamp(BORDER_RADIUS_FLOOR * r0, BORDER_RADIUS_CAP * r0)
+        })
+        .collect()
 }
 
 fn material(m: &MaterialSection) -> Material {
@@ -546,6 +555,58 @@ mod props_tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("belong to [[wire_film]]"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod border_tests {
+    use super::*;
+    use crate::scene::parse_scene_text;
+
+    fn run_of(text: &str) -> (Scene, SimRun) {
+        let scene = Scene {
+            file: parse_scene_text(text, "t.toml").unwrap(),
+            base_dir: ".".into(),
+            name: "t.toml".into(),
+        };
+        let sim = crate::scene_run::build_run(&scene).unwrap();
+        (scene, sim)
+    }
+
+    /// At the first frame the border of `double:1,2` is drawn as one closed tube of
+    /// water of `plateau_border_radius` around it; `plateau_borders = false` draws
+    /// none.
+    #[test]
+    fn borders_start_as_tubes_of_their_initial_radius_and_can_be_hidden() {
+        let text = "[simulation]\nremesh_every = 0\n[[cluster]]\nmesh = \"double:1,2\"\n\
+                    [render]\nplateau_border_radius = 0.05\n";
+        let (scene, sim) = run_of(text);
+        assert_eq!(sim.initial_border_radius(), 0.05);
+        let props = border_props(&scene, &sim);
+        assert_eq!(props.len(), 1);
+        assert!(matches!(props[0].material, Material::Dielectric { ior, .. } if ior == 1.33));
+        let centres = &sim.border_tubes()[0].points;
+        for p in &props[0].positions {
+            let d = centres
+                .iter()
+                .map(|c| c.distance(p.as_dvec3()))
+                .fold(f64::INFINITY, f64::min);
+            assert!((d - 0.05).abs() < 1e-5, "{d}");
+        }
+        let (hidden, sim) = run_of(&format!("{text}plateau_borders = false\n"));
+        assert!(border_props(&hidden, &sim).is_empty());
+        assert!(!props_move_every_step(&hidden, &sim));
+    }
+
+    #[test]
+    fn drawn_radii_are_smoothed_and_capped() {
+        // Open: the ends count themselves for the missing neighbour.
+        let r = drawn_radii(&[1.0, 1.0, 5.0, 1.0, 0.0, 0.0], false, 1.0);
+        assert_eq!(r, [1.0, 2.0, 3.0, 1.75, 0.25, BORDER_RADIUS_FLOOR]);
+        // Closed: the first and last are neighbours; capped at 4 initial radii.
+        let (cap, floor) = (BORDER_RADIUS_CAP, BORDER_RADIUS_FLOOR);
+        let r = drawn_radii(&[40.0, 0.0, 0.0, 0.0], true, 0.5);
+        assert_eq!(r, [cap * 0.5, cap * 0.5, floor * 0.5, cap * 0.5]);
     }
 }
 

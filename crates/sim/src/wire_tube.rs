@@ -18,17 +18,51 @@ const CIRCLE_SEGMENTS: usize = 192;
 /// (at least 3), outward-facing triangles, watertight. Empty for a wire of fewer
 /// than 3 distinct points or a non-positive radius.
 pub fn tube(wire: &Wire, radius: f64, sides: usize) -> TriangleSoup {
-    let mut pts = match wire {
+    let pts = match wire {
         Wire::Circle { .. } => wire.sample(CIRCLE_SEGMENTS),
         Wire::Polyline { points } => points.clone(),
     };
-    pts.dedup_by(|a, b| a.distance_squared(*b) == 0.0);
+    if !(radius > 0.0 && radius.is_finite()) {
+        return TriangleSoup::default();
+    }
+    let radii = vec![radius; pts.len()];
+    closed_tube(pts, radii, sides)
+}
+
+/// A closed tube round the loop `points` (the last joined to the first) whose radius
+/// is `radii[i]` at `points[i]`: a Plateau border loop whose liquid varies along it.
+/// Empty for fewer than 3 distinct points, mismatched lengths or a radius that is
+/// not finite and positive.
+pub fn closed_tube_with_radii(points: &[DVec3], radii: &[f64], sides: usize) -> TriangleSoup {
+    if points.len() != radii.len() || !radii.iter().all(|r| *r > 0.0 && r.is_finite()) {
+        return TriangleSoup::default();
+    }
+    closed_tube(points.to_vec(), radii.to_vec(), sides)
+}
+
+/// Points equal to their predecessor dropped, with their radii.
+fn dedup(pts: &mut Vec<DVec3>, radii: &mut Vec<f64>) {
+    let mut keep = 0;
+    for i in 0..pts.len() {
+        if keep == 0 || pts[i].distance_squared(pts[keep - 1]) != 0.0 {
+            pts[keep] = pts[i];
+            radii[keep] = radii[i];
+            keep += 1;
+        }
+    }
+    pts.truncate(keep);
+    radii.truncate(keep);
+}
+
+fn closed_tube(mut pts: Vec<DVec3>, mut radii: Vec<f64>, sides: usize) -> TriangleSoup {
+    dedup(&mut pts, &mut radii);
     if pts.len() > 1 && pts[0] == pts[pts.len() - 1] {
         pts.pop();
+        radii.pop();
     }
     let n = pts.len();
     let sides = sides.max(3);
-    if n < 3 || !(radius > 0.0 && radius.is_finite()) {
+    if n < 3 {
         return TriangleSoup::default();
     }
     // Tangents: central differences, which bisect the corners of a polyline.
@@ -62,7 +96,7 @@ pub fn tube(wire: &Wire, radius: f64, sides: usize) -> TriangleSoup {
         for k in 0..sides {
             let a = std::f64::consts::TAU * k as f64 / sides as f64;
             soup.positions
-                .push(pts[i] + (nrm * a.cos() + bin * a.sin()) * radius);
+                .push(pts[i] + (nrm * a.cos() + bin * a.sin()) * radii[i]);
         }
     }
     let id = |ring: usize, k: usize| ((ring % n) * sides + k % sides) as u32;
@@ -83,11 +117,24 @@ pub fn tube(wire: &Wire, radius: f64, sides: usize) -> TriangleSoup {
 /// border between two corners is drawn with one; the frames are transported from the
 /// first point, so an open curve needs no holonomy correction.
 pub fn open_tube(points: &[DVec3], radius: f64, sides: usize) -> TriangleSoup {
-    let mut pts = points.to_vec();
-    pts.dedup_by(|a, b| a.distance_squared(*b) == 0.0);
+    if !(radius > 0.0 && radius.is_finite()) {
+        return TriangleSoup::default();
+    }
+    open_tube_with_radii(points, &vec![radius; points.len()], sides)
+}
+
+/// [`open_tube`] whose radius is `radii[i]` at `points[i]`: a Plateau border between
+/// two corners, fatter where its liquid has gathered. Empty for mismatched lengths
+/// or a radius that is not finite and positive.
+pub fn open_tube_with_radii(points: &[DVec3], radii: &[f64], sides: usize) -> TriangleSoup {
+    if points.len() != radii.len() || !radii.iter().all(|r| *r > 0.0 && r.is_finite()) {
+        return TriangleSoup::default();
+    }
+    let (mut pts, mut radii) = (points.to_vec(), radii.to_vec());
+    dedup(&mut pts, &mut radii);
     let n = pts.len();
     let sides = sides.max(3);
-    if n < 2 || !(radius > 0.0 && radius.is_finite()) {
+    if n < 2 {
         return TriangleSoup::default();
     }
     let tangents: Vec<DVec3> = (0..n)
@@ -108,7 +155,7 @@ pub fn open_tube(points: &[DVec3], radius: f64, sides: usize) -> TriangleSoup {
         for k in 0..sides {
             let a = std::f64::consts::TAU * k as f64 / sides as f64;
             soup.positions
-                .push(pts[i] + (normal * a.cos() + bin * a.sin()) * radius);
+                .push(pts[i] + (normal * a.cos() + bin * a.sin()) * radii[i]);
         }
     }
     let id = |ring: usize, k: usize| (ring * sides + k % sides) as u32;
@@ -261,5 +308,49 @@ mod tests {
         .triangles
         .is_empty());
         assert!(tube(&w, 0.0, 8).triangles.is_empty());
+    }
+
+    #[test]
+    fn tubes_with_radii_follow_them_ring_by_ring() {
+        let pts: Vec<DVec3> = (0..6)
+            .map(|i| DVec3::new((i as f64).cos(), (i as f64).sin(), 0.1 * i as f64))
+            .collect();
+        let radii: Vec<f64> = (0..6).map(|i| 0.01 + 0.01 * i as f64).collect();
+        let sides = 8;
+        for closed in [false, true] {
+            let s = if closed {
+                closed_tube_with_radii(&pts, &radii, sides)
+            } else {
+                open_tube_with_radii(&pts, &radii, sides)
+            };
+            let built = HalfedgeMesh::from_soup(&s, &BuildOptions::closed()).unwrap();
+            assert!(built.report.components[0].closed);
+            assert!(closed_volume(&s) > 0.0);
+            for (i, (p, r)) in pts.iter().zip(&radii).enumerate() {
+                for k in 0..sides {
+                    let d = s.positions[i * sides + k].distance(*p);
+                    assert!((d - r).abs() < 1e-12, "ring {i}: {d} vs {r}");
+                }
+            }
+            assert!(if closed {
+                closed_tube_with_radii(&pts, &radii[1..], sides)
+            } else {
+                open_tube_with_radii(&pts, &[0.0; 6], sides)
+            }
+            .triangles
+            .is_empty());
+        }
+        // One radius everywhere is the plain tube, bit for bit.
+        assert_eq!(
+            open_tube_with_radii(&pts, &[0.05; 6], sides).positions,
+            open_tube(&pts, 0.05, sides).positions
+        );
+        let loop_ = Wire::Polyline {
+            points: pts.clone(),
+        };
+        assert_eq!(
+            closed_tube_with_radii(&pts, &[0.05; 6], sides).positions,
+            tube(&loop_, 0.05, sides).positions
+        );
     }
 }

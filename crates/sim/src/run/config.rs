@@ -70,6 +70,10 @@ pub struct RunConfig {
     /// values of [`RunInput::wire_film`]: none (or a film past the end) keeps them
     /// still, one moves them all alike, otherwise one per wire in order.
     pub wire_velocity: Vec<Vec<DVec3>>,
+    /// A foam's Plateau borders start as channels of this radius (scene units;
+    /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
+    /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
+    pub border_radius: Option<f64>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component

@@ -19,6 +19,8 @@ pub enum RunError {
     },
     #[error("target_edge must be positive, got {0}")]
     TargetEdge(f64),
+    #[error("border_radius must be finite and >= 0, got {0}")]
+    BorderRadius(f64),
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error(transparent)]

@@ -4,7 +4,9 @@
 
 use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
-use crate::thickness::{FilmCadence, ThicknessError, ThicknessParams, ThicknessSolver};
+use crate::thickness::{
+    BorderLiquid, FilmCadence, ThicknessError, ThicknessParams, ThicknessSolver,
+};
 
 pub(super) struct Flow {
     pub(super) params: ThicknessParams,
@@ -12,6 +14,8 @@ pub(super) struct Flow {
     pub(super) cadence: FilmCadence,
     /// Liquid the open films' rims have given their wires so far.
     pub(super) absorbed: f64,
+    /// Film liquid (nm × units²) a foam's Plateau borders have sucked in so far.
+    pub(super) border_absorbed: f64,
 }
 
 impl Flow {
@@ -21,14 +25,18 @@ impl Flow {
             solver: ThicknessSolver::new(sim.positions(), sim.triangles(), sim.topology())?,
             cadence: FilmCadence::default(),
             absorbed: 0.0,
+            border_absorbed: 0.0,
         })
     }
 
     /// Advances the film over `interval` seconds ending now, then sizes the next
-    /// interval for steps of `dt`.
+    /// interval for steps of `dt`. A foam's `borders` then take the film liquid
+    /// beyond [`ThicknessParams::border_thickness_nm`] and drain along their network
+    /// over the same interval.
     pub(super) fn advance(
         &mut self,
         thickness_nm: &mut [f64],
+        borders: Option<&mut BorderLiquid>,
         sim: &Simulation,
         interval: f64,
         dt: f64,
@@ -47,6 +55,13 @@ impl Flow {
         )?;
         self.cadence.advanced(&info, interval, dt, p);
         self.absorbed += info.absorbed_volume;
+        if let Some(b) = borders {
+            if let Some(cap) = p.border_thickness_nm {
+                self.border_absorbed +=
+                    b.absorb(thickness_nm, self.solver.areas(), cap, p.nm_to_units());
+            }
+            b.drain(sim.positions(), gravity, interval, p);
+        }
         Ok(())
     }
 
@@ -55,11 +70,12 @@ impl Flow {
     pub(super) fn flush(
         &mut self,
         thickness_nm: &mut [f64],
+        borders: Option<&mut BorderLiquid>,
         sim: &Simulation,
         dt: f64,
     ) -> Result<(), RunError> {
         if let Some(interval) = self.cadence.take_pending() {
-            self.advance(thickness_nm, sim, interval, dt)
+            self.advance(thickness_nm, borders, sim, interval, dt)
                 .at(|| "film thickness flow".into())?;
         }
         Ok(())

@@ -31,8 +31,8 @@ fn config() -> RunConfig {
 }
 
 /// The film flow runs on the non-manifold soup: its edge lists take any number of
-/// faces per edge, so liquid crosses Plateau borders, and ∫h dA stays what it was
-/// (there is no rim to give liquid to).
+/// faces per edge, so liquid crosses Plateau borders, and the films' ∫h dA plus the
+/// borders' liquid stays what it was (there is no rim to give liquid to).
 #[test]
 fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
     let mut cfg = config();
@@ -47,8 +47,11 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
     // T1), so the step must adapt to them.
     cfg.remesh.every = 5;
     cfg.params.dt = Dt::Auto;
+    let scale = cfg.film.as_ref().unwrap().nm_to_units();
     let mut run = SimRun::new(sample_input(), cfg).unwrap();
     let liquid = run.thickness_stats().unwrap().liquid_volume;
+    // Films plus borders (units³): the borders may take film liquid.
+    let total = liquid * scale + run.border_liquid().unwrap().total();
     let h0 = run.thickness_nm.clone();
     for _ in 0..30 {
         let rec = run.step().unwrap();
@@ -73,7 +76,8 @@ fn a_foam_runs_with_its_film_flow_and_reports_every_bubble() {
         "6bubbles film flow, 30 steps: liquid {liquid:.9e} -> {:.9e}, h {:.1}..{:.1} nm",
         after.liquid_volume, after.min_nm, after.max_nm
     );
-    assert!((after.liquid_volume / liquid - 1.0).abs() < 1e-9);
+    let after_total = after.liquid_volume * scale + run.border_liquid().unwrap().total();
+    assert!((after_total / total - 1.0).abs() < 1e-9);
     assert!(run.thickness_nm.iter().all(|h| h.is_finite() && *h >= 0.0));
     assert_ne!(run.thickness_nm, h0, "the film flowed");
     assert_eq!(
@@ -97,6 +101,8 @@ fn single_bubble_stats_have_no_regions() {
     let rec = run.step().unwrap();
     assert!(rec.regions.is_empty() && run.face_labels().is_none());
     assert!(rec.to_json().get("regions").is_none());
+    assert!(rec.borders.is_none() && run.border_tubes().is_empty());
+    assert!(rec.to_json().get("border_liquid").is_none());
 }
 
 #[test]

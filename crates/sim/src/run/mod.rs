@@ -7,6 +7,7 @@
 //! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
 //! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
 
+mod borders;
 mod bursting;
 mod config;
 mod error;
@@ -21,6 +22,7 @@ mod foam_tests;
 #[cfg(test)]
 mod tests;
 
+pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
 pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
 pub use error::RunError;
@@ -90,6 +92,10 @@ pub struct SimRun {
     pub wires_version: u64,
     /// Advance the film at the next step whatever the cadence says.
     film_due: bool,
+    /// A foam's Plateau border liquid (`None` without labels).
+    borders: Option<crate::thickness::BorderLiquid>,
+    /// The radius the borders started with.
+    border_radius0: f64,
 }
 
 impl SimRun {
@@ -137,6 +143,15 @@ impl SimRun {
             Some(p) => Some(Flow::new(p, &sim)?),
             None => None,
         };
+        let border_radius0 = config
+            .border_radius
+            .unwrap_or_else(|| 0.2 * remesh.params.target_edge.unwrap_or(auto_edge));
+        if !(border_radius0.is_finite() && border_radius0 >= 0.0) {
+            return Err(RunError::BorderRadius(border_radius0));
+        }
+        let borders = sim.face_labels().map(|_| {
+            crate::thickness::BorderLiquid::new(sim.positions(), sim.triangles(), border_radius0)
+        });
         let clock = Clock {
             step: 0,
             time: 0.0,
@@ -149,6 +164,8 @@ impl SimRun {
             wire_film: input.wire_film,
             wires_version: 0,
             film_due: false,
+            borders,
+            border_radius0,
             flow,
             sim: Some(sim),
             thickness_nm,
@@ -275,8 +292,14 @@ impl SimRun {
             let force = remesh_due || std::mem::take(&mut self.film_due);
             if let Some(interval) = flow.cadence.tick(report.dt, force) {
                 let step = report.step;
-                flow.advance(&mut self.thickness_nm, sim, interval, report.dt)
-                    .at(|| format!("film thickness flow at step {step}"))?;
+                flow.advance(
+                    &mut self.thickness_nm,
+                    self.borders.as_mut(),
+                    sim,
+                    interval,
+                    report.dt,
+                )
+                .at(|| format!("film thickness flow at step {step}"))?;
             }
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -284,7 +307,14 @@ impl SimRun {
         let mut topology_changed = false;
         if remesh_due {
             let t = Instant::now();
+            let before = self
+                .borders
+                .as_ref()
+                .map(|b| b.snapshot(sim.positions(), sim.component_of_vertex()));
             topology_changed = self.remesh.run(sim, &mut self.thickness_nm)?;
+            if let (Some(before), Some(old)) = (before, self.borders.take()) {
+                self.borders = Some(borders::after_remesh(&before, old, sim, topology_changed));
+            }
             remesh_ms = t.elapsed().as_secs_f64() * 1e3;
         }
         // Remeshing may move vertices even when the connectivity stays.
@@ -435,6 +465,7 @@ impl SimRun {
         thickness_ms: f64,
     ) -> StepRecord {
         let thickness = self.thickness_stats().unwrap_or_default();
+        let borders = self.border_stats(thickness.liquid_volume);
         let mins = self.min_thickness_per_bubble();
         let regions = match &self.sim {
             Some(sim) if sim.face_labels().is_some() => {
@@ -485,6 +516,7 @@ impl SimRun {
                 .map(|_| FoamMetrics::measure(self.positions(), self.triangles())),
             bubbles,
             regions,
+            borders,
         }
     }
 
@@ -508,7 +540,12 @@ impl SimRun {
         };
         // The survivors keep their liquid, measured on the areas they have now.
         if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+            flow.flush(
+                &mut self.thickness_nm,
+                self.borders.as_mut(),
+                sim,
+                self.clock.dt,
+            )?;
         }
         let (step, time) = (sim.step_count(), sim.time());
         let removed = sim
@@ -609,7 +646,12 @@ impl SimRun {
         // The exported film belongs to the exported surface (a run resumed from it
         // with `thickness_file` starts where this one stopped).
         if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+            flow.flush(
+                &mut self.thickness_nm,
+                self.borders.as_mut(),
+                sim,
+                self.clock.dt,
+            )?;
         }
         let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
         if let Some(labels) = sim.face_labels().filter(|l| !l.is_single_bubble()) {

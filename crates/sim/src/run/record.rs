@@ -51,6 +51,8 @@ pub struct StepRecord {
     /// 120° (films at a border) and 109.47° (borders at a vertex). `None` without
     /// labels, and then absent from the JSON.
     pub foam: Option<FoamMetrics>,
+    /// A foam's Plateau border liquid; `None` without labels (absent from the JSON).
+    pub borders: Option<super::BorderStats>,
 }
 
 impl StepRecord {
@@ -109,6 +111,14 @@ impl StepRecord {
             json["border_vertices"] = m.border_vertices.into();
             json["border_vertex_angle_mean_dev_deg"] = m.corner_angle_mean_dev_deg.into();
             json["border_vertex_angle_max_dev_deg"] = m.corner_angle_max_dev_deg.into();
+        }
+        if let Some(b) = &self.borders {
+            json["border_liquid"] = b.liquid.into();
+            json["total_liquid"] = b.total_liquid.into();
+            json["border_absorbed"] = b.absorbed.into();
+            json["border_radius_min"] = b.radius_min.into();
+            json["border_radius_mean"] = b.radius_mean.into();
+            json["border_radius_max"] = b.radius_max.into();
         }
         json
     }

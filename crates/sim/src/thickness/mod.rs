@@ -16,11 +16,17 @@
 //! rim, and a boundary edge simply has one face where an interior edge has two.
 //! What the rim cannot hold (beyond `wire_thickness_nm`) the wire's meniscus takes.
 //!
+//! Foams add a reservoir: each Plateau border holds liquid of its own
+//! ([`BorderLiquid`], `border`), fed by the films beyond
+//! [`ThicknessParams::border_thickness_nm`] and drained along the border network;
+//! films plus borders are conserved.
+//!
 //! The update has to stay a small fraction of a simulation step (issue 7), so it
 //! is three flat parallel passes (see `transport`), the swirl's noise is resampled
 //! only when the surface has moved by a fraction of its feature size, and the film
 //! is advanced only every few steps while that still resolves it (`cadence`).
 
+mod border;
 mod cadence;
 mod edges;
 mod noise;
@@ -28,6 +34,9 @@ mod stats;
 mod transfer;
 mod transport;
 
+pub use border::{
+    border_cross_section, border_radius, BorderLiquid, BorderSnapshot, PLATEAU_AREA_FACTOR,
+};
 pub use cadence::{FilmCadence, CADENCE_CFL, CADENCE_EVAPORATION, CADENCE_PHASE};
 pub use noise::gradient_noise;
 pub use stats::{thickness_stats, ThicknessStats};
@@ -108,6 +117,27 @@ pub struct ThicknessParams {
     /// Most dynamics steps one film update may span (see [`FilmCadence`]: it waits
     /// only while the flow stays resolved); 1 advances the film every step.
     pub max_steps_per_update: u32,
+    /// Foams: thickest a film gets where it meets a Plateau border (nm). The border's
+    /// liquid is at a lower pressure than the film's (`γ/r` below the gas), so film
+    /// liquid beyond this is sucked into the border's reservoir (see [`BorderLiquid`]);
+    /// `None`: films and borders keep their own liquid.
+    pub border_thickness_nm: Option<f64>,
+    /// Foams: drainage coefficient `k` of the liquid along the Plateau borders
+    /// (s/units²): a border of cross-section `a` carries `k (g·t̂) a²` units³/s
+    /// down its tangent `t̂` (Poiseuille flow in the channel: `ρ/(fμ)` with the
+    /// geometric factor f ≈ 50, ≈ 2 s/cm² for water). The default, 200, is water's
+    /// flow with 1 unit = 1 cm under the scenes' gravity of 9.81 units/s² (a hundredth
+    /// of g in cm/s², hence 100 × 2). 0: the borders' liquid stays put.
+    pub border_drainage: f64,
+    /// Foams: capillary coefficient `c` of the border flow (units³/s²): the flux
+    /// gains `−k c √a ∂a/∂s`, liquid pushed from fat border sections to thin ones, so
+    /// it does not pile up in the lowest vertex (`γ√(√3 − π/2)/2ρ` ≈ 6 cm³/s² for
+    /// water, divided by the 100 in `border_drainage`'s default; the foam drainage
+    /// equation of Verbist, Weaire & Kraynik 1996).
+    pub border_capillarity: f64,
+    /// Length of one scene unit in metres (default 0.01: 1 unit = 1 cm). Only the
+    /// conversion of film liquid (nm × units²) into border liquid (units³) needs it.
+    pub scene_unit_m: f64,
 }
 
 impl Default for ThicknessParams {
@@ -124,11 +154,21 @@ impl Default for ThicknessParams {
             gravity: None,
             max_steps_per_update: 4,
             wire_thickness_nm: Some(3000.0),
+            border_thickness_nm: Some(1000.0),
+            border_drainage: 200.0,
+            border_capillarity: 0.06,
+            scene_unit_m: 0.01,
         }
     }
 }
 
 impl ThicknessParams {
+    /// Scene units per nanometre: film liquid `h·A` (nm × units²) times this is a
+    /// volume in units³.
+    pub fn nm_to_units(&self) -> f64 {
+        1e-9 / self.scene_unit_m
+    }
+
     pub fn validate(&self) -> Result<(), ThicknessError> {
         let bad = |name, value, why| Err(ThicknessError::InvalidParameter { name, value, why });
         for (name, v) in [
@@ -155,6 +195,22 @@ impl ThicknessParams {
             if !(w.is_finite() && w >= 0.0) {
                 return bad("wire_thickness_nm", w, "must be finite and ≥ 0");
             }
+        }
+        if let Some(w) = self.border_thickness_nm {
+            if !(w.is_finite() && w >= 0.0) {
+                return bad("border_thickness_nm", w, "must be finite and ≥ 0");
+            }
+        }
+        for (name, v) in [
+            ("border_drainage", self.border_drainage),
+            ("border_capillarity", self.border_capillarity),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, v, "must be finite and ≥ 0");
+            }
+        }
+        if !(self.scene_unit_m.is_finite() && self.scene_unit_m > 0.0) {
+            return bad("scene_unit_m", self.scene_unit_m, "must be finite and > 0");
         }
         if self.max_steps_per_update == 0 {
             return bad("max_steps_per_update", 0.0, "must be ≥ 1");
