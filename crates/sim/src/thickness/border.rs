@@ -487,6 +487,45 @@ mod tests {
     }
 
     #[test]
+    fn bad_border_parameters_are_named() {
+        for (p, name) in [
+            (
+                ThicknessParams {
+                    scene_unit_m: 0.0,
+                    ..Default::default()
+                },
+                "scene_unit_m",
+            ),
+            (
+                ThicknessParams {
+                    border_drainage: -1.0,
+                    ..Default::default()
+                },
+                "border_drainage",
+            ),
+            (
+                ThicknessParams {
+                    border_capillarity: f64::NAN,
+                    ..Default::default()
+                },
+                "border_capillarity",
+            ),
+            (
+                ThicknessParams {
+                    border_thickness_nm: Some(-1.0),
+                    ..Default::default()
+                },
+                "border_thickness_nm",
+            ),
+        ] {
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains(name), "{e}");
+        }
+        assert!(ThicknessParams::default().validate().is_ok());
+        assert!((ThicknessParams::default().nm_to_units() / 1e-7 - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
     fn suction_takes_the_film_beyond_the_cap_into_the_border() {
         let (p, t) = fins(4);
         let mut b = BorderLiquid::new(&p, &t, 0.05);
