@@ -313,7 +313,11 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
     assert!((r3 / r3_exact - 1.0).abs() < 0.01, "r3 = {r3}");
     assert!((d / d_exact - 1.0).abs() < 0.01, "d = {d}");
     assert!((ring_r / ring_exact - 1.0).abs() < 0.01, "ring {ring_r}");
-    // Measured 2.36° (max 4.27°) at this h; the exact mesh has 3.60°.
+    // Measured 2.36° (max 4.27°) at this h; the exact mesh has 3.60°. NOT the
+    // issue's 1°. With the remesher's border refinement
+    // (`FoamRemeshParams::border_refinement`, not the default) the mean fell to
+    // 1.20° at 0.5 and 1.30° at 0.4 (601 steps), but the wall radius then came out
+    // −2.1% (max angle 11.6°), so the run keeps the uniform target.
     let dev = m.border_angle_mean_dev_deg;
     assert!(dev < 3.0 && dev < exact.border_angle_mean_dev_deg, "{dev}°");
 }

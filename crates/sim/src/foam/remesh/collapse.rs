@@ -12,7 +12,7 @@
 //!   the apex of a face on the edge (a tunnel would pinch), or two surviving faces
 //!   that become the same triangle;
 //! - fold, flatten or turn a surviving face by more than the allowed angle;
-//! - create an edge longer than 4/3·L;
+//! - create an edge longer than 4/3 of its target (the sizing field's, `sizing.rs`);
 //! - spend more than the volume budget of a region ([`super::work::VolumeBudget`]).
 
 use glam::DVec3;
@@ -22,16 +22,20 @@ use super::Remesher;
 use crate::foam::mesh::VertexKind;
 
 impl Remesher<'_, '_> {
-    /// Collapses edges shorter than 4/5·L, shortest first.
+    /// Collapses edges shorter than 4/5 of their target ([`Remesher::edge_size`]),
+    /// shortest relative to it first.
     pub(super) fn collapse_short(&mut self) -> usize {
-        let lo = 0.8 * self.target;
+        let uniform = self.sizing.is_uniform();
         let mut short: Vec<(f64, u32, u32)> = self
             .w
             .edges()
             .into_iter()
             .filter_map(|e| {
                 let d2 = self.w.pos[e.a as usize].distance_squared(self.w.pos[e.b as usize]);
-                (d2 < lo * lo).then_some((d2, e.a, e.b))
+                let s = self.edge_size(e.a, e.b);
+                let lo = 0.8 * s;
+                let key = if uniform { d2 } else { d2 / (s * s) };
+                (d2 < lo * lo).then_some((key, e.a, e.b))
             })
             .collect();
         short.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
@@ -41,6 +45,7 @@ impl Remesher<'_, '_> {
                 continue;
             }
             let (pa, pb) = (self.w.pos[a as usize], self.w.pos[b as usize]);
+            let lo = 0.8 * self.edge_size(a, b);
             if pa.distance_squared(pb) >= lo * lo {
                 continue;
             }
@@ -137,7 +142,7 @@ impl Remesher<'_, '_> {
                 touched.sort_unstable();
                 touched.dedup();
                 let p = self.w.volume_neutral(&[a, b], mid, &touched, faces);
-                let p = if p.distance(mid) <= 0.25 * self.target {
+                let p = if p.distance(mid) <= 0.25 * self.edge_size(a, b) {
                     p
                 } else {
                     mid
@@ -146,9 +151,8 @@ impl Remesher<'_, '_> {
             }
             std::cmp::Ordering::Equal => vec![(a, b, mid, (0.5, 0.5))],
         };
-        let hi = 4.0 / 3.0 * self.target;
         for (kept, gone, p, lin) in candidates {
-            if !self.collapse_is_safe(a, b, faces, kept, p, &na, &nb, hi) {
+            if !self.collapse_is_safe(a, b, faces, kept, p, &na, &nb) {
                 continue;
             }
             let w = self.mass_weights(gone, kept);
@@ -171,11 +175,13 @@ impl Remesher<'_, '_> {
         p: DVec3,
         na: &[(u32, u32)],
         nb: &[(u32, u32)],
-        hi: f64,
     ) -> bool {
-        let hi2 = hi * hi;
         for &(w, _) in na.iter().chain(nb) {
-            if w != a && w != b && self.w.pos[w as usize].distance_squared(p) > hi2 {
+            if w == a || w == b {
+                continue;
+            }
+            let hi = 4.0 / 3.0 * self.edge_size(kept, w);
+            if self.w.pos[w as usize].distance_squared(p) > hi * hi {
                 return false;
             }
         }

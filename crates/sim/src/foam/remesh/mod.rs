@@ -19,6 +19,7 @@
 
 mod collapse;
 mod flip;
+mod sizing;
 mod smooth;
 mod split;
 #[cfg(test)]
@@ -34,6 +35,7 @@ use super::LabelledSoup;
 use crate::mesh::{restoring_scales, MeshError, TransferRule, VertexAttributes, INVALID};
 use crate::renumber::Renumbering;
 use crate::TriangleSoup;
+use sizing::BorderSizing;
 use work::{VolumeBudget, Work};
 
 /// Foam remeshing controls; `Default` mirrors [`crate::remesh::RemeshParams`].
@@ -55,6 +57,15 @@ pub struct FoamRemeshParams {
     /// change no volume), so the whole call changes a volume by at most
     /// `iterations ×` this. Operations that would exceed it are skipped.
     pub max_volume_change: f64,
+    /// Target edge at the Plateau borders as a fraction `f` of `L`, in (0, 1]; 1 is
+    /// uniform. Plateau's angles are measured on the flat faces next to a border and
+    /// are off by about `h/(2R)` for faces of size `h` there, so this is where the
+    /// angles' accuracy comes from (see `sizing.rs`).
+    pub border_refinement: f64,
+    /// Distance from a border, in target edges `L`, over which the target grows back
+    /// from `f·L` to `L` (linearly, so sizes change by `(1 − f)/g` per unit length:
+    /// larger is gentler grading and more faces).
+    pub border_grading: f64,
 }
 
 impl Default for FoamRemeshParams {
@@ -66,9 +77,21 @@ impl Default for FoamRemeshParams {
             smoothing_step: 1.0,
             max_normal_change_deg: 40.0,
             max_volume_change: 1e-3,
+            border_refinement: DEFAULT_BORDER_REFINEMENT,
+            border_grading: DEFAULT_BORDER_GRADING,
         }
     }
 }
+
+/// Default [`FoamRemeshParams::border_refinement`]: uniform. Graded meshes were
+/// measured to bring the border angles down (`double:1,2` 2.36° → 1.20° at 0.5, 1.30°
+/// at 0.4) but to spoil other figures in the relaxed runs of `tests/foam_physics.rs`
+/// (the `double:1,2` wall radius −0.76% → −2.1%, the triple bubble's walls 0.09° →
+/// 1.6–2.4° off 120°, HGF's sample not improving), so refinement is opt-in until
+/// that is understood.
+pub const DEFAULT_BORDER_REFINEMENT: f64 = 1.0;
+/// Default [`FoamRemeshParams::border_grading`] (size gradient `(1 − f)/g` = 0.2).
+pub const DEFAULT_BORDER_GRADING: f64 = 3.0;
 
 /// What foam remeshing did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -99,6 +122,8 @@ pub enum FoamRemeshError {
     Attributes(#[from] MeshError),
     #[error("foam remesh: {name} must be positive and finite, not {value}")]
     Param { name: &'static str, value: f64 },
+    #[error("foam remesh: border_refinement must be in (0, 1], not {0}")]
+    BorderRefinement(f64),
 }
 
 /// Remeshes `foam` in place towards `params.target_edge`, keeping its Plateau borders
@@ -118,11 +143,20 @@ pub fn remesh_foam(
     for (name, value) in [
         ("max_volume_change", params.max_volume_change),
         ("smoothing_step", params.smoothing_step),
+        ("border_grading", params.border_grading),
     ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(FoamRemeshError::Param { name, value });
         }
     }
+    let f = params.border_refinement;
+    if !(f > 0.0 && f <= 1.0) {
+        return Err(FoamRemeshError::BorderRefinement(f));
+    }
+    let sizing = BorderSizing {
+        refinement: f,
+        grading: params.border_grading,
+    };
     let target = params
         .target_edge
         .unwrap_or_else(|| mesh.mean_edge_length());
@@ -151,12 +185,17 @@ pub fn remesh_foam(
         budget: VolumeBudget::new(volumes_before.clone(), params.max_volume_change),
         need_mass,
         volume_refused: 0,
+        sizing,
+        size: Vec::new(),
     };
     for _ in 0..params.iterations {
         r.budget.new_pass();
+        r.update_sizes();
         report.splits += r.split_long();
+        r.update_sizes();
         report.collapses += r.collapse_short();
         report.flips += r.flip_to_valence();
+        r.update_sizes();
         let topo = r.smooth_topology();
         for _ in 0..params.smoothing_passes {
             let (moved, refused) = r.smooth(params.smoothing_step, &topo);
@@ -215,9 +254,24 @@ pub(super) struct Remesher<'a, 'c> {
     budget: VolumeBudget,
     need_mass: bool,
     volume_refused: usize,
+    sizing: BorderSizing,
+    /// Target edge length per vertex ([`BorderSizing::sizes`]), kept up to date
+    /// through splits (new vertices take their edge's size) and recomputed before
+    /// the splits and the collapses.
+    size: Vec<f64>,
 }
 
 impl Remesher<'_, '_> {
+    fn update_sizes(&mut self) {
+        self.size = self.sizing.sizes(&self.w, self.target);
+    }
+
+    /// The target length of edge `a–b`: the mean of its ends' sizes.
+    #[inline]
+    fn edge_size(&self, a: u32, b: u32) -> f64 {
+        0.5 * (self.size[a as usize] + self.size[b as usize])
+    }
+
     fn mass_weights(&self, a: u32, b: u32) -> (f64, f64) {
         if self.need_mass {
             self.w.mass_weights(a, b)

@@ -1,6 +1,7 @@
 //! Tangential relaxation (LosTopos `MeshSmoother`, Botsch & Kobbelt's tangential
 //! Laplacian): a sheet vertex moves toward the area-weighted centroid of its
-//! neighbours, projected on its tangent plane; a border vertex moves only along its
+//! neighbours (weighted for the sizing field, see `sizing.rs`), projected on its
+//! tangent plane; a border vertex moves only along its
 //! border, toward the midpoint of its two border neighbours, projected on the
 //! direction between them, then back onto the circle through the three (the border's
 //! osculating circle, so that sliding neither shortens the border nor cuts into the
@@ -94,6 +95,7 @@ impl Remesher<'_, '_> {
             }
         }
         let (mut moved, mut refused) = (false, 0);
+        let uniform = self.sizing.is_uniform();
         for v in 0..nv as u32 {
             let vi = v as usize;
             if !self.w.vert_live[vi] || self.w.vfaces[vi].is_empty() {
@@ -119,7 +121,14 @@ impl Remesher<'_, '_> {
                     let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
                     let range = topo.start[vi] as usize..topo.start[vi + 1] as usize;
                     for &u in &topo.nb[range] {
-                        let au = area[u as usize];
+                        // Graded sizes: weights A/s³ (≈ 1/s on a well-sized mesh), whose
+                        // balance Σ w (x_u − x) = 0 holds with spacings ∝ s. Area weights
+                        // alone would even the areas out and undo the grading.
+                        let au = if uniform {
+                            area[u as usize]
+                        } else {
+                            area[u as usize] / self.size[u as usize].powi(3)
+                        };
                         sum += au * self.w.pos[u as usize];
                         wsum += au;
                     }

@@ -7,11 +7,10 @@
 use super::Remesher;
 
 impl Remesher<'_, '_> {
-    /// Splits edges longer than 4/3·L, longest first, in passes over the edges that
-    /// exist at the start of each pass (longest-first bisection terminates, see
-    /// [`crate::remesh`]).
+    /// Splits edges longer than 4/3 of their target ([`Remesher::edge_size`]), longest
+    /// relative to it first, in passes over the edges that exist at the start of each
+    /// pass (longest-first bisection terminates, see [`crate::remesh`]).
     pub(super) fn split_long(&mut self) -> usize {
-        let hi = 4.0 / 3.0 * self.target;
         let mut n = 0;
         for _pass in 0..32 {
             let mut long: Vec<(f64, u32, u32)> = self
@@ -23,7 +22,15 @@ impl Remesher<'_, '_> {
                 .filter(|e| e.degree <= 3)
                 .filter_map(|e| {
                     let d2 = self.w.pos[e.a as usize].distance_squared(self.w.pos[e.b as usize]);
-                    (d2 > hi * hi).then_some((d2, e.a, e.b))
+                    let s = self.edge_size(e.a, e.b);
+                    // Uniform sizes keep the absolute order (and exact arithmetic).
+                    let key = if self.sizing.is_uniform() {
+                        d2
+                    } else {
+                        d2 / (s * s)
+                    };
+                    let hi = 4.0 / 3.0 * s;
+                    (d2 > hi * hi).then_some((key, e.a, e.b))
                 })
                 .collect();
             if long.is_empty() {
@@ -49,6 +56,7 @@ impl Remesher<'_, '_> {
         let p = 0.5 * (self.w.pos[a as usize] + self.w.pos[b as usize]);
         let comp = self.w.component[a as usize];
         let m = self.w.add_vertex(p, comp);
+        self.size.push(self.edge_size(a, b));
         self.attrs.push_blend(a, b, (0.5, 0.5), w);
         for &f in faces {
             let t = self.w.tris[f as usize];

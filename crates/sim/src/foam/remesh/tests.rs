@@ -319,7 +319,13 @@ fn border_split_halves_all_three_faces_and_keeps_volumes() {
         budget: VolumeBudget::new(input.region_volumes(), 1e-3),
         need_mass: false,
         volume_refused: 0,
+        sizing: sizing::BorderSizing {
+            refinement: 1.0,
+            grading: 1.0,
+        },
+        size: Vec::new(),
     };
+    r.update_sizes();
     let splits = r.split_long();
     let (foam, _, _) = compact(r.w, input.regions);
     foam.validate().unwrap();
@@ -558,4 +564,83 @@ fn repeated_remeshing_of_a_jittered_sample_stays_valid() {
     assert_eq!(after.four_face, 5);
     assert_eq!(border_curves(&foam), curves0);
     assert!(q.edge_length_cv < 0.2, "{q:?}");
+}
+
+/// The sizing field is honoured: after remeshing with refinement `f`, the edges on
+/// the Plateau border are shorter than the edges far from it (beyond the grading
+/// band) by about `f`, and with `f = 1` they are not.
+#[test]
+fn border_refinement_shortens_the_edges_near_borders_by_its_factor() {
+    let input = crate::foam::shapes::double_bubble(1.0, 2.0, 0.25);
+    let target = features(&input).mean_edge;
+    // (mean length of border edges, of edges whose ends are both beyond the band).
+    let lengths = |f: f64| {
+        let params = FoamRemeshParams {
+            target_edge: Some(target),
+            border_refinement: f,
+            border_grading: 2.0,
+            iterations: 8,
+            ..Default::default()
+        };
+        let mut foam = input.clone();
+        let r = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params).unwrap();
+        foam.validate().unwrap();
+        let w = Work::new(
+            foam.soup.positions.clone(),
+            foam.soup.triangles.clone(),
+            foam.labels.clone(),
+        );
+        let d = sizing::border_distance(&w);
+        let (mut near, mut far) = ((0.0, 0usize), (0.0, 0usize));
+        for e in w.edges() {
+            let l = w.pos[e.a as usize].distance(w.pos[e.b as usize]);
+            if e.degree >= 3 {
+                near = (near.0 + l, near.1 + 1);
+            } else if d[e.a as usize].min(d[e.b as usize]) > 2.0 * target {
+                far = (far.0 + l, far.1 + 1);
+            }
+        }
+        assert!(near.1 > 0 && far.1 > 0);
+        let (near, far) = (near.0 / near.1 as f64, far.0 / far.1 as f64);
+        let q = MeshQuality::measure(&foam.soup.positions, &foam.soup.triangles);
+        println!(
+            "double:1,2 h 0.25, refinement {f}: {} → {} faces, border edges {near:.4}, far {far:.4} (ratio {:.3}), min angle {:.1}°, {} splits {} collapses",
+            input.soup.triangles.len(),
+            foam.soup.triangles.len(),
+            near / far,
+            q.min_angle_deg,
+            r.splits,
+            r.collapses
+        );
+        (near, far, foam.soup.triangles.len())
+    };
+    let (n1, f1, faces1) = lengths(1.0);
+    let (n5, f5, faces5) = lengths(0.5);
+    assert!((n1 / f1 - 1.0).abs() < 0.2, "uniform: {n1} vs {f1}");
+    assert!((n5 / f5 - 0.5).abs() < 0.1, "refined: {n5} vs {f5}");
+    // Far from the border the size is the target either way.
+    assert!((f5 / f1 - 1.0).abs() < 0.15, "{f5} vs {f1}");
+    assert!(faces5 > faces1);
+}
+
+#[test]
+fn bad_border_sizing_parameters_are_errors() {
+    let mut foam = LabelledSoup::single_bubble(crate::shapes::icosphere(1));
+    for (f, g, name) in [
+        (0.0, 3.0, "border_refinement"),
+        (1.5, 3.0, "border_refinement"),
+        (f64::NAN, 3.0, "border_refinement"),
+        (0.5, 0.0, "border_grading"),
+        (0.5, f64::INFINITY, "border_grading"),
+    ] {
+        let params = FoamRemeshParams {
+            border_refinement: f,
+            border_grading: g,
+            ..Default::default()
+        };
+        let before = foam.clone();
+        let e = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params).unwrap_err();
+        assert!(e.to_string().contains(name), "{f} {g}: {e}");
+        assert_eq!(foam, before);
+    }
 }

@@ -313,6 +313,8 @@ fn mesh(packing: &ClusterPacking, h: f64) -> LabelledSoup {
         let params = crate::foam::remesh::FoamRemeshParams {
             target_edge: Some(h),
             iterations: 3,
+            // Uniform: this pass only gives the relaxation room, at the lattice's size.
+            border_refinement: 1.0,
             ..Default::default()
         };
         let remeshed = crate::foam::remesh::remesh_foam(

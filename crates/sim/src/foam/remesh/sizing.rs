@@ -1,0 +1,102 @@
+//! The foam remesher's sizing field: shorter target edges near the Plateau borders.
+//!
+//! Why: the faces next to a border are flat, so the angle between two films' conormals
+//! at the border is off the smooth surfaces' 120° by about the chord angle `h/(2R)` of
+//! the first row of faces (`h` their extent across the border, `R` the film's radius of
+//! curvature). Plateau's angles converge only with `h` at the border, so that is where
+//! the resolution is spent: the target is `f·L` on every border vertex and grows back
+//! linearly to `L` over `g·L` of distance,
+//!
+//! `s(v) = L · min(1, f + (1 − f) · d(v) / (g·L))`,
+//!
+//! with `d(v)` the shortest path along the mesh's edges to a vertex of a border edge
+//! (multi-source Dijkstra; on a well-shaped triangulation within ~15% of the Euclidean
+//! distance across the film, which is what the grading needs). The size changes by at
+//! most `(1 − f)/g` per unit length, which is what keeps neighbouring triangles of
+//! similar size (Dunyach, Vanderhaeghe, Barthe & Botsch 2013, "Adaptive remeshing for
+//! real-time mesh deformation", use the same Lipschitz bound on their sizing field).
+//! An edge's target is the mean of its two ends' sizes, as in Dunyach et al.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use super::work::Work;
+
+/// How the sizing field is shaped: the factor `f` at the borders and the width `g` of
+/// the band (in units of the target edge `L`) over which it grows back to 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct BorderSizing {
+    pub refinement: f64,
+    pub grading: f64,
+}
+
+impl BorderSizing {
+    /// No refinement: every size is `L` (the remesher's uniform behaviour).
+    pub fn is_uniform(&self) -> bool {
+        self.refinement == 1.0
+    }
+
+    /// Per-vertex target edge lengths (dead vertices get `L`).
+    pub fn sizes(&self, w: &Work, target: f64) -> Vec<f64> {
+        let nv = w.pos.len();
+        if self.is_uniform() {
+            return vec![target; nv];
+        }
+        let distance = border_distance(w);
+        let (f, band) = (self.refinement, self.grading * target);
+        distance
+            .iter()
+            .map(|&d| target * (f + (1.0 - f) * (d / band)).min(1.0))
+            .collect()
+    }
+}
+
+/// Edge-path distance from every vertex to the nearest vertex on an edge of three or
+/// more faces (infinite where a component has no border).
+pub(super) fn border_distance(w: &Work) -> Vec<f64> {
+    let nv = w.pos.len();
+    let edges = w.edges();
+    // CSR adjacency of the live edges.
+    let mut start = vec![0usize; nv + 1];
+    for e in &edges {
+        start[e.a as usize + 1] += 1;
+        start[e.b as usize + 1] += 1;
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut nb = vec![0u32; start[nv]];
+    for e in &edges {
+        for (v, u) in [(e.a, e.b), (e.b, e.a)] {
+            nb[fill[v as usize]] = u;
+            fill[v as usize] += 1;
+        }
+    }
+    let mut dist = vec![f64::INFINITY; nv];
+    // Non-negative f64s order like their bit patterns.
+    let mut heap: BinaryHeap<Reverse<(u64, u32)>> = BinaryHeap::new();
+    for e in edges.iter().filter(|e| e.degree >= 3) {
+        for v in [e.a, e.b] {
+            if dist[v as usize] != 0.0 {
+                dist[v as usize] = 0.0;
+                heap.push(Reverse((0f64.to_bits(), v)));
+            }
+        }
+    }
+    while let Some(Reverse((bits, v))) = heap.pop() {
+        let d = f64::from_bits(bits);
+        if d > dist[v as usize] {
+            continue;
+        }
+        let p = w.pos[v as usize];
+        for &u in &nb[start[v as usize]..start[v as usize + 1]] {
+            let du = d + p.distance(w.pos[u as usize]);
+            if du < dist[u as usize] {
+                dist[u as usize] = du;
+                heap.push(Reverse((du.to_bits(), u)));
+            }
+        }
+    }
+    dist
+}
