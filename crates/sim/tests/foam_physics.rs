@@ -315,9 +315,12 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
     assert!((ring_r / ring_exact - 1.0).abs() < 0.01, "ring {ring_r}");
     // Measured 2.36° (max 4.27°) at this h; the exact mesh has 3.60°. NOT the
     // issue's 1°. With the remesher's border refinement
-    // (`FoamRemeshParams::border_refinement`, not the default) the mean fell to
-    // 1.20° at 0.5 and 1.30° at 0.4 (601 steps), but the wall radius then came out
-    // −2.1% (max angle 11.6°), so the run keeps the uniform target.
+    // (`FoamRemeshParams::border_refinement`, not the default; grading 3) the
+    // automatic step is 3–4× shorter (finer and less regular faces), so 601 steps
+    // are not at rest (t ≈ 7 against 29). At rest: refinement 0.4, 3001 steps
+    // (t = 32.9, 4372 faces, 61 s): mean 0.81° (max 2.51°), but r3 −1.34% (the
+    // caps' fits give r1·r2/(r2−r1) = 1.9993); refinement 0.5, 2401 steps: 1.12°
+    // (max 10.9°), r3 −1.31%. Hence the uniform default.
     let dev = m.border_angle_mean_dev_deg;
     assert!(dev < 3.0 && dev < exact.border_angle_mean_dev_deg, "{dev}°");
 }

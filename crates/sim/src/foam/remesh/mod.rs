@@ -83,12 +83,11 @@ impl Default for FoamRemeshParams {
     }
 }
 
-/// Default [`FoamRemeshParams::border_refinement`]: uniform. Graded meshes were
-/// measured to bring the border angles down (`double:1,2` 2.36° → 1.20° at 0.5, 1.30°
-/// at 0.4) but to spoil other figures in the relaxed runs of `tests/foam_physics.rs`
-/// (the `double:1,2` wall radius −0.76% → −2.1%, the triple bubble's walls 0.09° →
-/// 1.6–2.4° off 120°, HGF's sample not improving), so refinement is opt-in until
-/// that is understood.
+/// Default [`FoamRemeshParams::border_refinement`]: uniform. Refinement brings the
+/// border angles down (`double:1,2` at rest: 2.36° → 0.81° mean at 0.4) but shortens
+/// the automatic time step 3–4× and left the `double:1,2` wall radius −1.3% off
+/// (−0.76% uniform) and HGF's sample worse after 1000 steps (see
+/// `tests/foam_physics.rs`), so it is opt-in until that is resolved.
 pub const DEFAULT_BORDER_REFINEMENT: f64 = 1.0;
 /// Default [`FoamRemeshParams::border_grading`] (size gradient `(1 − f)/g` = 0.2).
 pub const DEFAULT_BORDER_GRADING: f64 = 3.0;
