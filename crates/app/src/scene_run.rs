@@ -34,6 +34,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             every: s.remesh_every,
             iterations: s.remesh_iterations,
             target_edge: s.target_edge,
+            ..RemeshConfig::default()
         },
         film: f.film.clone(),
         bursting: f
@@ -120,7 +121,8 @@ mod tests {
             RemeshConfig {
                 every: 0,
                 iterations: 5,
-                target_edge: None
+                target_edge: None,
+                ..RemeshConfig::default()
             }
         );
         assert_eq!(c.film.unwrap().evaporation_rate, 5.0);

@@ -23,7 +23,9 @@ use glam::{DMat3, DVec3};
 // ---------------------------------------------------------------------------
 // Running a foam
 
-fn run_of(foam: LabelledSoup, damping: f64, remesh_every: usize) -> SimRun {
+/// `border_refinement`: the foam remesher's target at the Plateau borders as a
+/// fraction of the target edge (1: uniform; see `foam/remesh/sizing.rs`).
+fn run_of(foam: LabelledSoup, damping: f64, remesh_every: usize, border_refinement: f64) -> SimRun {
     let (soup, labels) = foam.split();
     let n = soup.positions.len();
     let input = RunInput {
@@ -41,6 +43,7 @@ fn run_of(foam: LabelledSoup, damping: f64, remesh_every: usize) -> SimRun {
         },
         remesh: RemeshConfig {
             every: remesh_every,
+            border_refinement,
             ..RemeshConfig::default()
         },
         ..RunConfig::default()
@@ -123,21 +126,45 @@ fn total_area(foam: &LabelledSoup) -> f64 {
 // ---------------------------------------------------------------------------
 // Fits
 
-/// Least-squares sphere through `p` (algebraic fit: |x|² = 2c·x + k, linear in c and
-/// k; Pratt 1987), as (centre, radius, rms distance of the points from it).
-fn fit_sphere(p: &[DVec3]) -> (DVec3, f64, f64) {
+/// The vertices of the wall between regions `a` and `b` with their barycentric areas
+/// on it (a third of each of its faces at the vertex), the weights of [`fit_sphere`].
+fn wall_areas(foam: &LabelledSoup, a: u32, b: u32) -> (Vec<DVec3>, Vec<f64>) {
+    let mut area = vec![0.0; foam.soup.positions.len()];
+    for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
+        if *l == [a, b] || *l == [b, a] {
+            let [p, q, r] = t.map(|v| foam.soup.positions[v as usize]);
+            let third = (q - p).cross(r - p).length() / 6.0;
+            for &v in t {
+                area[v as usize] += third;
+            }
+        }
+    }
+    (0..area.len())
+        .filter(|&v| area[v] > 0.0)
+        .map(|v| (foam.soup.positions[v], area[v]))
+        .unzip()
+}
+
+/// Least-squares sphere through `p` weighted by `w` (algebraic fit: |x|² = 2c·x + k,
+/// linear in c and k; Pratt 1987), as (centre, radius, weighted rms distance of the
+/// points from it). The weights are the vertices' areas, so that the fit is of the
+/// surface and not of its sampling: the remesher's border refinement puts more
+/// vertices near the borders, where the discrete walls bend to meet at 120°, and an
+/// unweighted fit of a shallow cap (the `double:1,2` wall) leans on them.
+fn fit_sphere((p, w): &(Vec<DVec3>, Vec<f64>)) -> (DVec3, f64, f64) {
     // Normal equations of [2x 2y 2z 1]·[c k] = |x|², centred for conditioning.
-    let o = p.iter().copied().sum::<DVec3>() / p.len() as f64;
+    let wsum: f64 = w.iter().sum();
+    let o = p.iter().zip(w).map(|(&q, &w)| q * w).sum::<DVec3>() / wsum;
     let mut a = [[0.0f64; 5]; 4];
-    for &q in p {
+    for (&q, &wq) in p.iter().zip(w) {
         let q = q - o;
         let row = [2.0 * q.x, 2.0 * q.y, 2.0 * q.z, 1.0];
         let rhs = q.length_squared();
         for i in 0..4 {
             for j in 0..4 {
-                a[i][j] += row[i] * row[j];
+                a[i][j] += wq * row[i] * row[j];
             }
-            a[i][4] += row[i] * rhs;
+            a[i][4] += wq * row[i] * rhs;
         }
     }
     let x = solve4(a);
@@ -145,9 +172,10 @@ fn fit_sphere(p: &[DVec3]) -> (DVec3, f64, f64) {
     let r = (x[3] + c.length_squared()).sqrt();
     let rms = (p
         .iter()
-        .map(|&q| ((q - o - c).length() - r).powi(2))
+        .zip(w)
+        .map(|(&q, &wq)| wq * ((q - o - c).length() - r).powi(2))
         .sum::<f64>()
-        / p.len() as f64)
+        / wsum)
         .sqrt();
     (c + o, r, rms)
 }
@@ -260,7 +288,7 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
     let start = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
     // Damping 5: at rest after 200 steps (the figures below change in the fourth
     // digit between 200 and 1200 steps).
-    let mut run = run_of(foam, 5.0, 10);
+    let mut run = run_of(foam, 5.0, 10, 1.0);
     let (rec, _) = relax(&mut run, 601, 10, "double:1,2");
     for g in &rec.regions {
         assert!(
@@ -269,9 +297,9 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
         );
     }
     let foam = labelled(&run);
-    let (c1, f1, rms1) = fit_sphere(&wall_vertices(&foam, 1, 0));
-    let (c2, f2, rms2) = fit_sphere(&wall_vertices(&foam, 2, 0));
-    let (c3, r3, rms3) = fit_sphere(&wall_vertices(&foam, 1, 2));
+    let (c1, f1, rms1) = fit_sphere(&wall_areas(&foam, 1, 0));
+    let (c2, f2, rms2) = fit_sphere(&wall_areas(&foam, 2, 0));
+    let (c3, r3, rms3) = fit_sphere(&wall_areas(&foam, 1, 2));
     let d = c1.distance(c2);
     let d_exact = (r1 * r1 + r2 * r2 - r1 * r2).sqrt();
     let r3_exact = r1 * r2 / (r2 - r1);
@@ -309,21 +337,32 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
         start.border_angle_mean_dev_deg,
         exact.border_angle_mean_dev_deg,
     );
-    // Measured: r3 −0.72%, d −0.2%, border radius +0.04%.
+    // Measured: r3 −0.71%, d −0.23%, border radius +0.04% (area-weighted fits).
     assert!((r3 / r3_exact - 1.0).abs() < 0.01, "r3 = {r3}");
     assert!((d / d_exact - 1.0).abs() < 0.01, "d = {d}");
     assert!((ring_r / ring_exact - 1.0).abs() < 0.01, "ring {ring_r}");
     // Measured 2.36° (max 4.27°) at this h; the exact mesh has 3.60°. NOT the
     // issue's 1°. With the remesher's border refinement
     // (`FoamRemeshParams::border_refinement`, not the default; grading 3) the
-    // automatic step is 3–4× shorter (finer and less regular faces), so 601 steps
-    // are not at rest (t ≈ 7 against 29). At rest: refinement 0.4, 3001 steps
-    // (t = 32.9, 4372 faces, 61 s): mean 0.81° (max 2.51°), but r3 −1.34% (the
-    // caps' fits give r1·r2/(r2−r1) = 1.9993); refinement 0.5, 2401 steps: 1.12°
-    // (max 10.9°), r3 −1.31%. Hence the uniform default.
+    // automatic step is 2–5× shorter (finer and less regular faces), so 601 steps
+    // are not at rest below 0.7 (t ≈ 7 against 29). At rest: refinement 0.4, 3001
+    // steps (t = 32.9, 4372 faces, 61 s): mean 0.81° (max 2.51°), but r3 −1.34%
+    // (unweighted fit; the caps' fits give r1·r2/(r2−r1) = 1.9993); 0.5, 2401
+    // steps: 1.12° (max 10.9°), r3 −1.31%; 0.7, 601 steps (t = 15.0, 3889 faces):
+    // 1.48°, r3 −1.22% (area-weighted fit; grading 1.5 or 6 alike). The wall lies
+    // inside the graded band and comes out flatter than Laplace's law from the
+    // caps: refinement breaks the r3 check, so this run stays uniform.
     let dev = m.border_angle_mean_dev_deg;
     assert!(dev < 3.0 && dev < exact.border_angle_mean_dev_deg, "{dev}°");
 }
+
+/// The border refinement of the triple bubble's and HGF's runs. Measured (1201 and
+/// 1000 steps): the triple's corners 2.78° → 0.51° worst (mean 1.07° → 0.34°) with
+/// 5,627 → 6,209 faces, HGF's border angles 2.06° → 1.51° with 9,241 → 10,551 faces,
+/// at the same simulated time (the automatic step is not shortened at 0.7). Not the
+/// default (`DEFAULT_BORDER_REFINEMENT`, uniform): on `double:1,2` it moves the wall
+/// radius to −1.2% (see there).
+const TRIPLE_AND_HGF_REFINEMENT: f64 = 0.7;
 
 /// The perturbation of the equal double and triple bubbles: the same volume
 /// preserving stretch (det 1) about the centroid, so their targets stay the exact
@@ -345,12 +384,12 @@ fn stretched(mut foam: LabelledSoup) -> LabelledSoup {
 fn equal_double_bubble_relaxes_to_a_flat_wall_and_27_pi_r2_over_4() {
     let r = 1.0;
     let foam = stretched(double_bubble(r, r, double_edge(r, r)));
-    let mut run = run_of(foam, 5.0, 10);
+    let mut run = run_of(foam, 5.0, 10, 1.0);
     let (rec, _) = relax(&mut run, 301, 10, "double:1,1");
     let foam = labelled(&run);
     let v = foam.region_volumes();
     let (_, _, flat) = fit_plane(&wall_vertices(&foam, 1, 2));
-    let (_, fr, rms) = fit_sphere(&wall_vertices(&foam, 1, 0));
+    let (_, fr, rms) = fit_sphere(&wall_areas(&foam, 1, 0));
     // The smooth minimiser of lobe volume V: lobe radius r with V = 9πr³/8 and area
     // 27πr²/4 = 9.1394·V^⅔. The mesh's area and volume are both below the smooth
     // surface's through the same vertices (inscribed flat triangles), so the
@@ -385,7 +424,8 @@ fn equal_double_bubble_relaxes_to_a_flat_wall_and_27_pi_r2_over_4() {
 fn triple_bubble_relaxes_to_flat_walls_at_120_and_tetrahedral_corners() {
     let r = 1.0;
     let foam = stretched(triple_bubble(r, triple_edge(r)));
-    let mut run = run_of(foam, 5.0, 10);
+    // Refined at the borders (0.7 of the target edge there): see the bounds below.
+    let mut run = run_of(foam, 5.0, 10, TRIPLE_AND_HGF_REFINEMENT);
     let (rec, _) = relax(&mut run, 1201, 10, "triple:1");
     let foam = labelled(&run);
     let walls: Vec<(DVec3, DVec3, f64)> = [(1, 2), (2, 3), (3, 1)]
@@ -439,16 +479,14 @@ fn triple_bubble_relaxes_to_flat_walls_at_120_and_tetrahedral_corners() {
         wall_dev < 1.0 && axis_tilt < 1.0,
         "{wall_dev}° {axis_tilt}°"
     );
-    // NOT the 1°: measured after 1201 steps (walls at rest, 0.09° off 120°)
-    // worst 2.78°, mean 1.07° over the 12 angles (106.8°..112.3°, not symmetric);
-    // the exact mesh has 0.02°. The cause is the remeshed triangulation round the
-    // corners, not the perturbation: the unperturbed triple relaxed 1200 steps
-    // without remeshing keeps its symmetric corners (109.28°/109.66°, ≤ 0.2° off),
-    // with remeshing every 10 steps it settles (and stays, frozen) at ≤ 2.3° off, and
-    // at 0.7·triple_edge ≤ 1.3° off: a discrete equilibrium that shrinks with h.
-    // Bounds with margin over what was measured:
-    assert!(corner_dev < 4.0, "corners {corner_dev}° off");
-    assert!(corner_mean < 1.5, "corners {corner_mean}° off on average");
+    // The 1°. Measured after 1201 steps (walls at rest, 0.09° off 120°) with
+    // border refinement 0.7: worst 0.51°, mean 0.34° over the 12 angles
+    // (109.06°..109.98°). Uniform (refinement 1) they were worst 2.78°, mean 1.07°,
+    // against ≤ 0.2° without remeshing: the remeshed triangulation round the corners
+    // sets a discrete equilibrium whose error shrinks with the edge there (≤ 1.3° at
+    // 0.7·triple_edge everywhere), so finer edges at the borders fix it.
+    assert!(corner_dev < 1.0, "corners {corner_dev}° off");
+    assert!(corner_mean < 1.0, "corners {corner_mean}° off on average");
 }
 
 // ---------------------------------------------------------------------------
@@ -458,7 +496,7 @@ fn hgf_sample(steps: usize) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/foams/hgf/6bubbles.obj");
     let foam = load_labelled_obj(&path).unwrap();
     let start = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
-    let mut run = run_of(foam, 5.0, 10);
+    let mut run = run_of(foam, 5.0, 10, TRIPLE_AND_HGF_REFINEMENT);
     let name = format!("6bubbles ×{steps}");
     let (rec, drift) = relax(&mut run, steps, 10, &name);
     let end = rec.foam.unwrap();
@@ -475,13 +513,21 @@ fn hgf_sample(steps: usize) {
         crossings.len(),
     );
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
-    assert!(end.border_angle_mean_dev_deg < start.border_angle_mean_dev_deg);
+    // Measured 1.51° after 1000 steps at refinement 0.7 (2.06° uniform): NOT the
+    // issue's 1° (see `hgf_sample_1000_steps_with_remeshing`).
+    assert!(
+        end.border_angle_mean_dev_deg < 1.8,
+        "{}°",
+        end.border_angle_mean_dev_deg
+    );
 }
 
-/// The 1,000 steps (≈ 25 s in the test profile). Measured: border angles
-/// mean deviation 2.43° → 1.99° (max 44.4° → 20.8°): NOT under the 1° (the
-/// run is at t = 2.4 only: the automatic step is ≈ 2.4e-3 on this mesh, and the
-/// chord-measured corners stay ≈ 25–26° off); no intersecting triangle pairs;
+/// The 1,000 steps (≈ 30 s in the test profile). Measured with border
+/// refinement 0.7: border angles mean deviation 2.43° → 1.51° (max 44.4° → 48.3°;
+/// uniform: → 2.06°): NOT under the 1° (the run is at t = 3.0 only, and the
+/// chord-measured corners stay ≈ 26° off); refinement 0.4 would be finer but
+/// tangles this sample within 200 steps (slivers between nearly touching borders,
+/// 141 intersecting pairs, automatic step 3e-5); no intersecting triangle pairs;
 /// volumes within 1e-6 at every step (see [`relax`]).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {

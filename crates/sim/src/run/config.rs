@@ -11,12 +11,15 @@ use glam::DVec3;
 
 /// Remeshing inside the run: every `every` steps (0: never, and no initial remesh),
 /// `iterations` outer passes towards `target_edge` (`None`: the loaded mesh's mean
-/// edge length, fixed at the start).
+/// edge length, fixed at the start). Foams only: `border_refinement` is the target at
+/// the Plateau borders as a fraction of `target_edge`
+/// ([`crate::foam::remesh::FoamRemeshParams::border_refinement`]; 1 uniform).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RemeshConfig {
     pub every: usize,
     pub iterations: usize,
     pub target_edge: Option<f64>,
+    pub border_refinement: f64,
 }
 
 impl Default for RemeshConfig {
@@ -26,6 +29,7 @@ impl Default for RemeshConfig {
             every: 10,
             iterations: 5,
             target_edge: None,
+            border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
         }
     }
 }

@@ -123,6 +123,7 @@ impl SimRun {
         )?;
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
+        remesh.border_refinement = config.remesh.border_refinement;
         let mut thickness_nm = input.thickness_nm;
         let mut sim = match input.labels {
             Some(labels) => {

@@ -14,6 +14,8 @@ use crate::TriangleSoup;
 pub(super) struct Remesher {
     pub(super) params: RemeshParams,
     pub(super) last: RemeshReport,
+    /// Foams: [`FoamRemeshParams::border_refinement`].
+    pub(super) border_refinement: f64,
 }
 
 impl Remesher {
@@ -37,6 +39,7 @@ impl Remesher {
                 ..RemeshParams::default()
             },
             last: RemeshReport::default(),
+            border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
         })
     }
 
@@ -50,6 +53,7 @@ impl Remesher {
             let params = FoamRemeshParams {
                 iterations: self.params.iterations,
                 target_edge: self.params.target_edge,
+                border_refinement: self.border_refinement,
                 ..FoamRemeshParams::default()
             };
             let report = remesh_foam_simulation(sim, &params, Some(thickness))?;

@@ -83,11 +83,13 @@ impl Default for FoamRemeshParams {
     }
 }
 
-/// Default [`FoamRemeshParams::border_refinement`]: uniform. Refinement brings the
-/// border angles down (`double:1,2` at rest: 2.36° → 0.81° mean at 0.4) but shortens
-/// the automatic time step 3–4× and left the `double:1,2` wall radius −1.3% off
-/// (−0.76% uniform) and HGF's sample worse after 1000 steps (see
-/// `tests/foam_physics.rs`), so it is opt-in until that is resolved.
+/// Default [`FoamRemeshParams::border_refinement`] (and of the run's
+/// `RemeshConfig::border_refinement`): uniform. No one factor meets all of the issue's
+/// checks (`tests/foam_physics.rs`): at 0.7 the triple bubble's corners come within
+/// 0.51° (2.78° uniform) and HGF's sample's border angles to 1.51° (2.06°) at the same
+/// automatic step, but the `double:1,2` wall radius moves from −0.71% to −1.2% (the
+/// issue allows 1%); 0.4 brings `double:1,2`'s angles to 0.81° at rest but shortens
+/// the step ~4.7× and tangles HGF's sample. Callers opt in.
 pub const DEFAULT_BORDER_REFINEMENT: f64 = 1.0;
 /// Default [`FoamRemeshParams::border_grading`] (size gradient `(1 − f)/g` = 0.2).
 pub const DEFAULT_BORDER_GRADING: f64 = 3.0;
