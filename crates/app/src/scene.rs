@@ -71,6 +71,9 @@ pub struct SimulationSection {
     pub remesh_every: usize,
     pub remesh_iterations: usize,
     pub target_edge: Option<f64>,
+    /// Foams: the remesher's target edge at the Plateau borders as a fraction of
+    /// `target_edge`, in (0, 1] (1: uniform); finer borders give truer Plateau angles.
+    pub border_refinement: f64,
 }
 
 impl Default for SimulationSection {
@@ -86,6 +89,7 @@ impl Default for SimulationSection {
             remesh_every: 10,
             remesh_iterations: 5,
             target_edge: None,
+            border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
         }
     }
 }

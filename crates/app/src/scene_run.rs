@@ -34,7 +34,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             every: s.remesh_every,
             iterations: s.remesh_iterations,
             target_edge: s.target_edge,
-            ..RemeshConfig::default()
+            border_refinement: s.border_refinement,
         },
         film: f.film.clone(),
         bursting: f
@@ -150,5 +150,12 @@ mod tests {
         let bad = scene("[simulation]\ntarget_edge = -1\n[[bubble]]\nmesh = \"icosphere:1\"\n");
         let msg = format!("{:#}", build_run(&bad).err().unwrap());
         assert_eq!(msg, "test.toml: target_edge must be positive, got -1");
+        let bad =
+            scene("[simulation]\nborder_refinement = 1.5\n[[bubble]]\nmesh = \"icosphere:1\"\n");
+        let msg = format!("{:#}", build_run(&bad).err().unwrap());
+        assert!(
+            msg.contains("border_refinement must be in (0, 1], not 1.5"),
+            "{msg}"
+        );
     }
 }

@@ -31,6 +31,7 @@ pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
 use crate::foam::measure::FoamMetrics;
+use crate::foam::remesh::FoamRemeshParams;
 use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
@@ -124,6 +125,12 @@ impl SimRun {
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
         remesh.border_refinement = config.remesh.border_refinement;
+        FoamRemeshParams {
+            border_refinement: remesh.border_refinement,
+            ..FoamRemeshParams::default()
+        }
+        .validate()
+        .map_err(RunError::FoamRemesher)?;
         let mut thickness_nm = input.thickness_nm;
         let mut sim = match input.labels {
             Some(labels) => {

@@ -83,6 +83,27 @@ impl Default for FoamRemeshParams {
     }
 }
 
+impl FoamRemeshParams {
+    /// The checks [`remesh_foam`] makes of its parameters, for callers that take them
+    /// long before the first remeshing (the run driver).
+    pub fn validate(&self) -> Result<(), FoamRemeshError> {
+        for (name, value) in [
+            ("max_volume_change", self.max_volume_change),
+            ("smoothing_step", self.smoothing_step),
+            ("border_grading", self.border_grading),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(FoamRemeshError::Param { name, value });
+            }
+        }
+        let f = self.border_refinement;
+        if !(f > 0.0 && f <= 1.0) {
+            return Err(FoamRemeshError::BorderRefinement(f));
+        }
+        Ok(())
+    }
+}
+
 /// Default [`FoamRemeshParams::border_refinement`] (and of the run's
 /// `RemeshConfig::border_refinement`): uniform. No one factor meets all of the issue's
 /// checks (`tests/foam_physics.rs`): at 0.7 the triple bubble's corners come within
@@ -141,21 +162,9 @@ pub fn remesh_foam(
     // Checks labels and faces; its mean edge is the default target.
     let mesh = FoamMesh::new(foam)?;
     attrs.check_len(foam.soup.positions.len())?;
-    for (name, value) in [
-        ("max_volume_change", params.max_volume_change),
-        ("smoothing_step", params.smoothing_step),
-        ("border_grading", params.border_grading),
-    ] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(FoamRemeshError::Param { name, value });
-        }
-    }
-    let f = params.border_refinement;
-    if !(f > 0.0 && f <= 1.0) {
-        return Err(FoamRemeshError::BorderRefinement(f));
-    }
+    params.validate()?;
     let sizing = BorderSizing {
-        refinement: f,
+        refinement: params.border_refinement,
         grading: params.border_grading,
     };
     let target = params
