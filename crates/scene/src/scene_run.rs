@@ -34,6 +34,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             every: s.remesh_every,
             iterations: s.remesh_iterations,
             target_edge: s.target_edge,
+            border_refinement: s.border_refinement,
         },
         film: f.film.clone(),
         bursting: f
@@ -122,7 +123,8 @@ mod tests {
             RemeshConfig {
                 every: 0,
                 iterations: 5,
-                target_edge: None
+                target_edge: None,
+                ..RemeshConfig::default()
             }
         );
         assert_eq!(c.film.unwrap().evaporation_rate, 5.0);
@@ -150,5 +152,12 @@ mod tests {
         let bad = scene("[simulation]\ntarget_edge = -1\n[[bubble]]\nmesh = \"icosphere:1\"\n");
         let msg = format!("{:#}", build_run(&bad).err().unwrap());
         assert_eq!(msg, "test.toml: target_edge must be positive, got -1");
+        let bad =
+            scene("[simulation]\nborder_refinement = 1.5\n[[bubble]]\nmesh = \"icosphere:1\"\n");
+        let msg = format!("{:#}", build_run(&bad).err().unwrap());
+        assert!(
+            msg.contains("border_refinement must be in (0, 1], not 1.5"),
+            "{msg}"
+        );
     }
 }
