@@ -11,12 +11,15 @@ use glam::DVec3;
 
 /// Remeshing inside the run: every `every` steps (0: never, and no initial remesh),
 /// `iterations` outer passes towards `target_edge` (`None`: the loaded mesh's mean
-/// edge length, fixed at the start).
+/// edge length, fixed at the start). Foams only: `border_refinement` is the target at
+/// the Plateau borders as a fraction of `target_edge`
+/// ([`crate::foam::remesh::FoamRemeshParams::border_refinement`]; 1 uniform).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RemeshConfig {
     pub every: usize,
     pub iterations: usize,
     pub target_edge: Option<f64>,
+    pub border_refinement: f64,
 }
 
 impl Default for RemeshConfig {
@@ -26,6 +29,7 @@ impl Default for RemeshConfig {
             every: 10,
             iterations: 5,
             target_edge: None,
+            border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
         }
     }
 }
@@ -70,6 +74,10 @@ pub struct RunConfig {
     /// values of [`RunInput::wire_film`]: none (or a film past the end) keeps them
     /// still, one moves them all alike, otherwise one per wire in order.
     pub wire_velocity: Vec<Vec<DVec3>>,
+    /// A foam's Plateau borders start as channels of this radius (scene units;
+    /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
+    /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
+    pub border_radius: Option<f64>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component

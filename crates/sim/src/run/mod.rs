@@ -7,6 +7,7 @@
 //! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
 //! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
 
+mod borders;
 mod bursting;
 mod config;
 mod error;
@@ -21,6 +22,7 @@ mod foam_tests;
 #[cfg(test)]
 mod tests;
 
+pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
 pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
 pub use error::RunError;
@@ -31,6 +33,7 @@ pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
 use crate::foam::measure::FoamMetrics;
+use crate::foam::remesh::FoamRemeshParams;
 use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
@@ -90,6 +93,10 @@ pub struct SimRun {
     pub wires_version: u64,
     /// Advance the film at the next step whatever the cadence says.
     film_due: bool,
+    /// A foam's Plateau border liquid (`None` without labels).
+    borders: Option<crate::thickness::BorderLiquid>,
+    /// The radius the borders started with.
+    border_radius0: f64,
 }
 
 impl SimRun {
@@ -123,6 +130,13 @@ impl SimRun {
         )?;
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
+        remesh.border_refinement = config.remesh.border_refinement;
+        FoamRemeshParams {
+            border_refinement: remesh.border_refinement,
+            ..FoamRemeshParams::default()
+        }
+        .validate()
+        .map_err(RunError::FoamRemesher)?;
         let mut thickness_nm = input.thickness_nm;
         let mut sim = match input.labels {
             Some(labels) => {
@@ -137,6 +151,15 @@ impl SimRun {
             Some(p) => Some(Flow::new(p, &sim)?),
             None => None,
         };
+        let border_radius0 = config
+            .border_radius
+            .unwrap_or_else(|| 0.2 * remesh.params.target_edge.unwrap_or(auto_edge));
+        if !(border_radius0.is_finite() && border_radius0 >= 0.0) {
+            return Err(RunError::BorderRadius(border_radius0));
+        }
+        let borders = sim.face_labels().map(|_| {
+            crate::thickness::BorderLiquid::new(sim.positions(), sim.triangles(), border_radius0)
+        });
         let clock = Clock {
             step: 0,
             time: 0.0,
@@ -149,6 +172,8 @@ impl SimRun {
             wire_film: input.wire_film,
             wires_version: 0,
             film_due: false,
+            borders,
+            border_radius0,
             flow,
             sim: Some(sim),
             thickness_nm,
@@ -275,8 +300,14 @@ impl SimRun {
             let force = remesh_due || std::mem::take(&mut self.film_due);
             if let Some(interval) = flow.cadence.tick(report.dt, force) {
                 let step = report.step;
-                flow.advance(&mut self.thickness_nm, sim, interval, report.dt)
-                    .at(|| format!("film thickness flow at step {step}"))?;
+                flow.advance(
+                    &mut self.thickness_nm,
+                    self.borders.as_mut(),
+                    sim,
+                    interval,
+                    report.dt,
+                )
+                .at(|| format!("film thickness flow at step {step}"))?;
             }
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -284,7 +315,14 @@ impl SimRun {
         let mut topology_changed = false;
         if remesh_due {
             let t = Instant::now();
+            let before = self
+                .borders
+                .as_ref()
+                .map(|b| b.snapshot(sim.positions(), sim.component_of_vertex()));
             topology_changed = self.remesh.run(sim, &mut self.thickness_nm)?;
+            if let (Some(before), Some(old)) = (before, self.borders.take()) {
+                self.borders = Some(borders::after_remesh(&before, old, sim, topology_changed));
+            }
             remesh_ms = t.elapsed().as_secs_f64() * 1e3;
         }
         // Remeshing may move vertices even when the connectivity stays.
@@ -435,6 +473,7 @@ impl SimRun {
         thickness_ms: f64,
     ) -> StepRecord {
         let thickness = self.thickness_stats().unwrap_or_default();
+        let borders = self.border_stats(thickness.liquid_volume);
         let mins = self.min_thickness_per_bubble();
         let regions = match &self.sim {
             Some(sim) if sim.face_labels().is_some() => {
@@ -485,6 +524,7 @@ impl SimRun {
                 .map(|_| FoamMetrics::measure(self.positions(), self.triangles())),
             bubbles,
             regions,
+            borders,
         }
     }
 
@@ -508,7 +548,12 @@ impl SimRun {
         };
         // The survivors keep their liquid, measured on the areas they have now.
         if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
+            flow.flush(
+                &mut self.thickness_nm,
+                self.borders.as_mut(),
+                sim,
+                self.clock.dt,
+            )?;
         }
         let (step, time) = (sim.step_count(), sim.time());
         let removed = sim
@@ -592,6 +637,54 @@ impl SimRun {
         stats.at(|| "thickness stats".into())
     }
 
+    /// Brings the film up to the current surface, so that [`Self::thickness_nm`]
+    /// belongs to this state (the flow otherwise advances every few steps, see
+    /// `FilmCadence`): for reading or exporting the film between steps. Like an
+    /// exported step, this changes how the later film steps are cut, not what they
+    /// conserve.
+    pub fn flush_film(&mut self) -> Result<(), RunError> {
+        if let (Some(sim), Some(flow)) = (&self.sim, &mut self.flow) {
+            flow.flush(
+                &mut self.thickness_nm,
+                self.borders.as_mut(),
+                sim,
+                self.clock.dt,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Whether exports carry region labels: a foam, not a single labelled bubble.
+    pub fn is_foam(&self) -> bool {
+        self.sim
+            .as_ref()
+            .and_then(|s| s.face_labels())
+            .is_some_and(|l| !l.is_single_bubble())
+    }
+
+    /// Appends the current state to a USD sequence as its next time sample (create
+    /// it with `foam = self.is_foam()`). Like [`export`](Self::export), returns false
+    /// and writes nothing once every bubble has popped.
+    pub fn export_usd(&mut self, seq: &mut crate::io::usd::UsdSequence) -> Result<bool, RunError> {
+        self.flush_film()?;
+        let Some(sim) = &self.sim else {
+            return Ok(false);
+        };
+        let labels = sim
+            .face_labels()
+            .filter(|l| !l.is_single_bubble())
+            .map(|l| l.labels.as_slice());
+        seq.push(&crate::io::usd::UsdFrame {
+            positions: sim.positions(),
+            triangles: sim.triangles(),
+            thickness_nm: &self.thickness_nm,
+            labels,
+            time: sim.time(),
+            step: sim.step_count(),
+        })?;
+        Ok(true)
+    }
+
     pub fn soup(&self) -> TriangleSoup {
         TriangleSoup::new(self.positions().to_vec(), self.triangles().to_vec())
     }
@@ -599,24 +692,54 @@ impl SimRun {
     /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
     /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. A
     /// foam is written with its labels instead: an OBJ with `frame_NNNNN_flabel.txt`
-    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`; no normals or
-    /// thickness yet). Once
-    /// every bubble has popped there is no mesh to write: returns false, writes nothing.
+    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`: per-sheet
+    /// normals and the thickness as `_THICKNESS`). Once every bubble has popped there
+    /// is no mesh to write: returns false, writes nothing.
     pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
+        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        self.export_to(&path)
+    }
+
+    /// Writes the current state to `path`, the format by its extension: `.obj` (a
+    /// foam's labels beside it), `.glb`, or `.usda` (a one-sample USD layer; see
+    /// [`export_usd`](Self::export_usd) for sequences). As [`export`](Self::export)
+    /// otherwise.
+    pub fn export_to(&mut self, path: &Path) -> Result<bool, RunError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        if !matches!(ext.as_str(), "obj" | "glb" | "usda") {
+            return Err(crate::io::MeshIoError::UnknownExtension {
+                path: path.to_path_buf(),
+                ext: format!("{ext} (exports are .obj, .glb or .usda)"),
+            }
+            .into());
+        }
+        if ext == "usda" {
+            if self.sim.is_none() {
+                return Ok(false);
+            }
+            let mut seq = crate::io::usd::UsdSequence::create(path, self.is_foam())?;
+            self.export_usd(&mut seq)?;
+            seq.finish()?;
+            return Ok(true);
+        }
+        // The exported film belongs to the exported surface (a run resumed from it
+        // with `thickness_file` starts where this one stopped).
+        self.flush_film()?;
         let Some(sim) = &self.sim else {
             return Ok(false);
         };
-        // The exported film belongs to the exported surface (a run resumed from it
-        // with `thickness_file` starts where this one stopped).
-        if let Some(flow) = &mut self.flow {
-            flow.flush(&mut self.thickness_nm, sim, self.clock.dt)?;
-        }
-        let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
+        let path = path.to_path_buf();
+        let format = ext.as_str();
         if let Some(labels) = sim.face_labels().filter(|l| !l.is_single_bubble()) {
             let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
             if format == "glb" {
                 // One primitive per region pair, the pair in its `extras`.
-                crate::io::save_labelled_glb(&path, &foam)?;
+                let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
+                crate::io::save_labelled_glb(&path, &foam, &[("thickness", &h)])?;
             } else {
                 // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
                 crate::io::save_labelled_obj(&path, &foam)?;
