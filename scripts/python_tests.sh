@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# The Python package's tests: builds `bubble` (python/, maturin) into a virtual
-# environment under target/ and runs pytest against the CLI built beside it.
+# The Python package's tests: numpy and pytest in a virtual environment under target/,
+# the extension module built by cargo (with the features of the workspace's test build,
+# so after `cargo test --workspace` nothing recompiles) and put beside the package's
+# Python sources, then pytest against the CLI built in the same step. `pip install
+# ./python` (maturin) builds the same module for users.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/pyvenv
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
-"$venv/bin/python" -m pip install -q "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7"
-cargo build -q -p bubble-app
-(cd python && VIRTUAL_ENV="$PWD/../$venv" PATH="$PWD/../$venv/bin:$PATH" maturin develop -q)
-"$venv/bin/python" -m pytest -q python/tests
+"$venv/bin/python" -m pip install -q "numpy>=1.21" "pytest>=7" usd-core
+cargo build -q --workspace --lib --bins --tests
+cp target/debug/lib_native.so python/bubble/_native.abi3.so
+PYTHONPATH=python "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests

@@ -21,3 +21,7 @@ cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace "$@"
 # The Python package (PyO3 + maturin), tested with pytest.
 bash scripts/python_tests.sh
+# The Blender add-on in headless Blender (downloads bpy, ~400 MB): on request.
+if [ "${BUBBLE_BLENDER_TESTS:-}" = 1 ]; then
+  bash scripts/blender_tests.sh
+fi

@@ -467,6 +467,32 @@ pub fn dynamic_props(scene: &Scene, sim: &SimRun) -> Result<Vec<PropMesh>> {
     Ok(props)
 }
 
+/// The run's moving props for export beside a frame (`frame_NNNNN_borders.glb`, `_wires.glb`),
+/// so a tool that imports the frames (the Blender add-on) gets them as their own objects:
+/// the Plateau-border tubes and the wire tubes, each merged into one mesh, as the renderer
+/// draws them; a part with nothing in it is left out.
+pub fn prop_exports(scene: &Scene, sim: &SimRun) -> Result<Vec<(&'static str, TriangleSoup)>> {
+    fn merge(props: Vec<PropMesh>) -> Option<TriangleSoup> {
+        let mut soup = TriangleSoup::new(Vec::new(), Vec::new());
+        for p in props {
+            let part = TriangleSoup::new(
+                p.positions.iter().map(|v| v.as_dvec3()).collect(),
+                p.triangles,
+            );
+            soup.append(&part);
+        }
+        (!soup.triangles.is_empty()).then_some(soup)
+    }
+    let mut out = Vec::new();
+    if let Some(s) = merge(border_props(scene, sim)) {
+        out.push(("borders", s));
+    }
+    if let Some(s) = merge(wire_props(scene, sim)?) {
+        out.push(("wires", s));
+    }
+    Ok(out)
+}
+
 /// Whether [`dynamic_props`] changes with every step (a foam whose borders are drawn).
 pub fn props_move_every_step(scene: &Scene, sim: &SimRun) -> bool {
     scene.file.render.plateau_borders && sim.face_labels().is_some()

@@ -44,7 +44,8 @@ pub struct SimulateArgs {
     /// Target edge length for remeshing (default: the initial mean edge length).
     #[arg(long = "target-edge")]
     pub target_edge: Option<f64>,
-    /// Directory for mesh exports (`frame_NNNNN.obj` or `.glb`, or one
+    /// Directory for mesh exports (`frame_NNNNN.obj` or `.glb`, with a foam's
+    /// borders and a film's wires as `frame_NNNNN_borders.glb`/`_wires.glb`, or one
     /// `sequence.usda` with a time sample per exported frame).
     #[arg(long)]
     pub export: Option<PathBuf>,
@@ -165,7 +166,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut exports = args
         .export
         .as_deref()
-        .map(|dir| Exports::new(dir, &args.export_format, &run))
+        .map(|dir| Exports::new(dir, &args.export_format, &scene, &run))
         .transpose()?;
     let mut stats = match &args.stats {
         Some(s) => Some(StatsSink::open(s)?),
@@ -230,26 +231,40 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 /// Where exported frames go: a file per frame (OBJ, glTF) or one USD layer that
 /// collects them as time samples and is written at the end.
 enum Exports<'a> {
-    Files { dir: &'a Path, format: &'a str },
+    Files {
+        dir: &'a Path,
+        format: &'a str,
+        scene: &'a Scene,
+    },
     Usd(bubble_sim::io::usd::UsdSequence),
 }
 
 impl<'a> Exports<'a> {
-    fn new(dir: &'a Path, format: &'a str, run: &SimRun) -> Result<Self> {
+    fn new(dir: &'a Path, format: &'a str, scene: &'a Scene, run: &SimRun) -> Result<Self> {
         Ok(if format == "usd" {
             Exports::Usd(bubble_sim::io::usd::UsdSequence::create(
                 &dir.join(USD_SEQUENCE),
                 run.is_foam(),
             )?)
         } else {
-            Exports::Files { dir, format }
+            Exports::Files { dir, format, scene }
         })
     }
 
     fn frame(&mut self, run: &mut SimRun) -> Result<()> {
         match self {
-            Exports::Files { dir, format } => run.export(dir, format)?,
-            Exports::Usd(seq) => run.export_usd(seq)?,
+            Exports::Files { dir, format, scene } => {
+                if run.export(dir, format)? && *format == "glb" {
+                    // A foam's borders and a film's wires beside the frame, for importers.
+                    for (part, soup) in bubble_scene::world::prop_exports(scene, run)? {
+                        let path = dir.join(format!("frame_{:05}_{part}.glb", run.steps_done()));
+                        bubble_sim::io::save_glb(&path, &soup, None, &[])?;
+                    }
+                }
+            }
+            Exports::Usd(seq) => {
+                run.export_usd(seq)?;
+            }
         };
         Ok(())
     }
