@@ -92,9 +92,11 @@ def test_imports_an_exported_double_bubble_sequence(exported):
     mat = film.data.materials[0]
     links = [(l.from_node.bl_idname, l.to_socket.name) for l in mat.node_tree.links]
     assert ("ShaderNodeAttribute", "Thin Film Thickness") in links
-    if sorted(folder.glob("frame_?????_borders.glb")):
-        borders = bpy.data.objects[f"{folder.name} Plateau borders"]
-        assert len(borders[sequence.FRAMES_KEY]) == 3
+    # The double bubble's Plateau border, exported beside each frame, is its own object.
+    assert len(sorted(folder.glob("frame_?????_borders.glb"))) == 3
+    borders = bpy.data.objects[f"{folder.name} Plateau borders"]
+    assert len(borders[sequence.FRAMES_KEY]) == 3
+    assert borders.data.materials[0].name.startswith("Bubble Plateau border")
 
 
 def test_a_cycles_frame_shows_film_colour(exported, tmp_path):
