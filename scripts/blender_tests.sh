@@ -5,12 +5,14 @@
 # download once, so the test command runs it only with BUBBLE_BLENDER_TESTS=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+target=${CARGO_TARGET_DIR:-target}
+export BUBBLE_BIN="${BUBBLE_BIN:-$target/debug/bubble}"
 py=${BUBBLE_BLENDER_PYTHON:-$(command -v python3.13 || true)}
 if [ -z "$py" ]; then
   echo "blender tests: no Python 3.13 (set BUBBLE_BLENDER_PYTHON); bpy needs it" >&2
   exit 1
 fi
-venv=target/bpyvenv
+venv=$target/bpyvenv
 if [ ! -x "$venv/bin/python" ]; then
   "$py" -m venv "$venv"
 fi

@@ -6,11 +6,13 @@
 # ./python` (maturin) builds the same module for users.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-venv=target/pyvenv
+target=${CARGO_TARGET_DIR:-target}
+export BUBBLE_BIN="${BUBBLE_BIN:-$target/debug/bubble}"
+venv=$target/pyvenv
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
 "$venv/bin/python" -m pip install -q "numpy>=1.21" "pytest>=7" usd-core
 cargo build -q --workspace --lib --bins --tests
-cp target/debug/lib_native.so python/bubble/_native.abi3.so
+cp "$target/debug/lib_native.so" python/bubble/_native.abi3.so
 PYTHONPATH=python "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests
