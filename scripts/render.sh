@@ -8,4 +8,4 @@ source scripts/deps.sh
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 cargo build --release -p bubble-app
-exec ./target/release/bubble render --out out "$@"
+exec "${CARGO_TARGET_DIR:-target}/release/bubble" render --out out "$@"
