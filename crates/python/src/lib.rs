@@ -36,6 +36,26 @@ fn err(e: impl Into<anyhow::Error>) -> PyErr {
     BubbleError::new_err(format!("{e:#}").replace('\n', " "))
 }
 
+/// `flat` as a numpy array of rows of `cols`.
+fn matrix<T: numpy::Element>(py: Python<'_>, flat: Vec<T>, cols: usize) -> Bound<'_, PyArray2<T>> {
+    let rows = flat.len() / cols;
+    Array::from_shape_vec((rows, cols), flat)
+        .expect("whole rows")
+        .into_pyarray(py)
+}
+
+/// Row-major RGB pixels as a numpy (height, width, 3) array.
+fn rgb_image(
+    py: Python<'_>,
+    flat: Vec<f32>,
+    height: usize,
+    width: usize,
+) -> Bound<'_, PyArray3<f32>> {
+    Array::from_shape_vec((height, width, 3), flat)
+        .expect("3 per pixel")
+        .into_pyarray(py)
+}
+
 /// What a run is started from: a scene, and perhaps a mesh given as arrays instead of
 /// its `[[bubble]]` entries.
 #[pyclass(module = "bubble._native")]
@@ -220,9 +240,7 @@ impl Run {
     fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let p = self.run.positions();
         let flat: Vec<f64> = p.iter().flat_map(|v| v.to_array()).collect();
-        Array::from_shape_vec((p.len(), 3), flat)
-            .expect("3 per vertex")
-            .into_pyarray(py)
+        matrix(py, flat, 3)
     }
 
     /// (F, 3) uint32 triangles.
@@ -230,9 +248,7 @@ impl Run {
     fn faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
         let t = self.run.triangles();
         let flat: Vec<u32> = t.iter().flatten().copied().collect();
-        Array::from_shape_vec((t.len(), 3), flat)
-            .expect("3 per face")
-            .into_pyarray(py)
+        matrix(py, flat, 3)
     }
 
     /// (N,) float64 film thickness per vertex, nanometres (the film brought up to
@@ -248,11 +264,7 @@ impl Run {
     fn labels<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<u32>>> {
         let l = self.run.face_labels().filter(|l| !l.is_single_bubble())?;
         let flat: Vec<u32> = l.labels.iter().flatten().copied().collect();
-        Some(
-            Array::from_shape_vec((l.labels.len(), 2), flat)
-                .expect("2 per face")
-                .into_pyarray(py),
-        )
+        Some(matrix(py, flat, 2))
     }
 
     /// Simulated seconds.
@@ -352,9 +364,7 @@ fn render_run<'py>(
         })
         .map_err(err)?;
     let flat: Vec<f32> = img.pixels.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
-    Ok(Array::from_shape_vec((img.height, img.width, 3), flat)
-        .expect("3 per pixel")
-        .into_pyarray(py))
+    Ok(rgb_image(py, flat, img.height, img.width))
 }
 
 /// Renders frame 0 of a scene (its initial state).
@@ -425,9 +435,7 @@ fn reflectance_flat<'py>(
 fn load_image<'py>(py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyArray3<f32>>> {
     let img = load_rgb(Path::new(path)).map_err(err)?;
     let flat: Vec<f32> = img.texels.iter().flat_map(|t| t.to_array()).collect();
-    Ok(Array::from_shape_vec((img.height, img.width, 3), flat)
-        .expect("3 per texel")
-        .into_pyarray(py))
+    Ok(rgb_image(py, flat, img.height, img.width))
 }
 
 #[pymodule]

@@ -46,6 +46,18 @@ impl Builder {
         self.accessors.len() - 1
     }
 
+    /// A float SCALAR accessor: a custom per-vertex attribute such as `_THICKNESS`.
+    fn scalars(&mut self, values: &[f32]) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let view = self.view(&bytes, ARRAY_BUFFER);
+        self.accessor(json!({
+            "bufferView": view,
+            "componentType": FLOAT,
+            "count": values.len(),
+            "type": "SCALAR",
+        }))
+    }
+
     fn vec3(&mut self, values: &[[f32; 3]], bounds: bool) -> usize {
         let bytes: Vec<u8> = values
             .iter()
@@ -104,15 +116,7 @@ pub(crate) fn write_glb(
         attributes.insert("NORMAL".into(), json!(b.vec3(&normals, false)));
     }
     for (name, values) in extra {
-        let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
-        let view = b.view(&bytes, ARRAY_BUFFER);
-        let accessor = b.accessor(json!({
-            "bufferView": view,
-            "componentType": FLOAT,
-            "count": values.len(),
-            "type": "SCALAR",
-        }));
-        attributes.insert(custom_attribute_name(name), json!(accessor));
+        attributes.insert(custom_attribute_name(name), json!(b.scalars(values)));
     }
     let index_bytes: Vec<u8> = soup
         .triangles
@@ -279,18 +283,8 @@ pub(crate) fn write_labelled_glb(
         attributes.insert("POSITION".into(), json!(b.vec3(&sheet_positions, true)));
         attributes.insert("NORMAL".into(), json!(b.vec3(&normals, false)));
         for (name, values) in extra {
-            let bytes: Vec<u8> = used
-                .iter()
-                .flat_map(|&v| values[v as usize].to_le_bytes())
-                .collect();
-            let view = b.view(&bytes, ARRAY_BUFFER);
-            let accessor = b.accessor(json!({
-                "bufferView": view,
-                "componentType": FLOAT,
-                "count": used.len(),
-                "type": "SCALAR",
-            }));
-            attributes.insert(custom_attribute_name(name), json!(accessor));
+            let sheet: Vec<f32> = used.iter().map(|&v| values[v as usize]).collect();
+            attributes.insert(custom_attribute_name(name), json!(b.scalars(&sheet)));
         }
         for &v in &used {
             local[v as usize] = u32::MAX;

@@ -543,18 +543,11 @@ impl SimRun {
         let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
             return Ok(None);
         };
+        // The survivors keep their liquid, measured on the areas they have now.
+        self.flush_film()?;
         let Some(sim) = self.sim.as_mut() else {
             return Ok(None);
         };
-        // The survivors keep their liquid, measured on the areas they have now.
-        if let Some(flow) = &mut self.flow {
-            flow.flush(
-                &mut self.thickness_nm,
-                self.borders.as_mut(),
-                sim,
-                self.clock.dt,
-            )?;
-        }
         let (step, time) = (sim.step_count(), sim.time());
         let removed = sim
             .remove_component(c as u32)
