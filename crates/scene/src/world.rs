@@ -112,11 +112,7 @@ pub fn load_thickness_samples(
     translate: [f64; 3],
 ) -> Result<(Vec<DVec3>, Vec<f64>)> {
     let path = Path::new(source);
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = bubble_sim::io::extension_lower(path);
     let (mut points, values) = match ext.as_str() {
         "glb" | "gltf" => {
             let (soup, values) = bubble_sim::io::load_mesh_with_attribute(path, "thickness")?;
@@ -310,11 +306,7 @@ pub fn is_foam_source(source: &str) -> bool {
     if !path.exists() {
         return foam_shapes::is_foam_builtin(source);
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = bubble_sim::io::extension_lower(path);
     match ext.as_str() {
         "obj" => bubble_sim::io::label_path(path).exists(),
         "glb" | "gltf" => matches!(bubble_sim::io::load_labelled_gltf(path), Ok(Some(_))),

@@ -3,6 +3,8 @@
 //! the same liquid to 1e-9 through drainage and remeshing; each border's radius
 //! follows its liquid through the cross-section `(√3 − π/2) r²`.
 
+mod common;
+
 use bubble_sim::dynamics::{Dt, SimParams};
 use bubble_sim::foam::shapes::{double_bubble, double_edge};
 use bubble_sim::run::{RemeshConfig, RunConfig, RunInput, SimRun};
@@ -10,16 +12,7 @@ use bubble_sim::thickness::{border_cross_section, ThicknessParams};
 
 /// `double:1,2` at 1.6× its default edge (a quick mesh), films at 500 nm.
 fn double_input() -> RunInput {
-    let (soup, labels) = double_bubble(1.0, 2.0, 1.6 * double_edge(1.0, 2.0)).split();
-    let n = soup.positions.len();
-    RunInput {
-        component: soup.vertex_components(),
-        thickness_nm: vec![500.0; n],
-        ior: vec![1.33],
-        soup,
-        labels: Some(labels),
-        ..RunInput::default()
-    }
+    common::foam_input(double_bubble(1.0, 2.0, 1.6 * double_edge(1.0, 2.0)), 500.0)
 }
 
 fn config(film: Option<ThicknessParams>, remesh_every: usize) -> RunConfig {

@@ -8,6 +8,8 @@
 //!
 //! `cargo test -p bubble-sim --test foam_physics -- --nocapture` prints the figures.
 
+mod common;
+
 use std::path::Path;
 
 use bubble_sim::dynamics::SimParams;
@@ -17,7 +19,7 @@ use bubble_sim::foam::measure::{FoamMetrics, TETRAHEDRAL_ANGLE_DEG};
 use bubble_sim::foam::shapes::{double_bubble, double_edge, triple_bubble, triple_edge};
 use bubble_sim::foam::{FoamMesh, LabelledSoup, VertexKind};
 use bubble_sim::io::load_labelled_obj;
-use bubble_sim::run::{RemeshConfig, RunConfig, RunInput, SimRun, StepRecord};
+use bubble_sim::run::{RemeshConfig, RunConfig, SimRun, StepRecord};
 use glam::{DMat3, DVec3};
 
 // ---------------------------------------------------------------------------
@@ -26,16 +28,7 @@ use glam::{DMat3, DVec3};
 /// `border_refinement`: the foam remesher's target at the Plateau borders as a
 /// fraction of the target edge (1: uniform; see `foam/remesh/sizing.rs`).
 fn run_of(foam: LabelledSoup, damping: f64, remesh_every: usize, border_refinement: f64) -> SimRun {
-    let (soup, labels) = foam.split();
-    let n = soup.positions.len();
-    let input = RunInput {
-        component: soup.vertex_components(),
-        thickness_nm: vec![500.0; n],
-        ior: vec![1.33],
-        soup,
-        labels: Some(labels),
-        ..RunInput::default()
-    };
+    let input = common::foam_input(foam, 500.0);
     let config = RunConfig {
         params: SimParams {
             damping,

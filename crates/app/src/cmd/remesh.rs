@@ -29,12 +29,7 @@ pub struct RemeshArgs {
 }
 
 pub fn run(args: &RemeshArgs) -> Result<()> {
-    let ext = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = bubble_sim::io::extension_lower(&args.output);
     if ext != "obj" && ext != "glb" {
         return Err(anyhow!(
             "{}: output must be .obj or .glb",
@@ -66,7 +61,6 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
     let report = remesh(&mut mesh, &mut attrs, &params)
         .map_err(|e| anyhow!("{}: remeshing failed: {e}", args.input))?;
     let (out, _) = mesh.to_compact();
-    let q = MeshQuality::measure(&out.positions, &out.triangles);
     bubble_sim::io::save_mesh(&args.output, &out, None)?;
     let volume_after = total_volume(&mesh);
     let volume_change = if volume_before.abs() > 0.0 {
@@ -75,24 +69,48 @@ pub fn run(args: &RemeshArgs) -> Result<()> {
         0.0
     };
     if let Some(spec) = &args.stats {
-        let json = serde_json::json!({
-            "vertices": out.positions.len(),
-            "faces": out.triangles.len(),
-            "edge_length_mean": q.edge_length_mean,
-            "edge_length_cv": q.edge_length_cv,
-            "valence6_fraction": q.valence6_fraction,
-            "min_angle_deg": q.min_angle_deg,
-            "max_angle_deg": q.max_angle_deg,
-            "volume_change": volume_change,
-            "target_edge": report.target_edge,
-            "splits": report.splits,
-            "collapses": report.collapses,
-            "flips": report.flips,
-            "ms": report.ms,
-        });
-        super::render::write_json(spec, &json)?;
+        let counts = [report.splits, report.collapses, report.flips];
+        write_stats(
+            spec,
+            &out.positions,
+            &out.triangles,
+            counts,
+            report.target_edge,
+            report.ms,
+            volume_change,
+        )?;
     }
     Ok(())
+}
+
+/// The `--stats` object of a remesh, bubbles and foams alike: the result's quality, the
+/// volume change, and the operations (`[splits, collapses, flips]`, target edge, time).
+fn write_stats(
+    spec: &str,
+    positions: &[glam::DVec3],
+    triangles: &[[u32; 3]],
+    counts: [usize; 3],
+    target_edge: f64,
+    ms: f64,
+    volume_change: f64,
+) -> Result<()> {
+    let q = MeshQuality::measure(positions, triangles);
+    let json = serde_json::json!({
+        "vertices": positions.len(),
+        "faces": triangles.len(),
+        "edge_length_mean": q.edge_length_mean,
+        "edge_length_cv": q.edge_length_cv,
+        "valence6_fraction": q.valence6_fraction,
+        "min_angle_deg": q.min_angle_deg,
+        "max_angle_deg": q.max_angle_deg,
+        "volume_change": volume_change,
+        "target_edge": target_edge,
+        "splits": counts[0],
+        "collapses": counts[1],
+        "flips": counts[2],
+        "ms": ms,
+    });
+    super::render::write_json(spec, &json)
 }
 
 /// Enclosed volume summed over components (meaningful for closed ones).
@@ -132,23 +150,16 @@ fn remesh_foam(args: &RemeshArgs) -> Result<()> {
         bubble_sim::io::save_labelled_obj(&args.output, &foam)?;
     }
     if let Some(spec) = &args.stats {
-        let q = MeshQuality::measure(&foam.soup.positions, &foam.soup.triangles);
-        let json = serde_json::json!({
-            "vertices": foam.soup.positions.len(),
-            "faces": foam.soup.triangles.len(),
-            "edge_length_mean": q.edge_length_mean,
-            "edge_length_cv": q.edge_length_cv,
-            "valence6_fraction": q.valence6_fraction,
-            "min_angle_deg": q.min_angle_deg,
-            "max_angle_deg": q.max_angle_deg,
-            "volume_change": report.max_region_volume_change,
-            "target_edge": report.target_edge,
-            "splits": report.splits,
-            "collapses": report.collapses,
-            "flips": report.flips,
-            "ms": report.ms,
-        });
-        super::render::write_json(spec, &json)?;
+        let counts = [report.splits, report.collapses, report.flips];
+        write_stats(
+            spec,
+            &foam.soup.positions,
+            &foam.soup.triangles,
+            counts,
+            report.target_edge,
+            report.ms,
+            report.max_region_volume_change,
+        )?;
     }
     Ok(())
 }

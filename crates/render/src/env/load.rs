@@ -67,11 +67,7 @@ pub fn load_rgb(path: &Path) -> Result<RgbImage, EnvError> {
             path: path.to_owned(),
         });
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = bubble_sim::io::extension_lower(path);
     let img = match ext.as_str() {
         "exr" => load_exr(path)?,
         "hdr" => load_with_image(path, image::ImageFormat::Hdr, false)?,

@@ -149,11 +149,7 @@ pub fn save_image(
     tonemap: Tonemap,
 ) -> Result<(), ImageOutError> {
     let path = path.as_ref();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = bubble_sim::io::extension_lower(path);
     match ext.as_str() {
         "exr" => save_exr(path, img),
         "png" => save_png(path, img, exposure_ev, tonemap),

@@ -28,6 +28,15 @@ pub use hgf::{label_path, load_labelled_obj, save_labelled_obj};
 
 use crate::TriangleSoup;
 
+/// `path`'s extension in lower case ("" when it has none): formats are chosen by
+/// extension, case-insensitively, everywhere in the product.
+pub fn extension_lower(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 /// File formats the readers and writers know, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MeshFormat {
@@ -40,11 +49,7 @@ pub enum MeshFormat {
 impl MeshFormat {
     /// The format implied by `path`'s extension (case-insensitive).
     pub fn from_path(path: &Path) -> Result<Self, MeshIoError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
+        let ext = extension_lower(path);
         match ext.as_str() {
             "obj" => Ok(Self::Obj),
             "gltf" | "glb" => Ok(Self::Gltf),
@@ -113,11 +118,7 @@ pub fn save_mesh(
     soup: &TriangleSoup,
     normals: Option<&[DVec3]>,
 ) -> Result<(), MeshIoError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = extension_lower(path);
     match ext.as_str() {
         "obj" => save_obj(path, soup, normals),
         "glb" => save_glb(path, soup, normals, &[]),
@@ -195,11 +196,7 @@ pub fn load_labelled_gltf(path: &Path) -> Result<Option<crate::foam::LabelledSou
 /// Labelled files are validated; the unlabelled case is not, since an open film on
 /// a wire is a legitimate mesh without being a closed bubble.
 pub fn load_foam(path: &Path) -> Result<(crate::foam::LabelledSoup, bool), MeshIoError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = extension_lower(path);
     if ext == "obj" && label_path(path).is_file() {
         return Ok((load_labelled_obj(path)?, true));
     }

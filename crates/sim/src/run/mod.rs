@@ -698,11 +698,7 @@ impl SimRun {
     /// [`export_usd`](Self::export_usd) for sequences). As [`export`](Self::export)
     /// otherwise.
     pub fn export_to(&mut self, path: &Path) -> Result<bool, RunError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
+        let ext = crate::io::extension_lower(path);
         if !matches!(ext.as_str(), "obj" | "glb" | "usda") {
             return Err(crate::io::MeshIoError::UnknownExtension {
                 path: path.to_path_buf(),

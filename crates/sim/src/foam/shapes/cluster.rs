@@ -1319,26 +1319,8 @@ fn affine_projection(planes: &[(DVec3, f64)], p: DVec3) -> DVec3 {
 fn snap_and_smooth(foam: &mut LabelledSoup, packing: &ClusterPacking) {
     let nv = foam.soup.positions.len();
     let vertex_labels = labels_at_vertices(foam);
-    let mut faces_of_edge: HashMap<[u32; 2], u32> = HashMap::new();
-    for t in &foam.soup.triangles {
-        for k in 0..3 {
-            let (u, v) = (t[k], t[(k + 1) % 3]);
-            *faces_of_edge.entry([u.min(v), u.max(v)]).or_default() += 1;
-        }
-    }
     // Neighbours for smoothing: sheets average all, borders only along borders.
-    let mut all: Vec<Vec<u32>> = vec![Vec::new(); nv];
-    let mut along: Vec<Vec<u32>> = vec![Vec::new(); nv];
-    let mut edges: Vec<(&[u32; 2], &u32)> = faces_of_edge.iter().collect();
-    edges.sort_unstable();
-    for (e, &count) in edges {
-        for (x, y) in [(e[0], e[1]), (e[1], e[0])] {
-            all[x as usize].push(y);
-            if count >= 3 {
-                along[x as usize].push(y);
-            }
-        }
-    }
+    let (all, along) = neighbourhoods(foam);
     let mut constraint: Vec<Constraint> = Vec::with_capacity(nv);
     let mut corners: HashMap<Vec<u32>, (usize, f64)> = HashMap::new();
     for (v, labels) in vertex_labels.iter().enumerate() {
