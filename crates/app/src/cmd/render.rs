@@ -165,7 +165,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         if frame > 0 {
             let t = Instant::now();
             for _ in 0..r.steps_per_frame {
-                sim.step().with_context(|| format!("frame {frame}"))?;
+                sim.advance().with_context(|| format!("frame {frame}"))?;
             }
             sim_ms += t.elapsed().as_secs_f64() * 1e3;
         }

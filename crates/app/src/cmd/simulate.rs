@@ -184,11 +184,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         if args.export.is_some() && ((i + 1) % export_every == 0 || i + 1 == steps) {
             run.advance_film_next_step();
         }
-        match run.step() {
-            Ok(record) => {
-                if let Some(s) = stats.as_mut() {
-                    s.line(&record.to_json())?;
-                }
+        // The stats line's measurements cost more than a foam's step: only when
+        // one is written.
+        let stepped = match stats.as_mut() {
+            Some(s) => run.step().map(|record| s.line(&record.to_json())),
+            None => run.advance().map(|_| Ok(())),
+        };
+        match stepped {
+            Ok(written) => {
+                written?;
                 if let Some(e) = exports.as_mut() {
                     if (i + 1) % export_every == 0 && i + 1 != steps {
                         e.frame(&mut run)?;

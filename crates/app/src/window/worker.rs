@@ -357,7 +357,8 @@ impl Worker {
         loop {
             // A bug in a step must not take the window down: it becomes an error message.
             let step =
-                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run.step())) {
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run.advance()))
+                {
                     Ok(r) => r.map_err(|e| format!("{e:#}")),
                     Err(p) => {
                         let why = p
@@ -375,7 +376,7 @@ impl Worker {
                     if rec.remesh_ms > 0.0 {
                         self.last_remesh_ms = Some(rec.remesh_ms);
                     }
-                    self.events.extend(rec.events);
+                    self.events.extend(self.run.take_events());
                     self.last_report = Some(rec.report);
                     self.thickness_pending |= self.run.has_film_flow();
                 }

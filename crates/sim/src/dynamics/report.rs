@@ -27,9 +27,9 @@ pub struct StepReport {
     pub cg_iterations: u32,
     /// Final `|r| / |b|` of the implicit solve (0 for semi-implicit).
     pub cg_residual: f64,
-    /// Wall-clock milliseconds of a foam's region volume correction within `step`
-    /// (its face passes, moves and solves); 0 for plain meshes, which do not time
-    /// their correction.
+    /// Wall-clock milliseconds of the volume correction within `step`, the commit
+    /// aside: a foam's region solve (its face passes, solves and moves), a plain
+    /// mesh's face pass and Newton on its cubic.
     pub volume_ms: f64,
     /// Wall-clock milliseconds spent in `step`.
     pub step_ms: f64,

@@ -918,6 +918,7 @@ impl Simulation {
 
         // 2. One pass over the faces: blow-up checks, areas, volumes (as a cubic
         //    along the correction directions for the normal correction).
+        let volume_start = Instant::now();
         let ch = passes::measure_faces(
             &view,
             &self.positions,
@@ -985,6 +986,7 @@ impl Simulation {
             }
         }
         report.volume_iterations = iterations;
+        report.volume_ms = volume_start.elapsed().as_secs_f64() * 1e3;
 
         // 4. Commit.
         passes::commit(

@@ -141,3 +141,40 @@ fn a_foam_exports_its_labels_beside_the_obj() {
     assert_eq!(&back.labels, &run.face_labels().unwrap().labels);
     assert_eq!(back.soup.positions.len(), run.positions().len());
 }
+
+/// `advance` skips only the measuring: a foam run (film flow and remeshing on)
+/// advanced without stats lines is bit for bit the run stepped with them, and its
+/// one stats line at the end is the line the stepped run wrote for that step
+/// (timings aside).
+#[test]
+fn advancing_without_stats_is_stepping_with_them() {
+    let make = || {
+        let mut cfg = config();
+        cfg.film = Some(ThicknessParams {
+            drainage: 0.05,
+            ..ThicknessParams::default()
+        });
+        cfg.remesh.every = 4;
+        cfg.params.dt = Dt::Auto;
+        SimRun::new(sample_input(), cfg).unwrap()
+    };
+    let (mut stepped, mut advanced) = (make(), make());
+    for _ in 0..9 {
+        stepped.step().unwrap();
+        advanced.advance().unwrap();
+    }
+    assert_eq!(stepped.positions(), advanced.positions());
+    assert_eq!(stepped.triangles(), advanced.triangles());
+    assert_eq!(stepped.thickness_nm, advanced.thickness_nm);
+    let outcome = stepped.advance().unwrap();
+    let mut a = stepped.record(outcome).to_json();
+    let outcome = advanced.advance().unwrap();
+    let mut b = advanced.record(outcome).to_json();
+    for json in [&mut a, &mut b] {
+        for key in ["step_ms", "remesh_ms", "thickness_ms"] {
+            json[key] = 0.0.into();
+        }
+    }
+    assert!(a.get("border_vertex_angle_max_dev_deg").is_some());
+    assert_eq!(a, b);
+}

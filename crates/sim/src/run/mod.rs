@@ -27,7 +27,7 @@ pub use bursting::{BurstEvent, BurstReason};
 pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
 pub use error::RunError;
 pub use hole::HoleFilm;
-pub use record::{BubbleStat, RegionStat, StepRecord};
+pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
 pub use remesher::{remesh_foam_simulation, remesh_simulation};
 pub use wires::NUDGE_PER_STEP;
 
@@ -277,8 +277,20 @@ impl SimRun {
     }
 
     /// One dynamics step, the film flow, remeshing when it is due, then the pops that
-    /// are due (threshold first, then the schedule).
+    /// are due (threshold first, then the schedule), with its stats line
+    /// ([`Self::advance`] then [`Self::record`]).
     pub fn step(&mut self) -> Result<StepRecord, RunError> {
+        let outcome = self.advance()?;
+        Ok(self.record(outcome))
+    }
+
+    /// [`Self::step`] without measuring anything for a stats line: for front ends
+    /// that print none (`bubble render`, the window, `simulate` without `--stats`).
+    /// A foam's stats (the pressure fit, Plateau's angles, mesh quality) cost
+    /// several times the step itself. Pops are kept for the next [`Self::record`]
+    /// (or [`Self::take_events`]). Measuring changes nothing, so a run stepped this
+    /// way goes exactly as one stepped with [`Self::step`].
+    pub fn advance(&mut self) -> Result<StepOutcome, RunError> {
         let Some(sim) = self.sim.as_mut() else {
             return Ok(self.step_empty());
         };
@@ -347,7 +359,12 @@ impl SimRun {
             self.refresh_report(&mut report);
         }
         self.advance_holes();
-        Ok(self.record(report, remesh_ms, topology_changed, thickness_ms))
+        Ok(StepOutcome {
+            report,
+            remesh_ms,
+            topology_changed,
+            thickness_ms,
+        })
     }
 
     /// Makes the next step advance the film even if the cadence would wait, so
@@ -450,7 +467,7 @@ impl SimRun {
 
     /// After the last pop the scene is the empty environment; time goes on so renders
     /// and stats keep their cadence.
-    fn step_empty(&mut self) -> StepRecord {
+    fn step_empty(&mut self) -> StepOutcome {
         let start = Instant::now();
         self.clock.step += 1;
         self.clock.time += self.clock.dt;
@@ -462,16 +479,23 @@ impl SimRun {
             step_ms: start.elapsed().as_secs_f64() * 1e3,
             ..StepReport::default()
         };
-        self.record(report, 0.0, false, 0.0)
+        StepOutcome {
+            report,
+            remesh_ms: 0.0,
+            topology_changed: false,
+            thickness_ms: 0.0,
+        }
     }
 
-    fn record(
-        &mut self,
-        report: StepReport,
-        remesh_ms: f64,
-        topology_changed: bool,
-        thickness_ms: f64,
-    ) -> StepRecord {
+    /// The stats line of the step that gave `outcome` (the last one: the state is
+    /// measured now), with the pops since the previous line.
+    pub fn record(&mut self, outcome: StepOutcome) -> StepRecord {
+        let StepOutcome {
+            report,
+            remesh_ms,
+            topology_changed,
+            thickness_ms,
+        } = outcome;
         let thickness = self.thickness_stats().unwrap_or_default();
         let borders = self.border_stats(thickness.liquid_volume);
         let mins = self.min_thickness_per_bubble();

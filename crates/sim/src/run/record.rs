@@ -27,6 +27,16 @@ pub struct RegionStat {
     pub pressure: f64,
 }
 
+/// What a step did, before anything is measured for its stats line
+/// ([`super::SimRun::advance`]; [`super::SimRun::record`] makes the line).
+#[derive(Clone, Debug)]
+pub struct StepOutcome {
+    pub report: StepReport,
+    pub remesh_ms: f64,
+    pub topology_changed: bool,
+    pub thickness_ms: f64,
+}
+
 /// Everything one step of `bubble simulate` reports.
 pub struct StepRecord {
     pub report: StepReport,
