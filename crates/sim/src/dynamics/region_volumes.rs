@@ -83,8 +83,15 @@ struct FoamScratch {
     /// Per sheet: `t = d_lo − d_hi`.
     t: Vec<f64>,
     matrix: Vec<f64>,
-    /// `∂V/∂d` at `d = 0`, kept because the solve destroys `matrix`.
+    /// `∂V/∂d` at the iterate it was evaluated at, kept because the solve destroys
+    /// `matrix`, and reused by later steps (see [`Foam::correct`]).
     jacobian: Vec<f64>,
+    /// Corrections since `jacobian` was evaluated; `None` before the first.
+    jacobian_age: Option<u32>,
+    /// The last step's solution `d` and its time step, the next step's first
+    /// iterate (see [`Foam::correct`]); empty before the first step.
+    last_d: Vec<f64>,
+    last_dt: f64,
     rhs: Vec<f64>,
     /// Per term of [`TermLayout`]: `β_q`, a border vertex's move being `Σ t_q β_q`.
     beta: Vec<DVec3>,
@@ -195,6 +202,9 @@ impl TermLayout {
     }
 }
 
+/// Steps a Jacobian of [`Foam::correct`] serves before it is evaluated afresh.
+const JACOBIAN_REUSE: u32 = 8;
+
 /// Per sheet in the face pass: `[V₀, V₁, V₂, V₃, area]`, the cubic `V(t)` of its
 /// faces away from borders and the area of all its faces.
 const SHEET_STRIDE: usize = 5;
@@ -202,7 +212,7 @@ const SHEET_STRIDE: usize = 5;
 /// What one correction did.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FoamCorrection {
-    /// Solves made (0 when the integrated state already met the tolerance).
+    /// Solves made (0 when the first iterate already met the tolerance).
     pub iterations: u32,
     /// Largest `|V − V_target| / V_target` over the closed regions, at the corrected
     /// positions.
@@ -364,6 +374,19 @@ impl Foam {
     /// holds the integrator's unoriented `M⁻¹∇V` per vertex at `x`; the directions of
     /// sheet vertices with mixed winding are recomputed there. On success the
     /// volumes of the corrected `xn` wait in the scratch for [`Self::swap_measured`].
+    ///
+    /// `dt`: the step's time step, for a step (`None`: a projection, which starts
+    /// from `d = 0` and leaves the next step's start alone). A step starts from the
+    /// last step's `d` scaled by `(dt / dt_last)²`: the pull the correction answers
+    /// is the surface tension's `σ M⁻¹L x dt²`, which changes little from step to
+    /// step (on HGF's sample the first error falls from ~4e-4 to ~3e-7). The
+    /// Jacobian is a chord method's: evaluated at the first iterate of a step and
+    /// reused for up to [`JACOBIAN_REUSE`] steps (the moves change it by their
+    /// relative size: a stale one still gains about three digits per solve, a fresh
+    /// one six, and differentiating the border faces costs about two evaluations),
+    /// and evaluated afresh at the next iterate whenever a solve gained less than
+    /// two.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn correct(
         &mut self,
         mesh: &MeshView,
@@ -372,21 +395,36 @@ impl Foam {
         dirs: &mut [DVec3],
         tolerance: f64,
         max_iterations: u32,
+        dt: Option<f64>,
     ) -> Result<FoamCorrection, FoamFailure> {
         let nc = self.topo.closed.len();
         self.prepare(mesh, x, xn, dirs)?;
-        self.scratch.d.fill(0.0);
+        let s = &mut self.scratch;
+        match dt {
+            Some(dt) if s.last_d.len() == nc && s.last_dt > 0.0 => {
+                let scale = (dt / s.last_dt).powi(2);
+                for (d, &last) in s.d.iter_mut().zip(&s.last_d) {
+                    *d = last * scale;
+                }
+            }
+            _ => s.d.fill(0.0),
+        }
+        let mut fresh = match s.jacobian_age {
+            Some(age) if age < JACOBIAN_REUSE && s.jacobian.len() == nc * nc => {
+                s.jacobian_age = Some(age + 1);
+                false
+            }
+            _ => true,
+        };
         let mut iterations = 0;
+        let mut previous = f64::INFINITY;
         let error = loop {
             self.set_moves();
-            // The Jacobian at the first iterate only (a chord method): it changes by
-            // the relative size of the moves, ~1e-4, so later iterations still gain
-            // about four digits each, and the border faces are not differentiated
-            // again.
-            self.evaluate(mesh, xn, dirs, iterations == 0);
+            self.evaluate(mesh, xn, dirs, fresh);
             let s = &mut self.scratch;
-            if iterations == 0 {
+            if fresh {
                 s.jacobian.clone_from(&s.matrix);
+                s.jacobian_age = Some(0);
             } else {
                 s.matrix.clone_from(&s.jacobian);
             }
@@ -400,6 +438,10 @@ impl Foam {
             if error < tolerance || iterations >= max_iterations {
                 break error;
             }
+            // A stale Jacobian that gains less than two digits is evaluated afresh
+            // at the next iterate.
+            let refresh = !fresh && error > 1e-2 * previous;
+            previous = error;
             for (k, &r) in self.topo.closed.iter().enumerate() {
                 s.rhs[k] = self.targets[r as usize] - s.volumes[r as usize];
             }
@@ -410,8 +452,14 @@ impl Foam {
                 s.d[k] += s.rhs[k];
             }
             iterations += 1;
+            fresh = refresh;
         };
-        if iterations > 0 {
+        let s = &mut self.scratch;
+        if let Some(dt) = dt {
+            s.last_d.clone_from(&s.d);
+            s.last_dt = dt;
+        }
+        if s.d.iter().any(|&d| d != 0.0) {
             apply_moves(&self.topo, &self.layout, dirs, xn, &self.scratch);
         }
         Ok(FoamCorrection { iterations, error })
@@ -594,6 +642,7 @@ impl Foam {
                 + s.t.capacity()
                 + s.matrix.capacity()
                 + s.jacobian.capacity()
+                + s.last_d.capacity()
                 + s.rhs.capacity()
                 + s.face_acc.capacity())
                 * 8

@@ -34,6 +34,16 @@ const AUTO_MAX_MOVE: f64 = 0.25;
 const AUTO_RETRIES: u32 = 8;
 /// How fast `Dt::Auto` returns to the full step after it had to shorten one.
 const AUTO_GROWTH: f64 = 1.25;
+/// A foam's automatic step stays this far below the last step that failed. Foams
+/// are held back by their slivers (a step long enough to invert one fails after its
+/// integration and face pass, most of a step's cost), not by stability, and
+/// growing by [`AUTO_GROWTH`] after each halving failed every four steps or so on
+/// HGF's sample and `cluster:20` (16% and 31% of steps retried); below a ceiling
+/// that relaxes by [`AUTO_CEILING_RELAX`] per step, about one in twenty. Plain
+/// meshes have no ceiling (their steps stay as they were).
+const AUTO_CEILING_MARGIN: f64 = 0.8;
+/// Growth per committed step of [`AUTO_CEILING_MARGIN`]'s ceiling.
+const AUTO_CEILING_RELAX: f64 = 1.01;
 
 /// Soap-film dynamics on compact arrays: `M ẍ = σ L x + M g − γ M ẋ` with the
 /// enclosed volume of every closed component held at its target.
@@ -82,6 +92,9 @@ pub struct Simulation {
     /// Fraction of the `Dt::Auto` step to try next (≤ 1): remembers that the last
     /// step had to be shortened, so the next one does not start with a failure.
     auto_scale: f64,
+    /// A foam's `Dt::Auto` step that last failed (∞: none), relaxed by
+    /// [`AUTO_CEILING_RELAX`] per step: see [`AUTO_CEILING_MARGIN`].
+    dt_ceiling: f64,
     scratch: Scratch,
     /// The face labels and region volumes of a foam; `None` for unlabelled meshes.
     foam: Option<Box<Foam>>,
@@ -281,6 +294,7 @@ impl Simulation {
             areas: v.areas,
             lambda_max: None,
             auto_scale: 1.0,
+            dt_ceiling: f64::INFINITY,
             scratch: Scratch::default(),
             foam: None,
         };
@@ -437,6 +451,7 @@ impl Simulation {
             areas: Vec::new(),
             lambda_max: None,
             auto_scale: self.auto_scale,
+            dt_ceiling: f64::INFINITY,
             scratch: Scratch::default(),
             foam: None,
         }
@@ -769,7 +784,8 @@ impl Simulation {
         }
         let auto = self.params.dt == Dt::Auto;
         let (mut dt, max_move) = if auto {
-            (limit * self.auto_scale, AUTO_MAX_MOVE)
+            let dt = limit * self.auto_scale;
+            (dt.min(AUTO_CEILING_MARGIN * self.dt_ceiling), AUTO_MAX_MOVE)
         } else {
             (limit, f64::INFINITY)
         };
@@ -788,12 +804,16 @@ impl Simulation {
                 Ok(mut report) => {
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
+                        self.dt_ceiling *= AUTO_CEILING_RELAX;
                     }
                     report.step_ms = start.elapsed().as_secs_f64() * 1e3;
                     return Ok(report);
                 }
                 Err(failure) if auto && retries < AUTO_RETRIES => {
                     retries += 1;
+                    if self.foam.is_some() {
+                        self.dt_ceiling = self.dt_ceiling.min(dt);
+                    }
                     dt *= match failure {
                         // Displacement is v dt + a dt², so shrinking dt by s
                         // shrinks it by at least s.
@@ -1060,6 +1080,7 @@ impl Simulation {
                 &mut dirs,
                 self.params.volume_tolerance,
                 MAX_VOLUME_ITERATIONS,
+                None,
             )
             .map_err(|f| match f {
                 FoamFailure::BadFace(face) => SimError::BlowUp {
@@ -1112,6 +1133,7 @@ impl Simulation {
                 &mut s.normals,
                 self.params.volume_tolerance,
                 MAX_VOLUME_ITERATIONS,
+                Some(dt),
             )
             .map_err(|f| match f {
                 FoamFailure::BadFace(face) => {
