@@ -16,7 +16,9 @@ struct FilmLutParams {
     min_cos: f32,
     // ln(min_cos): rows are geometric, cos θ_i = min_cos^(1 − i/(rows − 1)).
     ln_min_cos: f32,
-    pad0: f32,
+    // Rows of one film's table: the textures stack one table per film (FilmLuts), film
+    // `layer` in rows layer·film_rows .. (layer + 1)·film_rows.
+    film_rows: u32,
     pad1: f32,
 }
 
@@ -35,15 +37,16 @@ struct FilmLutTap {
     w: vec4f,
 }
 
-fn film_lut_tap(c: f32, thickness_nm: f32) -> FilmLutTap {
-    let dims = vec2i(textureDimensions(film_lut_reflect));
-    let k = film_lut_params.outer_ior / film_lut_params.film_ior;
+fn film_lut_tap(ior: FilmIor, layer: u32, c: f32, thickness_nm: f32) -> FilmLutTap {
+    let dims = vec2i(i32(textureDimensions(film_lut_reflect).x), i32(film_lut_params.film_rows));
+    let k = ior.outer_ior / ior.film_ior;
     let cf = sqrt(abs(1.0 - k * k * (1.0 - c * c)));
     let p = min(max(thickness_nm, 0.0) * cf, film_lut_params.max_path_nm);
     let row = clamp(1.0 - log(c) / film_lut_params.ln_min_cos, 0.0, 1.0);
     let uv = vec2f(p / film_lut_params.max_path_nm * f32(dims.x - 1), row * f32(dims.y - 1));
-    let ij = clamp(vec2i(floor(uv)), vec2i(0), dims - vec2i(2));
+    var ij = clamp(vec2i(floor(uv)), vec2i(0), dims - vec2i(2));
     let f = uv - vec2f(ij);
+    ij.y += i32(layer) * dims.y;
     let t = f.x;
     let t2 = t * t;
     let t3 = t2 * t;
@@ -68,8 +71,7 @@ fn film_lut_fetch(tex: texture_2d<f32>, tap: FilmLutTap) -> vec4f {
 
 // Near grazing incidence the film is a high-finesse etalon whose fringes are narrower than
 // the table's spacing: sum the 81 wavelengths exactly (a thin rim of each bubble).
-fn film_lut_direct(c: f32, thickness_nm: f32) -> FilmRgb {
-    let ior = FilmIor(film_lut_params.outer_ior, film_lut_params.film_ior, film_lut_params.inner_ior);
+fn film_lut_direct(ior: FilmIor, c: f32, thickness_nm: f32) -> FilmRgb {
     var out = FilmRgb(vec3f(0.0), vec3f(0.0));
     for (var k = 0u; k < FILM_CIE_COUNT; k++) {
         let rt = film_rt_spectral(ior, c, thickness_nm, 380.0 + 5.0 * f32(k));
@@ -81,11 +83,17 @@ fn film_lut_direct(c: f32, thickness_nm: f32) -> FilmRgb {
 
 // Reflected and transmitted linear sRGB of the film (D65-integrated spectral colour).
 fn film_rt_lut(cos_theta: f32, thickness_nm: f32) -> FilmRgb {
+    let ior = FilmIor(film_lut_params.outer_ior, film_lut_params.film_ior, film_lut_params.inner_ior);
+    return film_rt_lut_layer(ior, 0u, cos_theta, thickness_nm);
+}
+
+// The same for film `layer` of the stacked tables, whose refractive indices are `ior`.
+fn film_rt_lut_layer(ior: FilmIor, layer: u32, cos_theta: f32, thickness_nm: f32) -> FilmRgb {
     let c = clamp(cos_theta, 0.0, 1.0);
     if c < film_lut_params.min_cos {
-        return film_lut_direct(c, thickness_nm);
+        return film_lut_direct(ior, c, thickness_nm);
     }
-    let tap = film_lut_tap(c, thickness_nm);
+    let tap = film_lut_tap(ior, layer, c, thickness_nm);
     let r = film_lut_fetch(film_lut_reflect, tap);
     let t = film_lut_fetch(film_lut_transmit, tap);
     return FilmRgb(r.rgb, t.rgb);

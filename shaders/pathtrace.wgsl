@@ -26,9 +26,6 @@ struct Params {
     seed: u32,
     split_bounces: u32,
     film_model: u32,
-    // outer, film and inner refractive index for the exact (rgb3, spectral) film models
-    film_ior: vec3f,
-    pad0: f32,
 }
 
 struct Material {
@@ -49,11 +46,16 @@ struct Material {
 @group(0) @binding(5) var<storage, read_write> pt_accum: array<vec4f>;
 // Rays traced, as a 64-bit count (low word, high word), for the Mrays/s statistic.
 @group(0) @binding(6) var<storage, read_write> pt_counter: array<atomic<u32>, 2>;
+// Per film index (a bubble triangle's meta & ~PT_FILM_FLAG): outer, film and inner
+// refractive index (xyz); the index is also the film's layer of the stacked film tables.
+@group(0) @binding(7) var<storage, read> pt_films: array<vec4f>;
 
 const PT_PI: f32 = 3.14159265358979;
 const PT_NO_GROUND: u32 = 0xffffffffu;
 const PT_GROUND_SLOT: u32 = 0xfffffffeu;
-const PT_BUBBLE: u32 = 0xffffffffu;
+// Triangle meta bit of a bubble film (low bits: its film index); FILM_META_FLAG in
+// tracer/scene.rs.
+const PT_FILM_FLAG: u32 = 0x80000000u;
 const PT_FAR: f32 = 1.0e30;
 const PT_MAX_SPLIT: u32 = 4u;
 const PT_RR_DEPTH: u32 = 3u;
@@ -120,16 +122,6 @@ fn pt_trace(o: vec3f, d: vec3f, tmin: f32, tmax: f32) -> BvhHit {
     return h;
 }
 
-fn pt_occluded(o: vec3f, d: vec3f, tmin: f32, tmax: f32) -> bool {
-    pt_rays += 1u;
-    if P.ground_material != PT_NO_GROUND && d.y != 0.0 {
-        let t = (P.ground_height - o.y) / d.y;
-        if t >= tmin && t < tmax {
-            return true;
-        }
-    }
-    return bvh_trace(o, d, tmin, tmax, true).slot != BVH_MISS;
-}
 
 // ---------------------------------------------------------------- thin film
 // In the spectral model the three colour channels of every throughput and radiance carry
@@ -160,8 +152,9 @@ fn pt_to_rgb(l: vec3f) -> vec3f {
     return l;
 }
 
-fn pt_film(cos_theta: f32, thickness: f32) -> FilmRgb {
-    let ior = FilmIor(P.film_ior.x, P.film_ior.y, P.film_ior.z);
+fn pt_film(film: u32, cos_theta: f32, thickness: f32) -> FilmRgb {
+    let fi = pt_films[film];
+    let ior = FilmIor(fi.x, fi.y, fi.z);
     if P.film_model == 1u {
         return film_rt_rgb3(ior, cos_theta, thickness);
     }
@@ -171,7 +164,49 @@ fn pt_film(cos_theta: f32, thickness: f32) -> FilmRgb {
         let c = film_rt_spectral(ior, cos_theta, thickness, pt_lambda.z);
         return FilmRgb(vec3f(a.x, b.x, c.x), vec3f(a.y, b.y, c.y));
     }
-    return film_rt_lut(cos_theta, thickness);
+    return film_rt_lut_layer(ior, film, cos_theta, thickness);
+}
+
+// What reaches o from the environment along d (`transmittance` in tracer/cpu/integrator.rs):
+// films pass light weighted by their transmittance T at each crossing, anything else blocks;
+// at most `crossings` films, the film hits a BSDF-sampled path from the same vertex could
+// still take before max_depth (so the MIS weights of both strategies sum to one).
+fn pt_transmittance(o_in: vec3f, d: vec3f, crossings_in: u32) -> vec3f {
+    var tr = vec3f(1.0);
+    var o = o_in;
+    var tmin = 0.0;
+    var crossings = crossings_in;
+    loop {
+        let h = pt_trace(o, d, tmin, PT_FAR);
+        if h.slot == BVH_MISS {
+            return tr;
+        }
+        if h.slot == PT_GROUND_SLOT || crossings == 0u {
+            return vec3f(0.0);
+        }
+        let tri = bvh_tris[h.slot];
+        if (tri.meta_bits & PT_FILM_FLAG) == 0u {
+            return vec3f(0.0);
+        }
+        let s0 = pt_shading[h.slot * 3u];
+        let s1 = pt_shading[h.slot * 3u + 1u];
+        let s2 = pt_shading[h.slot * 3u + 2u];
+        let w0 = 1.0 - h.u - h.v;
+        let sv = s0 * w0 + s1 * h.u + s2 * h.v;
+        let ns = normalize(sv.xyz);
+        let cos_t = clamp(abs(dot(ns, d)), 0.0, 1.0);
+        let rt = pt_film(tri.meta_bits & ~PT_FILM_FLAG, cos_t, sv.w);
+        // where the BSDF-sampled path never transmits, neither does this estimate
+        if pt_lum(rt.t) <= 0.0 {
+            return vec3f(0.0);
+        }
+        tr *= rt.t;
+        crossings -= 1u;
+        let p = o + d * h.t;
+        o = p;
+        tmin = pt_offset(p);
+    }
+    return tr;
 }
 
 // ---------------------------------------------------------------- opaque materials
@@ -269,7 +304,8 @@ struct Branch {
     o: vec3f,
     tmin: f32,
     d: vec3f,
-    // solid-angle pdf of the last opaque bounce that generated d, 0 after a specular event
+    // solid-angle pdf of the last opaque bounce that generated d, 0 after a direction-
+    // changing specular event (a straight film transmission keeps it)
     mis_pdf: f32,
     beta: vec3f,
     depth: u32,
@@ -346,9 +382,9 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                 ns = -ns;
             }
             b.depth += 1u;
-            if meta_id == PT_BUBBLE {
+            if (meta_id & PT_FILM_FLAG) != 0u {
                 let cos_t = clamp(abs(dot(ns, b.d)), 0.0, 1.0);
-                let rt = pt_film(cos_t, thickness);
+                let rt = pt_film(meta_id & ~PT_FILM_FLAG, cos_t, thickness);
                 let refl = reflect(b.d, ns);
                 let lr = max(pt_lum(rt.r), 0.0);
                 let lt = max(pt_lum(rt.t), 0.0);
@@ -358,8 +394,8 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                 let pr = lr / (lr + lt);
                 if b.splits < P.split_bounces && sp < PT_MAX_SPLIT {
                     // transmission branch waits on the stack; reflection continues
-                    stack[sp] = Branch(p, eps, b.d, 0.0, b.beta * rt.t, b.depth, b.splits + 1u,
-                        b.rr_scale * (1.0 - pr));
+                    stack[sp] = Branch(p, eps, b.d, b.mis_pdf, b.beta * rt.t, b.depth,
+                        b.splits + 1u, b.rr_scale * (1.0 - pr));
                     sp += 1u;
                     b.splits += 1u;
                     b.rr_scale *= pr;
@@ -367,17 +403,20 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                     b.tmin = 0.0;
                     b.d = refl;
                     b.beta *= rt.r;
+                    b.mis_pdf = 0.0;
                 } else if pt_rand() < pr {
                     b.beta *= rt.r / pr;
                     b.o = p + ng * eps;
                     b.tmin = 0.0;
                     b.d = refl;
+                    b.mis_pdf = 0.0;
                 } else {
+                    // straight through: the direction, and so its MIS pdf, is unchanged
+                    // (see the MIS note in tracer/cpu/integrator.rs's `radiance`)
                     b.beta *= rt.t / (1.0 - pr);
                     b.o = p;
                     b.tmin = eps;
                 }
-                b.mis_pdf = 0.0;
             } else if pt_materials[meta_id].kind == 2u {
                 // A delta lobe: no light sample; reflect or refract by Fresnel.
                 let ior = pt_materials[meta_id].ior;
@@ -403,10 +442,14 @@ fn pt_radiance(o0: vec3f, d0: vec3f) -> vec3f {
                 let es = env_sample(pt_rand2());
                 if es.pdf > 0.0 && dot(ng, es.dir) > 0.0 {
                     let f = pt_bsdf_eval(m, n, wo, es.dir);
-                    if pt_max3(f) > 0.0 && !pt_occluded(po, es.dir, 0.0, PT_FAR) {
-                        let pb = pt_bsdf_pdf(m, n, wo, es.dir);
-                        let w = es.pdf * es.pdf / (es.pdf * es.pdf + pb * pb);
-                        l += b.beta * f * pt_colour(es.radiance) * (w / es.pdf);
+                    if pt_max3(f) > 0.0 {
+                        let budget = select(0u, P.max_depth - b.depth, P.max_depth > b.depth);
+                        let tr = pt_transmittance(po, es.dir, budget);
+                        if any(tr != vec3f(0.0)) {
+                            let pb = pt_bsdf_pdf(m, n, wo, es.dir);
+                            let w = es.pdf * es.pdf / (es.pdf * es.pdf + pb * pb);
+                            l += b.beta * f * tr * pt_colour(es.radiance) * (w / es.pdf);
+                        }
                     }
                 }
                 let bs = pt_bsdf_sample(m, n, wo);

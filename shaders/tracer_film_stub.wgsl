@@ -7,3 +7,7 @@ const FILM_STUB_R: f32 = 0.04;
 fn film_rt_lut(cos_theta: f32, thickness_nm: f32) -> FilmRgb {
     return FilmRgb(vec3f(FILM_STUB_R), vec3f(1.0 - FILM_STUB_R));
 }
+
+fn film_rt_lut_layer(ior: FilmIor, layer: u32, cos_theta: f32, thickness_nm: f32) -> FilmRgb {
+    return film_rt_lut(cos_theta, thickness_nm);
+}

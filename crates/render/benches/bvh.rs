@@ -18,6 +18,7 @@ fn spheres(count: usize) -> SceneGeometry {
                 positions: s.positions.iter().map(|p| c + p.as_vec3()).collect(),
                 triangles: s.triangles.clone(),
                 thickness_nm: vec![500.0],
+                ..Default::default()
             }
         })
         .collect();

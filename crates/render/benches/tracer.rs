@@ -30,6 +30,7 @@ fn scene() -> SceneGeometry {
             positions,
             triangles: s.triangles,
             thickness_nm,
+            ..Default::default()
         }],
         ..Default::default()
     }

@@ -16,12 +16,17 @@ use glam::Vec3;
 /// simulated, not pickable).
 pub const HOLE_COMPONENT: u32 = u32::MAX;
 
-/// One mesh per live component (in component order), then one per opening hole.
+/// One mesh per live component (in component order, with its film's refractive index),
+/// then one per opening hole.
 pub fn bubble_meshes(run: &SimRun) -> Vec<BubbleMesh> {
     let pos = run.positions();
     let comp = run.component_of_vertex();
+    let ior = run.bubble_ior();
     let mut meshes: Vec<BubbleMesh> = (0..run.bubble_ids().len())
-        .map(|_| BubbleMesh::default())
+        .map(|c| BubbleMesh {
+            ior: ior.get(c).map_or(1.33, |&n| n as f32),
+            ..Default::default()
+        })
         .collect();
     let mut local = vec![0u32; pos.len()];
     for (i, p) in pos.iter().enumerate() {
@@ -40,6 +45,8 @@ pub fn bubble_meshes(run: &SimRun) -> Vec<BubbleMesh> {
             positions: h.positions.iter().map(|p| p.as_vec3()).collect(),
             triangles: h.triangles,
             thickness_nm: h.thickness_nm.iter().map(|&h| h as f32).collect(),
+            // a hole does not say whose film it was: the first bubble's
+            ior: ior.first().map_or(1.33, |&n| n as f32),
         });
     }
     meshes

@@ -9,7 +9,7 @@ use crate::scene::Scene;
 use crate::world::{dynamic_props, load_props, props_move_every_step};
 use anyhow::{anyhow, Result};
 use bubble_render::env::{EnvSpec, Environment};
-use bubble_render::film::FilmLut;
+use bubble_render::film::FilmLuts;
 use bubble_render::gpu::GpuContext;
 use bubble_render::sim_geometry::bubble_meshes;
 use bubble_render::tracer::{
@@ -79,10 +79,10 @@ impl FrameRenderer {
         let env = load_environment(scene)?;
         let (props, ground) = load_props(scene)?;
         let camera = camera(scene);
-        // One colour table for all films: the first bubble's IOR.
-        let ior = sim.bubble_ior().first().copied().unwrap_or(1.33);
-        let lut = FilmLut::build(ior, 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
-        let tracer = open_tracer(backend, gpu, Some(&env), lut)?;
+        // One colour table per distinct film IOR; each bubble is shaded with its own.
+        let films =
+            FilmLuts::build(sim.bubble_ior(), 1.0).map_err(|e| anyhow!("{}: {e}", scene.name))?;
+        let tracer = open_tracer(backend, gpu, Some(&env), films)?;
         Ok(Self {
             scene: scene.clone(),
             tracer,

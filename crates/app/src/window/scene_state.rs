@@ -145,6 +145,8 @@ impl SceneMirror {
                     positions: self.positions.clone(),
                     triangles: self.triangles.to_vec(),
                     thickness_nm: self.thickness.clone(),
+                    // one table in the window: every film gets the scene's first IOR
+                    ..Default::default()
                 }]
             },
             props: self.all_props(),

@@ -48,6 +48,7 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
                 thickness_nm: vec![400.0; positions.len()],
                 positions,
                 triangles: s.triangles.clone(),
+                ..Default::default()
             }],
             props: Vec::new(),
             ground: None,

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use wgpu::util::DeviceExt;
 
 use super::lut::{FilmLut, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
+use super::lut_set::FilmLuts;
 use super::shaders::{film_wgsl, THIN_FILM_WGSL};
 use super::FilmError;
 use crate::gpu::bind::{bind_group, layout, storage_entry, uniform_entry};
@@ -28,7 +29,9 @@ pub struct FilmLutParams {
     pub min_cos: f32,
     /// ln(min_cos): rows are geometric in cos θ.
     pub ln_min_cos: f32,
-    pub _pad: [f32; 2],
+    /// Rows of one film's table: the texture stacks one table per film ([`FilmLuts`]).
+    pub film_rows: u32,
+    pub _pad: f32,
 }
 
 /// The uploaded table: bind `bind_group` at group 2 of any pipeline whose layout has
@@ -78,78 +81,114 @@ impl FilmLut {
             max_path_nm: LUT_MAX_THICKNESS_NM as f32,
             min_cos: LUT_MIN_COS as f32,
             ln_min_cos: LUT_MIN_COS.ln() as f32,
-            _pad: [0.0; 2],
+            film_rows: self.dims().1 as u32,
+            _pad: 0.0,
         }
     }
 
     /// Uploads the table as two rgba32float textures plus the uniform, bound at group 2.
     pub fn upload(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> FilmLutGpu {
         let (w, h) = self.dims();
-        let make = |label, texels: &[[f32; 4]]| {
-            let size = wgpu::Extent3d {
-                width: w as u32,
-                height: h as u32,
-                depth_or_array_layers: 1,
-            };
-            let tex = device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba32Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            });
-            queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &tex,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                bytemuck::cast_slice(texels),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(16 * w as u32),
-                    rows_per_image: Some(h as u32),
-                },
-                size,
-            );
-            tex
-        };
-        let reflect = make("film lut reflect", self.reflect_texels());
-        let transmit = make("film lut transmit", self.transmit_texels());
-        let params = uniform_buffer(
+        upload_tables(
             device,
-            "film lut params",
-            bytemuck::bytes_of(&self.gpu_params()),
-        );
-        let bind_group_layout = film_lut_bind_group_layout(device);
-        let rv = reflect.create_view(&Default::default());
-        let tv = transmit.create_view(&Default::default());
-        let bind_group = bind_group(
-            device,
-            "film lut",
-            &bind_group_layout,
-            &[
-                wgpu::BindingResource::TextureView(&rv),
-                wgpu::BindingResource::TextureView(&tv),
-                params.as_entire_binding(),
-            ],
-        );
-        FilmLutGpu {
-            bind_group_layout,
-            bind_group,
-            reflect,
-            transmit,
-            params,
-        }
+            queue,
+            (w, h),
+            self.reflect_texels(),
+            self.transmit_texels(),
+            &self.gpu_params(),
+        )
     }
 
     /// [`FilmLut::upload`] on a [`GpuContext`].
     pub fn upload_to(&self, ctx: &GpuContext) -> FilmLutGpu {
         self.upload(&ctx.device, &ctx.queue)
+    }
+}
+
+impl FilmLuts {
+    /// Uploads every film's table, stacked by rows into one pair of textures (film `i`'s
+    /// rows start at `i · film_rows`), with the first film's uniform.
+    pub fn upload_to(&self, ctx: &GpuContext) -> FilmLutGpu {
+        let luts = self.luts();
+        let (w, h) = luts[0].dims();
+        let cat = |f: fn(&FilmLut) -> &[[f32; 4]]| -> Vec<[f32; 4]> {
+            luts.iter().flat_map(|l| f(l).iter().copied()).collect()
+        };
+        upload_tables(
+            &ctx.device,
+            &ctx.queue,
+            (w, h * luts.len()),
+            &cat(FilmLut::reflect_texels),
+            &cat(FilmLut::transmit_texels),
+            &luts[0].gpu_params(),
+        )
+    }
+}
+
+/// Two rgba32float textures of `(w, h)` texels plus the uniform, bound at group 2.
+fn upload_tables(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    (w, h): (usize, usize),
+    reflect_texels: &[[f32; 4]],
+    transmit_texels: &[[f32; 4]],
+    params: &FilmLutParams,
+) -> FilmLutGpu {
+    let make = |label, texels: &[[f32; 4]]| {
+        let size = wgpu::Extent3d {
+            width: w as u32,
+            height: h as u32,
+            depth_or_array_layers: 1,
+        };
+        let tex = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &tex,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(16 * w as u32),
+                rows_per_image: Some(h as u32),
+            },
+            size,
+        );
+        tex
+    };
+    let reflect = make("film lut reflect", reflect_texels);
+    let transmit = make("film lut transmit", transmit_texels);
+    let params = uniform_buffer(device, "film lut params", bytemuck::bytes_of(params));
+    let bind_group_layout = film_lut_bind_group_layout(device);
+    let rv = reflect.create_view(&Default::default());
+    let tv = transmit.create_view(&Default::default());
+    let bind_group = bind_group(
+        device,
+        "film lut",
+        &bind_group_layout,
+        &[
+            wgpu::BindingResource::TextureView(&rv),
+            wgpu::BindingResource::TextureView(&tv),
+            params.as_entire_binding(),
+        ],
+    );
+    FilmLutGpu {
+        bind_group_layout,
+        bind_group,
+        reflect,
+        transmit,
+        params,
     }
 }
 

@@ -26,6 +26,16 @@ pub const LUT_PATH_COUNT: usize = 1001;
 /// bubble's silhouette, so the exact 81-wavelength sum there costs little.
 pub const LUT_MIN_COS: f64 = 0.1;
 
+/// The default column count for `stack` (see [`FilmLut::for_stack`]).
+pub(crate) fn path_count_for(stack: &FilmStack) -> usize {
+    let scale = (stack.film_ior / 1.33).max(1.0);
+    if scale.is_finite() {
+        (((LUT_PATH_COUNT - 1) as f64 * scale).ceil() as usize + 1).min(8192)
+    } else {
+        LUT_PATH_COUNT
+    }
+}
+
 /// Rec. 709 / sRGB luminance weights: the alpha channel holds Y, which a BSDF uses to choose
 /// between reflection and transmission.
 const LUMA: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -51,13 +61,7 @@ impl FilmLut {
     /// [`LUT_PATH_COUNT`] columns for n_f ≤ 1.33, more for denser films, whose fringes are
     /// closer together (column spacing × n_f is held at 2.66 nm).
     pub fn for_stack(stack: FilmStack) -> Result<FilmLut, FilmError> {
-        let scale = (stack.film_ior / 1.33).max(1.0);
-        let cols = if scale.is_finite() {
-            (((LUT_PATH_COUNT - 1) as f64 * scale).ceil() as usize + 1).min(8192)
-        } else {
-            LUT_PATH_COUNT
-        };
-        Self::build_stack(stack, LUT_COS_COUNT, cols)
+        Self::build_stack(stack, LUT_COS_COUNT, path_count_for(&stack))
     }
 
     /// Any stack and resolution (at least 2×2).

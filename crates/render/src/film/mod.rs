@@ -9,6 +9,7 @@ pub mod colour;
 mod complex;
 pub mod gpu;
 pub mod lut;
+pub mod lut_set;
 pub mod optics;
 pub mod plot;
 pub mod shaders;
@@ -19,6 +20,7 @@ pub use colour::{
 };
 pub use gpu::{film_lut_bind_group_layout, FilmLutGpu, FilmLutParams, FILM_BIND_GROUP};
 pub use lut::{FilmLut, LUT_COS_COUNT, LUT_MAX_THICKNESS_NM, LUT_MIN_COS, LUT_PATH_COUNT};
+pub use lut_set::{FilmLuts, MAX_FILMS};
 pub use optics::{FilmResponse, FilmStack};
 
 use thiserror::Error;
@@ -35,6 +37,8 @@ pub enum FilmError {
     UnknownModel(String),
     #[error("film LUT: {cos_count}×{path_count} is not a usable size (2 to 8192 each way)")]
     LutSize { cos_count: usize, path_count: usize },
+    #[error("film: {count} distinct film refractive indices, at most {max} are supported")]
+    TooManyFilms { count: usize, max: usize },
     #[error("film GPU evaluation failed: {0}")]
     Gpu(String),
     #[error("film plot: {0}")]

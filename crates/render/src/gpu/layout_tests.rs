@@ -74,8 +74,6 @@ fn tracer_params_match_pathtrace_wgsl() {
             ("seed", offset_of!(P, seed)),
             ("split_bounces", offset_of!(P, split_bounces)),
             ("film_model", offset_of!(P, film_model)),
-            ("film_ior", offset_of!(P, film_ior)),
-            ("pad0", offset_of!(P, _pad0)),
         ],
     );
 }
@@ -162,8 +160,8 @@ fn environment_and_film_params_match_their_wgsl() {
             ("max_path_nm", offset_of!(F, max_path_nm)),
             ("min_cos", offset_of!(F, min_cos)),
             ("ln_min_cos", offset_of!(F, ln_min_cos)),
-            ("pad0", offset_of!(F, _pad)),
-            ("pad1", offset_of!(F, _pad) + 4),
+            ("film_rows", offset_of!(F, film_rows)),
+            ("pad1", offset_of!(F, _pad)),
         ],
     );
 }

@@ -7,7 +7,7 @@ use super::bindings::{EnvBinding, FilmBinding};
 use super::progressive::{Progressive, SampleBackend};
 use super::{CpuSamples, GpuSamples, TracerError};
 use crate::env::Environment;
-use crate::film::FilmLut;
+use crate::film::FilmLuts;
 use crate::gpu::GpuContext;
 use serde::{Deserialize, Serialize};
 
@@ -47,14 +47,17 @@ pub type Tracer = Progressive<Box<dyn SampleBackend + Send>>;
 /// here if it is `None` (without an adapter the error says how to install Mesa's Vulkan
 /// driver) and kept for the caller's next tracer; `Auto` takes the CPU tracer when the
 /// adapter is a software one ([`is_software_adapter`]). `Cpu` touches no device. Without
-/// `env` the sky is a uniform grey of radiance 0.5. [`Progressive::kind`] and
-/// [`Progressive::adapter`] say what was chosen.
+/// `env` the sky is a uniform grey of radiance 0.5. `films` is one table
+/// ([`crate::film::FilmLut`]) or one per distinct film ([`FilmLuts`]); each bubble gets
+/// the film nearest its `ior`. [`Progressive::kind`] and [`Progressive::adapter`] say
+/// what was chosen.
 pub fn open_tracer(
     backend: Backend,
     ctx: &mut Option<GpuContext>,
     env: Option<&Environment>,
-    lut: FilmLut,
+    films: impl Into<FilmLuts>,
 ) -> Result<Tracer, TracerError> {
+    let films = films.into();
     let grey = 0.5;
     if backend != Backend::Cpu && ctx.is_none() {
         *ctx = Some(GpuContext::new()?);
@@ -68,14 +71,14 @@ pub fn open_tracer(
                 Some(env) => EnvBinding::from_environment(ctx, env),
                 None => EnvBinding::uniform(ctx, glam::Vec3::splat(grey)),
             };
-            let film = FilmBinding::from_lut(ctx, &lut);
+            let film = FilmBinding::from_luts(ctx, &films);
             Box::new(GpuSamples::new(ctx, env, film)?)
         }
         _ => {
             let env = env
                 .cloned()
                 .unwrap_or_else(|| Environment::uniform(glam::Vec3::splat(grey)));
-            Box::new(CpuSamples::new(env, lut))
+            Box::new(CpuSamples::new(env, films))
         }
     };
     Ok(Progressive::from_backend(samples))

@@ -3,7 +3,7 @@
 
 use super::shaders;
 use crate::env::{Environment, EnvironmentGpu, ENVIRONMENT_WGSL};
-use crate::film::FilmLut;
+use crate::film::{FilmLut, FilmLuts};
 use crate::gpu::bind::{bind_group, layout, uniform_entry};
 use crate::gpu::buffers::uniform_buffer;
 use crate::gpu::GpuContext;
@@ -50,28 +50,45 @@ impl EnvBinding {
     }
 }
 
-/// The WGSL and bind group that provide `film_rt_lut`, `film_rt_rgb3` and
-/// `film_rt_spectral` at `@group(2)`, and the film's (outer, film, inner) refractive
-/// indices that the exact models take as an argument.
+/// The WGSL and bind group that provide `film_rt_lut_layer`, `film_rt_rgb3` and
+/// `film_rt_spectral` at `@group(2)`, and each film's (outer, film, inner) refractive
+/// indices, which the exact models take as an argument; a film's index in `iors` is its
+/// layer of the stacked tables.
 pub struct FilmBinding {
     pub wgsl: String,
     pub layout: wgpu::BindGroupLayout,
     pub group: wgpu::BindGroup,
-    pub ior: [f32; 3],
+    pub iors: Vec<[f32; 3]>,
 }
 
 impl FilmBinding {
     /// The film module's table (`lut`) and exact optics (`rgb3`, `spectral`) for `lut`'s
-    /// refractive indices.
+    /// refractive indices: one film for every bubble.
     pub fn from_lut(ctx: &GpuContext, lut: &FilmLut) -> Self {
-        let g = lut.upload_to(ctx);
-        let st = lut.stack();
+        Self::from_luts(ctx, &FilmLuts::from(lut.clone()))
+    }
+
+    /// One film per table of `luts`: each bubble gets the film nearest its `ior`.
+    pub fn from_luts(ctx: &GpuContext, luts: &FilmLuts) -> Self {
+        let g = luts.upload_to(ctx);
         FilmBinding {
             wgsl: shaders::film_lut_wgsl(),
             layout: g.bind_group_layout.clone(),
             group: g.bind_group.clone(),
-            ior: [st.outer_ior as f32, st.film_ior as f32, st.inner_ior as f32],
+            iors: luts
+                .luts()
+                .iter()
+                .map(|l| {
+                    let st = l.stack();
+                    [st.outer_ior as f32, st.film_ior as f32, st.inner_ior as f32]
+                })
+                .collect(),
         }
+    }
+
+    /// The film refractive index of each film.
+    pub fn film_iors(&self) -> Vec<f32> {
+        self.iors.iter().map(|i| i[1]).collect()
     }
 
     /// A grey `lut` model (R = 0.04, T = 0.96 everywhere, so R + T = 1) and the exact
@@ -83,7 +100,7 @@ impl FilmBinding {
             wgsl: shaders::grey_film_wgsl(),
             layout,
             group,
-            ior: [1.0, 1.33, 1.0],
+            iors: vec![[1.0, 1.33, 1.0]],
         }
     }
 }

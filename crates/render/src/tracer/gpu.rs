@@ -36,8 +36,6 @@ pub(crate) struct Params {
     pub(crate) seed: u32,
     pub(crate) split_bounces: u32,
     pub(crate) film_model: u32,
-    pub(crate) film_ior: [f32; 3],
-    pub(crate) _pad0: f32,
 }
 
 /// `Material` of shaders/pathtrace.wgsl.
@@ -109,6 +107,8 @@ pub struct GpuSamples {
     pipeline: Option<(u32, wgpu::ComputePipeline)>,
     params: wgpu::Buffer,
     counter: wgpu::Buffer,
+    /// `pt_films`: the refractive indices of each of `film`'s films.
+    films: wgpu::Buffer,
     bvh: Option<SceneBvh>,
     /// Slot-ordered shading data of the current topology (kept to detect what changed).
     ground: Option<(f32, u32)>,
@@ -156,6 +156,7 @@ impl GpuSamples {
                 storage_entry(4, true, compute),
                 storage_entry(5, false, compute),
                 storage_entry(6, false, compute),
+                storage_entry(7, true, compute),
             ],
         );
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -177,7 +178,10 @@ impl GpuSamples {
                 | wgpu::BufferUsages::COPY_SRC
                 | wgpu::BufferUsages::COPY_DST,
         );
+        let films: Vec<[f32; 4]> = film.iors.iter().map(|i| [i[0], i[1], i[2], 0.0]).collect();
+        let films = storage_buffer(&device, "tracer films", bytemuck::cast_slice(&films));
         let mut r = GpuSamples {
+            films,
             device,
             queue: ctx.queue.clone(),
             adapter: ctx.adapter_name(),
@@ -236,6 +240,7 @@ impl GpuSamples {
                     sb.materials.as_entire_binding(),
                     accum.as_entire_binding(),
                     self.counter.as_entire_binding(),
+                    self.films.as_entire_binding(),
                 ],
             ));
         }
@@ -267,8 +272,6 @@ impl GpuSamples {
             seed: s.seed,
             split_bounces: s.split_bounces,
             film_model: s.film_model.code(),
-            film_ior: self.film.ior,
-            _pad0: 0.0,
         }
     }
 }
@@ -283,7 +286,7 @@ impl SampleBackend for GpuSamples {
     }
 
     fn set_geometry(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        let flat = FlatScene::new(scene)?;
+        let flat = FlatScene::new(scene, &self.film.film_iors())?;
         let mut bvh = SceneBvh::build(&flat.tris)?;
         for (slot, &o) in bvh.order.iter().enumerate() {
             bvh.triangles[slot].meta = flat.meta[o as usize];
@@ -314,7 +317,7 @@ impl SampleBackend for GpuSamples {
 
     /// Refits the BVH and uploads the nodes, triangles and shading normals only.
     fn refit(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        let flat = FlatScene::new(scene)?;
+        let flat = FlatScene::new(scene, &self.film.film_iors())?;
         let bvh = self
             .bvh
             .as_mut()

@@ -5,12 +5,37 @@ use super::TracerError;
 use glam::Vec3;
 
 /// A soap film surface. Two-sided (no inside medium); `thickness_nm` is per vertex, or a
-/// single value for a film of constant thickness.
-#[derive(Clone, Debug, Default)]
+/// single value for a film of constant thickness. `ior` is the film's refractive index:
+/// the tracer shades it with the film (table) of the nearest index it holds.
+#[derive(Clone, Debug)]
 pub struct BubbleMesh {
     pub positions: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
     pub thickness_nm: Vec<f32>,
+    pub ior: f32,
+}
+
+impl Default for BubbleMesh {
+    fn default() -> Self {
+        BubbleMesh {
+            positions: Vec::new(),
+            triangles: Vec::new(),
+            thickness_nm: Vec::new(),
+            ior: 1.33,
+        }
+    }
+}
+
+/// The index of the entry of `film_iors` nearest `ior` (0 when there is none).
+pub(crate) fn nearest_film(film_iors: &[f32], ior: f32) -> u32 {
+    let mut best = (0, f32::INFINITY);
+    for (i, &n) in film_iors.iter().enumerate() {
+        let d = (n - ior).abs();
+        if d < best.1 {
+            best = (i as u32, d);
+        }
+    }
+    best.0
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -212,13 +237,20 @@ impl RenderSettings {
     }
 }
 
-/// Triangle `meta` value marking a bubble film; anything else indexes the material table.
-pub(crate) const BUBBLE_META: u32 = 0xffff_ffff;
+/// Triangle `meta` bit marking a bubble film (the low bits are then its film index);
+/// without it `meta` indexes the material table. `PT_FILM_FLAG` in shaders/pathtrace.wgsl.
+pub(crate) const FILM_META_FLAG: u32 = 0x8000_0000;
+
+/// Whether a triangle's `meta` marks a bubble film.
+#[inline]
+pub(crate) fn is_film(meta: u32) -> bool {
+    meta & FILM_META_FLAG != 0
+}
 
 /// All triangles of a scene in one list, with what shading needs per triangle.
 pub(crate) struct FlatScene {
     pub tris: Vec<[Vec3; 3]>,
-    /// `BUBBLE_META` or a material index.
+    /// `FILM_META_FLAG | film index` or a material index.
     pub meta: Vec<u32>,
     /// Per triangle, per corner: shading normal and film thickness.
     pub shading: Vec<[[f32; 4]; 3]>,
@@ -282,7 +314,9 @@ fn check_material(m: &Material, what: &str) -> Result<(), TracerError> {
 }
 
 impl FlatScene {
-    pub fn new(scene: &SceneGeometry) -> Result<Self, TracerError> {
+    /// The scene's triangles; each bubble's take the film of `film_iors` nearest its
+    /// `ior` (the films the tracer holds, by index).
+    pub fn new(scene: &SceneGeometry, film_iors: &[f32]) -> Result<Self, TracerError> {
         let mut s = FlatScene {
             tris: Vec::new(),
             meta: Vec::new(),
@@ -305,10 +339,17 @@ impl FlatScene {
                     "bubble {bi}: thickness {i} must be finite and non-negative"
                 )));
             }
+            if !(b.ior.is_finite() && b.ior > 0.0) {
+                return Err(TracerError::BadMesh(format!(
+                    "bubble {bi}: film ior {} must be a positive finite number",
+                    b.ior
+                )));
+            }
+            let film = FILM_META_FLAG | nearest_film(film_iors, b.ior);
             let normals = vertex_normals(&b.positions, &b.triangles);
             for t in &b.triangles {
                 s.tris.push(t.map(|i| b.positions[i as usize]));
-                s.meta.push(BUBBLE_META);
+                s.meta.push(film);
                 s.shading.push(t.map(|i| {
                     let n = normals[i as usize];
                     let d = if th.len() == 1 { th[0] } else { th[i as usize] };

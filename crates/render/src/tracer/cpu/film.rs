@@ -5,15 +5,18 @@
 use super::super::FilmModel;
 use crate::film::cie::{observer, CIE_COUNT};
 use crate::film::optics::airy;
-use crate::film::{film_rgb_rgb3, FilmLut, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
+use crate::film::{film_rgb_rgb3, FilmLut, FilmLuts, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
 use glam::{Vec3, Vec4};
 
-/// Film reflectance and transmittance as the tracer needs it.
+/// Film reflectance and transmittance as the tracer needs it, for each of the films it
+/// holds (`film` indexes [`FilmColour::film_iors`]).
 pub trait FilmColour: Sync {
+    /// The film refractive index of each film; a bubble gets the nearest to its `ior`.
+    fn film_iors(&self) -> Vec<f32>;
     /// RGB (R, T) for the `Lut` or `Rgb3` model.
-    fn rgb(&self, model: FilmModel, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3);
+    fn rgb(&self, film: u32, model: FilmModel, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3);
     /// Scalar (R, T) at one wavelength, for the `Spectral` model.
-    fn spectral(&self, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32);
+    fn spectral(&self, film: u32, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32);
 }
 
 fn rgb3(stack: &FilmStack, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3) {
@@ -33,27 +36,47 @@ fn spectral(stack: &FilmStack, cos_theta: f32, thickness_nm: f32, lambda_nm: f32
 pub struct GreyFilm;
 
 impl FilmColour for GreyFilm {
-    fn rgb(&self, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+    fn film_iors(&self) -> Vec<f32> {
+        vec![1.33]
+    }
+    fn rgb(&self, _: u32, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
         match m {
             FilmModel::Rgb3 => rgb3(&FilmStack::in_air(1.33), c, t),
             _ => (Vec3::splat(0.04), Vec3::splat(0.96)),
         }
     }
-    fn spectral(&self, c: f32, t: f32, l: f32) -> (f32, f32) {
+    fn spectral(&self, _: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
         spectral(&FilmStack::in_air(1.33), c, t, l)
     }
 }
 
-/// The film module's table and optics: the same film as `FilmBinding::from_lut`.
+/// The film module's table and optics: the same film as `FilmBinding::from_lut`, for
+/// every bubble.
 impl FilmColour for FilmLut {
-    fn rgb(&self, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+    fn film_iors(&self) -> Vec<f32> {
+        vec![self.stack().film_ior as f32]
+    }
+    fn rgb(&self, _: u32, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
         match m {
             FilmModel::Rgb3 => rgb3(&self.stack(), c, t),
             _ => lut_rgb(self, c, t),
         }
     }
-    fn spectral(&self, c: f32, t: f32, l: f32) -> (f32, f32) {
+    fn spectral(&self, _: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
         spectral(&self.stack(), c, t, l)
+    }
+}
+
+/// One table and film per index: the same films as `FilmBinding::from_luts`.
+impl FilmColour for FilmLuts {
+    fn film_iors(&self) -> Vec<f32> {
+        FilmLuts::film_iors(self)
+    }
+    fn rgb(&self, film: u32, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+        self.luts()[film as usize].rgb(0, m, c, t)
+    }
+    fn spectral(&self, film: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
+        self.luts()[film as usize].spectral(0, c, t, l)
     }
 }
 

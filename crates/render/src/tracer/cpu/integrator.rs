@@ -4,7 +4,7 @@
 
 use super::super::image::HdrImage;
 use super::super::rng::Rng;
-use super::super::scene::{CameraFrame, BUBBLE_META};
+use super::super::scene::{is_film, CameraFrame, FILM_META_FLAG};
 use super::super::{Camera, FilmModel, RenderSettings, SceneGeometry, TracerError};
 use super::bsdf::{bsdf_eval, bsdf_pdf, bsdf_sample, dielectric, reflect};
 use super::env::EnvLight;
@@ -99,18 +99,56 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
         best
     }
 
+    /// Geometric normal, interpolated shading normal, meta and film thickness at a hit.
     #[inline]
-    fn occluded(&self, o: Vec3, d: Vec3, tmin: f32, tmax: f32, rays: &mut u64) -> bool {
-        *rays += 1;
-        if let Some((gh, _)) = self.scene.ground {
-            if d.y != 0.0 {
-                let t = (gh - o.y) / d.y;
-                if t >= tmin && t < tmax {
-                    return true;
-                }
-            }
+    fn hit_shading(&self, slot: u32, hu: f32, hv: f32) -> (Vec3, Vec3, u32, f32) {
+        if slot == GROUND_SLOT {
+            return (Vec3::Y, Vec3::Y, self.scene.ground.map_or(0, |g| g.1), 0.0);
         }
-        self.scene.accel.occluded(o, d, tmin, tmax)
+        let sh = &self.scene.shading[slot as usize];
+        let w0 = 1.0 - hu - hv;
+        let sv = sh.corners[0] * w0 + sh.corners[1] * hu + sh.corners[2] * hv;
+        (sh.ng, sv.truncate().normalize(), sh.meta, sv.w)
+    }
+
+    /// `pt_transmittance`: what reaches `o` from the environment along `d`. A bubble film
+    /// passes light weighted by its transmittance T at that crossing (cos θ and thickness
+    /// of the hit, per channel as the film model gives it), exactly the weight the
+    /// BSDF-sampled path carries on average when it continues straight through the film;
+    /// anything else (a prop, a dielectric, the ground) blocks. At most `crossings` films
+    /// are crossed: the film hits a BSDF-sampled path from the same vertex could still take
+    /// before `max_depth` ends it, so both strategies cover the same set of paths and the
+    /// MIS weights (see `radiance`) still sum to one on each of them.
+    fn transmittance(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        mut crossings: u32,
+        lambda: Vec3,
+        rays: &mut u64,
+    ) -> Vec3 {
+        let mut tr = Vec3::ONE;
+        let (mut o, mut tmin) = (o, 0.0);
+        loop {
+            let Some((ht, slot, hu, hv)) = self.trace(o, d, tmin, FAR, rays) else {
+                return tr;
+            };
+            let (_, ns, meta, thickness) = self.hit_shading(slot, hu, hv);
+            if slot == GROUND_SLOT || !is_film(meta) || crossings == 0 {
+                return Vec3::ZERO;
+            }
+            let cos_t = ns.dot(d).abs().clamp(0.0, 1.0);
+            let (_, t) = self.film(meta, cos_t, thickness, lambda);
+            // where the BSDF-sampled path never transmits, neither does this estimate
+            if lum(t) <= 0.0 {
+                return Vec3::ZERO;
+            }
+            tr *= t;
+            crossings -= 1;
+            let p = o + d * ht;
+            o = p;
+            tmin = offset(p);
+        }
     }
 
     fn spectral_mode(&self) -> bool {
@@ -138,19 +176,34 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
         (w(lambda.x) * l.x + w(lambda.y) * l.y + w(lambda.z) * l.z) / 3.0
     }
 
-    fn film(&self, cos_t: f32, thickness: f32, lambda: Vec3) -> (Vec3, Vec3) {
+    /// (R, T) of film `meta` (a film triangle's meta) at a hit.
+    fn film(&self, meta: u32, cos_t: f32, thickness: f32, lambda: Vec3) -> (Vec3, Vec3) {
+        let film = meta & !FILM_META_FLAG;
         match self.s.film_model {
             FilmModel::Spectral => {
-                let a = self.film.spectral(cos_t, thickness, lambda.x);
-                let b = self.film.spectral(cos_t, thickness, lambda.y);
-                let c = self.film.spectral(cos_t, thickness, lambda.z);
+                let a = self.film.spectral(film, cos_t, thickness, lambda.x);
+                let b = self.film.spectral(film, cos_t, thickness, lambda.y);
+                let c = self.film.spectral(film, cos_t, thickness, lambda.z);
                 (Vec3::new(a.0, b.0, c.0), Vec3::new(a.1, b.1, c.1))
             }
-            m => self.film.rgb(m, cos_t, thickness),
+            m => self.film.rgb(film, m, cos_t, thickness),
         }
     }
 
     /// `pt_radiance`, step for step.
+    ///
+    /// Light from the environment reaches an opaque vertex by two strategies, combined by
+    /// the power heuristic (Veach 1997, §9.2): the light sample (next-event estimation,
+    /// through films by [`Self::transmittance`]) and the BSDF sample. Since shadow rays
+    /// pass through films, the light sample also covers "opaque vertex → straight through
+    /// k films → environment"; the BSDF-sampled path reaches the same light when it
+    /// chooses transmission at each film (probability 1 − p_R, weight T / (1 − p_R), so
+    /// T on average). Were the BSDF path's MIS pdf reset at a film as at any other delta
+    /// event, it would add that light at weight 1 on top of the light sample: double
+    /// counting. A transmission keeps the direction, so it keeps `mis_pdf`, and the escape
+    /// is weighted pb² / (pb² + pe²) against the light sample's pe² / (pe² + pb²): the
+    /// two sum to one on every such path. A film reflection changes the direction, which
+    /// the light sample never covers: it resets `mis_pdf` to 0 (weight 1), as before.
     fn radiance(&self, o0: Vec3, d0: Vec3, lambda: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
         let mut l = Vec3::ZERO;
         let mut stack = [Branch::ZERO; MAX_SPLIT];
@@ -181,14 +234,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                 }
                 let p = b.o + b.d * ht;
                 let eps = offset(p);
-                let (mut ng, mut ns, meta, thickness) = if slot == GROUND_SLOT {
-                    (Vec3::Y, Vec3::Y, self.scene.ground.map_or(0, |g| g.1), 0.0)
-                } else {
-                    let sh = &self.scene.shading[slot as usize];
-                    let w0 = 1.0 - hu - hv;
-                    let sv = sh.corners[0] * w0 + sh.corners[1] * hu + sh.corners[2] * hv;
-                    (sh.ng, sv.truncate().normalize(), sh.meta, sv.w)
-                };
+                let (mut ng, mut ns, meta, thickness) = self.hit_shading(slot, hu, hv);
                 // Entering a closed dielectric: the ray meets the outward side.
                 let front = ng.dot(b.d) < 0.0;
                 if ng.dot(b.d) > 0.0 {
@@ -198,9 +244,9 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                     ns = -ns;
                 }
                 b.depth += 1;
-                if meta == BUBBLE_META {
+                if is_film(meta) {
                     let cos_t = ns.dot(b.d).abs().clamp(0.0, 1.0);
-                    let (r, t) = self.film(cos_t, thickness, lambda);
+                    let (r, t) = self.film(meta, cos_t, thickness, lambda);
                     let refl = reflect(b.d, ns);
                     let lr = lum(r).max(0.0);
                     let lt = lum(t).max(0.0);
@@ -213,7 +259,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                             o: p,
                             tmin: eps,
                             d: b.d,
-                            mis_pdf: 0.0,
+                            mis_pdf: b.mis_pdf,
                             beta: b.beta * t,
                             depth: b.depth,
                             splits: b.splits + 1,
@@ -226,17 +272,19 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                         b.tmin = 0.0;
                         b.d = refl;
                         b.beta *= r;
+                        b.mis_pdf = 0.0;
                     } else if rng.next() < pr {
                         b.beta *= r / pr;
                         b.o = p + ng * eps;
                         b.tmin = 0.0;
                         b.d = refl;
+                        b.mis_pdf = 0.0;
                     } else {
+                        // straight through: the direction, and so its MIS pdf, is unchanged
                         b.beta *= t / (1.0 - pr);
                         b.o = p;
                         b.tmin = eps;
                     }
-                    b.mis_pdf = 0.0;
                 } else if let Some(ior) = self.scene.materials[meta as usize].dielectric {
                     // A delta lobe: no light sample; reflect or refract by Fresnel.
                     let eta = if front { 1.0 / ior } else { ior };
@@ -261,10 +309,14 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                     let (edir, erad, epdf) = self.env.sample(rng.next2());
                     if epdf > 0.0 && ng.dot(edir) > 0.0 {
                         let f = bsdf_eval(&m, n, wo, edir);
-                        if max3(f) > 0.0 && !self.occluded(po, edir, 0.0, FAR, rays) {
-                            let pb = bsdf_pdf(&m, n, wo, edir);
-                            let w = epdf * epdf / (epdf * epdf + pb * pb);
-                            l += b.beta * f * self.colour(erad, lambda) * (w / epdf);
+                        if max3(f) > 0.0 {
+                            let budget = self.s.max_depth.saturating_sub(b.depth);
+                            let tr = self.transmittance(po, edir, budget, lambda, rays);
+                            if tr != Vec3::ZERO {
+                                let pb = bsdf_pdf(&m, n, wo, edir);
+                                let w = epdf * epdf / (epdf * epdf + pb * pb);
+                                l += b.beta * f * tr * self.colour(erad, lambda) * (w / epdf);
+                            }
                         }
                     }
                     let (wi, weight, pdf) = bsdf_sample(&m, n, wo, rng);
@@ -364,7 +416,7 @@ pub fn render_reference<E: EnvLight + ?Sized, F: FilmColour + ?Sized>(
 ) -> Result<HdrImage, TracerError> {
     settings.validate()?;
     let frame = camera.frame(settings.width, settings.height)?;
-    let scene = CpuScene::new(scene)?;
+    let scene = CpuScene::new(scene, &film.film_iors())?;
     let ctx = Ctx {
         scene: &scene,
         env,

@@ -56,7 +56,7 @@ impl<E: EnvLight, F: FilmColour> CpuSamples<E, F> {
         CpuSamples {
             env,
             film,
-            scene: CpuScene::new(&SceneGeometry::default()).expect("the empty scene is valid"),
+            scene: CpuScene::new(&SceneGeometry::default(), &[]).expect("the empty scene is valid"),
             accum: Vec::new(),
             adapter: format!("cpu (rayon, {} threads)", rayon::current_num_threads()),
         }
@@ -81,12 +81,12 @@ impl<E: EnvLight, F: FilmColour> SampleBackend for CpuSamples<E, F> {
     }
 
     fn set_geometry(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        self.scene = CpuScene::new(scene)?;
+        self.scene = CpuScene::new(scene, &self.film.film_iors())?;
         Ok(())
     }
 
     fn refit(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        self.scene.refit(scene)
+        self.scene.refit(scene, &self.film.film_iors())
     }
 
     fn clear_sums(&mut self, width: u32, height: u32) {

@@ -29,8 +29,9 @@ pub(super) struct CpuScene {
 }
 
 impl CpuScene {
-    pub(super) fn new(scene: &SceneGeometry) -> Result<Self, TracerError> {
-        let flat = FlatScene::new(scene)?;
+    /// `film_iors`: the film refractive index of each film the tracer holds.
+    pub(super) fn new(scene: &SceneGeometry, film_iors: &[f32]) -> Result<Self, TracerError> {
+        let flat = FlatScene::new(scene, film_iors)?;
         let bvh = SceneBvh::build(&flat.tris)?;
         let mut s = CpuScene {
             accel: CpuBvh::default(),
@@ -44,8 +45,12 @@ impl CpuScene {
     }
 
     /// Refits the hierarchy to moved vertices (same meshes and triangle lists).
-    pub(super) fn refit(&mut self, scene: &SceneGeometry) -> Result<(), TracerError> {
-        let flat = FlatScene::new(scene)?;
+    pub(super) fn refit(
+        &mut self,
+        scene: &SceneGeometry,
+        film_iors: &[f32],
+    ) -> Result<(), TracerError> {
+        let flat = FlatScene::new(scene, film_iors)?;
         if flat.tris.len() != self.bvh.triangle_count() {
             return Err(TracerError::TopologyChanged(format!(
                 "{} triangles, expected {}",

@@ -5,8 +5,8 @@ use super::env::{atan2_fast, floor_fast};
 use super::film::lut_rgb;
 use super::*;
 use crate::tracer::rng::Rng;
-use crate::tracer::HdrImage;
 use crate::tracer::{BubbleMesh, GroundPlane, Material, PropMesh};
+use crate::tracer::{FilmModel, HdrImage};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -30,6 +30,7 @@ fn mixed() -> SceneGeometry {
             thickness_nm: positions.iter().map(|p| 500.0 - 300.0 * p.y).collect(),
             positions,
             triangles,
+            ..Default::default()
         }],
         props: vec![PropMesh {
             positions: bp,
@@ -153,6 +154,7 @@ fn white_furnace_bubble_shows_the_sky() {
             positions,
             triangles,
             thickness_nm: vec![400.0],
+            ..Default::default()
         }],
         ..Default::default()
     };
@@ -395,4 +397,232 @@ fn fast_environment_reads_match_the_environment_module() {
     assert_eq!(atan2_fast(0.0, -0.0), 0.0f32.atan2(-0.0));
     assert_eq!(floor_fast(-0.5), -1.0);
     assert_eq!(floor_fast(2.0), 2.0);
+}
+
+/// A white diffuse ball inside a grey bubble (R + T = 1) in a uniform sky: every path
+/// ends in the sky with weight 1, so the ball shows the sky exactly. Its light arrives
+/// by shadow rays through the film and by BSDF samples that cross it: were both
+/// counted in full (MIS weights not summing to one) the ball would be brighter than
+/// the sky, were the film an occluder to one and not the other, darker.
+#[test]
+fn white_furnace_holds_for_light_samples_through_a_film() {
+    let (bp, bt) = sphere(3, Vec3::ZERO, 1.0);
+    let (dp, dt) = sphere(3, Vec3::ZERO, 0.7);
+    let scene = SceneGeometry {
+        bubbles: vec![BubbleMesh {
+            positions: bp,
+            triangles: bt,
+            thickness_nm: vec![400.0],
+            ..Default::default()
+        }],
+        props: vec![PropMesh {
+            positions: dp,
+            triangles: dt,
+            material: Material::Diffuse { albedo: Vec3::ONE },
+        }],
+        ground: None,
+    };
+    let sky = Vec3::new(0.8, 0.9, 1.0);
+    let mut r = CpuRenderer::new(UniformEnv(sky), GreyFilm);
+    r.set_geometry(&scene).unwrap();
+    for split in [0, 2] {
+        let s = RenderSettings {
+            width: 32,
+            height: 32,
+            max_depth: 24,
+            split_bounces: split,
+            ..settings(32)
+        };
+        let img = r.render(&camera(), &s).unwrap().0;
+        // the central 8×8 pixels all see the ball through the film
+        let mut sum = Vec3::ZERO.as_dvec3();
+        for y in 12..20 {
+            for x in 12..20 {
+                let p = img.pixels[y * 32 + x];
+                sum += Vec3::new(p[0], p[1], p[2]).as_dvec3();
+            }
+        }
+        let mean = sum / 64.0 / sky.as_dvec3();
+        for c in 0..3 {
+            assert!(
+                (mean[c] - 1.0).abs() < 0.01,
+                "split {split} channel {c}: {mean}"
+            );
+        }
+    }
+}
+
+/// A diffuse ground (albedo a) under an unbounded horizontal grey film (R, T) in a
+/// uniform sky L. By symmetry the ground's radiance is uniform: L_g = a (T L + R L_g),
+/// so L_g = a T L / (1 − a R), and a camera above the film sees R L + T L_g. The ground
+/// is lit only through the film, by shadow rays and BSDF samples both.
+#[test]
+fn ground_under_a_grey_film_matches_the_closed_form() {
+    let big = 1000.0;
+    let film = BubbleMesh {
+        positions: vec![
+            Vec3::new(-big, 1.0, -big),
+            Vec3::new(big, 1.0, -big),
+            Vec3::new(big, 1.0, big),
+            Vec3::new(-big, 1.0, big),
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        thickness_nm: vec![400.0],
+        ..Default::default()
+    };
+    let a = 0.5f64;
+    let scene = SceneGeometry {
+        bubbles: vec![film],
+        props: Vec::new(),
+        ground: Some(GroundPlane {
+            height: 0.0,
+            material: Material::Diffuse {
+                albedo: Vec3::splat(a as f32),
+            },
+        }),
+    };
+    let (rf, tf) = (0.04f64, 0.96f64);
+    let ground = a * tf / (1.0 - a * rf);
+    let expected = rf + tf * ground;
+    let cam = Camera {
+        position: Vec3::new(0.0, 3.0, 1.0),
+        target: Vec3::ZERO,
+        fov_y_deg: 30.0,
+        ..Default::default()
+    };
+    let mut r = CpuRenderer::new(UniformEnv(Vec3::ONE), GreyFilm);
+    r.set_geometry(&scene).unwrap();
+    let s = RenderSettings {
+        width: 16,
+        height: 16,
+        max_depth: 24,
+        ..settings(256)
+    };
+    let img = r.render(&cam, &s).unwrap().0;
+    let v: Vec<f64> = img.pixels.iter().map(|p| p[1] as f64).collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let se = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    assert!(
+        (mean - expected).abs() < 4.0 * se + 1e-3,
+        "mean {mean} ± {se}, expected {expected}"
+    );
+}
+
+/// Two flat 400 nm films facing the camera: film index 1.33 on the left, 1.50 on the
+/// right.
+fn two_films() -> SceneGeometry {
+    let quad = |x0: f32, ior: f32| BubbleMesh {
+        positions: vec![
+            Vec3::new(x0, -0.5, 0.0),
+            Vec3::new(x0 + 1.0, -0.5, 0.0),
+            Vec3::new(x0 + 1.0, 0.5, 0.0),
+            Vec3::new(x0, 0.5, 0.0),
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        thickness_nm: vec![400.0],
+        ior,
+    };
+    SceneGeometry {
+        bubbles: vec![quad(-1.1, 1.33), quad(0.1, 1.5)],
+        ..Default::default()
+    }
+}
+
+/// Light of radiance 1 from the camera's half of the sky (z > 0) only: a film facing the
+/// camera shows its reflectance R, since what it transmits comes from the dark half.
+fn front_light() -> Environment {
+    let (w, h) = (64, 32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let u = ((i % w) as f32 + 0.5) / w as f32;
+            Vec3::splat(((u - 0.5).abs() > 0.25) as u8 as f32)
+        })
+        .collect();
+    Environment::from_equirect(w, h, texels).unwrap()
+}
+
+/// A distant camera: the films are seen within 1.6° of normal incidence.
+fn far_camera() -> Camera {
+    Camera {
+        position: Vec3::new(0.0, 0.0, 40.0),
+        target: Vec3::ZERO,
+        fov_y_deg: 3.0,
+        ..Default::default()
+    }
+}
+
+/// Mean colour of the 3×4 pixels at the centre of the left and the right film (32×16).
+fn film_means(img: &HdrImage) -> [Vec3; 2] {
+    [10..13, 19..22].map(|xs| {
+        let mut sum = Vec3::ZERO;
+        for y in 6..10 {
+            for x in xs.clone() {
+                let p = img.pixels[y * 32 + x];
+                sum += Vec3::new(p[0], p[1], p[2]);
+            }
+        }
+        sum / 12.0
+    })
+}
+
+/// Each bubble's film table is built for its own IOR: two films of 1.33 and 1.50 show
+/// each its own normal-incidence reflectance, the film module's spectral integral
+/// (`film_rgb_integrated`, which tests/film_colour.rs holds to tmm) for that index,
+/// in the `lut` model and in the `spectral` one.
+#[test]
+fn each_bubble_is_shaded_with_its_own_film_ior() {
+    use crate::film::{film_rgb_integrated, FilmLuts, FilmStack};
+    let luts = FilmLuts::build(&[1.33, 1.5, 1.33], 1.0).unwrap();
+    assert_eq!(
+        luts.film_iors(),
+        vec![1.33, 1.5],
+        "equal IORs share a table"
+    );
+    let want = [1.33, 1.5].map(|n| {
+        Vec3::from(
+            film_rgb_integrated(&FilmStack::in_air(n), 400.0, 1.0)
+                .r
+                .map(|v| v as f32),
+        )
+    });
+    assert!(
+        (want[0] - want[1]).abs().max_element() > 0.03,
+        "the two films must look different: {want:?}"
+    );
+    let mut r = CpuRenderer::new(front_light(), luts);
+    r.set_geometry(&two_films()).unwrap();
+    for (model, spp, tol) in [(FilmModel::Lut, 4, 0.003), (FilmModel::Spectral, 256, 0.02)] {
+        let s = RenderSettings {
+            width: 32,
+            height: 16,
+            spp,
+            max_depth: 4,
+            film_model: model,
+            seed: 1,
+            split_bounces: 1,
+        };
+        let got = film_means(&r.render(&far_camera(), &s).unwrap().0);
+        for b in 0..2 {
+            assert!(
+                (got[b] - want[b]).abs().max_element() < tol,
+                "{model:?} film {b}: {} against {}",
+                got[b],
+                want[b]
+            );
+        }
+    }
+    // with one table (the first bubble's, as before) both films look the same
+    let mut one = CpuRenderer::new(front_light(), FilmLut::build(1.33, 1.0).unwrap());
+    one.set_geometry(&two_films()).unwrap();
+    let s = RenderSettings {
+        width: 32,
+        height: 16,
+        spp: 4,
+        max_depth: 4,
+        split_bounces: 1,
+        ..Default::default()
+    };
+    let got = film_means(&one.render(&far_camera(), &s).unwrap().0);
+    assert!((got[1] - want[0]).abs().max_element() < 0.003);
 }
