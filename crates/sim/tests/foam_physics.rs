@@ -254,16 +254,35 @@ fn corner_tangents(foam: &LabelledSoup) -> Vec<(u32, Vec<DVec3>)> {
 // ---------------------------------------------------------------------------
 // 1. The standard double bubble r1 = 1, r2 = 2
 
-#[test]
-fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
+/// Whether the slow checks run (`BUBBLE_SLOW_TESTS=1`): the issue's figures that need
+/// a mesh or a run over a minute in the test profile. Without it those tests print
+/// that they were skipped and pass; their fast versions still run.
+fn slow_tests() -> bool {
+    let on = std::env::var("BUBBLE_SLOW_TESTS").is_ok_and(|v| v == "1");
+    if !on {
+        eprintln!("skipped: set BUBBLE_SLOW_TESTS=1 to run the slow foam checks");
+    }
+    on
+}
+
+/// The measured figures of a relaxed `double:1,2`.
+struct DoubleFigures {
+    r3_rel: f64,
+    mean_dev: f64,
+    exact_mean_dev: f64,
+}
+
+/// Relaxes `double:1,2` at `h_factor` × the default edge (uniform target, no border
+/// refinement: see the notes at [`double_bubble_1_2_relaxes_to_the_standard_double_bubble`])
+/// from a perturbed start for `steps` steps, checks the volumes (every step), the
+/// caps' centre distance and the border circle against the closed form within 1%,
+/// and returns the wall radius's relative error and the border angles.
+fn double_1_2(h_factor: f64, steps: usize) -> DoubleFigures {
     let (r1, r2) = (1.0, 2.0);
-    // The default edge (≈ 3.9k faces). Measured border angles scale like h: mean
-    // deviation 2.36° here, 1.17° at h/2 (not yet at rest after 400 steps, 25 s), so
-    // 1° would need h ≈ 0.4·double_edge and ~6× the faces: out of this file's budget.
-    let h = double_edge(r1, r2);
+    let h = h_factor * double_edge(r1, r2);
     let mut foam = double_bubble(r1, r2, h);
     // The exact double bubble's own mesh: its chords leave the spheres' tangent
-    // planes at the border (3.60° mean at this h), which the relaxation improves on.
+    // planes at the border (3.60° mean at the default edge), which the relaxation improves on.
     let exact = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
     let v0 = foam.region_volumes();
     // The perturbation: a volume-preserving stretch (det 1) about the centroid, so
@@ -279,10 +298,13 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
         assert!((v1[r] / v0[r] - 1.0).abs() < 1e-12);
     }
     let start = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
-    // Damping 5: at rest after 200 steps (the figures below change in the fourth
-    // digit between 200 and 1200 steps).
+    // Damping 5: at the default edge at rest after 200 steps (the figures below
+    // change in the fourth digit between 200 and 1200 steps); the automatic step
+    // scales with the edge, so finer meshes take proportionally more.
     let mut run = run_of(foam, 5.0, 10, 1.0);
-    let (rec, _) = relax(&mut run, 601, 10, "double:1,2");
+    let name = format!("double:1,2 at {h_factor}·h");
+    let t0 = std::time::Instant::now();
+    let (rec, _) = relax(&mut run, steps, 10, &name);
     for g in &rec.regions {
         assert!(
             (g.target / v0[g.region as usize] - 1.0).abs() < 1e-12,
@@ -315,11 +337,13 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
     let ring_exact = 3f64.sqrt() / 2.0 * r1 * r2 / d_exact;
     let m = rec.foam.clone().unwrap();
     eprintln!(
-        "double:1,2 (h = {h:.4}): caps r1 = {f1:.5} (rms {rms1:.1e}), r2 = {f2:.5} (rms {rms2:.1e}); \
+        "{name} (h = {h:.4}, {} faces, {steps} steps, {:.0} s): caps r1 = {f1:.5} (rms {rms1:.1e}), r2 = {f2:.5} (rms {rms2:.1e}); \
          wall r3 = {r3:.5} (rms {rms3:.1e}) vs {r3_exact} [{:+.3}%], vs r1·r2/(r2−r1) of the fits {:.5}; \
          d = {d:.5} vs {d_exact:.5} [{:+.3}%]; border circle r = {ring_r:.5} vs {ring_exact:.5} [{:+.3}%] \
          (off its plane ≤ {ring_flat:.1e}); wall centre on the axis c1c2: {:.1e}; \
          border angles mean dev {:.3}° (max {:.3}°), perturbed start {:.3}°, exact mesh {:.3}°",
+        rec.faces,
+        t0.elapsed().as_secs_f64(),
         100.0 * (r3 / r3_exact - 1.0),
         f1 * f2 / (f2 - f1),
         100.0 * (d / d_exact - 1.0),
@@ -330,23 +354,56 @@ fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
         start.border_angle_mean_dev_deg,
         exact.border_angle_mean_dev_deg,
     );
-    // Measured: r3 −0.71%, d −0.23%, border radius +0.04% (area-weighted fits).
-    assert!((r3 / r3_exact - 1.0).abs() < 0.01, "r3 = {r3}");
     assert!((d / d_exact - 1.0).abs() < 0.01, "d = {d}");
     assert!((ring_r / ring_exact - 1.0).abs() < 0.01, "ring {ring_r}");
-    // Measured 2.36° (max 4.27°) at this h; the exact mesh has 3.60°. NOT the
-    // issue's 1°. With the remesher's border refinement
-    // (`FoamRemeshParams::border_refinement`, not the default; grading 3) the
-    // automatic step is 2–5× shorter (finer and less regular faces), so 601 steps
-    // are not at rest below 0.7 (t ≈ 7 against 29). At rest: refinement 0.4, 3001
-    // steps (t = 32.9, 4372 faces, 61 s): mean 0.81° (max 2.51°), but r3 −1.34%
-    // (unweighted fit; the caps' fits give r1·r2/(r2−r1) = 1.9993); 0.5, 2401
-    // steps: 1.12° (max 10.9°), r3 −1.31%; 0.7, 601 steps (t = 15.0, 3889 faces):
-    // 1.48°, r3 −1.22% (area-weighted fit; grading 1.5 or 6 alike). The wall lies
-    // inside the graded band and comes out flatter than Laplace's law from the
-    // caps: refinement breaks the issue's r3 check, so this run stays uniform.
-    let dev = m.border_angle_mean_dev_deg;
-    assert!(dev < 3.0 && dev < exact.border_angle_mean_dev_deg, "{dev}°");
+    DoubleFigures {
+        r3_rel: r3 / r3_exact - 1.0,
+        mean_dev: m.border_angle_mean_dev_deg,
+        exact_mean_dev: exact.border_angle_mean_dev_deg,
+    }
+}
+
+/// The default run's version of the issue's check, at the default edge (≈ 3.9k
+/// faces, 601 steps, a few seconds). Measured: r3 −0.71%, d −0.23%, border circle
+/// +0.04% (area-weighted fits); border angles mean 2.36° (max 4.27°) against the exact
+/// mesh's 3.60°. The angles scale like the edge at the border (chord angle `h/2R` of
+/// the first row of faces), so the issue's 1° needs the finer mesh of
+/// [`double_bubble_1_2_meets_the_issue_at_0_4_h`].
+#[test]
+fn double_bubble_1_2_relaxes_to_the_standard_double_bubble() {
+    let f = double_1_2(1.0, 601);
+    assert!(f.r3_rel.abs() < 0.01, "r3 off by {:+.3}%", 100.0 * f.r3_rel);
+    let dev = f.mean_dev;
+    assert!(dev < 3.0 && dev < f.exact_mean_dev, "{dev}°");
+}
+
+/// The issue's check in full: r3 = 2 within 1% and border angles within 1° (mean),
+/// volumes to 1e-6 at every step. Uniform at 0.4 of the default edge (≈ 24k faces,
+/// 1001 steps, t ≈ 18: at rest; ≈ 60 s in the test profile, so behind
+/// `BUBBLE_SLOW_TESTS=1`). Measured: r3 −0.27%, border angles mean 0.94° (max 1.94°).
+///
+/// Not with the remesher's border refinement, which reaches the angles on fewer faces
+/// but moves the wall: at refinement 0.4 (3001 steps, 4372 faces) 0.81° but r3
+/// −1.39%. That shift is a property of the discrete equilibrium on the graded wall
+/// (`tests/foam_angles_experiment.rs`): it stays −1.19% after 10,000 further steps
+/// without any remeshing (so neither the splits' chord midpoints nor smoothing cause
+/// it, and placing split vertices on the smooth surface did not remove it), the caps
+/// agree with Laplace's law (r1·r2/(r2−r1) of their fits 1.996), and the inner half
+/// of the wall alone fits −1.0%: the whole wall is more curved than the pressure
+/// difference the discrete operator balances there, while a uniform mesh of any size
+/// stays within 1% (−0.71% at h, −0.27% at 0.4·h).
+#[test]
+fn double_bubble_1_2_meets_the_issue_at_0_4_h() {
+    if !slow_tests() {
+        return;
+    }
+    let f = double_1_2(0.4, 1001);
+    assert!(f.r3_rel.abs() < 0.01, "r3 off by {:+.3}%", 100.0 * f.r3_rel);
+    assert!(
+        f.mean_dev < 1.0,
+        "border angles {}° off on average",
+        f.mean_dev
+    );
 }
 
 /// The border refinement of the triple bubble's and HGF's runs. Measured (1201 and
@@ -485,11 +542,19 @@ fn triple_bubble_relaxes_to_flat_walls_at_120_and_tetrahedral_corners() {
 // ---------------------------------------------------------------------------
 // 4. HGF's six-bubble sample
 
+/// The HGF sample's damping (see [`hgf_sample`]).
+const HGF_DAMPING: f64 = 2.0;
+
 fn hgf_sample(steps: usize) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/foams/hgf/6bubbles.obj");
     let foam = load_labelled_obj(&path).unwrap();
     let start = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
-    let mut run = run_of(foam, 5.0, 10, TRIPLE_AND_HGF_REFINEMENT);
+    // Damping 2, not the other foams' 5: the sample starts far from rest and 1,000
+    // steps at its automatic step (≈ 3e-3) reach only t ≈ 3, where damping 5 is
+    // still creeping (overdamped: the slow modes relax at ≈ ω²/γ). Measured at 1000
+    // steps: damping 5 → 1.39°, 2 → 1.22°, 1 → 2.03° (underdamped, and 8 crossing
+    // triangle pairs).
+    let mut run = run_of(foam, HGF_DAMPING, 10, TRIPLE_AND_HGF_REFINEMENT);
     let name = format!("6bubbles ×{steps}");
     let (rec, drift) = relax(&mut run, steps, 10, &name);
     let end = rec.foam.unwrap();
@@ -506,22 +571,26 @@ fn hgf_sample(steps: usize) {
         crossings.len(),
     );
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
-    // Measured 1.51° after 1000 steps at refinement 0.7 (2.06° uniform): NOT the
+    // Measured 1.22° after 1000 steps at refinement 0.7 and damping 2: NOT the
     // issue's 1° (see `hgf_sample_1000_steps_with_remeshing`).
     assert!(
-        end.border_angle_mean_dev_deg < 1.8,
+        end.border_angle_mean_dev_deg < 1.3,
         "{}°",
         end.border_angle_mean_dev_deg
     );
 }
 
-/// The issue's 1,000 steps (≈ 30 s in the test profile). Measured with border
-/// refinement 0.7: border angles mean deviation 2.43° → 1.51° (max 44.4° → 48.3°;
-/// uniform: → 2.06°): NOT under the issue's 1° (the run is at t = 3.0 only, and the
-/// chord-measured corners stay ≈ 26° off); refinement 0.4 would be finer but
-/// tangles this sample within 200 steps (slivers between nearly touching borders,
-/// 141 intersecting pairs, automatic step 3e-5); no intersecting triangle pairs;
-/// volumes within 1e-6 at every step (see [`relax`]).
+/// The issue's 1,000 steps (30–60 s in the test profile). Measured with border
+/// refinement 0.7 and damping 2: border angles mean deviation 2.43° → 1.22° (max
+/// 44.4° → 43.3°; damping 5: 1.39°; uniform: 2.06°): NOT under the issue's 1°. The
+/// error is spread over the borders, not at HGF's four-film edges: of the 330
+/// three-film border edges the 8 next to a four-film edge average 2.0°, the other
+/// 322 1.2° (`tests/foam_angles_experiment.rs`, `hgf_sample_angles`); so it is the
+/// border resolution, which finer refinement would buy but the automatic step
+/// shrinks with the smallest edge: at 0.55 the step halves and 1000 steps reach only
+/// t = 1.5 (1.51°); at 0.4 the sample tangles within 200 steps (slivers between
+/// nearly touching borders, 141 intersecting pairs, automatic step 3e-5). No
+/// intersecting triangle pairs; volumes within 1e-6 at every step (see [`relax`]).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {
     hgf_sample(1000);

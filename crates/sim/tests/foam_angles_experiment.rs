@@ -1,0 +1,365 @@
+//! Experiments on the double bubble's wall radius on border-refined meshes
+//! (`#[ignore]`, run by hand):
+//! `EXP_REFINE=0.4 EXP_STEPS=3001 EXP_FROZEN=1000 cargo test -p bubble-sim --test
+//! foam_angles_experiment -- --ignored --nocapture`.
+
+mod common;
+
+use std::time::Instant;
+
+use bubble_sim::dynamics::SimParams;
+use bubble_sim::foam::measure::FoamMetrics;
+use bubble_sim::foam::shapes::{double_bubble, double_edge};
+use bubble_sim::foam::LabelledSoup;
+use bubble_sim::run::{RemeshConfig, RunConfig, SimRun};
+use glam::DVec3;
+
+fn env(name: &str, default: f64) -> f64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+fn wall_areas(foam: &LabelledSoup, a: u32, b: u32) -> (Vec<DVec3>, Vec<f64>) {
+    let mut area = vec![0.0; foam.soup.positions.len()];
+    for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
+        if *l == [a, b] || *l == [b, a] {
+            let [p, q, r] = t.map(|v| foam.soup.positions[v as usize]);
+            let third = (q - p).cross(r - p).length() / 6.0;
+            for &v in t {
+                area[v as usize] += third;
+            }
+        }
+    }
+    (0..area.len())
+        .filter(|&v| area[v] > 0.0)
+        .map(|v| (foam.soup.positions[v], area[v]))
+        .unzip()
+}
+
+fn solve4(mut a: [[f64; 5]; 4]) -> [f64; 4] {
+    for k in 0..4 {
+        let p = (k..4)
+            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+            .unwrap();
+        a.swap(k, p);
+        for i in k + 1..4 {
+            let pivot = a[k];
+            let f = a[i][k] / pivot[k];
+            for (x, &y) in a[i].iter_mut().zip(&pivot).skip(k) {
+                *x -= f * y;
+            }
+        }
+    }
+    let mut x = [0.0; 4];
+    for k in (0..4).rev() {
+        x[k] = (a[k][4] - (k + 1..4).map(|j| a[k][j] * x[j]).sum::<f64>()) / a[k][k];
+    }
+    x
+}
+
+fn fit_sphere((p, w): &(Vec<DVec3>, Vec<f64>)) -> (DVec3, f64) {
+    let wsum: f64 = w.iter().sum();
+    let o = p.iter().zip(w).map(|(&q, &w)| q * w).sum::<DVec3>() / wsum;
+    let mut a = [[0.0f64; 5]; 4];
+    for (&q, &wq) in p.iter().zip(w) {
+        let q = q - o;
+        let row = [2.0 * q.x, 2.0 * q.y, 2.0 * q.z, 1.0];
+        let rhs = q.length_squared();
+        for i in 0..4 {
+            for j in 0..4 {
+                a[i][j] += wq * row[i] * row[j];
+            }
+            a[i][4] += wq * row[i] * rhs;
+        }
+    }
+    let x = solve4(a);
+    let c = DVec3::new(x[0], x[1], x[2]);
+    ((c + o), (x[3] + c.length_squared()).sqrt())
+}
+
+/// Per interface (a, b): the mean over its interior vertices (all faces on the
+/// interface) of the discrete mean curvature the dynamics sees, `(L x)·n / (2 M)` with
+/// barycentric `M` (what `passes.rs` divides by), and the same with the Voronoi
+/// (mixed) area, against the fitted sphere's `1/r`.
+fn curvature_report(foam: &LabelledSoup, name: &str) {
+    let n = foam.soup.positions.len();
+    let x = &foam.soup.positions;
+    for (a, b) in [(1u32, 0u32), (2, 0), (1, 2)] {
+        let on = |l: &[u32; 2]| *l == [a, b] || *l == [b, a];
+        let mut lap = vec![DVec3::ZERO; n];
+        let mut mass = vec![0.0; n];
+        let mut vor = vec![0.0; n];
+        let mut nrm = vec![DVec3::ZERO; n];
+        let mut other = vec![false; n];
+        for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
+            if !on(l) {
+                for &v in t {
+                    other[v as usize] = true;
+                }
+                continue;
+            }
+            let mut t = *t;
+            if *l != [a, b] {
+                t.swap(1, 2);
+            }
+            let p = t.map(|v| x[v as usize]);
+            let nn = (p[1] - p[0]).cross(p[2] - p[0]);
+            let area = 0.5 * nn.length();
+            for k in 0..3 {
+                let (i, j, o) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let (pi, pj, po) = (x[i as usize], x[j as usize], x[o as usize]);
+                let (u, w) = (pi - po, pj - po);
+                let cot = u.dot(w) / u.cross(w).length();
+                // area gradient: 0.5 * cot * (xi - xj)
+                lap[i as usize] += 0.5 * cot * (pi - pj);
+                lap[j as usize] += 0.5 * cot * (pj - pi);
+                vor[i as usize] += cot * (pi - pj).length_squared() / 8.0;
+                vor[j as usize] += cot * (pi - pj).length_squared() / 8.0;
+            }
+            for &v in &t {
+                mass[v as usize] += area / 3.0;
+                nrm[v as usize] += nn;
+            }
+        }
+        let (c, r) = fit_sphere(&wall_areas(foam, a, b));
+        let (mut hb, mut hv, mut cnt, mut tang) = (0.0, 0.0, 0.0, 0.0);
+        let (mut hb_in, mut cnt_in) = (0.0, 0.0);
+        for v in 0..n {
+            if mass[v] == 0.0 || other[v] {
+                continue;
+            }
+            let nv = nrm[v].normalize();
+            let g = lap[v];
+            let h = g.dot(nv);
+            hb += h.abs() / (2.0 * mass[v]);
+            hv += h.abs() / (2.0 * vor[v]);
+            tang += g.reject_from(nv).length() / g.length();
+            cnt += 1.0;
+            // the inner half by distance from the sphere's axis... use distance to c
+            let _ = c;
+            if h.abs() > 0.0 {
+                hb_in += (h.abs() / (2.0 * mass[v])) * mass[v];
+                cnt_in += mass[v];
+            }
+        }
+        eprintln!(
+            "{name} ({a},{b}): fitted 1/r = {:.5}; discrete H (bary) mean {:.5} [{:+.3}%], area-weighted {:.5} [{:+.3}%], (voronoi) {:.5} [{:+.3}%]; |tangential|/|grad| mean {:.3}; {cnt} vertices",
+            1.0 / r,
+            hb / cnt,
+            100.0 * (hb / cnt * r - 1.0),
+            hb_in / cnt_in,
+            100.0 * (hb_in / cnt_in * r - 1.0),
+            hv / cnt,
+            100.0 * (hv / cnt * r - 1.0),
+            tang / cnt
+        );
+    }
+}
+
+fn report(run: &SimRun, name: &str, t0: Instant) {
+    let foam = run.simulation().unwrap().to_labelled_soup().unwrap();
+    let (c1, f1) = fit_sphere(&wall_areas(&foam, 1, 0));
+    let (c2, f2) = fit_sphere(&wall_areas(&foam, 2, 0));
+    let (c3, r3) = fit_sphere(&wall_areas(&foam, 1, 2));
+    // The inner part of the wall: within `k` of the border circle's radius of the axis.
+    let axis = (c2 - c1).normalize();
+    let (wp, ww) = wall_areas(&foam, 1, 2);
+    let rmax = wp
+        .iter()
+        .map(|&q| (q - c1).reject_from(axis).length())
+        .fold(0.0, f64::max);
+    let mut inner = String::new();
+    for k in [0.9, 0.7, 0.5] {
+        let sel: (Vec<DVec3>, Vec<f64>) = wp
+            .iter()
+            .zip(&ww)
+            .filter(|(&q, _)| (q - c1).reject_from(axis).length() < k * rmax)
+            .map(|(&q, &w)| (q, w))
+            .unzip();
+        let (_, ri) = fit_sphere(&sel);
+        inner += &format!(" inner {k}: {ri:.5} [{:+.3}%]", 100.0 * (ri / 2.0 - 1.0));
+    }
+    eprintln!("{name}: wall fits{inner}; c3 {c3:.4}");
+    let m = FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles);
+    eprintln!(
+        "{name}: step {} t = {:.2} faces {}: r1 {f1:.5} r2 {f2:.5} r3 {r3:.5} [{:+.3}%] (caps give {:.5}); d {:.5}; angles mean {:.3}° max {:.3}°; {:.1} s",
+        run.steps_done(),
+        run.time(),
+        foam.soup.triangles.len(),
+        100.0 * (r3 / 2.0 - 1.0),
+        f1 * f2 / (f2 - f1),
+        c1.distance(c2),
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg,
+        t0.elapsed().as_secs_f64()
+    );
+    curvature_report(&foam, name);
+}
+
+#[test]
+#[ignore]
+fn double_bubble_wall_on_refined_meshes() {
+    let (r1, r2) = (1.0, 2.0);
+    let refine = env("EXP_REFINE", 0.4);
+    let steps = env("EXP_STEPS", 3001.0) as usize;
+    let frozen = env("EXP_FROZEN", 0.0) as usize;
+    let h = double_edge(r1, r2) * env("EXP_H", 1.0);
+    let mut foam = double_bubble(r1, r2, h);
+    let o = foam.soup.positions.iter().copied().sum::<DVec3>() / foam.soup.positions.len() as f64;
+    let s = DVec3::new(1.1, 0.92, 1.0 / (1.1 * 0.92));
+    for q in &mut foam.soup.positions {
+        *q = o + (*q - o) * s;
+    }
+    let input = common::foam_input(foam, 500.0);
+    let config = RunConfig {
+        params: SimParams {
+            damping: 5.0,
+            ..SimParams::default()
+        },
+        remesh: RemeshConfig {
+            every: 10,
+            border_refinement: refine,
+            ..RemeshConfig::default()
+        },
+        ..RunConfig::default()
+    };
+    let mut run = SimRun::new(input, config).unwrap();
+    let t0 = Instant::now();
+    let name = format!("refine {refine}");
+    for i in 0..steps {
+        run.step().unwrap();
+        if (i + 1) % 500 == 0 {
+            report(&run, &name, t0);
+        }
+    }
+    report(&run, &name, t0);
+    if frozen > 0 {
+        let te = run.target_edge();
+        run.set_remesh(0, 1, Some(te));
+        for i in 0..frozen {
+            run.step().unwrap();
+            if (i + 1) % 2000 == 0 {
+                report(&run, &format!("{name} then {} steps unremeshed", i + 1), t0);
+            }
+        }
+        report(&run, &format!("{name} then {frozen} steps unremeshed"), t0);
+    }
+}
+
+#[test]
+#[ignore]
+fn hgf_sample_angles() {
+    use bubble_sim::foam::intersect::find_intersections;
+    let refine = env("EXP_REFINE", 0.7);
+    let steps = env("EXP_STEPS", 1000.0) as usize;
+    let frozen = env("EXP_FROZEN", 0.0) as usize;
+    let damping = env("EXP_DAMP", 5.0);
+    let every = env("EXP_EVERY", 10.0) as usize;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/foams/hgf/6bubbles.obj");
+    let foam = bubble_sim::io::load_labelled_obj(&path).unwrap();
+    let input = common::foam_input(foam, 500.0);
+    let config = RunConfig {
+        params: SimParams {
+            damping,
+            ..SimParams::default()
+        },
+        remesh: RemeshConfig {
+            every,
+            border_refinement: refine,
+            ..RemeshConfig::default()
+        },
+        ..RunConfig::default()
+    };
+    let mut run = SimRun::new(input, config).unwrap();
+    let t0 = Instant::now();
+    let name = format!("hgf refine {refine} damping {damping} every {every}");
+    let rep = |run: &SimRun, rec: &bubble_sim::run::StepRecord, label: &str| {
+        let m = rec.foam.clone().unwrap();
+        let ve = rec
+            .regions
+            .iter()
+            .map(|g| (g.volume / g.target - 1.0).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{label}: step {} t = {:.3} dt {:.2e} faces {} angles mean {:.3}° max {:.2}° vol err {ve:.1e}; {:.1} s",
+            run.steps_done(),
+            run.time(),
+            rec.report.dt,
+            rec.faces,
+            m.border_angle_mean_dev_deg,
+            m.border_angle_max_dev_deg,
+            t0.elapsed().as_secs_f64()
+        );
+    };
+    let mut last = None;
+    for i in 0..steps {
+        let rec = run.step().unwrap();
+        if (i + 1) % 100 == 0 || i + 1 == steps {
+            rep(&run, &rec, &name);
+        }
+        last = Some(rec);
+    }
+    let _ = last;
+    if frozen > 0 {
+        let te = run.target_edge();
+        run.set_remesh(0, 1, Some(te));
+        for i in 0..frozen {
+            let rec = run.step().unwrap();
+            if (i + 1) % 200 == 0 || i + 1 == frozen {
+                rep(&run, &rec, &format!("{name} frozen"));
+            }
+        }
+    }
+    let crossings = find_intersections(run.positions(), run.triangles());
+    eprintln!("{name}: {} crossings", crossings.len());
+    // Where the deviation is: the 3-face edges with an end on a 4+-face edge (next to
+    // HGF's irregular junctions) against the rest.
+    let (pos, tris) = (run.positions(), run.triangles());
+    let mut m: std::collections::BTreeMap<(u32, u32), Vec<u32>> = Default::default();
+    for t in tris {
+        for k in 0..3 {
+            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            m.entry((a.min(b), a.max(b))).or_default().push(c);
+        }
+    }
+    let mut near4 = vec![false; pos.len()];
+    for (&(a, b), o) in &m {
+        if o.len() >= 4 {
+            near4[a as usize] = true;
+            near4[b as usize] = true;
+        }
+    }
+    let mut devs: Vec<(bool, f64)> = Vec::new();
+    for (&(a, b), o) in &m {
+        if o.len() != 3 {
+            continue;
+        }
+        let sub = [[a, b, o[0]], [a, b, o[1]], [a, b, o[2]]];
+        let mm = FoamMetrics::measure(pos, &sub);
+        let n = near4[a as usize] || near4[b as usize];
+        devs.push((n, mm.border_angle_mean_dev_deg));
+    }
+    let (mut s_near, mut c_near, mut s_far, mut c_far) = (0.0, 0, 0.0, 0);
+    for &(n, d) in &devs {
+        if n {
+            s_near += d;
+            c_near += 1;
+        } else {
+            s_far += d;
+            c_far += 1;
+        }
+    }
+    let mut sorted: Vec<f64> = devs.iter().map(|d| d.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let top: f64 = sorted.iter().rev().take(20).sum();
+    eprintln!(
+        "{name}: edges next to 4-face junctions: {c_near}, mean {:.3}°; others {c_far}, mean {:.3}°; all {:.3}°; the worst 20 edges carry {:.3}° of the mean",
+        s_near / c_near.max(1) as f64,
+        s_far / c_far.max(1) as f64,
+        (s_near + s_far) / (c_near + c_far) as f64,
+        top / sorted.len() as f64
+    );
+}
