@@ -1,7 +1,19 @@
-//! Experiments on the double bubble's wall radius on border-refined meshes
-//! (`#[ignore]`, run by hand):
-//! `EXP_REFINE=0.4 EXP_STEPS=3001 EXP_FROZEN=1000 cargo test -p bubble-sim --test
-//! foam_angles_experiment -- --ignored --nocapture`.
+//! Experiments behind issue 14's border-angle checks (`#[ignore]`, run by hand; the
+//! settings come from the environment), whose findings the notes in
+//! `foam_physics.rs` quote:
+//!
+//! - `double_bubble_wall_on_refined_meshes`: `double:1,2` at `EXP_REFINE` (border
+//!   refinement), `EXP_H` (× the default edge) for `EXP_STEPS` steps, then
+//!   `EXP_FROZEN` steps without remeshing; prints the caps' and wall's fitted radii
+//!   (the wall's inner parts too), the border angles, and per film the discrete mean
+//!   curvature `(L x)·n / 2M` against the fitted `1/r`.
+//! - `hgf_sample_angles`: HGF's six-bubble sample at `EXP_REFINE`, `EXP_DAMP`,
+//!   `EXP_EVERY` (remesh cadence); prints the angles on the way, where the remaining
+//!   deviation sits (next to the four-film edges or not), and the vertices whose
+//!   Gershgorin rows set the automatic step, with their worst faces.
+//!
+//! `EXP_REFINE=0.4 EXP_STEPS=3001 EXP_FROZEN=10000 cargo test -p bubble-sim --test
+//! foam_angles_experiment double -- --ignored --nocapture`
 
 mod common;
 
@@ -350,6 +362,94 @@ fn hgf_sample_angles() {
         } else {
             s_far += d;
             c_far += 1;
+        }
+    }
+    // What limits the automatic step: Gershgorin's row bound of M⁻¹L per vertex.
+    let nv = pos.len();
+    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    let mut min_edge = vec![f64::INFINITY; nv];
+    let mut min_angle = vec![180.0f64; nv];
+    for t in tris {
+        let p3 = t.map(|v| pos[v as usize]);
+        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
+        for k in 0..3 {
+            let (i, j, l) = (
+                t[k] as usize,
+                t[(k + 1) % 3] as usize,
+                t[(k + 2) % 3] as usize,
+            );
+            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
+            let cot = u.dot(w) / u.cross(w).length();
+            let wij = 0.5 * cot;
+            diag[i] -= wij;
+            diag[j] -= wij;
+            abs[i] += wij.abs();
+            abs[j] += wij.abs();
+            mass[t[k] as usize] += a2 / 6.0;
+            let e = pos[i].distance(pos[j]);
+            min_edge[i] = min_edge[i].min(e);
+            min_edge[j] = min_edge[j].min(e);
+            let ang = u.angle_between(w).to_degrees();
+            for v in t {
+                min_angle[*v as usize] = min_angle[*v as usize].min(ang);
+            }
+        }
+    }
+    let mut lam: Vec<(f64, usize)> = (0..nv)
+        .filter(|&i| mass[i] > 0.0)
+        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
+        .collect();
+    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let border_count = |v: usize| {
+        m.iter()
+            .filter(|(&(a, b), o)| o.len() >= 3 && (a as usize == v || b as usize == v))
+            .count()
+    };
+    let te = run.target_edge();
+    eprintln!(
+        "{name}: target edge {te:.4}; λ max {:.3e}, 10th {:.3e}, 1% {:.3e}, median {:.3e}",
+        lam[0].0,
+        lam[9].0,
+        lam[lam.len() / 100].0,
+        lam[lam.len() / 2].0
+    );
+    for &(l, v) in lam.iter().take(8) {
+        eprintln!(
+            "  v{v}: λ {l:.3e}, min edge {:.4} ({:.2} L), min angle {:.2}°, border edges {}, near a 4-face edge {}",
+            min_edge[v],
+            min_edge[v] / te,
+            min_angle[v],
+            border_count(v),
+            near4[v]
+        );
+        // Its worst face: edge lengths (in L), the edges' face counts, angles, and the
+        // number of border edges at each corner.
+        for t in tris.iter().filter(|t| t.contains(&(v as u32))) {
+            let p3 = t.map(|u| pos[u as usize]);
+            let ang: Vec<f64> = (0..3)
+                .map(|k| {
+                    (p3[(k + 1) % 3] - p3[k])
+                        .angle_between(p3[(k + 2) % 3] - p3[k])
+                        .to_degrees()
+                })
+                .collect();
+            if ang.iter().cloned().fold(180.0, f64::min) > 3.0 {
+                continue;
+            }
+            let edges: Vec<String> = (0..3)
+                .map(|k| {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    format!(
+                        "{}-{}: {:.3}L x{}",
+                        a,
+                        b,
+                        pos[a as usize].distance(pos[b as usize]) / te,
+                        m[&(a.min(b), a.max(b))].len()
+                    )
+                })
+                .collect();
+            let kinds: Vec<usize> = t.iter().map(|&u| border_count(u as usize)).collect();
+            eprintln!("    face {t:?}: angles {ang:.1?}, edges {edges:?}, border edges at corners {kinds:?}");
         }
     }
     let mut sorted: Vec<f64> = devs.iter().map(|d| d.1).collect();

@@ -552,7 +552,7 @@ fn hgf_sample(steps: usize) {
     // Damping 2, not the other foams' 5: the sample starts far from rest and 1,000
     // steps at its automatic step (≈ 3e-3) reach only t ≈ 3, where damping 5 is
     // still creeping (overdamped: the slow modes relax at ≈ ω²/γ). Measured at 1000
-    // steps: damping 5 → 1.39°, 2 → 1.22°, 1 → 2.03° (underdamped, and 8 crossing
+    // steps: damping 5 → 1.39°, 2 → 1.22° (1.20° with the sliver guard), 1 → 2.03° (underdamped, and 8 crossing
     // triangle pairs).
     let mut run = run_of(foam, HGF_DAMPING, 10, TRIPLE_AND_HGF_REFINEMENT);
     let name = format!("6bubbles ×{steps}");
@@ -571,7 +571,7 @@ fn hgf_sample(steps: usize) {
         crossings.len(),
     );
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
-    // Measured 1.22° after 1000 steps at refinement 0.7 and damping 2: NOT the
+    // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2: NOT the
     // issue's 1° (see `hgf_sample_1000_steps_with_remeshing`).
     assert!(
         end.border_angle_mean_dev_deg < 1.3,
@@ -581,15 +581,18 @@ fn hgf_sample(steps: usize) {
 }
 
 /// The 1,000 steps (30–60 s in the test profile). Measured with border
-/// refinement 0.7 and damping 2: border angles mean deviation 2.43° → 1.22° (max
-/// 44.4° → 43.3°; damping 5: 1.39°; uniform: 2.06°): NOT under the 1°. The
+/// refinement 0.7 and damping 2: border angles mean deviation 2.43° → 1.20° (max
+/// 44.4° → 41.7°, 10,424 faces, t = 2.97; damping 5: 1.39°; uniform: 2.06°): NOT
+/// under the 1°. The
 /// error is spread over the borders, not at HGF's four-film edges: of the 330
 /// three-film border edges the 8 next to a four-film edge average 2.0°, the other
 /// 322 1.2° (`tests/foam_angles_experiment.rs`, `hgf_sample_angles`); so it is the
 /// border resolution, which finer refinement would buy but the automatic step
-/// shrinks with the smallest edge: at 0.55 the step halves and 1000 steps reach only
-/// t = 1.5 (1.51°); at 0.4 the sample tangles within 200 steps (slivers between
-/// nearly touching borders, 141 intersecting pairs, automatic step 3e-5). No
+/// shrinks with its worst triangles, caps of 178° in strips of film between two
+/// nearly touching borders: at 0.55 without the remesher's sliver guard
+/// (`foam/remesh/sizing.rs`, `STRIP_WIDTH`) 1000 steps reach only t = 1.47 (1.51°),
+/// with it t = 2.65 (1.22°, no better than 0.7); at 0.4 the sample still tangles
+/// (29 intersecting pairs, automatic step 1.6e-4). No
 /// intersecting triangle pairs; volumes within 1e-6 at every step (see [`relax`]).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {

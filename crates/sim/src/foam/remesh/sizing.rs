@@ -22,6 +22,15 @@ use std::collections::BinaryHeap;
 
 use super::work::Work;
 
+/// A sheet edge between two border vertices shorter than this fraction of the border
+/// target marks two borders that nearly touch (a strip of film awaiting a T1). Measured
+/// on HGF's six-bubble sample at refinement 0.55 (1000 steps, damping 2): without the
+/// guard the step is set by caps of 178° in such strips (sheet edges of 0.01–0.08 L
+/// between two borders), Gershgorin's largest row 4.1e5 against a median of 1.2e3,
+/// dt 1.2e-3 at the end (t = 1.47, border angles 1.51°); with it 1.3e5, dt 3.0e-3
+/// (t = 2.65, 1.22°).
+pub(super) const STRIP_WIDTH: f64 = 0.25;
+
 /// How the sizing field is shaped: the factor `f` at the borders and the width `g` of
 /// the band (in units of the target edge `L`) over which it grows back to 1.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,10 +53,29 @@ impl BorderSizing {
         }
         let distance = border_distance(w);
         let (f, band) = (self.refinement, self.grading * target);
-        distance
+        let mut sizes: Vec<f64> = distance
             .iter()
             .map(|&d| target * (f + (1.0 - f) * (d / band)).min(1.0))
-            .collect()
+            .collect();
+        // The sliver guard: where two borders nearly touch (a sheet edge between two
+        // of their vertices far shorter than the border target), the strip of film
+        // between them can only be meshed by needles and caps across it, whose
+        // cotangents set the automatic step (Gershgorin's bound in `Simulation::
+        // stable_dt`); refining the borders there shortens the strip's faces and
+        // shrinks its triangles further. Those vertices keep the uniform target.
+        let lim = STRIP_WIDTH * f * target;
+        for e in w.edges() {
+            let (a, b) = (e.a as usize, e.b as usize);
+            if e.degree == 2
+                && distance[a] == 0.0
+                && distance[b] == 0.0
+                && w.pos[a].distance_squared(w.pos[b]) < lim * lim
+            {
+                sizes[a] = target;
+                sizes[b] = target;
+            }
+        }
+        sizes
     }
 }
 
