@@ -28,7 +28,10 @@ use super::work::Work;
 /// guard the step is set by caps of 178° in such strips (sheet edges of 0.01–0.08 L
 /// between two borders), Gershgorin's largest row 4.1e5 against a median of 1.2e3,
 /// dt 1.2e-3 at the end (t = 1.47, border angles 1.51°); with it 1.3e5, dt 3.0e-3
-/// (t = 2.65, 1.22°).
+/// (t = 2.65, 1.22°). A wider rule (every face with all three corners on borders
+/// and an angle under 10°) reached 1.09° there but moved the triple bubble's corners
+/// (refinement 0.7) from 0.51° to 1.16° worst; with it 0.5 came out worse (1.92°) and
+/// 0.45 tangled (76 intersecting pairs).
 pub(super) const STRIP_WIDTH: f64 = 0.25;
 
 /// How the sizing field is shaped: the factor `f` at the borders and the width `g` of
