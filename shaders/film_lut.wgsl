@@ -21,7 +21,8 @@ struct FilmLutParams {
 }
 
 // Columns (texture x): path thickness p = j · max_path / (width − 1).
-// Rows (texture y): cos θ as above. rgb = linear sRGB, a = luminance Y.
+// Rows (texture y): cos θ as above. rgb = working space (ACEScg / AP1, gamut-mapped),
+// a = luminance Y.
 @group(2) @binding(0) var film_lut_reflect: texture_2d<f32>;
 @group(2) @binding(1) var film_lut_transmit: texture_2d<f32>;
 @group(2) @binding(2) var<uniform> film_lut_params: FilmLutParams;
@@ -73,13 +74,38 @@ fn film_lut_direct(c: f32, thickness_nm: f32) -> FilmRgb {
     var out = FilmRgb(vec3f(0.0), vec3f(0.0));
     for (var k = 0u; k < FILM_CIE_COUNT; k++) {
         let rt = film_rt_spectral(ior, c, thickness_nm, 380.0 + 5.0 * f32(k));
-        out.r += rt.x * FILM_CIE_RGB_WEIGHT[k];
-        out.t += rt.y * FILM_CIE_RGB_WEIGHT[k];
+        out.r += rt.x * FILM_CIE_AP1_WEIGHT[k];
+        out.t += rt.y * FILM_CIE_AP1_WEIGHT[k];
     }
-    return out;
+    return film_to_gamut(out);
 }
 
-// Reflected and transmitted linear sRGB of the film (D65-integrated spectral colour).
+// The largest s in [0, 1] for which y + s (c - y) has no negative channel.
+fn film_headroom(c: vec3f, y: f32) -> f32 {
+    var s = 1.0;
+    for (var i = 0; i < 3; i++) {
+        if c[i] < 0.0 {
+            s = select(0.0, min(s, y / (y - c[i])), y > 0.0);
+        }
+    }
+    return s;
+}
+
+// crate::colour::film_pair_to_gamut: R and T desaturated toward their greys by one common
+// factor until no channel is negative, which keeps R + T = 1.
+fn film_to_gamut(f: FilmRgb) -> FilmRgb {
+    let yr = dot(f.r, FILM_WORKING_LUMA);
+    let yt = dot(f.t, FILM_WORKING_LUMA);
+    let s = min(film_headroom(f.r, yr), film_headroom(f.t, yt));
+    if s >= 1.0 {
+        return f;
+    }
+    let r = max(vec3f(max(yr, 0.0)) + s * (f.r - vec3f(yr)), vec3f(0.0));
+    let t = max(vec3f(max(yt, 0.0)) + s * (f.t - vec3f(yt)), vec3f(0.0));
+    return FilmRgb(r, t);
+}
+
+// Reflected and transmitted working-space colour of the film (D65-integrated spectral colour).
 fn film_rt_lut(cos_theta: f32, thickness_nm: f32) -> FilmRgb {
     let c = clamp(cos_theta, 0.0, 1.0);
     if c < film_lut_params.min_cos {

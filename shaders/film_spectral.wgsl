@@ -4,7 +4,8 @@
 // Per path: lambdas = film_hero_wavelengths(u). At a film hit, throughput_k *=
 // film_rt_spectral(ior, cos θ, d, lambdas[k]).x (or .y when transmitted). An RGB radiance L
 // from the environment becomes film_uplift(L, lambdas[k]). The pixel gets
-// Σ_k film_spectral_weight(lambdas[k]) * throughput_k * radiance_k / 4.
+// Σ_k film_spectral_xyz_weight(lambdas[k]) * throughput_k * radiance_k / 4, in CIE XYZ (never
+// negative); the mean image is converted to the working space once, when it is read.
 
 const FILM_SPECTRAL_START_NM: f32 = 380.0;
 const FILM_SPECTRAL_SPAN_NM: f32 = 400.0;
@@ -16,12 +17,12 @@ fn film_hero_wavelengths(u: f32) -> vec4f {
     return FILM_SPECTRAL_START_NM + fract(vec4f(u) + vec4f(0.0, 0.25, 0.5, 0.75)) * FILM_SPECTRAL_SPAN_NM;
 }
 
-// Linear-sRGB weight of one wavelength sampled uniformly on [380, 780].
-fn film_spectral_weight(lambda_nm: f32) -> vec3f {
+// CIE XYZ weight of one wavelength sampled uniformly on [380, 780].
+fn film_spectral_xyz_weight(lambda_nm: f32) -> vec3f {
     let x = clamp((lambda_nm - FILM_SPECTRAL_START_NM) / 5.0, 0.0, f32(FILM_CIE_COUNT - 1u));
     let i = min(u32(floor(x)), FILM_CIE_COUNT - 2u);
     let f = x - f32(i);
-    return mix(FILM_CIE_RGB_WEIGHT[i], FILM_CIE_RGB_WEIGHT[i + 1u], f) * (FILM_SPECTRAL_SPAN_NM / 5.0);
+    return mix(FILM_CIE_XYZ_WEIGHT[i], FILM_CIE_XYZ_WEIGHT[i + 1u], f) * (FILM_SPECTRAL_SPAN_NM / 5.0);
 }
 
 // The uplift bands (red, green, blue) at λ; they sum to 1.
@@ -32,7 +33,7 @@ fn film_uplift_basis(lambda_nm: f32) -> vec3f {
     return vec3f(t2, t1 - t2, 1.0 - t1);
 }
 
-// Spectral value at λ of a linear-sRGB colour (exact round trip; white → flat 1).
+// Spectral value at λ of a working-space (AP1) colour (exact round trip; white → flat 1).
 fn film_uplift(rgb: vec3f, lambda_nm: f32) -> f32 {
     return dot(film_uplift_basis(lambda_nm), FILM_UPLIFT_FROM_RGB * rgb);
 }

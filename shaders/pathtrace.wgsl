@@ -85,7 +85,7 @@ fn pt_rand2() -> vec2f {
 
 // ---------------------------------------------------------------- helpers
 fn pt_lum(c: vec3f) -> f32 {
-    return dot(c, vec3f(0.2126, 0.7152, 0.0722));
+    return dot(c, vec3f(0.2722287, 0.6740818, 0.0536895)); // AP1 (working space) Y
 }
 
 fn pt_max3(c: vec3f) -> f32 {
@@ -135,7 +135,7 @@ fn pt_occluded(o: vec3f, d: vec3f, tmin: f32, tmax: f32) -> bool {
 // In the spectral model the three colour channels of every throughput and radiance carry
 // three wavelengths (pt_lambda) instead of red, green and blue: RGB inputs (environment,
 // albedos) are uplifted to spectra (film_uplift), the film is evaluated exactly at each
-// wavelength, and the path's result is turned back into RGB by film_spectral_weight.
+// wavelength, and the path's result is summed as CIE XYZ by film_spectral_xyz_weight.
 var<private> pt_lambda: vec3f;
 
 fn pt_spectral() -> bool {
@@ -151,11 +151,12 @@ fn pt_colour(c: vec3f) -> vec3f {
     return c;
 }
 
-// The path's channels back to linear sRGB.
+// The path's channels as the image accumulates them: working-space AP1, or in the
+// spectral model CIE XYZ (converted to AP1 once, when the mean image is read).
 fn pt_to_rgb(l: vec3f) -> vec3f {
     if pt_spectral() {
-        return (film_spectral_weight(pt_lambda.x) * l.x + film_spectral_weight(pt_lambda.y) * l.y
-            + film_spectral_weight(pt_lambda.z) * l.z) / 3.0;
+        return (film_spectral_xyz_weight(pt_lambda.x) * l.x + film_spectral_xyz_weight(pt_lambda.y) * l.y
+            + film_spectral_xyz_weight(pt_lambda.z) * l.z) / 3.0;
     }
     return l;
 }

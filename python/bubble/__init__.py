@@ -84,7 +84,8 @@ class Run:
 
 def render(scene_or_run, spp=None, width=None, height=None, backend="cpu", frame=0):
     """Path-traces a `Run`'s current state (or a `Scene`'s initial one) as the scene's
-    camera sees it: linear float32 (H, W, 3), the pixels `bubble render` writes to EXR.
+    camera sees it: linear Rec.709 (sRGB primaries, out-of-gamut colours desaturated into
+    gamut) float32 (H, W, 3), the pixels `bubble render` writes to EXR.
     `spp`, `width`, `height` default to the scene's `[render]` values; `frame` picks
     the random stream as frame numbers do in `bubble render`; `backend` is "cpu",
     "gpu" or "auto"."""

@@ -363,6 +363,9 @@ fn render_run<'py>(
             renderer.render(run, frame, |_| {})
         })
         .map_err(err)?;
+    // Linear Rec.709 (sRGB primaries), gamut-mapped: what the EXR output holds.
+    let img =
+        bubble_render::image_out::to_output(&img, bubble_render::image_out::OutputSpace::Rec709);
     let flat: Vec<f32> = img.pixels.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
     Ok(rgb_image(py, flat, img.height, img.width))
 }

@@ -2,6 +2,7 @@
 //! BVH building, and the wgpu path tracer that runs the same optics in WGSL.
 
 pub mod bvh;
+pub mod colour;
 pub mod env;
 pub mod film;
 pub mod gpu;

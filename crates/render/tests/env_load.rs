@@ -1,5 +1,6 @@
 //! Loading environment files and parsing `--env` specs, including every error path.
 
+use bubble_render::colour::spaces::rec709_to_ap1_vec3;
 use bubble_render::env::{EnvError, EnvSource, EnvSpec, Environment};
 use glam::Vec3;
 use std::path::Path;
@@ -27,7 +28,8 @@ fn exr_texels_match_an_independent_decoder() {
     let other = image::open(&path).unwrap().to_rgb32f();
     for (k, p) in other.pixels().enumerate().step_by(97) {
         let a = env.texels()[k];
-        let b = Vec3::from_array(p.0).max(Vec3::ZERO);
+        // The file is linear Rec.709; the environment holds the working space (AP1).
+        let b = rec709_to_ap1_vec3(Vec3::from_array(p.0).max(Vec3::ZERO));
         assert!(
             (a - b).abs().max_element() <= 1e-6 * b.max_element().max(1.0),
             "texel {k}"
@@ -46,7 +48,10 @@ fn hdr_and_png_equirects_load_png_as_srgb() {
     // RGBE keeps 8 bits of mantissa per pixel.
     let t = env.texels()[3 * 8 + 5];
     assert!(
-        (t - Vec3::new(5.0, 1.5, 4.0)).abs().max_element() < 0.04,
+        (t - rec709_to_ap1_vec3(Vec3::new(5.0, 1.5, 4.0)))
+            .abs()
+            .max_element()
+            < 0.04,
         "{t}"
     );
 
@@ -56,10 +61,8 @@ fn hdr_and_png_equirects_load_png_as_srgb() {
         .unwrap();
     let env = Environment::load_equirect(&png).unwrap();
     let t = env.texels()[0];
-    assert!(
-        (t.x - 0.5029).abs() < 1e-3 && t.y == 1.0 && t.z == 0.0,
-        "{t}"
-    );
+    let want = rec709_to_ap1_vec3(Vec3::new(0.5029, 1.0, 0.0));
+    assert!((t - want).abs().max_element() < 1e-3, "{t}");
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Importance sampling of environments checked against plain uniform-sphere Monte Carlo
 //! and against direct quadrature of the pdf.
 
+use bubble_render::colour::spaces::rec709_to_ap1_vec3;
 use bubble_render::env::{EnvSpec, Environment, SkyParams};
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
@@ -150,16 +151,17 @@ fn sample_pdf_equals_pdf_of_the_sampled_direction() {
 
 #[test]
 fn uniform_environment_is_exact() {
-    let c = Vec3::new(0.25, 0.5, 1.5);
-    let env = Environment::uniform(c);
+    let env = Environment::uniform(Vec3::new(0.25, 0.5, 1.5));
+    // Held (and returned) in the working space, AP1.
+    let c = rec709_to_ap1_vec3(Vec3::new(0.25, 0.5, 1.5));
     let mut rng = Rng(3);
     for _ in 0..1000 {
         let d = uniform_sphere(rng.vec2());
-        assert_eq!(env.radiance(d), c);
+        assert!((env.radiance(d) - c).abs().max_element() < 1e-6);
         let p = env.pdf(d);
         assert!((p as f64 - 1.0 / (4.0 * PI)).abs() < 1e-7, "pdf {p}");
         let s = env.sample(rng.vec2());
-        assert_eq!(s.radiance, c);
+        assert!((s.radiance - c).abs().max_element() < 1e-6);
     }
     let white = Environment::from_spec(&EnvSpec::parse("uniform:1,1,1").unwrap()).unwrap();
     assert_eq!(white.radiance(Vec3::Y), Vec3::ONE);

@@ -1,6 +1,7 @@
 //! The six-face skybox: the standard cube-map face table, continuity across face edges,
 //! and loading face images from a folder.
 
+use bubble_render::colour::spaces::rec709_to_ap1_vec3;
 use bubble_render::env::skybox::{face_uv, face_uv_to_dir, CubeFace, Skybox};
 use bubble_render::env::{srgb_to_linear, EnvError, Environment};
 use glam::{Vec2, Vec3};
@@ -136,7 +137,10 @@ fn lookup_is_continuous_across_face_edges() {
             (k as f32 * 0.414_214 + 0.01) % 1.0,
         );
         let d = bubble_render::env::coords::uv_to_dir(u);
-        let err = (env.radiance(d) - smooth(d)).abs().max_element();
+        // The skybox is linear Rec.709; the environment holds the working space (AP1).
+        let err = (env.radiance(d) - rec709_to_ap1_vec3(smooth(d)))
+            .abs()
+            .max_element();
         assert!(err < 2.0 * tol, "equirect resample off by {err} at {d}");
     }
 }
@@ -171,11 +175,11 @@ fn skybox_folder_loads_faces_as_linear_colours() {
         Vec3::Z,
     ];
     for (d, c) in axes.iter().zip(COLOURS) {
-        let want = Vec3::new(
+        let want = rec709_to_ap1_vec3(Vec3::new(
             srgb_to_linear(c[0] as f32 / 255.0),
             srgb_to_linear(c[1] as f32 / 255.0),
             srgb_to_linear(c[2] as f32 / 255.0),
-        );
+        ));
         let got = env.radiance(*d);
         assert!(
             (got - want).abs().max_element() < 1e-4,

@@ -3,10 +3,12 @@
 // Channel loops index several parallel arrays at once.
 #![allow(clippy::needless_range_loop)]
 
+use bubble_render::colour::spaces::apply;
+use bubble_render::colour::{rec709_to_ap1, AP1_LUMINANCE};
 use bubble_render::film::cie::{observer, xyz_to_linear_srgb, CIE_COUNT};
 use bubble_render::film::{
-    film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmLut, FilmRgb, FilmStack,
-    LUT_MAX_THICKNESS_NM,
+    film_ap1_unmapped, film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmLut, FilmRgb,
+    FilmStack, LUT_MAX_THICKNESS_NM,
 };
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/");
@@ -29,8 +31,17 @@ fn film_cie_tables_reproduce_d65_white() {
         (sums[0] - sums[1]).abs() < 1e-3 && (sums[2] - sums[1]).abs() < 1e-3,
         "{sums:?}"
     );
-    // D65 white maps to sRGB (1, 1, 1).
+    // D65 white maps to sRGB (1, 1, 1), and to exactly (1, 1, 1) in the working space.
     for c in xyz_to_linear_srgb(obs.white_xyz) {
+        assert!((c - 1.0).abs() < 1e-3, "{c}");
+    }
+    for c in apply(&obs.xyz_to_working, obs.white_xyz) {
+        assert!((c - 1.0).abs() < 1e-12, "{c}");
+    }
+    // The per-channel renormalisation of XYZ → AP1 is a tiny correction: the tables' white
+    // is D65 to the 1e-4 of their 5 nm rounding.
+    let plain = bubble_render::colour::spaces::xyz_d65_to_rgb(&bubble_render::colour::AP1);
+    for c in apply(&plain, obs.white_xyz) {
         assert!((c - 1.0).abs() < 1e-3, "{c}");
     }
 }
@@ -44,31 +55,75 @@ fn film_colour_matches_colour_science_every_row() {
     for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
         let v: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap()).collect();
         let stack = FilmStack::in_air(v[0]);
-        let got = film_rgb_integrated(&stack, v[1], v[2].to_radians().cos());
+        // The reference is linear sRGB; the renderer's colour is AP1, so the reference is
+        // converted (linear sRGB → ACEScg, Bradford), the tolerance unchanged.
+        let want = apply(rec709_to_ap1(), [v[3], v[4], v[5]]);
+        let got = film_ap1_unmapped(&stack, v[1], v[2].to_radians().cos());
+        let mapped = film_rgb_integrated(&stack, v[1], v[2].to_radians().cos());
         for c in 0..3 {
-            let err = (got.r[c] - v[3 + c]).abs();
+            let err = (got.r[c] - want[c]).abs();
             worst = worst.max(err);
-            assert!(err < 1e-3, "{line}: got {:?}", got.r);
+            assert!(err < 1e-3, "{line}: got {:?}, want {want:?}", got.r);
+            // Every reference colour lies inside AP1: the gamut mapping leaves it alone.
+            assert!(want[c] >= 0.0, "{line}");
+            assert_eq!(mapped.r[c], got.r[c], "{line}");
         }
         n += 1;
     }
     assert!(n > 100, "only {n} rows");
-    eprintln!("worst |error| against colour-science over {n} rows: {worst:e}");
+    eprintln!("worst |error| against colour-science (in AP1) over {n} rows: {worst:e}");
 }
 
 #[test]
 fn film_colour_lossless_r_plus_t_is_white() {
-    let obs = observer();
-    let white = xyz_to_linear_srgb(obs.white_xyz);
     let stack = FilmStack::in_air(1.33);
     for d in [0.0, 120.0, 800.0] {
-        for c in [1.0, 0.5, 0.1] {
+        for c in [1.0, 0.5, 0.1, 0.01] {
             let rgb = film_rgb_integrated(&stack, d, c);
             for ch in 0..3 {
-                assert!((rgb.r[ch] + rgb.t[ch] - white[ch]).abs() < 1e-12);
+                assert!((rgb.r[ch] + rgb.t[ch] - 1.0).abs() < 1e-12);
             }
         }
     }
+}
+
+/// No film colour is negative in the working space, and R + T = 1 holds after the
+/// gamut mapping too, over thickness, angle and film index (including the grazing rim
+/// where the reflectance is most saturated and the LUT's table).
+#[test]
+fn film_colour_is_never_negative_in_the_working_space() {
+    let mut outside = 0;
+    for nf in [1.33, 1.6, 2.4] {
+        let stack = FilmStack::in_air(nf);
+        let lut = FilmLut::build(nf, 1.0).unwrap();
+        for n in 1..=4000 {
+            let c = halton(n, 2).powi(3);
+            let d = halton(n, 3) * LUT_MAX_THICKNESS_NM;
+            let raw = film_ap1_unmapped(&stack, d, c);
+            if raw.r.iter().chain(&raw.t).any(|v| *v < 0.0) {
+                outside += 1;
+            }
+            for f in [film_rgb_integrated(&stack, d, c), lut.lookup(c, d)] {
+                for ch in 0..3 {
+                    assert!(
+                        f.r[ch] >= -2e-4 && f.t[ch] >= -2e-4,
+                        "n_f={nf} c={c} d={d}: {f:?}"
+                    );
+                }
+            }
+            let f = film_rgb_integrated(&stack, d, c);
+            for ch in 0..3 {
+                assert!(f.r[ch] >= 0.0 && f.t[ch] >= 0.0);
+                assert!((f.r[ch] + f.t[ch] - 1.0).abs() < 1e-12);
+            }
+            let y = |v: [f64; 3]| (0..3).map(|i| v[i] * AP1_LUMINANCE[i]).sum::<f64>();
+            assert!(
+                (y(f.r) - y(raw.r)).abs() < 1e-12,
+                "the mapping keeps luminance"
+            );
+        }
+    }
+    eprintln!("film colours outside AP1 before mapping: {outside} of 12000");
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! computed from the IEC 61966-2-1 formula, and atomic writes.
 
 use bubble_render::image_out::{
-    linear_to_srgb, save_exr, save_image, save_png, tonemap_to_srgb8, HdrImage, ImageOutError,
-    Tonemap,
+    linear_to_srgb, save_exr, save_exr_in, save_image, save_png, to_output, tonemap_to_srgb8,
+    view_to_srgb8, HdrImage, ImageOutError, OutputSpace, Tonemap, View,
 };
 
 fn ramp(w: usize, h: usize) -> HdrImage {
@@ -33,6 +33,8 @@ fn exr_round_trips_within_half_precision() {
     let path = tmp.path().join("out.exr");
     let img = ramp(37, 23);
     save_exr(&path, &img).unwrap();
+    // The file holds the working-space image converted to Rec.709.
+    let img = to_output(&img, OutputSpace::Rec709);
 
     // Read back with the image crate's decoder: an independent reader of the file.
     let back = image::open(&path).unwrap().to_rgba32f();
@@ -178,4 +180,111 @@ fn bad_requests_are_one_line_errors() {
         "{e}"
     );
     assert!(files_in(tmp.path()).is_empty());
+}
+
+fn read_chromaticities(path: &std::path::Path) -> [f32; 8] {
+    let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    let c = meta.headers[0]
+        .shared_attributes
+        .chromaticities
+        .expect("the EXR names its primaries");
+    [
+        c.red.0, c.red.1, c.green.0, c.green.1, c.blue.0, c.blue.1, c.white.0, c.white.1,
+    ]
+}
+
+#[test]
+fn exr_chromaticities_name_rec709_or_ap1() {
+    let tmp = tempfile::tempdir().unwrap();
+    let img = ramp(5, 4);
+    let (a, b) = (tmp.path().join("709.exr"), tmp.path().join("cg.exr"));
+    save_exr(&a, &img).unwrap();
+    save_exr_in(&b, &img, OutputSpace::Acescg).unwrap();
+    // BT.709 primaries and D65; ACES S-2014-004 AP1 primaries and the ACES white.
+    assert_eq!(
+        read_chromaticities(&a),
+        [0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290]
+    );
+    assert_eq!(
+        read_chromaticities(&b),
+        [0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767]
+    );
+    // ACEScg output is the working space itself.
+    let back = image::open(&b).unwrap().to_rgba32f();
+    for (k, p) in back.pixels().enumerate() {
+        for c in 0..3 {
+            let a = img.pixels[k][c];
+            assert!((a - p.0[c]).abs() <= a.abs() * 4.9e-4 + 1e-7);
+        }
+    }
+    assert_eq!(
+        "acescg".parse::<OutputSpace>().unwrap(),
+        OutputSpace::Acescg
+    );
+    assert_eq!("sRGB".parse::<OutputSpace>().unwrap(), OutputSpace::Rec709);
+    assert!("p3".parse::<OutputSpace>().unwrap_err().contains("p3"));
+}
+
+/// Saturated AP1 colours (outside Rec.709), negative and non-finite values: no written
+/// channel is negative or non-finite in either space, and in-gamut colours keep their
+/// luminance.
+#[test]
+fn output_is_never_negative_or_non_finite() {
+    let cases: [[f32; 3]; 7] = [
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, 5.0],
+        [0.02, 0.9, 0.9],
+        [-0.5, 0.2, 0.2],
+        [f32::NAN, 1.0, 1.0],
+        [f32::INFINITY, 0.0, 0.0],
+    ];
+    let img = HdrImage::from_fn(cases.len(), 1, |x, _| {
+        let c = cases[x];
+        [c[0], c[1], c[2], 1.0]
+    });
+    for space in OutputSpace::ALL {
+        let out = to_output(&img, space);
+        for p in &out.pixels {
+            assert!(
+                p.iter().all(|v| v.is_finite() && *v >= 0.0),
+                "{space}: {p:?}"
+            );
+        }
+    }
+    // Pure AP1 green is outside Rec.709 (a negative red and blue there) and comes out
+    // desaturated at the luminance it had.
+    let g = to_output(&img, OutputSpace::Rec709).pixels[0];
+    let y709 = 0.2126 * g[0] + 0.7152 * g[1] + 0.0722 * g[2];
+    let m = bubble_render::colour::ap1_to_rec709();
+    let want = 0.2126 * m[0][1] + 0.7152 * m[1][1] + 0.0722 * m[2][1];
+    assert!(
+        (y709 as f64 - want).abs() < 1e-5,
+        "{g:?}: Y {y709} vs {want}"
+    );
+    assert!(g[0].min(g[2]) < 1e-6, "{g:?}");
+}
+
+#[test]
+fn png_views_clip_or_roll_off() {
+    let img = HdrImage::from_fn(2, 1, |x, _| {
+        if x == 0 {
+            [0.18, 0.18, 0.18, 1.0]
+        } else {
+            [40.0, 0.5, 0.5, 1.0]
+        }
+    });
+    let std = view_to_srgb8(&img, 0.0, View::Standard, Tonemap::Clamp);
+    let agx = view_to_srgb8(&img, 0.0, View::Agx, Tonemap::Clamp);
+    // Middle grey stays grey in both.
+    assert_eq!(std[0], std[1]);
+    assert!(
+        (agx[0] as i32 - agx[1] as i32).abs() <= 1 && (agx[1] as i32 - agx[2] as i32).abs() <= 1
+    );
+    // A hot red clips to a flat primary in the standard view; AgX moves it toward white.
+    assert_eq!(std[3], 255);
+    assert!(std[4] < 200, "{std:?}");
+    assert!(agx[3..].iter().all(|v| *v > 180), "{agx:?} vs {std:?}");
+    assert_eq!("AgX".parse::<View>().unwrap(), View::Agx);
+    assert!("filmic".parse::<View>().is_err());
 }

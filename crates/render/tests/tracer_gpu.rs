@@ -444,3 +444,78 @@ fn gpu_matches_cpu_with_the_environment_and_film_modules() {
         );
     }
 }
+
+/// A small version of issue 16's frame: a bubble with a thickness field from black film
+/// to 1 µm under the studio map, every film model, both tracers. The tracer's image (the
+/// working space, AP1) has no negative or non-finite pixel, nor has either output space;
+/// before the working space was AP1, `lut` and `spectral` had 2–6% negative pixels here.
+#[test]
+fn no_pixel_is_negative_for_any_film_model_or_backend() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/hdri/studio.exr");
+    let env = bubble_render::env::Environment::load_equirect(path).unwrap();
+    let lut = bubble_render::film::FilmLut::build(1.33, 1.0).unwrap();
+    let mut scene = bubble_scene();
+    let b = &mut scene.bubbles[0];
+    b.thickness_nm = b
+        .positions
+        .iter()
+        .map(|p| 220.0 + 400.0 * (1.0 + p.y) + 200.0 * (3.0 * p.x).sin())
+        .collect();
+    let cam = Camera {
+        position: Vec3::new(0.0, 0.0, 2.6),
+        target: Vec3::ZERO,
+        fov_y_deg: 50.0,
+        ..Default::default()
+    };
+    let ctx = GpuContext::for_tests();
+    let mut gpu = ctx.as_ref().map(|ctx| {
+        let mut r = Renderer::new(
+            ctx,
+            EnvBinding::from_environment(ctx, &env),
+            FilmBinding::from_lut(ctx, &lut),
+        )
+        .unwrap();
+        r.set_geometry(&scene).unwrap();
+        r
+    });
+    let check = |what: &str, img: &HdrImage| {
+        use bubble_render::image_out::{to_output, OutputSpace};
+        let bad = |img: &HdrImage| {
+            img.pixels
+                .iter()
+                .filter(|p| p[..3].iter().any(|v| !v.is_finite() || *v < 0.0))
+                .count()
+        };
+        assert_eq!(bad(img), 0, "{what}: negative pixels in the working space");
+        for space in OutputSpace::ALL {
+            assert_eq!(bad(&to_output(img, space)), 0, "{what}: {space}");
+        }
+        // The bubble is there and coloured (the test cannot pass on a black image).
+        let max = img
+            .pixels
+            .iter()
+            .map(|p| p[0].max(p[1]).max(p[2]))
+            .fold(0.0, f32::max);
+        assert!(max > 0.05, "{what}: max {max}");
+    };
+    for film_model in FilmModel::ALL {
+        let s = RenderSettings {
+            film_model,
+            max_depth: 12,
+            split_bounces: 2,
+            ..settings(48, 36, 8)
+        };
+        let cpu = render_reference(&scene, &cam, &s, &env, &lut).unwrap();
+        check(&format!("{film_model:?} cpu"), &cpu);
+        if let Some(r) = gpu.as_mut() {
+            let (g, _) = r.render(&cam, &s).unwrap();
+            check(&format!("{film_model:?} gpu"), &g);
+            let worst = worst_block_difference(&g, &cpu);
+            eprintln!("{film_model:?}: GPU vs CPU worst block {worst}");
+            assert!(
+                worst < 0.02,
+                "{film_model:?}: GPU and CPU differ by {worst}"
+            );
+        }
+    }
+}

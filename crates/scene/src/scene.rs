@@ -6,6 +6,7 @@
 //! silently ignored would waste a render.
 
 use anyhow::{bail, Context, Result};
+use bubble_render::image_out::{OutputSpace, View};
 use bubble_render::tracer::FilmModel;
 use bubble_sim::dynamics::{Dt, Integrator, SimParams, VolumeCorrection};
 use serde::Deserialize;
@@ -325,6 +326,10 @@ pub struct RenderSection {
     pub frames: usize,
     pub steps_per_frame: usize,
     pub exposure: f32,
+    /// Primaries of EXR (and HDR) output: `srgb` (linear Rec.709, the default) or `acescg`.
+    pub colorspace: OutputSpace,
+    /// View transform of PNG output: `standard` or `agx`.
+    pub view: View,
     pub seed: u64,
     /// Bounces that follow both reflection and transmission instead of choosing one.
     pub split_bounces: u32,
@@ -347,6 +352,8 @@ impl Default for RenderSection {
             frames: 24,
             steps_per_frame: 4,
             exposure: 0.0,
+            colorspace: OutputSpace::Rec709,
+            view: View::Standard,
             seed: 0,
             split_bounces: 2,
             plateau_borders: true,

@@ -125,7 +125,7 @@ pub fn render_output(args: &FilmArgs) -> Result<String> {
     let mut out = String::new();
     if args.rgb {
         let rgb = FilmColourer::new(args.model, stack)?
-            .rgb(args.thickness_nm, cos)
+            .rgb_rec709(args.thickness_nm, cos)
             .r;
         match args.format {
             FilmFormat::Csv => {

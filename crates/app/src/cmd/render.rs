@@ -7,7 +7,7 @@
 
 use super::args::{parse_vec3, BackendArg, FilmModelArg, OutputFormat};
 use anyhow::{bail, Context, Result};
-use bubble_render::image_out::{save_exr, save_png, Tonemap};
+use bubble_render::image_out::{save_exr_in, save_png_view, OutputSpace, Tonemap, View};
 use bubble_scene::frames::{FrameRenderer, FrameTotals};
 use bubble_scene::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -45,6 +45,13 @@ pub struct RenderArgs {
     pub env: Option<String>,
     #[arg(long, value_enum, default_value_t = OutputFormat::Png)]
     pub format: OutputFormat,
+    /// Primaries of the EXR output: srgb (linear Rec.709, default) or acescg (linear AP1);
+    /// the file's `chromaticities` attribute says which.
+    #[arg(long)]
+    pub colorspace: Option<OutputSpace>,
+    /// View transform of the PNG output: standard (sRGB, tone curve, clip) or agx.
+    #[arg(long)]
+    pub view: Option<View>,
     /// Exposure in stops for the PNG output.
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
@@ -117,6 +124,12 @@ impl RenderArgs {
         if let Some(v) = self.exposure {
             r.exposure = v;
         }
+        if let Some(v) = self.colorspace {
+            r.colorspace = v;
+        }
+        if let Some(v) = self.view {
+            r.view = v;
+        }
         if let Some(v) = self.split_bounces {
             r.split_bounces = v;
         }
@@ -180,10 +193,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         let img = renderer.render(&sim, frame, |n| pb.inc(n as u64))?;
         if want_exr {
-            save_exr(&exr, &img)?;
+            save_exr_in(&exr, &img, r.colorspace)?;
         }
         if want_png {
-            save_png(&png, &img, r.exposure, Tonemap::default())?;
+            save_png_view(&png, &img, r.exposure, r.view, Tonemap::default())?;
         }
     }
     pb.finish_and_clear();

@@ -465,8 +465,12 @@ impl Viewport {
             } else if f.image.width > 0 {
                 diag.stats.spp = f.spp;
                 let scale = 2f32.powf(s.exposure);
-                let rgba: Vec<u8> = f
-                    .image
+                // The tracer's image is in the working space (AP1): Rec.709 for display.
+                let shown = bubble_render::image_out::to_output(
+                    &f.image,
+                    bubble_render::image_out::OutputSpace::Rec709,
+                );
+                let rgba: Vec<u8> = shown
                     .pixels
                     .iter()
                     .flat_map(|p| {

@@ -1,6 +1,7 @@
 use super::coords::{dir_to_uv, luminance, rotate_y};
 use super::distribution::EnvDistribution;
 use super::EnvError;
+use crate::colour::spaces::rec709_to_ap1_vec3;
 use glam::{Vec2, Vec3};
 
 /// Radiance arriving from infinitely far away, stored as one equirect float image
@@ -27,7 +28,10 @@ pub struct EnvSample {
 }
 
 impl Environment {
-    /// An environment from linear RGB texels, row-major, row 0 at the zenith.
+    /// An environment from linear Rec.709 (sRGB-primary) texels, row-major, row 0 at the
+    /// zenith. They are stored, sampled and returned in the tracer's working space (ACEScg
+    /// / AP1, `crate::colour`): converted here, once. sRGB lies inside AP1, so non-negative
+    /// texels stay non-negative.
     pub fn from_equirect(width: usize, height: usize, texels: Vec<Vec3>) -> Result<Self, EnvError> {
         if width == 0 || height == 0 || texels.len() != width * height {
             return Err(EnvError::Invalid {
@@ -47,6 +51,7 @@ impl Environment {
         // clamping keeps the sampling pdf and the rendered light non-negative.
         let texels: Vec<Vec3> = texels.into_iter().map(|t| t.max(Vec3::ZERO)).collect();
         let lum: Vec<f32> = texels.iter().map(|&t| luminance(t)).collect();
+        let texels: Vec<Vec3> = texels.into_iter().map(rec709_to_ap1_vec3).collect();
         let dist = EnvDistribution::new(width, height, &lum);
         Ok(Self {
             width,
@@ -88,7 +93,7 @@ impl Environment {
     pub fn height(&self) -> usize {
         self.height
     }
-    /// Unscaled, unrotated texels, row-major.
+    /// Unscaled, unrotated texels in the working space (AP1), row-major.
     pub fn texels(&self) -> &[Vec3] {
         &self.texels
     }
@@ -113,8 +118,8 @@ impl Environment {
         rotate_y(local, self.cos_rot, self.sin_rot)
     }
 
-    /// Radiance arriving from direction `dir` (unit length, pointing away from the scene),
-    /// bilinearly interpolated between texel centres, wrapping in u and clamping in v.
+    /// Working-space (AP1) radiance arriving from direction `dir` (unit length, pointing away
+    /// from the scene), bilinearly interpolated between texel centres, wrapping in u and clamping in v.
     pub fn radiance(&self, dir: Vec3) -> Vec3 {
         self.bilinear(dir_to_uv(self.to_local(dir))) * self.intensity
     }

@@ -4,6 +4,7 @@
 use std::sync::OnceLock;
 
 use super::FilmError;
+use crate::colour::spaces::{apply, xyz_d65_to_rgb, AP1};
 
 /// First tabulated wavelength.
 pub const CIE_START_NM: f64 = 380.0;
@@ -37,6 +38,17 @@ pub struct Observer {
     pub rgb_weight: [[f64; 3]; CIE_COUNT],
     /// Σ D65 x̄, ȳ, z̄ with the same normalisation: the D65 white point.
     pub white_xyz: [f64; 3],
+    /// x̄ ȳ z̄ · D65 / Σ D65 ȳ: the CIE XYZ of the reflected D65 light per sample. All
+    /// non-negative, which is why the spectral tracer accumulates XYZ.
+    pub xyz_weight: [[f64; 3]; CIE_COUNT],
+    /// The working-space (ACEScg / AP1) weight of each sample: [`Observer::xyz_to_working`]
+    /// applied to `xyz_weight`. A perfect reflector sums to exactly (1, 1, 1).
+    pub ap1_weight: [[f64; 3]; CIE_COUNT],
+    /// XYZ (D65-relative, the tables' normalisation) → AP1: Bradford D65 → ACES white and
+    /// the AP1 matrix of S-2014-004, then each row rescaled so that the tables' own white
+    /// (`white_xyz`, which differs from the xy-rounded D65 by ~1e-4) lands on (1, 1, 1),
+    /// keeping a lossless film's R + T = 1 exact in every channel.
+    pub xyz_to_working: [[f64; 3]; 3],
 }
 
 pub fn xyz_to_linear_srgb(xyz: [f64; 3]) -> [f64; 3] {
@@ -86,6 +98,9 @@ pub(crate) fn parse(cmf_csv: &str, d65_csv: &str) -> Result<Observer, FilmError>
         d65: [0.0; CIE_COUNT],
         rgb_weight: [[0.0; 3]; CIE_COUNT],
         white_xyz: [0.0; 3],
+        xyz_weight: [[0.0; 3]; CIE_COUNT],
+        ap1_weight: [[0.0; 3]; CIE_COUNT],
+        xyz_to_working: [[0.0; 3]; 3],
     };
     for (file, n) in [
         ("assets/cie/cie1931_2deg_5nm.csv", cmf.len()),
@@ -114,6 +129,13 @@ pub(crate) fn parse(cmf_csv: &str, d65_csv: &str) -> Result<Observer, FilmError>
             *w += x;
         }
         obs.rgb_weight[k] = xyz_to_linear_srgb(xyz);
+        obs.xyz_weight[k] = xyz;
+    }
+    let m = xyz_d65_to_rgb(&AP1);
+    let white = apply(&m, obs.white_xyz);
+    obs.xyz_to_working = [0, 1, 2].map(|i| m[i].map(|v| v / white[i]));
+    for k in 0..CIE_COUNT {
+        obs.ap1_weight[k] = apply(&obs.xyz_to_working, obs.xyz_weight[k]);
     }
     Ok(obs)
 }

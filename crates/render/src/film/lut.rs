@@ -12,6 +12,7 @@ use super::colour::{film_rgb_integrated, FilmRgb};
 use super::complex::C64;
 use super::optics::{airy, FilmResponse, FilmStack};
 use super::FilmError;
+use crate::colour::{film_pair_to_gamut, AP1_LUMINANCE};
 
 /// Films up to this thickness are tabulated (thicker ones are clamped to it).
 pub const LUT_MAX_THICKNESS_NM: f64 = 2000.0;
@@ -26,11 +27,12 @@ pub const LUT_PATH_COUNT: usize = 1001;
 /// bubble's silhouette, so the exact 81-wavelength sum there costs little.
 pub const LUT_MIN_COS: f64 = 0.1;
 
-/// Rec. 709 / sRGB luminance weights: the alpha channel holds Y, which a BSDF uses to choose
-/// between reflection and transmission.
-const LUMA: [f64; 3] = [0.2126, 0.7152, 0.0722];
+/// AP1 luminance weights: the alpha channel holds Y, which a BSDF uses to choose between
+/// reflection and transmission.
+const LUMA: [f64; 3] = AP1_LUMINANCE;
 
-/// Reflected and transmitted linear sRGB (plus Y in the fourth channel) on the
+/// Reflected and transmitted working-space colour (ACEScg / AP1, gamut-mapped by
+/// [`super::colour::to_gamut`]; plus Y in the fourth channel) on the
 /// (cos θ, path thickness) grid, row-major with cos θ along rows, as uploaded to the GPU.
 #[derive(Clone, Debug)]
 pub struct FilmLut {
@@ -214,19 +216,30 @@ fn pack(rgb: [f64; 3]) -> [f32; 4] {
     [rgb[0] as f32, rgb[1] as f32, rgb[2] as f32, y as f32]
 }
 
+/// One cell's R and T, gamut-mapped together (so R + T = 1 survives), as texels.
+fn push_cell(r_row: &mut Vec<[f32; 4]>, t_row: &mut Vec<[f32; 4]>, r: [f64; 3], t: [f64; 3]) {
+    let (r, t) = film_pair_to_gamut(r, t, LUMA);
+    r_row.push(pack(r));
+    t_row.push(pack(t));
+}
+
 /// One row of the table. The Fresnel amplitudes are computed once; across the row only
 /// e^{2iδ} changes, advanced by a rotation per column instead of a sin/cos per cell.
 fn build_row(stack: &FilmStack, c: f64, path_count: usize, step: &[f64]) -> Row {
     let obs = observer();
-    let w = &obs.rgb_weight;
+    let w = &obs.ap1_weight;
     let mut r_row = Vec::with_capacity(path_count);
     let mut t_row = Vec::with_capacity(path_count);
 
     // p = 0 is d = 0: the bare interface (the Airy sum is 0/0 there at grazing incidence).
     let bare = stack.evaluate(0.0, c, 550.0);
     let wsum: [f64; 3] = [0, 1, 2].map(|ch| w.iter().map(|wk| wk[ch]).sum());
-    r_row.push(pack(wsum.map(|s| s * bare.r())));
-    t_row.push(pack(wsum.map(|s| s * bare.t())));
+    push_cell(
+        &mut r_row,
+        &mut t_row,
+        wsum.map(|s| s * bare.r()),
+        wsum.map(|s| s * bare.t()),
+    );
 
     let i = stack.interfaces(c);
     let evanescent = i.nf_cos_f.im != 0.0;
@@ -269,8 +282,7 @@ fn build_row(stack: &FilmStack, c: f64, path_count: usize, step: &[f64]) -> Row 
                     acc_t[ch] += tt * w[k][ch];
                 }
             }
-            r_row.push(pack(acc_r));
-            t_row.push(pack(acc_t));
+            push_cell(&mut r_row, &mut t_row, acc_r, acc_t);
         }
     } else {
         // Past a critical angle: complex amplitudes, and an evanescent film (n0 > n_f)
@@ -293,8 +305,7 @@ fn build_row(stack: &FilmStack, c: f64, path_count: usize, step: &[f64]) -> Row 
                     acc_t[ch] += res.t() * w[k][ch];
                 }
             }
-            r_row.push(pack(acc_r));
-            t_row.push(pack(acc_t));
+            push_cell(&mut r_row, &mut t_row, acc_r, acc_t);
         }
     }
     (r_row, t_row)

@@ -2,7 +2,8 @@
 //!
 //! [`optics`] is the f64 reference (Fresnel coefficients summed by Airy's formula, Born &
 //! Wolf); [`colour`]
-//! turns spectra into linear sRGB with the CIE tables in [`cie`].
+//! turns spectra into the working space (ACEScg / AP1, `crate::colour`) with the CIE tables
+//! in [`cie`].
 
 pub mod cie;
 pub mod colour;
@@ -15,7 +16,8 @@ pub mod shaders;
 pub mod spectral;
 
 pub use colour::{
-    film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmColourer, FilmRgb, RGB3_WAVELENGTHS_NM,
+    film_ap1_unmapped, film_rgb_integrated, film_rgb_rgb3, ColourModel, FilmColourer, FilmRgb,
+    RGB3_WAVELENGTHS_NM,
 };
 pub use gpu::{film_lut_bind_group_layout, FilmLutGpu, FilmLutParams, FILM_BIND_GROUP};
 pub use lut::{FilmLut, LUT_COS_COUNT, LUT_MAX_THICKNESS_NM, LUT_MIN_COS, LUT_PATH_COUNT};

@@ -227,7 +227,7 @@ fn draw_strip(
     let cos = spec.angle_deg.to_radians().cos();
     let colourer = FilmColourer::new(spec.model, spec.stack)?;
     let dmax = spec.strip_max_nm;
-    let colour_at = |d: f64| colourer.rgb(d, cos).r;
+    let colour_at = |d: f64| colourer.rgb_rec709(d, cos).r;
     // Films reflect a few per cent: expose so the brightest fringe is at Y ≈ 0.8.
     let peak = (0..1000)
         .map(|i| {
@@ -389,7 +389,7 @@ mod tests {
                 .iter()
                 .map(|&k| {
                     colourer
-                        .rgb((k + 0.5) / n * s.strip_max_nm, 1.0)
+                        .rgb_rec709((k + 0.5) / n * s.strip_max_nm, 1.0)
                         .r
                         .map(encode)
                 })

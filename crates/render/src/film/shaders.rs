@@ -5,6 +5,7 @@ use std::fmt::Write;
 
 use super::cie::{observer, CIE_COUNT};
 use super::spectral::uplift_matrix;
+use crate::colour::AP1_LUMINANCE;
 
 /// Binding-free optics: `FilmIor`, `FilmRgb`, `film_optics`, `film_rt_spectral`,
 /// `film_rt_rgb3`.
@@ -41,23 +42,37 @@ pub fn film_cie_wgsl() -> String {
     s.push_str(
         "// GENERATED from assets/cie/ by bubble_render::film::shaders::film_cie_wgsl();\n\
          // regenerate with BUBBLE_REGEN_SHADERS=1 cargo test -p bubble-render --test film_shaders\n\n\
-         // Linear-sRGB weight of each 5 nm sample 380..780 nm of a reflectance spectrum under\n\
-         // D65 (CIE 1931 2°, perfect reflector at Y = 1): colour = Σ_k R(λ_k) weight[k].\n",
+         // Working-space (ACEScg / AP1) weight of each 5 nm sample 380..780 nm of a reflectance\n\
+         // spectrum under D65 (CIE 1931 2°, perfect reflector at (1, 1, 1)):\n\
+         // colour = Σ_k R(λ_k) weight[k].\n",
     );
     let _ = writeln!(s, "const FILM_CIE_COUNT: u32 = {CIE_COUNT}u;");
-    let _ = writeln!(
-        s,
-        "var<private> FILM_CIE_RGB_WEIGHT: array<vec3f, {CIE_COUNT}> = array<vec3f, {CIE_COUNT}>("
-    );
-    for (k, w) in obs.rgb_weight.iter().enumerate() {
-        let sep = if k + 1 == CIE_COUNT { "" } else { "," };
+    let table = |s: &mut String, name: &str, rows: &[[f64; 3]; CIE_COUNT]| {
         let _ = writeln!(
             s,
-            "    vec3f({:.9e}, {:.9e}, {:.9e}){sep}",
-            w[0], w[1], w[2]
+            "var<private> {name}: array<vec3f, {CIE_COUNT}> = array<vec3f, {CIE_COUNT}>("
         );
-    }
-    s.push_str(");\n\n// Uplift band coefficients from linear sRGB (see film/spectral.rs); column-major.\n");
+        for (k, w) in rows.iter().enumerate() {
+            let sep = if k + 1 == CIE_COUNT { "" } else { "," };
+            let _ = writeln!(
+                s,
+                "    vec3f({:.9e}, {:.9e}, {:.9e}){sep}",
+                w[0], w[1], w[2]
+            );
+        }
+    };
+    table(&mut s, "FILM_CIE_AP1_WEIGHT", &obs.ap1_weight);
+    s.push_str(
+        ");\n\n// The same samples' CIE XYZ (non-negative): what the spectral tracer accumulates.\n",
+    );
+    table(&mut s, "FILM_CIE_XYZ_WEIGHT", &obs.xyz_weight);
+    let l = AP1_LUMINANCE;
+    let _ = writeln!(
+        s,
+        ");\n\n// Luminance Y of the working space (AP1, ACES S-2014-004).\nconst FILM_WORKING_LUMA: vec3f = vec3f({:.9e}, {:.9e}, {:.9e});",
+        l[0], l[1], l[2]
+    );
+    s.push_str("\n// Uplift band coefficients from working-space RGB (see film/spectral.rs); column-major.\n");
     let m = uplift_matrix();
     let _ = writeln!(
         s,

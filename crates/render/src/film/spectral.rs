@@ -1,11 +1,15 @@
 //! The `spectral` colour model's pieces for a hero-wavelength path tracer: which
-//! wavelengths a path carries, how a wavelength sample becomes linear sRGB, and how an RGB
-//! environment map becomes a spectrum (the uplift).
+//! wavelengths a path carries, how a wavelength sample becomes CIE XYZ (what the tracer
+//! accumulates: the colour-matching functions are non-negative, so the sums are too; the
+//! image becomes working-space AP1 once, when it is read), and how an RGB input becomes a
+//! spectrum (the uplift).
 //!
 //! Uplift: s(λ) = Σ_j c_j b_j(λ), with three smooth bands b_blue, b_green, b_red that sum to
 //! 1 at every λ (a partition of unity, so white (1, 1, 1) becomes a flat spectrum), and
-//! c = A⁻¹·rgb where A_ij is the linear-sRGB channel i of band j under the same observer
-//! and D65 normalisation as the colour tables. The round trip rgb → s(λ) → rgb is therefore
+//! c = A⁻¹·rgb where A_ij is the working-space (AP1) channel i of band j under the same
+//! observer and D65 normalisation as the colour tables. Inputs reach the working space from
+//! linear sRGB by one matrix M, and A_AP1 = M·A_sRGB, so an sRGB colour gets exactly the
+//! band coefficients (and spectrum) it had when the tracer worked in sRGB. The round trip rgb → s(λ) → rgb is therefore
 //! exact on the 5 nm grid (and to ~1e-3 for a continuous λ), and the spectral render of a
 //! white environment converges to exactly the `lut` model's colour. Saturated colours can
 //! give slightly negative spectra; the estimator stays unbiased because it is linear in s.
@@ -29,11 +33,21 @@ pub fn hero_wavelengths(u: f64) -> [f64; HERO_COUNT] {
     [0.0, 0.25, 0.5, 0.75].map(|o: f64| CIE_START_NM + ((u + o).rem_euclid(1.0)) * span)
 }
 
-/// Linear-sRGB weight of one uniformly sampled wavelength: E[weight(λ)·f(λ)] over λ uniform
-/// on [380, 780] is the 5 nm colour sum Σ_k w_k f(λ_k). It is the 5 nm table, linearly
-/// interpolated, times 400/5.
+/// Working-space (AP1) weight of one uniformly sampled wavelength: E[weight(λ)·f(λ)] over
+/// λ uniform on [380, 780] is the 5 nm colour sum Σ_k w_k f(λ_k). It is the 5 nm table,
+/// linearly interpolated, times 400/5. Negative for wavelengths outside AP1, so the tracer
+/// accumulates [`spectral_xyz_weight`] instead; this is its colour after conversion.
 pub fn spectral_weight(lambda_nm: f64) -> [f64; 3] {
-    let w = &observer().rgb_weight;
+    interpolate(&observer().ap1_weight, lambda_nm)
+}
+
+/// CIE XYZ weight of one uniformly sampled wavelength (non-negative), interpolated like
+/// [`spectral_weight`]; `Observer::xyz_to_working` turns its sums into AP1.
+pub fn spectral_xyz_weight(lambda_nm: f64) -> [f64; 3] {
+    interpolate(&observer().xyz_weight, lambda_nm)
+}
+
+fn interpolate(w: &[[f64; 3]; CIE_COUNT], lambda_nm: f64) -> [f64; 3] {
     let x = ((lambda_nm - CIE_START_NM) / CIE_STEP_NM).clamp(0.0, (CIE_COUNT - 1) as f64);
     let i = (x.floor() as usize).min(CIE_COUNT - 2);
     let f = x - i as f64;
@@ -54,7 +68,7 @@ pub fn uplift_basis(lambda_nm: f64) -> [f64; 3] {
     [t2, t1 - t2, 1.0 - t1]
 }
 
-/// A⁻¹: band coefficients from linear sRGB, row-major (coefficient j = Σ_i M[j][i] rgb[i]).
+/// A⁻¹: band coefficients from working-space (AP1) RGB, row-major (coefficient j = Σ_i M[j][i] rgb[i]).
 pub fn uplift_matrix() -> [[f64; 3]; 3] {
     static M: OnceLock<[[f64; 3]; 3]> = OnceLock::new();
     *M.get_or_init(|| {
@@ -64,7 +78,7 @@ pub fn uplift_matrix() -> [[f64; 3]; 3] {
             let b = uplift_basis(obs.wavelength_nm[k]);
             for (i, row) in a.iter_mut().enumerate() {
                 for (j, v) in row.iter_mut().enumerate() {
-                    *v += obs.rgb_weight[k][i] * b[j];
+                    *v += obs.ap1_weight[k][i] * b[j];
                 }
             }
         }
@@ -72,7 +86,7 @@ pub fn uplift_matrix() -> [[f64; 3]; 3] {
     })
 }
 
-/// The uplifted spectrum of a linear-sRGB colour at λ.
+/// The uplifted spectrum of a working-space (AP1) colour at λ.
 pub fn uplift(rgb: [f64; 3], lambda_nm: f64) -> f64 {
     let m = uplift_matrix();
     let b = uplift_basis(lambda_nm);

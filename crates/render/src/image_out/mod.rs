@@ -1,10 +1,13 @@
-//! Writing rendered images: linear half-float EXR for the raw radiance, tonemapped 8-bit
-//! sRGB PNG for viewing. Every writer goes through a temporary file in the target folder
+//! Writing rendered images: linear half-float EXR for the raw radiance, view-transformed
+//! 8-bit sRGB PNG for viewing. An [`HdrImage`] from the tracer is in the working space
+//! (ACEScg / AP1 linear); every writer converts it once ([`output`]). Every writer goes through a temporary file in the target folder
 //! and a rename, so a failed or interrupted write never leaves a partial image behind.
 
 mod atomic;
+pub mod output;
 mod tonemap;
 
+pub use output::{to_output, view_to_srgb8, OutputSpace, View};
 pub use tonemap::{linear_to_srgb, tonemap_to_srgb8, Tonemap};
 
 use std::path::{Path, PathBuf};
@@ -31,8 +34,8 @@ pub enum ImageOutError {
     },
 }
 
-/// A rendered image: linear RGB radiance plus alpha (coverage, 1 = opaque), row-major from
-/// the top row.
+/// A rendered image: linear RGB radiance in the working space (ACEScg / AP1) plus alpha
+/// (coverage, 1 = opaque), row-major from the top row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HdrImage {
     pub width: usize,
@@ -81,35 +84,68 @@ impl HdrImage {
 /// Largest finite half-float: brighter values are clamped rather than written as infinity.
 const HALF_MAX: f32 = 65504.0;
 
-/// Linear RGBA, half float, ZIP compressed (lossless), readable by any EXR viewer.
+/// Linear Rec.709 RGBA ([`save_exr_in`] with the default space).
 pub fn save_exr(path: impl AsRef<Path>, img: &HdrImage) -> Result<(), ImageOutError> {
+    save_exr_in(path, img, OutputSpace::Rec709)
+}
+
+/// Linear RGBA in `space` (gamut-mapped, see [`output`]), half float, ZIP compressed
+/// (lossless), with the `chromaticities` attribute naming the primaries and white so that
+/// Blender, Nuke and OCIO read the colours right.
+pub fn save_exr_in(
+    path: impl AsRef<Path>,
+    img: &HdrImage,
+    space: OutputSpace,
+) -> Result<(), ImageOutError> {
     use exr::prelude::*;
     let path = path.as_ref();
     img.check(path)?;
+    let out = to_output(img, space);
+    let c = space.chromaticities();
+    let xy = |p: [f64; 2]| Vec2(p[0] as f32, p[1] as f32);
     atomic::write_atomic(path, |tmp| {
         let half = |v: f32| f16::from_f32(v.clamp(-HALF_MAX, HALF_MAX));
         let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
-            let p = img.pixels[y * img.width + x];
+            let p = out.pixels[y * out.width + x];
             (half(p[0]), half(p[1]), half(p[2]), half(p[3]))
         });
-        Image::from_encoded_channels((img.width, img.height), Encoding::SMALL_LOSSLESS, channels)
-            .write()
-            .to_file(tmp)
-            .map_err(|e| e.to_string())
+        let mut image = Image::from_encoded_channels(
+            (img.width, img.height),
+            Encoding::SMALL_LOSSLESS,
+            channels,
+        );
+        image.attributes.chromaticities = Some(exr::meta::attribute::Chromaticities {
+            red: xy(c.red),
+            green: xy(c.green),
+            blue: xy(c.blue),
+            white: xy(c.white),
+        });
+        image.write().to_file(tmp).map_err(|e| e.to_string())
     })
 }
 
-/// Tonemapped 8-bit sRGB RGB (alpha dropped): `exposure_ev` stops of gain, then `tonemap`,
-/// then the sRGB transfer curve.
+/// 8-bit sRGB RGB through the standard view ([`save_png_view`]).
 pub fn save_png(
     path: impl AsRef<Path>,
     img: &HdrImage,
     exposure_ev: f32,
     tonemap: Tonemap,
 ) -> Result<(), ImageOutError> {
+    save_png_view(path, img, exposure_ev, View::Standard, tonemap)
+}
+
+/// View-transformed 8-bit sRGB RGB (alpha dropped): `exposure_ev` stops of gain, then
+/// `view` (the standard view applies `tonemap`), then the sRGB transfer curve.
+pub fn save_png_view(
+    path: impl AsRef<Path>,
+    img: &HdrImage,
+    exposure_ev: f32,
+    view: View,
+    tonemap: Tonemap,
+) -> Result<(), ImageOutError> {
     let path = path.as_ref();
     img.check(path)?;
-    let bytes = tonemap_to_srgb8(img, exposure_ev, tonemap);
+    let bytes = view_to_srgb8(img, exposure_ev, view, tonemap);
     atomic::write_atomic(path, |tmp| {
         image::save_buffer_with_format(
             tmp,
@@ -123,10 +159,11 @@ pub fn save_png(
     })
 }
 
-/// Linear RGB Radiance RGBE (.hdr), for tools that do not read EXR.
+/// Linear Rec.709 Radiance RGBE (.hdr, gamut-mapped), for tools that do not read EXR.
 pub fn save_hdr(path: impl AsRef<Path>, img: &HdrImage) -> Result<(), ImageOutError> {
     let path = path.as_ref();
     img.check(path)?;
+    let img = &to_output(img, OutputSpace::Rec709);
     let rgb: Vec<image::Rgb<f32>> = img
         .pixels
         .iter()

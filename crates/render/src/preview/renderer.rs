@@ -4,6 +4,7 @@
 
 use super::mesh::{interleave, unique_edges, vertex_normals};
 use super::PreviewError;
+use crate::colour::spaces::ap1_to_rec709_vec3;
 use crate::env::Environment;
 use crate::film::{FilmLut, LUT_MAX_THICKNESS_NM};
 use crate::gpu::bind::{bind_group, uniform_entry};
@@ -105,12 +106,22 @@ fn material_params(m: &Material) -> ([f32; 4], [f32; 2]) {
     }
 }
 
+/// A film-table texel (AP1 colour, Y) as the Rec.709 preview reads it.
+fn texel_to_rec709(t: [f32; 4]) -> [f32; 4] {
+    let c = ap1_to_rec709_vec3(Vec3::new(t[0], t[1], t[2]));
+    [c.x, c.y, c.z, t[3]]
+}
+
 /// Cosine-weighted mean radiance of `env` about +Y and about −Y (its rotation is about Y,
 /// so it does not matter), intensity applied: the irradiance / π of a surface facing up
 /// or down. A hemisphere with no weight (a 1×1 image) takes the plain mean.
 pub fn hemisphere_means(env: &Environment) -> (Vec3, Vec3) {
     let (w, h) = (env.width(), env.height());
-    let texels = env.texels();
+    let texels: Vec<Vec3> = env
+        .texels()
+        .iter()
+        .map(|&t| ap1_to_rec709_vec3(t))
+        .collect();
     let (mut up, mut down, mut all) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
     let (mut wu, mut wd) = (0.0f64, 0.0f64);
     for y in 0..h {
@@ -656,7 +667,11 @@ impl PreviewRenderer {
             "preview env",
             env.width(),
             env.height(),
-            env.texels().iter().map(|t| [t.x, t.y, t.z, 1.0]),
+            // The preview draws in linear Rec.709; the environment is stored in AP1.
+            env.texels().iter().map(|&t| {
+                let t = ap1_to_rec709_vec3(t);
+                [t.x, t.y, t.z, 1.0]
+            }),
         );
         let (s, c) = env.rotation_deg().to_radians().sin_cos();
         self.env_params = [c, s, env.intensity()];
@@ -758,7 +773,7 @@ impl PreviewRenderer {
             "preview lut r",
             w,
             h,
-            lut.reflect_texels().iter().copied(),
+            lut.reflect_texels().iter().map(|&t| texel_to_rec709(t)),
         );
         self.lut_t_view = hdr_texture(
             &self.device,
@@ -766,7 +781,7 @@ impl PreviewRenderer {
             "preview lut t",
             w,
             h,
-            lut.transmit_texels().iter().copied(),
+            lut.transmit_texels().iter().map(|&t| texel_to_rec709(t)),
         );
         let stack = lut.stack();
         self.lut_params = [

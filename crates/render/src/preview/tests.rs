@@ -78,7 +78,8 @@ fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
     let mut worst = 0.0f32;
     for y in (2..H).step_by(7) {
         for x in (2..W).step_by(9) {
-            let want = env.radiance(pixel_dir(&cam, x, y));
+            let want =
+                crate::colour::spaces::ap1_to_rec709_vec3(env.radiance(pixel_dir(&cam, x, y)));
             let got = pixel(&img, x, y);
             worst = worst.max((want - got).abs().max_element());
         }
@@ -138,7 +139,13 @@ fn film_is_reflection_plus_transmission_from_the_lut() {
     let (cx, cy) = (W / 2, H / 2);
     let cos = pixel_dir(&cam, cx, cy).dot(Vec3::Z).abs() as f64;
     let film = lut.lookup(cos, d as f64);
-    let yt = 0.2126 * film.t[0] + 0.7152 * film.t[1] + 0.0722 * film.t[2];
+    let m = crate::colour::ap1_to_rec709();
+    let film = crate::film::FilmRgb {
+        r: crate::colour::spaces::apply(m, film.r),
+        t: film.t,
+    };
+    let w = crate::colour::AP1_LUMINANCE; // the LUT's alpha: Y of the working space
+    let yt = w[0] * film.t[0] + w[1] * film.t[1] + w[2] * film.t[2];
     let want = Vec3::new(
         (film.r[0] + yt) as f32,
         (film.r[1] + yt) as f32,
@@ -467,7 +474,12 @@ fn props_and_ground_are_albedo_times_a_uniform_sky_and_hide_the_film_behind_them
     let film_over = |x: u32, y: u32, behind: Vec3| {
         let cos = pixel_dir(&cam, x, y).dot(Vec3::Z).abs() as f64;
         let f = lut.lookup(cos, d_nm as f64);
-        let yt = (0.2126 * f.t[0] + 0.7152 * f.t[1] + 0.0722 * f.t[2]) as f32;
+        let f = crate::film::FilmRgb {
+            r: crate::colour::spaces::apply(crate::colour::ap1_to_rec709(), f.r),
+            t: f.t,
+        };
+        let w = crate::colour::AP1_LUMINANCE;
+        let yt = (w[0] * f.t[0] + w[1] * f.t[1] + w[2] * f.t[2]) as f32;
         Vec3::new(f.r[0] as f32, f.r[1] as f32, f.r[2] as f32) * sky + behind * yt
     };
     // Above the prop, below the film's top edge, in the sky.

@@ -7,6 +7,7 @@ use super::scene::{CameraFrame, FlatScene, Material};
 use super::shaders::{self, stack_size_for_depth};
 use super::{Backend, Camera, RenderSettings, SceneGeometry, TracerError};
 use crate::bvh::{GpuBvhNode, GpuTriangle, SceneBvh};
+use crate::colour::spaces::rec709_to_ap1_vec3;
 use crate::gpu::bind::{bind_group, layout, storage_entry, uniform_entry};
 use crate::gpu::buffers::{empty_buffer, storage_buffer};
 use crate::gpu::{read_buffer, GpuContext};
@@ -52,11 +53,12 @@ pub(crate) struct GpuMaterial {
     pub(crate) ior: f32,
     pub(crate) _pad: f32,
 }
+/// Albedos and tints are linear Rec.709 in a `Material`; the tracer works in AP1.
 impl From<&Material> for GpuMaterial {
     fn from(m: &Material) -> Self {
         match *m {
             Material::Diffuse { albedo } => GpuMaterial {
-                albedo: albedo.into(),
+                albedo: rec709_to_ap1_vec3(albedo).into(),
                 kind: 0,
                 roughness: 1.0,
                 metallic: 0.0,
@@ -68,7 +70,7 @@ impl From<&Material> for GpuMaterial {
                 roughness,
                 metallic,
             } => GpuMaterial {
-                albedo: albedo.into(),
+                albedo: rec709_to_ap1_vec3(albedo).into(),
                 kind: 1,
                 roughness,
                 metallic,
@@ -76,7 +78,7 @@ impl From<&Material> for GpuMaterial {
                 _pad: 0.0,
             },
             Material::Dielectric { ior, tint } => GpuMaterial {
-                albedo: tint.into(),
+                albedo: rec709_to_ap1_vec3(tint).into(),
                 kind: 2,
                 roughness: 0.0,
                 metallic: 0.0,

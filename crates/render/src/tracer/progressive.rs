@@ -6,8 +6,11 @@
 //! holds geometry and adds samples into per-pixel sums.
 
 use super::image::HdrImage;
-use super::{Backend, Camera, RenderSettings, SceneGeometry, TracerError};
+use super::{Backend, Camera, FilmModel, RenderSettings, SceneGeometry, TracerError};
 use crate::bvh::SceneBvh;
+use crate::colour::spaces::{apply_f32, to_f32};
+use crate::colour::{desaturate_to_gamut, AP1_LUMINANCE};
+use glam::Vec3;
 use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
@@ -215,7 +218,11 @@ impl<B: SampleBackend + ?Sized> Progressive<B> {
                 pixels: Vec::new(),
             });
         };
-        Ok(mean_image(w, h, &self.backend.read_sums()?))
+        let model = self
+            .last_key
+            .as_ref()
+            .map_or(FilmModel::default(), |k| k.1.film_model);
+        Ok(mean_image(w, h, &self.backend.read_sums()?, model))
     }
 
     /// A complete frame of `settings.spp` samples, from scratch.
@@ -230,8 +237,19 @@ impl<B: SampleBackend + ?Sized> Progressive<B> {
     }
 }
 
-/// Per-pixel sums (rgb, count) to the mean image.
-pub(crate) fn mean_image(width: u32, height: u32, accum: &[[f32; 4]]) -> HdrImage {
+/// Per-pixel sums (colour, count) to the mean image in the working space (AP1). The RGB
+/// models sum AP1 already; the spectral model sums CIE XYZ, converted here once per pixel
+/// by `Observer::xyz_to_working` and desaturated into AP1 where a mean colour lies
+/// outside it (`crate::colour::desaturate_to_gamut`), so no pixel is negative.
+pub(crate) fn mean_image(
+    width: u32,
+    height: u32,
+    accum: &[[f32; 4]],
+    model: FilmModel,
+) -> HdrImage {
+    let to_working = (model == FilmModel::Spectral)
+        .then(|| to_f32(&crate::film::cie::observer().xyz_to_working));
+    let luma = AP1_LUMINANCE.map(|v| v as f32);
     HdrImage {
         width: width as usize,
         height: height as usize,
@@ -239,7 +257,12 @@ pub(crate) fn mean_image(width: u32, height: u32, accum: &[[f32; 4]]) -> HdrImag
             .iter()
             .map(|s| {
                 let n = s[3].max(1.0);
-                [s[0] / n, s[1] / n, s[2] / n, 1.0]
+                let c = Vec3::new(s[0], s[1], s[2]) / n;
+                let c = match &to_working {
+                    Some(m) => Vec3::from(desaturate_to_gamut(apply_f32(m, c).into(), luma)),
+                    None => c,
+                };
+                [c.x, c.y, c.z, 1.0]
             })
             .collect(),
     }

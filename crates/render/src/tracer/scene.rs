@@ -13,6 +13,9 @@ pub struct BubbleMesh {
     pub thickness_nm: Vec<f32>,
 }
 
+/// Colours (`albedo`, `tint`) are linear Rec.709 (sRGB primaries), as scenes and the
+/// Python API give them; both tracers convert them to the working space (AP1) once, when
+/// the materials are uploaded.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Material {
     /// Lambertian.
@@ -149,6 +152,8 @@ pub enum FilmModel {
 }
 
 impl FilmModel {
+    pub const ALL: [FilmModel; 3] = [FilmModel::Lut, FilmModel::Rgb3, FilmModel::Spectral];
+
     pub(crate) fn code(self) -> u32 {
         match self {
             FilmModel::Lut => 0,

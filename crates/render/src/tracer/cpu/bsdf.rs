@@ -5,6 +5,7 @@
 
 use super::super::rng::Rng;
 use super::super::Material;
+use crate::colour::spaces::rec709_to_ap1_vec3;
 use glam::{Mat3, Vec3};
 use std::f32::consts::PI;
 
@@ -50,11 +51,12 @@ pub(super) struct Mat {
     pub(super) dielectric: Option<f32>,
 }
 
+/// Albedos and tints are linear Rec.709 in a `Material`; the tracer works in AP1.
 impl From<&Material> for Mat {
     fn from(m: &Material) -> Self {
         match *m {
             Material::Diffuse { albedo } => Mat {
-                albedo,
+                albedo: rec709_to_ap1_vec3(albedo),
                 ggx: false,
                 roughness: 1.0,
                 metallic: 0.0,
@@ -65,14 +67,14 @@ impl From<&Material> for Mat {
                 roughness,
                 metallic,
             } => Mat {
-                albedo,
+                albedo: rec709_to_ap1_vec3(albedo),
                 ggx: true,
                 roughness,
                 metallic,
                 dielectric: None,
             },
             Material::Dielectric { ior, tint } => Mat {
-                albedo: tint,
+                albedo: rec709_to_ap1_vec3(tint),
                 ggx: false,
                 roughness: 0.0,
                 metallic: 0.0,

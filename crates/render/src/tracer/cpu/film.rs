@@ -3,6 +3,7 @@
 //! (`rgb3`, `spectral`), and [`GreyFilm`], the GPU's `FilmBinding::grey`.
 
 use super::super::FilmModel;
+use crate::colour::{film_pair_to_gamut, AP1_LUMINANCE};
 use crate::film::cie::{observer, CIE_COUNT};
 use crate::film::optics::airy;
 use crate::film::{film_rgb_rgb3, FilmLut, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
@@ -102,10 +103,11 @@ fn rim_rgb(lut: &FilmLut, c: f32, thickness_nm: f32) -> (Vec3, Vec3) {
             (res.r(), res.t())
         };
         for ch in 0..3 {
-            r[ch] += rk * obs.rgb_weight[k][ch];
-            t[ch] += tk * obs.rgb_weight[k][ch];
+            r[ch] += rk * obs.ap1_weight[k][ch];
+            t[ch] += tk * obs.ap1_weight[k][ch];
         }
     }
+    let (r, t) = film_pair_to_gamut(r, t, AP1_LUMINANCE);
     (
         Vec3::from(r.map(|v| v as f32)),
         Vec3::from(t.map(|v| v as f32)),

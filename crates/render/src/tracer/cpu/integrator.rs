@@ -10,7 +10,7 @@ use super::bsdf::{bsdf_eval, bsdf_pdf, bsdf_sample, dielectric, reflect};
 use super::env::EnvLight;
 use super::film::FilmColour;
 use super::scene::CpuScene;
-use crate::film::spectral::{spectral_weight, uplift};
+use crate::film::spectral::{spectral_xyz_weight, uplift};
 use crate::tracer::progressive::mean_image;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -20,8 +20,9 @@ const FAR: f32 = 1.0e30;
 const RR_DEPTH: u32 = 3;
 const MAX_SPLIT: usize = super::super::MAX_SPLIT_BOUNCES as usize;
 
+/// Luminance in the working space (AP1, ACES S-2014-004), as `pt_lum`.
 fn lum(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+    c.dot(Vec3::new(0.2722287, 0.6740818, 0.0536895))
 }
 
 fn max3(c: Vec3) -> f32 {
@@ -134,7 +135,8 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
         if !self.spectral_mode() {
             return l;
         }
-        let w = |x: f32| Vec3::from(spectral_weight(x as f64).map(|v| v as f32));
+        // CIE XYZ (never negative); `mean_image` converts the mean to the working space.
+        let w = |x: f32| Vec3::from(spectral_xyz_weight(x as f64).map(|v| v as f32));
         (w(lambda.x) * l.x + w(lambda.y) * l.y + w(lambda.z) * l.z) / 3.0
     }
 
@@ -374,5 +376,10 @@ pub fn render_reference<E: EnvLight + ?Sized, F: FilmColour + ?Sized>(
     };
     let mut accum = vec![[0.0f32; 4]; settings.width as usize * settings.height as usize];
     ctx.accumulate(&mut accum, 0, settings.spp);
-    Ok(mean_image(settings.width, settings.height, &accum))
+    Ok(mean_image(
+        settings.width,
+        settings.height,
+        &accum,
+        settings.film_model,
+    ))
 }
