@@ -289,6 +289,68 @@ fn bad_environment_is_a_clean_error_before_any_output() {
     assert_clean_failure(&o, "3..1");
 }
 
+/// The EXR's `chromaticities` attribute: (red, green, blue, white) xy.
+fn chromaticities(path: &std::path::Path) -> [f32; 8] {
+    let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    let c = meta.headers[0]
+        .shared_attributes
+        .chromaticities
+        .expect("the EXR names its primaries");
+    [
+        c.red.0, c.red.1, c.green.0, c.green.1, c.blue.0, c.blue.1, c.white.0, c.white.1,
+    ]
+}
+
+/// `--colorspace` picks the EXR's primaries and says so in its `chromaticities`; the scene's
+/// `[render] colorspace` and `view` do the same, `--view agx` changes the PNG, and a bad
+/// value is a one-line error.
+#[test]
+fn colorspace_and_view_write_what_they_say() {
+    const REC709: [f32; 8] = [0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290];
+    const AP1: [f32; 8] = [0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767];
+    let dir = tempfile::tempdir().unwrap();
+    let cpu = |name: &str, extra: &[&str]| {
+        let (o, png, _) = render_backend(dir.path(), name, "cpu", extra);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (png.with_extension("exr"), png)
+    };
+    let (exr, png) = cpu("std", &["--format", "both"]);
+    assert_eq!(chromaticities(&exr), REC709);
+    let (cg, _) = cpu("cg", &["--format", "exr", "--colorspace", "acescg"]);
+    assert_eq!(chromaticities(&cg), AP1);
+    let (_, agx) = cpu("agx", &["--format", "png", "--view", "agx"]);
+    assert_ne!(std::fs::read(&png).unwrap(), std::fs::read(&agx).unwrap());
+
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[[bubble]]\nmesh = \"icosphere:2\"\n\n[render]\nspp = 2\nwidth = 16\nheight = 12\n\
+         colorspace = \"acescg\"\nview = \"agx\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("scene_out");
+    let o = run(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--frames",
+        "1",
+        "--format",
+        "both",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(chromaticities(&out.join("frame_00000.exr")), AP1);
+
+    let o = run(&["render", "icosphere:1", "--colorspace", "p3"]);
+    assert_clean_failure(&o, "p3");
+    std::fs::write(&scene, "[render]\ncolorspace = \"p3\"\n").unwrap();
+    let o = run(&["render", scene.to_str().unwrap()]);
+    assert_clean_failure(&o, "p3");
+}
+
 /// Renders frame 0 of `icosphere:2` at 32×24 with the given backend and extra options;
 /// returns the run, the PNG's path and the stats file's path.
 fn render_backend(
