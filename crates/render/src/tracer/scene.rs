@@ -38,6 +38,9 @@ pub(crate) fn nearest_film(film_iors: &[f32], ior: f32) -> u32 {
     best.0
 }
 
+/// Colours (`albedo`, `tint`) are linear Rec.709 (sRGB primaries), as scenes and the
+/// Python API give them; both tracers convert them to the working space (AP1) once, when
+/// the materials are uploaded.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Material {
     /// Lambertian.
@@ -174,6 +177,8 @@ pub enum FilmModel {
 }
 
 impl FilmModel {
+    pub const ALL: [FilmModel; 3] = [FilmModel::Lut, FilmModel::Rgb3, FilmModel::Spectral];
+
     pub(crate) fn code(self) -> u32 {
         match self {
             FilmModel::Lut => 0,
