@@ -24,6 +24,7 @@ use bubble_sim::foam::measure::FoamMetrics;
 use bubble_sim::foam::shapes::{double_bubble, double_edge};
 use bubble_sim::foam::LabelledSoup;
 use bubble_sim::run::{RemeshConfig, RunConfig, SimRun};
+use common::{fit_sphere, wall_areas};
 use glam::DVec3;
 
 fn env(name: &str, default: f64) -> f64 {
@@ -31,64 +32,6 @@ fn env(name: &str, default: f64) -> f64 {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(default)
-}
-
-fn wall_areas(foam: &LabelledSoup, a: u32, b: u32) -> (Vec<DVec3>, Vec<f64>) {
-    let mut area = vec![0.0; foam.soup.positions.len()];
-    for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
-        if *l == [a, b] || *l == [b, a] {
-            let [p, q, r] = t.map(|v| foam.soup.positions[v as usize]);
-            let third = (q - p).cross(r - p).length() / 6.0;
-            for &v in t {
-                area[v as usize] += third;
-            }
-        }
-    }
-    (0..area.len())
-        .filter(|&v| area[v] > 0.0)
-        .map(|v| (foam.soup.positions[v], area[v]))
-        .unzip()
-}
-
-fn solve4(mut a: [[f64; 5]; 4]) -> [f64; 4] {
-    for k in 0..4 {
-        let p = (k..4)
-            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
-            .unwrap();
-        a.swap(k, p);
-        for i in k + 1..4 {
-            let pivot = a[k];
-            let f = a[i][k] / pivot[k];
-            for (x, &y) in a[i].iter_mut().zip(&pivot).skip(k) {
-                *x -= f * y;
-            }
-        }
-    }
-    let mut x = [0.0; 4];
-    for k in (0..4).rev() {
-        x[k] = (a[k][4] - (k + 1..4).map(|j| a[k][j] * x[j]).sum::<f64>()) / a[k][k];
-    }
-    x
-}
-
-fn fit_sphere((p, w): &(Vec<DVec3>, Vec<f64>)) -> (DVec3, f64) {
-    let wsum: f64 = w.iter().sum();
-    let o = p.iter().zip(w).map(|(&q, &w)| q * w).sum::<DVec3>() / wsum;
-    let mut a = [[0.0f64; 5]; 4];
-    for (&q, &wq) in p.iter().zip(w) {
-        let q = q - o;
-        let row = [2.0 * q.x, 2.0 * q.y, 2.0 * q.z, 1.0];
-        let rhs = q.length_squared();
-        for i in 0..4 {
-            for j in 0..4 {
-                a[i][j] += wq * row[i] * row[j];
-            }
-            a[i][4] += wq * row[i] * rhs;
-        }
-    }
-    let x = solve4(a);
-    let c = DVec3::new(x[0], x[1], x[2]);
-    ((c + o), (x[3] + c.length_squared()).sqrt())
 }
 
 /// Per interface (a, b): the mean over its interior vertices (all faces on the
@@ -135,7 +78,7 @@ fn curvature_report(foam: &LabelledSoup, name: &str) {
                 nrm[v as usize] += nn;
             }
         }
-        let (c, r) = fit_sphere(&wall_areas(foam, a, b));
+        let (c, r, _) = fit_sphere(&wall_areas(foam, a, b));
         let (mut hb, mut hv, mut cnt, mut tang) = (0.0, 0.0, 0.0, 0.0);
         let (mut hb_in, mut cnt_in) = (0.0, 0.0);
         for v in 0..n {
@@ -172,9 +115,9 @@ fn curvature_report(foam: &LabelledSoup, name: &str) {
 
 fn report(run: &SimRun, name: &str, t0: Instant) {
     let foam = run.simulation().unwrap().to_labelled_soup().unwrap();
-    let (c1, f1) = fit_sphere(&wall_areas(&foam, 1, 0));
-    let (c2, f2) = fit_sphere(&wall_areas(&foam, 2, 0));
-    let (c3, r3) = fit_sphere(&wall_areas(&foam, 1, 2));
+    let (c1, f1, _) = fit_sphere(&wall_areas(&foam, 1, 0));
+    let (c2, f2, _) = fit_sphere(&wall_areas(&foam, 2, 0));
+    let (c3, r3, _) = fit_sphere(&wall_areas(&foam, 1, 2));
     // The inner part of the wall: within `k` of the border circle's radius of the axis.
     let axis = (c2 - c1).normalize();
     let (wp, ww) = wall_areas(&foam, 1, 2);
@@ -190,7 +133,7 @@ fn report(run: &SimRun, name: &str, t0: Instant) {
             .filter(|(&q, _)| (q - c1).reject_from(axis).length() < k * rmax)
             .map(|(&q, &w)| (q, w))
             .unzip();
-        let (_, ri) = fit_sphere(&sel);
+        let (_, ri, _) = fit_sphere(&sel);
         inner += &format!(" inner {k}: {ri:.5} [{:+.3}%]", 100.0 * (ri / 2.0 - 1.0));
     }
     eprintln!("{name}: wall fits{inner}; c3 {c3:.4}");

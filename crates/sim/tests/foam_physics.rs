@@ -20,6 +20,7 @@ use bubble_sim::foam::shapes::{double_bubble, double_edge, triple_bubble, triple
 use bubble_sim::foam::{FoamMesh, LabelledSoup, VertexKind};
 use bubble_sim::io::load_labelled_obj;
 use bubble_sim::run::{RemeshConfig, RunConfig, SimRun, StepRecord};
+use common::{fit_sphere, wall_areas};
 use glam::{DMat3, DVec3};
 
 // ---------------------------------------------------------------------------
@@ -118,82 +119,6 @@ fn total_area(foam: &LabelledSoup) -> f64 {
 
 // ---------------------------------------------------------------------------
 // Fits
-
-/// The vertices of the wall between regions `a` and `b` with their barycentric areas
-/// on it (a third of each of its faces at the vertex), the weights of [`fit_sphere`].
-fn wall_areas(foam: &LabelledSoup, a: u32, b: u32) -> (Vec<DVec3>, Vec<f64>) {
-    let mut area = vec![0.0; foam.soup.positions.len()];
-    for (t, l) in foam.soup.triangles.iter().zip(&foam.labels) {
-        if *l == [a, b] || *l == [b, a] {
-            let [p, q, r] = t.map(|v| foam.soup.positions[v as usize]);
-            let third = (q - p).cross(r - p).length() / 6.0;
-            for &v in t {
-                area[v as usize] += third;
-            }
-        }
-    }
-    (0..area.len())
-        .filter(|&v| area[v] > 0.0)
-        .map(|v| (foam.soup.positions[v], area[v]))
-        .unzip()
-}
-
-/// Least-squares sphere through `p` weighted by `w` (algebraic fit: |x|² = 2c·x + k,
-/// linear in c and k; Pratt 1987), as (centre, radius, weighted rms distance of the
-/// points from it). The weights are the vertices' areas, so that the fit is of the
-/// surface and not of its sampling: the remesher's border refinement puts more
-/// vertices near the borders, where the discrete walls bend to meet at 120°, and an
-/// unweighted fit of a shallow cap (the `double:1,2` wall) leans on them.
-fn fit_sphere((p, w): &(Vec<DVec3>, Vec<f64>)) -> (DVec3, f64, f64) {
-    // Normal equations of [2x 2y 2z 1]·[c k] = |x|², centred for conditioning.
-    let wsum: f64 = w.iter().sum();
-    let o = p.iter().zip(w).map(|(&q, &w)| q * w).sum::<DVec3>() / wsum;
-    let mut a = [[0.0f64; 5]; 4];
-    for (&q, &wq) in p.iter().zip(w) {
-        let q = q - o;
-        let row = [2.0 * q.x, 2.0 * q.y, 2.0 * q.z, 1.0];
-        let rhs = q.length_squared();
-        for i in 0..4 {
-            for j in 0..4 {
-                a[i][j] += wq * row[i] * row[j];
-            }
-            a[i][4] += wq * row[i] * rhs;
-        }
-    }
-    let x = solve4(a);
-    let c = DVec3::new(x[0], x[1], x[2]);
-    let r = (x[3] + c.length_squared()).sqrt();
-    let rms = (p
-        .iter()
-        .zip(w)
-        .map(|(&q, &wq)| wq * ((q - o - c).length() - r).powi(2))
-        .sum::<f64>()
-        / wsum)
-        .sqrt();
-    (c + o, r, rms)
-}
-
-/// Gaussian elimination with partial pivoting on an augmented 4×5 system.
-fn solve4(mut a: [[f64; 5]; 4]) -> [f64; 4] {
-    for k in 0..4 {
-        let p = (k..4)
-            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
-            .unwrap();
-        a.swap(k, p);
-        for i in k + 1..4 {
-            let pivot = a[k];
-            let f = a[i][k] / pivot[k];
-            for (x, &y) in a[i].iter_mut().zip(&pivot).skip(k) {
-                *x -= f * y;
-            }
-        }
-    }
-    let mut x = [0.0; 4];
-    for k in (0..4).rev() {
-        x[k] = (a[k][4] - (k + 1..4).map(|j| a[k][j] * x[j]).sum::<f64>()) / a[k][k];
-    }
-    x
-}
 
 /// Least-squares plane through `p`: (centroid, unit normal, largest distance of a
 /// point from it). The normal is the covariance's eigenvector of least eigenvalue,

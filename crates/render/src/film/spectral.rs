@@ -82,7 +82,7 @@ pub fn uplift_matrix() -> [[f64; 3]; 3] {
                 }
             }
         }
-        invert3(a)
+        crate::colour::spaces::invert(&a)
     })
 }
 
@@ -93,20 +93,4 @@ pub fn uplift(rgb: [f64; 3], lambda_nm: f64) -> f64 {
     (0..3)
         .map(|j| b[j] * (m[j][0] * rgb[0] + m[j][1] * rgb[1] + m[j][2] * rgb[2]))
         .sum()
-}
-
-fn invert3(m: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let c = |r: usize, s: usize| {
-        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-        let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-        m[r1][s1] * m[r2][s2] - m[r1][s2] * m[r2][s1]
-    };
-    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-    let mut out = [[0.0; 3]; 3];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = c(j, i) / det;
-        }
-    }
-    out
 }
