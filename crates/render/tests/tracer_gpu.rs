@@ -358,12 +358,12 @@ fn low_resolution_image_matches_the_stored_cpu_reference() {
     }
     let rel_rmse = (se / norm).sqrt();
     eprintln!("relative RMSE {rel_rmse}");
-    // Same random streams on both sides: only float round-off separates them. Since
-    // shadow rays cross films, a patch of about 40 ground pixels takes a different deep
-    // path (beyond depth 4) on the two twins in a few of its 64 samples (the first 48
-    // agree to 1e-5): 1.9% here, where the block-mean agreement tests above hold 1%.
+    // Same random streams on both sides: only float round-off separates them (measured
+    // 4e-7). A sample the GPU drops shows here: with 64 samples per shader invocation,
+    // lavapipe's shared loop budget (see `SAMPLES_PER_INVOCATION` in tracer/gpu.rs) ended
+    // busy pixels' invocations after about 53 samples, which made this 1.7%.
     assert!(
-        rel_rmse < 0.025,
+        rel_rmse < 1e-3,
         "relative RMSE {rel_rmse} against the stored reference"
     );
 }

@@ -17,6 +17,10 @@ use std::borrow::Cow;
 /// The GPU path tracer: progressive accumulation over [`GpuSamples`].
 pub type Renderer = Progressive<GpuSamples>;
 
+/// Samples one shader invocation adds to its pixel (see `add_samples`): 4 leaves each sample
+/// about 16,000 loop iterations of lavapipe's per-invocation budget.
+const SAMPLES_PER_INVOCATION: u64 = 4;
+
 /// `Params` of shaders/pathtrace.wgsl (its layout is checked by tests/gpu_layouts.rs).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -382,8 +386,12 @@ impl SampleBackend for GpuSamples {
             self.queue.submit([enc.finish()]);
         }
         let pixels = settings.width as u64 * settings.height as u64;
-        // About a million samples per dispatch: well under a second on lavapipe.
-        let per_dispatch = ((1u64 << 20) / pixels).clamp(1, 64) as u32;
+        // About a million samples per dispatch (well under a second on lavapipe), and at most
+        // SAMPLES_PER_INVOCATION per pixel invocation: lavapipe's shader compiler (Mesa's
+        // gallivm) ends every loop of an invocation once all its loops together have run
+        // LP_MAX_TGSI_LOOP_ITERATIONS = 65,535 times, which silently dropped the later
+        // samples of busy pixels (BVH traversal and shadow rays through films are loops).
+        let per_dispatch = ((1u64 << 20) / pixels).clamp(1, SAMPLES_PER_INVOCATION) as u32;
         let (wx, wy) = (settings.width.div_ceil(8), settings.height.div_ceil(8));
         let mut done = 0;
         while done < samples {
