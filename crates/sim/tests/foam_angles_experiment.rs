@@ -19,12 +19,11 @@ mod common;
 
 use std::time::Instant;
 
-use bubble_sim::dynamics::SimParams;
 use bubble_sim::foam::measure::FoamMetrics;
 use bubble_sim::foam::shapes::{double_bubble, double_edge};
 use bubble_sim::foam::LabelledSoup;
-use bubble_sim::run::{RemeshConfig, RunConfig, SimRun};
-use common::{fit_sphere, wall_areas};
+use bubble_sim::run::SimRun;
+use common::{fit_sphere, run_of, stretched, wall_areas};
 use glam::DVec3;
 
 fn env(name: &str, default: f64) -> f64 {
@@ -162,25 +161,8 @@ fn double_bubble_wall_on_refined_meshes() {
     let frozen = env("EXP_FROZEN", 0.0) as usize;
     let h = double_edge(r1, r2) * env("EXP_H", 1.0);
     let mut foam = double_bubble(r1, r2, h);
-    let o = foam.soup.positions.iter().copied().sum::<DVec3>() / foam.soup.positions.len() as f64;
-    let s = DVec3::new(1.1, 0.92, 1.0 / (1.1 * 0.92));
-    for q in &mut foam.soup.positions {
-        *q = o + (*q - o) * s;
-    }
-    let input = common::foam_input(foam, 500.0);
-    let config = RunConfig {
-        params: SimParams {
-            damping: 5.0,
-            ..SimParams::default()
-        },
-        remesh: RemeshConfig {
-            every: 10,
-            border_refinement: refine,
-            ..RemeshConfig::default()
-        },
-        ..RunConfig::default()
-    };
-    let mut run = SimRun::new(input, config).unwrap();
+    foam = stretched(foam);
+    let mut run = run_of(foam, 5.0, 10, refine);
     let t0 = Instant::now();
     let name = format!("refine {refine}");
     for i in 0..steps {
@@ -215,20 +197,7 @@ fn hgf_sample_angles() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/foams/hgf/6bubbles.obj");
     let foam = bubble_sim::io::load_labelled_obj(&path).unwrap();
-    let input = common::foam_input(foam, 500.0);
-    let config = RunConfig {
-        params: SimParams {
-            damping,
-            ..SimParams::default()
-        },
-        remesh: RemeshConfig {
-            every,
-            border_refinement: refine,
-            ..RemeshConfig::default()
-        },
-        ..RunConfig::default()
-    };
-    let mut run = SimRun::new(input, config).unwrap();
+    let mut run = run_of(foam, damping, every, refine);
     let t0 = Instant::now();
     let name = format!("hgf refine {refine} damping {damping} every {every}");
     let rep = |run: &SimRun, rec: &bubble_sim::run::StepRecord, label: &str| {

@@ -12,38 +12,18 @@ mod common;
 
 use std::path::Path;
 
-use bubble_sim::dynamics::SimParams;
 use bubble_sim::foam::borders::border_curves;
 use bubble_sim::foam::intersect::find_intersections;
 use bubble_sim::foam::measure::{FoamMetrics, TETRAHEDRAL_ANGLE_DEG};
 use bubble_sim::foam::shapes::{double_bubble, double_edge, triple_bubble, triple_edge};
 use bubble_sim::foam::{FoamMesh, LabelledSoup, VertexKind};
 use bubble_sim::io::load_labelled_obj;
-use bubble_sim::run::{RemeshConfig, RunConfig, SimRun, StepRecord};
-use common::{fit_sphere, wall_areas};
+use bubble_sim::run::{SimRun, StepRecord};
+use common::{fit_sphere, run_of, stretched, wall_areas};
 use glam::{DMat3, DVec3};
 
 // ---------------------------------------------------------------------------
 // Running a foam
-
-/// `border_refinement`: the foam remesher's target at the Plateau borders as a
-/// fraction of the target edge (1: uniform; see `foam/remesh/sizing.rs`).
-fn run_of(foam: LabelledSoup, damping: f64, remesh_every: usize, border_refinement: f64) -> SimRun {
-    let input = common::foam_input(foam, 500.0);
-    let config = RunConfig {
-        params: SimParams {
-            damping,
-            ..SimParams::default()
-        },
-        remesh: RemeshConfig {
-            every: remesh_every,
-            border_refinement,
-            ..RemeshConfig::default()
-        },
-        ..RunConfig::default()
-    };
-    SimRun::new(input, config).unwrap()
-}
 
 /// Largest relative error of a step's region volumes against their targets.
 fn volume_error(rec: &StepRecord) -> f64 {
@@ -213,11 +193,7 @@ fn double_1_2(h_factor: f64, steps: usize) -> DoubleFigures {
     // The perturbation: a volume-preserving stretch (det 1) about the centroid, so
     // every region keeps exactly its unperturbed volume and the run's targets (its
     // start volumes) are those of the exact double bubble's mesh, with no setter.
-    let o = foam.soup.positions.iter().copied().sum::<DVec3>() / foam.soup.positions.len() as f64;
-    let s = DVec3::new(1.1, 0.92, 1.0 / (1.1 * 0.92));
-    for q in &mut foam.soup.positions {
-        *q = o + (*q - o) * s;
-    }
+    foam = stretched(foam);
     let v1 = foam.region_volumes();
     for r in 1..=2 {
         assert!((v1[r] / v0[r] - 1.0).abs() < 1e-12);
@@ -338,19 +314,6 @@ fn double_bubble_1_2_meets_the_issue_at_0_4_h() {
 /// default (`DEFAULT_BORDER_REFINEMENT`, uniform): on `double:1,2` it moves the wall
 /// radius to −1.2% (see there).
 const TRIPLE_AND_HGF_REFINEMENT: f64 = 0.7;
-
-/// The perturbation of the equal double and triple bubbles: the same volume
-/// preserving stretch (det 1) about the centroid, so their targets stay the exact
-/// meshes' volumes.
-fn stretched(mut foam: LabelledSoup) -> LabelledSoup {
-    let n = foam.soup.positions.len() as f64;
-    let o = foam.soup.positions.iter().copied().sum::<DVec3>() / n;
-    let s = DVec3::new(1.1, 0.92, 1.0 / (1.1 * 0.92));
-    for q in &mut foam.soup.positions {
-        *q = o + (*q - o) * s;
-    }
-    foam
-}
 
 // ---------------------------------------------------------------------------
 // 2. The equal double bubble

@@ -1,10 +1,11 @@
 //! Helpers shared by the simulation tests.
 #![allow(dead_code)]
 
+use bubble_sim::dynamics::SimParams;
 use bubble_sim::dynamics::Simulation;
 use bubble_sim::foam::LabelledSoup;
 use bubble_sim::remesh::RemeshParams;
-use bubble_sim::run::{remesh_simulation, RunInput};
+use bubble_sim::run::{remesh_simulation, RemeshConfig, RunConfig, RunInput, SimRun};
 use glam::DVec3;
 
 /// Remeshes the simulation's mesh with the velocities carried along (mass-weighted, as
@@ -101,4 +102,40 @@ pub fn solve4(mut a: [[f64; 5]; 4]) -> [f64; 4] {
         x[k] = (a[k][4] - (k + 1..4).map(|j| a[k][j] * x[j]).sum::<f64>()) / a[k][k];
     }
     x
+}
+
+/// `border_refinement`: the foam remesher's target at the Plateau borders as a
+/// fraction of the target edge (1: uniform; see `foam/remesh/sizing.rs`).
+pub fn run_of(
+    foam: LabelledSoup,
+    damping: f64,
+    remesh_every: usize,
+    border_refinement: f64,
+) -> SimRun {
+    let input = foam_input(foam, 500.0);
+    let config = RunConfig {
+        params: SimParams {
+            damping,
+            ..SimParams::default()
+        },
+        remesh: RemeshConfig {
+            every: remesh_every,
+            border_refinement,
+            ..RemeshConfig::default()
+        },
+        ..RunConfig::default()
+    };
+    SimRun::new(input, config).unwrap()
+}
+
+/// The foam tests' perturbation: a volume-preserving stretch (det 1) about the centroid, so their targets stay the exact
+/// meshes' volumes.
+pub fn stretched(mut foam: LabelledSoup) -> LabelledSoup {
+    let n = foam.soup.positions.len() as f64;
+    let o = foam.soup.positions.iter().copied().sum::<DVec3>() / n;
+    let s = DVec3::new(1.1, 0.92, 1.0 / (1.1 * 0.92));
+    for q in &mut foam.soup.positions {
+        *q = o + (*q - o) * s;
+    }
+    foam
 }
