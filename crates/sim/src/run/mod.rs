@@ -15,6 +15,7 @@ mod flow;
 mod hole;
 mod record;
 mod remesher;
+mod topology_events;
 mod wires;
 
 #[cfg(test)]
@@ -29,6 +30,7 @@ pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
 pub use remesher::{remesh_foam_simulation, remesh_simulation};
+pub use topology_events::{TopologyEvent, TopologyKind};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
@@ -82,6 +84,8 @@ pub struct SimRun {
     schedule: Schedule,
     /// Pops not yet reported in a stats line.
     pending: Vec<BurstEvent>,
+    /// Topology changes not yet reported in a stats line.
+    pending_topology: Vec<TopologyEvent>,
     holes: Vec<Hole>,
     /// Scripted velocity of each wire (scene units/s), by wire.
     wire_velocity: Vec<DVec3>,
@@ -188,6 +192,7 @@ impl SimRun {
             hole_duration: config.bursting.hole_duration,
             schedule,
             pending: Vec::new(),
+            pending_topology: Vec::new(),
             holes: Vec::new(),
         })
     }
@@ -543,6 +548,7 @@ impl SimRun {
             wire_absorbed_volume: self.flow.as_ref().map_or(0.0, |f| f.absorbed),
             thickness_ms,
             events: std::mem::take(&mut self.pending),
+            topology_events: std::mem::take(&mut self.pending_topology),
             foam: self
                 .face_labels()
                 .map(|_| FoamMetrics::measure(self.positions(), self.triangles())),
@@ -619,6 +625,17 @@ impl SimRun {
     /// Pops not yet reported, taken out (so the next stats line will not repeat them).
     pub fn take_events(&mut self) -> Vec<BurstEvent> {
         std::mem::take(&mut self.pending)
+    }
+
+    /// Topology changes not yet reported, taken out (as [`Self::take_events`]).
+    pub fn take_topology_events(&mut self) -> Vec<TopologyEvent> {
+        std::mem::take(&mut self.pending_topology)
+    }
+
+    /// Queues a topology change for the next stats line.
+    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
+    fn push_topology_event(&mut self, event: TopologyEvent) {
+        self.pending_topology.push(event);
     }
 
     /// Whether the film thickness changes by itself (the run has a film flow).

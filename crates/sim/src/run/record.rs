@@ -2,6 +2,7 @@
 //! the fields; their names and order are a file format).
 
 use super::bursting::BurstEvent;
+use super::topology_events::TopologyEvent;
 use crate::dynamics::StepReport;
 use crate::foam::measure::FoamMetrics;
 use crate::geometry::quality::MeshQuality;
@@ -51,6 +52,9 @@ pub struct StepRecord {
     pub thickness_ms: f64,
     /// Pops since the previous line (this step's, and user pops made between steps).
     pub events: Vec<BurstEvent>,
+    /// Topology changes since the previous line (merge, t1, pinch, burst, coalesce),
+    /// listed after the pops in the same `events` array.
+    pub topology_events: Vec<TopologyEvent>,
     /// The live bubbles after the step: per mesh component (a foam's volume and
     /// target are the sums over its bubbles; see [`Self::regions`] for each).
     pub bubbles: Vec<BubbleStat>,
@@ -97,7 +101,12 @@ impl StepRecord {
                 "target_volume": b.target_volume,
                 "thickness_min_nm": b.min_thickness_nm,
             })).collect::<Vec<_>>(),
-            "events": self.events.iter().map(BurstEvent::to_json).collect::<Vec<_>>(),
+            "events": self
+                .events
+                .iter()
+                .map(BurstEvent::to_json)
+                .chain(self.topology_events.iter().map(TopologyEvent::to_json))
+                .collect::<Vec<_>>(),
         });
         if !self.regions.is_empty() {
             json["regions"] = self
