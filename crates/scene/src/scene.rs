@@ -75,6 +75,9 @@ pub struct SimulationSection {
     /// Foams: the remesher's target edge at the Plateau borders as a fraction of
     /// `target_edge`, in (0, 1] (1: uniform); finer borders give truer Plateau angles.
     pub border_refinement: f64,
+    /// Contact without interpenetration (`SimParams::collision_safe`): no step lets
+    /// two films pass through each other. `false` only to compare.
+    pub collision_safe: bool,
 }
 
 impl Default for SimulationSection {
@@ -91,6 +94,7 @@ impl Default for SimulationSection {
             remesh_iterations: 5,
             target_edge: None,
             border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            collision_safe: true,
         }
     }
 }
@@ -106,6 +110,7 @@ impl SimulationSection {
             gravity: glam::DVec3::from(self.gravity),
             integrator: self.integrator,
             volume_correction: self.volume_correction,
+            collision_safe: self.collision_safe,
             ..SimParams::default()
         }
     }

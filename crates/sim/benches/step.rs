@@ -64,5 +64,70 @@ fn bench_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step);
+fn hgf() -> bubble_sim::foam::LabelledSoup {
+    bubble_sim::io::load_labelled_obj(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/foams/hgf/6bubbles.obj"),
+    )
+    .expect("the shipped sample loads")
+}
+
+fn foam_sim(foam: bubble_sim::foam::LabelledSoup, params: SimParams) -> Simulation {
+    let comp = foam.soup.vertex_components();
+    let (soup, labels) = foam.split();
+    Simulation::with_labels(soup, comp, labels, params).expect("a valid foam")
+}
+
+/// Issue 15's cost of contact safety (`SimParams::collision_safe`): a lone
+/// icosphere:4 bubble (target +5% at most) and two foams (+50% at most, merge
+/// detection included), each stepped with the check on and off. `BUBBLE_BENCH_STEPS`
+/// warm-up steps first (default 20), and the clearance measurements per step
+/// printed for the steps measured.
+fn bench_contact(c: &mut Criterion) {
+    use bubble_sim::foam::shapes::{cluster, CLUSTER_EDGE};
+    let mut group = c.benchmark_group("contact");
+    group.sample_size(10);
+    let warm: usize = std::env::var("BUBBLE_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    for on in [false, true] {
+        let params = SimParams {
+            collision_safe: on,
+            ..SimParams::default()
+        };
+        let single = icosphere(4);
+        let n = single.positions.len();
+        let cases = [
+            (
+                "icosphere4",
+                Simulation::with_params(single, vec![0; n], params).expect("a bubble"),
+            ),
+            ("cluster20", foam_sim(cluster(20, 1, CLUSTER_EDGE), params)),
+            ("hgf_6bubbles", foam_sim(hgf(), params)),
+        ];
+        for (name, mut s) in cases {
+            for _ in 0..warm {
+                s.step().expect("stable");
+            }
+            let (mut steps, mut refreshes) = (0u64, 0u64);
+            let label = if on { "on" } else { "off" };
+            group.bench_function(format!("{name}_{label}"), |b| {
+                b.iter(|| {
+                    let r = s.step().expect("stable");
+                    steps += 1;
+                    refreshes += r.contact_refreshes as u64;
+                    black_box(r)
+                })
+            });
+            eprintln!(
+                "{name}_{label}: {} faces, {refreshes} clearance measurements in {steps} steps",
+                s.triangles().len()
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_contact);
 criterion_main!(benches);

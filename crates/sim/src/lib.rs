@@ -3,6 +3,7 @@
 //! Data flows soup → halfedge mesh (validation, orientation, components) →
 //! simulation state (compact arrays for the hot loop) → remeshing (halfedge again).
 
+pub mod contact;
 pub mod dynamics;
 pub mod foam;
 pub mod geometry;

@@ -154,6 +154,10 @@ pub struct SimParams {
     /// Conjugate gradients stop once `|r| ≤ cg_tolerance · |b|`.
     pub cg_tolerance: f64,
     pub cg_max_iterations: u32,
+    /// Contact without interpenetration: no step may let two faces of the surface
+    /// meet (`crate::contact`; how a step is shortened: [`crate::dynamics::Simulation::step`]).
+    /// Off: the step is what the integrator gives, as before issue 15.
+    pub collision_safe: bool,
 }
 
 impl Default for SimParams {
@@ -168,6 +172,7 @@ impl Default for SimParams {
             volume_tolerance: 1e-10,
             cg_tolerance: 1e-10,
             cg_max_iterations: 1000,
+            collision_safe: true,
         }
     }
 }

@@ -283,6 +283,24 @@ pub(crate) fn commit(
         });
 }
 
+/// The positions [`commit`] would commit, written into `xn` in place (the same
+/// arithmetic, so the same bits): for a check of the end state before committing.
+pub(crate) fn correct_in_place(
+    comp: &[u32],
+    correction: &[[f64; 5]],
+    directions: &[DVec3],
+    xn: &mut [DVec3],
+) {
+    (xn.par_iter_mut(), directions.par_iter(), comp.par_iter())
+        .into_par_iter()
+        .with_min_len(2048)
+        .for_each(|(xn, d, &c)| {
+            let [cx, cy, cz, k, s] = correction[c as usize];
+            let centre = DVec3::new(cx, cy, cz);
+            *xn = centre + (*xn - centre) * k + *d * s;
+        });
+}
+
 /// Commits corrected positions as they are: `v = (xn − x)/dt`, `x = xn` (the foam
 /// path, whose correction already moved `xn`).
 pub(crate) fn commit_positions(dt: f64, x: &mut [DVec3], v: &mut [DVec3], xn: &[DVec3]) {

@@ -33,4 +33,12 @@ pub struct StepReport {
     pub volume_ms: f64,
     /// Wall-clock milliseconds spent in `step`.
     pub step_ms: f64,
+    /// Contact clearances measured during this step (`SimParams::collision_safe`;
+    /// 0 on most steps: see `crate::contact`).
+    pub contact_refreshes: u32,
+    /// Attempts rejected because some vertex would have left its contact
+    /// allowance (each retried with a shorter step).
+    pub contact_retries: u32,
+    /// Vertices pulled back along their step to stay clear of contact.
+    pub contact_clamped: u32,
 }

@@ -7,6 +7,7 @@ use super::passes::{self, CgVectors, MeshView, StepCoeffs, FACE_STRIDE};
 use super::pressure::region_pressures;
 use super::region_volumes::{Foam, FoamFailure};
 use super::report::StepReport;
+use crate::contact::{ContactGuard, Verdict};
 use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::{component_volumes, Topology, VertexGeometry, NEXT};
 use crate::soup::TriangleSoup;
@@ -44,6 +45,11 @@ const AUTO_GROWTH: f64 = 1.25;
 const AUTO_CEILING_MARGIN: f64 = 0.8;
 /// Growth per committed step of [`AUTO_CEILING_MARGIN`]'s ceiling.
 const AUTO_CEILING_RELAX: f64 = 1.01;
+/// `Dt::Auto` attempts shortened for contact before the step's offending vertices
+/// are clamped instead (see [`Simulation::step`]).
+const CONTACT_RETRIES: u32 = 1;
+/// Least factor one contact retry shortens the step by.
+const CONTACT_MIN_FACTOR: f64 = 0.25;
 
 /// Soap-film dynamics on compact arrays: `M ẍ = σ L x + M g − γ M ẋ` with the
 /// enclosed volume of every closed component held at its target.
@@ -98,6 +104,9 @@ pub struct Simulation {
     scratch: Scratch,
     /// The face labels and region volumes of a foam; `None` for unlabelled meshes.
     foam: Option<Box<Foam>>,
+    /// Reference positions and allowances of the collision-safe step
+    /// (`SimParams::collision_safe`).
+    contact: ContactGuard,
 }
 
 /// Why one attempt at a step was not committed.
@@ -107,6 +116,10 @@ enum Failure {
     TooFar {
         distance: f64,
         step: u64,
+    },
+    /// A vertex would leave its fresh contact allowance by this factor.
+    Contact {
+        ratio: f64,
     },
 }
 
@@ -297,6 +310,7 @@ impl Simulation {
             dt_ceiling: f64::INFINITY,
             scratch: Scratch::default(),
             foam: None,
+            contact: ContactGuard::default(),
         };
         sim.size_scratch();
         Ok(sim)
@@ -385,6 +399,7 @@ impl Simulation {
         self.volumes = v.volumes;
         self.areas = v.areas;
         self.lambda_max = None;
+        self.contact.invalidate();
     }
 
     /// [`Simulation::replace_mesh`] for a foam (the remesher's): the new mesh comes
@@ -454,6 +469,7 @@ impl Simulation {
             dt_ceiling: f64::INFINITY,
             scratch: Scratch::default(),
             foam: None,
+            contact: ContactGuard::default(),
         }
     }
 
@@ -606,6 +622,7 @@ impl Simulation {
     /// are stale until the next step; the stable-step estimate is recomputed.
     pub fn positions_mut(&mut self) -> &mut [DVec3] {
         self.lambda_max = None;
+        self.contact.invalidate();
         &mut self.positions
     }
 
@@ -774,6 +791,23 @@ impl Simulation {
     /// step's own predicted velocities, inside the integration pass) or that fails
     /// the blow-up checks is discarded and retried with a shorter step, up to
     /// [`AUTO_RETRIES`] times; only then is the blow-up reported.
+    ///
+    /// With `collision_safe`, the step's end state (after the volume correction) must
+    /// keep every vertex inside its contact allowance (`crate::contact::clearance`);
+    /// if the allowances kept from an earlier step reject it, they are measured
+    /// anew at the step's start and asked again. A step they still reject is
+    /// shortened like a blow-up: `Dt::Auto` retries with the step scaled by
+    /// `0.9 / excess` (at least ×[`CONTACT_MIN_FACTOR`]) up to [`CONTACT_RETRIES`]
+    /// times; after that it goes back to the step it first tried (so films pressed
+    /// together do not drive the step to zero), and that step, or at once a fixed
+    /// `dt`, has its end state tested
+    /// exactly and committed if no faces meet there that did not at the start (the
+    /// bound is conservative: a long step can leave it with nothing near); else the
+    /// vertices that would leave their allowance are pulled back along their own
+    /// step to 0.9 of it (an inelastic stop where two films close in: the time step
+    /// stays, no face can cross). A pulled-back step is committed without a second volume
+    /// solve, so that step's volumes are the solve's, off by what the few clamped
+    /// vertices would have moved; the next step restores them.
     pub fn step(&mut self) -> Result<StepReport, SimError> {
         let start = Instant::now();
         let limit = self.next_dt();
@@ -790,24 +824,47 @@ impl Simulation {
             (limit, f64::INFINITY)
         };
         let mut retries = 0;
+        let dt_first = dt;
+        let mut contact_retries = 0;
+        // The step before contact shortened it: where shortening does not help
+        // (films pressed together), the clamped attempt goes back to it, and the
+        // next step starts from it, so contact does not stall the clock.
+        let mut dt_free = None;
+        let refreshes = self.contact.refreshes;
         loop {
+            let clamp = !auto || contact_retries >= CONTACT_RETRIES;
+            if clamp {
+                if let Some(d) = dt_free.take() {
+                    dt = d;
+                }
+            }
             let attempt = if self.foam.is_some() {
                 // A foam's step is a dozen small parallel passes: run it on a pool
                 // thread, so each pass forks there instead of handing its work from
                 // this thread to the pool and back (a wake-up per pass, a sizeable
                 // share of a step on foams of a few thousand faces).
-                rayon::scope(|_| self.try_step(dt, max_move))
+                rayon::scope(|_| self.try_step(dt, max_move, clamp))
             } else {
-                self.try_step(dt, max_move)
+                self.try_step(dt, max_move, clamp)
             };
             match attempt {
                 Ok(mut report) => {
+                    report.contact_refreshes = (self.contact.refreshes - refreshes) as u32;
+                    report.contact_retries = contact_retries;
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
+                        if contact_retries > 0 {
+                            self.auto_scale = self.auto_scale.max(dt_first / limit);
+                        }
                         self.dt_ceiling *= AUTO_CEILING_RELAX;
                     }
                     report.step_ms = start.elapsed().as_secs_f64() * 1e3;
                     return Ok(report);
+                }
+                Err(Failure::Contact { ratio }) => {
+                    contact_retries += 1;
+                    dt_free.get_or_insert(dt);
+                    dt *= (0.9 / ratio).clamp(CONTACT_MIN_FACTOR, 0.9);
                 }
                 Err(failure) if auto && retries < AUTO_RETRIES => {
                     retries += 1;
@@ -820,7 +877,7 @@ impl Simulation {
                         Failure::TooFar { distance, .. } => {
                             (0.9 * max_move / distance).clamp(0.05, 0.9)
                         }
-                        Failure::Error(_) => 0.5,
+                        Failure::Error(_) | Failure::Contact { .. } => 0.5,
                     };
                 }
                 Err(Failure::Error(e)) => return Err(e),
@@ -836,8 +893,9 @@ impl Simulation {
         }
     }
 
-    /// One attempt at a step of `dt`; `max_move` as in [`Simulation::step`].
-    fn try_step(&mut self, dt: f64, max_move: f64) -> Result<StepReport, Failure> {
+    /// One attempt at a step of `dt`; `max_move` as in [`Simulation::step`]; with
+    /// `clamp`, a step the contact check rejects is clamped instead of failing.
+    fn try_step(&mut self, dt: f64, max_move: f64, clamp: bool) -> Result<StepReport, Failure> {
         let step = self.step + 1;
         let p = self.params;
         let k = StepCoeffs {
@@ -916,7 +974,7 @@ impl Simulation {
             });
         }
         if self.foam.is_some() {
-            return self.finish_foam_step(report, lambda);
+            return self.finish_foam_step(report, lambda, clamp);
         }
         sum_blocks(
             &s.acc[..ch.count * nc * 4],
@@ -1008,16 +1066,35 @@ impl Simulation {
         report.volume_iterations = iterations;
         report.volume_ms = volume_start.elapsed().as_secs_f64() * 1e3;
 
-        // 4. Commit.
-        passes::commit(
-            &self.component_of_vertex,
-            &s.comp_corr[..nc],
-            &s.normals,
-            dt,
-            &mut self.positions,
-            &mut self.velocities,
-            &s.xn,
-        );
+        // 4. Commit (collision-safe: the same positions, bit for bit, written
+        //    into xn first so the contact check sees the end state).
+        if p.collision_safe {
+            passes::correct_in_place(
+                &self.component_of_vertex,
+                &s.comp_corr[..nc],
+                &s.normals,
+                &mut s.xn,
+            );
+            match self
+                .contact
+                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
+            {
+                Verdict::Safe => {}
+                Verdict::Clamped(n) => report.contact_clamped = n as u32,
+                Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
+            }
+            passes::commit_positions(dt, &mut self.positions, &mut self.velocities, &s.xn);
+        } else {
+            passes::commit(
+                &self.component_of_vertex,
+                &s.comp_corr[..nc],
+                &s.normals,
+                dt,
+                &mut self.positions,
+                &mut self.velocities,
+                &s.xn,
+            );
+        }
         std::mem::swap(&mut self.volumes, &mut s.comp_volumes);
         std::mem::swap(&mut self.areas, &mut s.comp_areas);
         self.lambda_max = Some(lambda);
@@ -1093,6 +1170,12 @@ impl Simulation {
                 },
                 FoamFailure::Singular { region } => SimError::DetachedRegion { region },
             })?;
+        if self.params.collision_safe {
+            // Not a step, but it moves vertices: held to the same allowances (a
+            // projection that would bring two films into contact is clamped there).
+            self.contact
+                .check(&self.positions, &self.triangles, &mut xn, true);
+        }
         self.positions = xn;
         foam.swap_measured();
         let (volumes, areas, _) = foam.component_totals(self.num_components);
@@ -1109,6 +1192,7 @@ impl Simulation {
         &mut self,
         mut report: StepReport,
         lambda: f64,
+        clamp: bool,
     ) -> Result<StepReport, Failure> {
         let (step, dt) = (report.step, report.dt);
         let blow_up = |reason: String| Failure::Error(SimError::BlowUp { step, reason });
@@ -1147,6 +1231,16 @@ impl Simulation {
                 }
             })?;
         report.volume_ms = start.elapsed().as_secs_f64() * 1e3;
+        if self.params.collision_safe {
+            match self
+                .contact
+                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
+            {
+                Verdict::Safe => {}
+                Verdict::Clamped(n) => report.contact_clamped = n as u32,
+                Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
+            }
+        }
         passes::commit_positions(dt, &mut self.positions, &mut self.velocities, &s.xn);
         foam.swap_measured();
         let (volumes, areas, _) = foam.component_totals(self.num_components);

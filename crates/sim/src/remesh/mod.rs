@@ -98,6 +98,9 @@ pub struct RemeshReport {
     /// The target edge length used.
     pub target_edge: f64,
     pub ms: f64,
+    /// The whole pass refused because its result would have had faces meeting
+    /// (`run::remesh_simulation` with `SimParams::collision_safe`).
+    pub pass_refused: bool,
 }
 
 /// Remeshes `mesh` in place and compacts it (dense ids, vertices ordered by

@@ -5,6 +5,7 @@
 
 use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
+use crate::foam::intersect::find_intersections;
 use crate::foam::remesh::{remesh_foam_arrays, FoamRemeshParams, FoamRemeshReport};
 use crate::geometry::quality::MeshQuality;
 use crate::mesh::{restoring_scales, Channel, TransferRule, VertexAttributes};
@@ -54,6 +55,7 @@ impl Remesher {
                 iterations: self.params.iterations,
                 target_edge: self.params.target_edge,
                 border_refinement: self.border_refinement,
+                collision_safe: sim.params().collision_safe,
                 ..FoamRemeshParams::default()
             };
             let report = remesh_foam_simulation(sim, &params, Some(thickness))?;
@@ -82,15 +84,17 @@ pub fn remesh_simulation(
     let mut soup = sim.to_soup();
     let mut component = sim.component_of_vertex().to_vec();
     let mut velocities = sim.velocities().to_vec();
+    // Remeshed into a copy, so that a refused pass leaves the caller's as it was.
+    let mut new_thickness = thickness.as_deref().cloned();
     let mut attrs = VertexAttributes::new().with(Channel::new(
         "velocity",
         &mut velocities,
         TransferRule::MassWeighted,
     ));
-    if let Some(h) = thickness {
+    if let Some(h) = new_thickness.as_mut() {
         attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
     }
-    let report = remesh_compact(
+    let mut report = remesh_compact(
         &mut soup.positions,
         &mut soup.triangles,
         &mut component,
@@ -100,8 +104,17 @@ pub fn remesh_simulation(
     .map_err(RunError::Remesh)?;
     drop(attrs);
     if report.positions_changed {
+        if creates_intersections(sim, &soup) {
+            report.pass_refused = true;
+            report.positions_changed = false;
+            report.topology_changed = false;
+            return Ok(report);
+        }
         sim.replace_mesh(soup, component, velocities, None)
             .at(|| "after remeshing".into())?;
+        if let (Some(h), Some(new)) = (thickness, new_thickness) {
+            *h = new;
+        }
     }
     Ok(report)
 }
@@ -127,6 +140,7 @@ pub fn remesh_foam_simulation(
         .iter()
         .map(|&c| c as f64)
         .collect();
+    let mut new_thickness = thickness.as_deref().cloned();
     let mut attrs = VertexAttributes::new()
         .with(Channel::new(
             "velocity",
@@ -138,10 +152,10 @@ pub fn remesh_foam_simulation(
             &mut component,
             TransferRule::MassWeighted,
         ));
-    if let Some(h) = thickness.as_deref_mut() {
+    if let Some(h) = new_thickness.as_mut() {
         attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
     }
-    let report = remesh_foam_arrays(
+    let mut report = remesh_foam_arrays(
         &mut soup.positions,
         &mut soup.triangles,
         &mut labels.labels,
@@ -151,6 +165,15 @@ pub fn remesh_foam_simulation(
     )
     .map_err(RunError::FoamRemesher)?;
     drop(attrs);
+    if (report.positions_changed || report.topology_changed) && creates_intersections(sim, &soup) {
+        report.pass_refused = true;
+        report.positions_changed = false;
+        report.topology_changed = false;
+        return Ok(report);
+    }
+    if let (Some(h), Some(new)) = (thickness.as_deref_mut(), new_thickness) {
+        *h = new;
+    }
     if report.positions_changed || report.topology_changed {
         let component = component.iter().map(|&c| c.round() as u32).collect();
         sim.replace_foam_mesh(soup, component, labels, velocities, None)
@@ -168,6 +191,17 @@ pub fn remesh_foam_simulation(
         }
     }
     Ok(report)
+}
+
+/// Whether `soup`, a remeshing of the simulation's surface, has faces that meet
+/// where the current surface has none (with `SimParams::collision_safe`; the exact
+/// test of [`find_intersections`]). Such a pass is refused whole: the run keeps its
+/// mesh and remeshes again at the next cadence, from a state that has moved on. A
+/// surface that already has such faces (given so) is remeshed as before.
+fn creates_intersections(sim: &Simulation, soup: &TriangleSoup) -> bool {
+    sim.params().collision_safe
+        && !find_intersections(&soup.positions, &soup.triangles).is_empty()
+        && find_intersections(sim.positions(), sim.triangles()).is_empty()
 }
 
 /// `Σ h·A` per component, `A` the lumped vertex areas the thickness stats use.

@@ -228,6 +228,22 @@ impl Remesher<'_, '_> {
             let old = self.w.tris[f as usize].map(|v| self.w.pos[v as usize]);
             self.budget.add(self.w.labels[f as usize], -tet_volume(old));
         }
+        if self.grid.is_some() {
+            // The state the collapse leaves: `kept` at p, a and b merged.
+            let cands: Vec<[u32; 3]> = touched
+                .iter()
+                .map(|&f| self.w.tris[f as usize].map(|v| if v == a || v == b { kept } else { v }))
+                .collect();
+            let mut skip = touched.clone();
+            skip.extend_from_slice(faces);
+            let old = std::mem::replace(&mut self.w.pos[kept as usize], p);
+            let hit = self.collides(&cands, &skip);
+            self.w.pos[kept as usize] = old;
+            if hit {
+                self.budget.clear();
+                return false;
+            }
+        }
         if !self.budget.accept() {
             self.volume_refused += 1;
             return false;
@@ -250,5 +266,9 @@ impl Remesher<'_, '_> {
         self.w.vfaces[kept as usize].extend(moved);
         self.w.vert_live[gone as usize] = false;
         self.w.pos[kept as usize] = p;
+        if self.grid.is_some() {
+            let changed = self.w.vfaces[kept as usize].clone();
+            self.reinsert(&changed);
+        }
     }
 }

@@ -138,6 +138,9 @@ impl Remesher<'_, '_> {
         if !ok {
             return None;
         }
+        if self.collides(&[[c, a, d], [d, b, c]], &[f1, f2]) {
+            return None;
+        }
         let label = self.w.labels[f1 as usize];
         self.budget.clear();
         let dv = tet_volume([pc, pa, pd]) + tet_volume([pd, pb, pc])
@@ -154,6 +157,7 @@ impl Remesher<'_, '_> {
         super::work::remove(&mut self.w.vfaces[b as usize], f1);
         self.w.vfaces[c as usize].push(f2);
         self.w.vfaces[d as usize].push(f1);
+        self.reinsert(&[f1, f2]);
         Some([a, b, c, d])
     }
 }

@@ -18,6 +18,7 @@
 //! component is what it was.
 
 mod collapse;
+mod collide;
 mod flip;
 mod sizing;
 mod smooth;
@@ -35,6 +36,7 @@ use super::LabelledSoup;
 use crate::mesh::{restoring_scales, MeshError, TransferRule, VertexAttributes, INVALID};
 use crate::renumber::Renumbering;
 use crate::TriangleSoup;
+use collide::FaceGrid;
 use sizing::BorderSizing;
 use work::{VolumeBudget, Work};
 
@@ -66,6 +68,11 @@ pub struct FoamRemeshParams {
     /// from `f·L` to `L` (linearly, so sizes change by `(1 − f)/g` per unit length:
     /// larger is gentler grading and more faces).
     pub border_grading: f64,
+    /// Refuse every collapse and flip that would make two faces meet (`collide.rs`,
+    /// as LosTopos does). Off by default, so the shape builders (which remesh
+    /// states that still cross, to untangle them) and `bubble remesh` are as they
+    /// were; the run sets it from `SimParams::collision_safe`.
+    pub collision_safe: bool,
 }
 
 impl Default for FoamRemeshParams {
@@ -79,6 +86,7 @@ impl Default for FoamRemeshParams {
             max_volume_change: 1e-3,
             border_refinement: DEFAULT_BORDER_REFINEMENT,
             border_grading: DEFAULT_BORDER_GRADING,
+            collision_safe: false,
         }
     }
 }
@@ -133,6 +141,12 @@ pub struct FoamRemeshReport {
     /// The target edge length used.
     pub target_edge: f64,
     pub ms: f64,
+    /// Collapses and flips refused because faces would have met
+    /// ([`FoamRemeshParams::collision_safe`]).
+    pub collision_refused: usize,
+    /// The whole pass refused because its result would still have had faces
+    /// meeting (`run::remesh_foam_simulation` with `SimParams::collision_safe`).
+    pub pass_refused: bool,
 }
 
 /// Why a foam could not be remeshed. One line each.
@@ -197,8 +211,14 @@ pub fn remesh_foam(
         volume_refused: 0,
         sizing,
         size: Vec::new(),
+        grid: None,
+        collision_refused: 0,
     };
     for _ in 0..params.iterations {
+        if params.collision_safe {
+            // Rebuilt per iteration: purges the entries smoothing left stale.
+            r.grid = Some(FaceGrid::new(&r.w, target));
+        }
         r.budget.new_pass();
         r.update_sizes();
         report.splits += r.split_long();
@@ -214,6 +234,7 @@ pub fn remesh_foam(
         }
     }
     report.volume_refused = r.volume_refused;
+    report.collision_refused = r.collision_refused;
     report.topology_changed = report.splits + report.collapses + report.flips > 0;
     report.positions_changed |= report.topology_changed;
     let Remesher { w: work, .. } = r;
@@ -269,9 +290,32 @@ pub(super) struct Remesher<'a, 'c> {
     /// through splits (new vertices take their edge's size) and recomputed before
     /// the splits and the collapses.
     size: Vec<f64>,
+    /// The collision broad phase ([`FoamRemeshParams::collision_safe`]).
+    grid: Option<FaceGrid>,
+    collision_refused: usize,
 }
 
 impl Remesher<'_, '_> {
+    /// Whether the faces `cands` an operation would leave (over the current
+    /// positions) meet each other or any live face outside `skip`; counts a refusal.
+    fn collides(&mut self, cands: &[[u32; 3]], skip: &[u32]) -> bool {
+        let Some(grid) = self.grid.as_mut() else {
+            return false;
+        };
+        let hit = grid.meets(&self.w, cands, skip);
+        self.collision_refused += hit as usize;
+        hit
+    }
+
+    /// Enters faces an operation changed at their new place in the broad phase.
+    fn reinsert(&mut self, faces: &[u32]) {
+        if let Some(grid) = self.grid.as_mut() {
+            for &f in faces {
+                grid.insert(&self.w, f);
+            }
+        }
+    }
+
     fn update_sizes(&mut self) {
         self.size = self.sizing.sizes(&self.w, self.target);
     }

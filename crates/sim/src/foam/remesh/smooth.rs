@@ -172,6 +172,13 @@ impl Remesher<'_, '_> {
             if safe && self.budget.accept() {
                 self.w.pos[vi] = q;
                 moved = true;
+                if self.grid.is_some() {
+                    // Not checked (an exact test per move cost 40× the remesh on
+                    // HGF's sample; the run's whole-pass test catches what a move
+                    // does), but later collapses and flips must see it.
+                    let faces = self.w.vfaces[vi].clone();
+                    self.reinsert(&faces);
+                }
             } else {
                 self.budget.clear();
                 refused += 1;

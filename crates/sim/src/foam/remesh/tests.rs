@@ -324,6 +324,8 @@ fn border_split_halves_all_three_faces_and_keeps_volumes() {
             grading: 1.0,
         },
         size: Vec::new(),
+        grid: None,
+        collision_refused: 0,
     };
     r.update_sizes();
     let splits = r.split_long();
