@@ -306,3 +306,67 @@ fn diagnose_hgf_allowances() {
         );
     }
 }
+
+/// Step cost with the contact check on against off, the two simulations stepped
+/// alternately so that they share the machine's load (prints; the criterion
+/// figures are `cargo bench -p bubble-sim --bench step -- contact`).
+#[test]
+#[ignore]
+fn contact_cost_figures() {
+    use bubble_sim::foam::shapes::{cluster, CLUSTER_EDGE};
+    let foam_sim = |foam: LabelledSoup, on: bool| {
+        let (soup, labels) = foam.split();
+        let comp = soup.vertex_components();
+        let params = SimParams {
+            collision_safe: on,
+            ..SimParams::default()
+        };
+        Simulation::with_labels(soup, comp, labels, params).unwrap()
+    };
+    let single = |on: bool| {
+        let s = icosphere(4);
+        let n = s.positions.len();
+        let params = SimParams {
+            collision_safe: on,
+            ..SimParams::default()
+        };
+        Simulation::with_params(s, vec![0; n], params).unwrap()
+    };
+    let cases: Vec<(&str, Simulation, Simulation)> = vec![
+        ("icosphere:4", single(true), single(false)),
+        (
+            "cluster:20",
+            foam_sim(cluster(20, 1, CLUSTER_EDGE), true),
+            foam_sim(cluster(20, 1, CLUSTER_EDGE), false),
+        ),
+        (
+            "hgf",
+            foam_sim(hgf_foam(), true),
+            foam_sim(hgf_foam(), false),
+        ),
+    ];
+    for (name, mut on, mut off) in cases {
+        for _ in 0..20 {
+            on.step().unwrap();
+            off.step().unwrap();
+        }
+        let (mut t_on, mut t_off, mut refreshes) = (0.0, 0.0, 0);
+        let steps = 100;
+        for _ in 0..steps {
+            let t = std::time::Instant::now();
+            let r = on.step().unwrap();
+            t_on += t.elapsed().as_secs_f64();
+            refreshes += r.contact_refreshes;
+            let t = std::time::Instant::now();
+            off.step().unwrap();
+            t_off += t.elapsed().as_secs_f64();
+        }
+        eprintln!(
+            "{name}: {} faces, on {:.3} ms, off {:.3} ms per step (+{:.1}%), {refreshes} refreshes in {steps} steps",
+            on.triangles().len(),
+            1e3 * t_on / steps as f64,
+            1e3 * t_off / steps as f64,
+            100.0 * (t_on / t_off - 1.0)
+        );
+    }
+}
