@@ -191,10 +191,17 @@ fn foams_run_and_remesh_without_intersections() {
 #[test]
 #[ignore]
 fn diagnose_hgf_sources() {
+    let foam = match std::env::var("BUBBLE_DIAG_FOAM") {
+        Ok(name) => parse_foam_builtin(&name).unwrap().unwrap(),
+        Err(_) => hgf_foam(),
+    };
+    diagnose_sources(foam);
+}
+
+fn diagnose_sources(foam: LabelledSoup) {
     use bubble_sim::foam::remesh::{remesh_foam, FoamRemeshParams};
     use bubble_sim::mesh::VertexAttributes;
     use bubble_sim::run::remesh_foam_simulation;
-    let foam = hgf_foam();
     let target = bubble_sim::geometry::quality::MeshQuality::measure(
         &foam.soup.positions,
         &foam.soup.triangles,
@@ -214,6 +221,7 @@ fn diagnose_hgf_sources() {
     .unwrap();
     let params = FoamRemeshParams {
         target_edge: Some(target),
+        collision_safe: true,
         ..FoamRemeshParams::default()
     };
     let mut step_ms = 0.0;
