@@ -75,6 +75,9 @@ pub struct SimulationSection {
     /// Foams: the remesher's target edge at the Plateau borders as a fraction of
     /// `target_edge`, in (0, 1] (1: uniform); finer borders give truer Plateau angles.
     pub border_refinement: f64,
+    /// Open films pinch off once their neck is shorter than this many target edges
+    /// (0: never); default `bubble_sim::pinch::DEFAULT_PINCH_LOOP_EDGES`.
+    pub pinch_loop_edges: Option<f64>,
 }
 
 impl Default for SimulationSection {
@@ -91,6 +94,7 @@ impl Default for SimulationSection {
             remesh_iterations: 5,
             target_edge: None,
             border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            pinch_loop_edges: None,
         }
     }
 }
@@ -518,6 +522,11 @@ pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
 
 fn validate(f: &SceneFile, name: &str) -> Result<()> {
     f.simulation.validated_params(name)?;
+    if let Some(k) = f.simulation.pinch_loop_edges {
+        if !(k.is_finite() && k >= 0.0) {
+            bail!("{name}: simulation.pinch_loop_edges must be >= 0, got {k}");
+        }
+    }
     let sections = f.bubbles.iter().enumerate().map(|(i, b)| ("bubble", i, b));
     let films = f
         .wire_films

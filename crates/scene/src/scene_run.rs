@@ -52,6 +52,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             .collect(),
         // The drawn radius of the borders is where their liquid starts.
         border_radius: f.render.plateau_border_radius,
+        pinch_loop_edges: s.pinch_loop_edges,
     })
 }
 

@@ -8,6 +8,7 @@ pub mod foam;
 pub mod geometry;
 pub mod io;
 pub mod mesh;
+pub mod pinch;
 pub mod remesh;
 pub mod renumber;
 pub mod run;

@@ -78,6 +78,10 @@ pub struct RunConfig {
     /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
     /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
     pub border_radius: Option<f64>,
+    /// An open film pinches off once its neck (the shortest level curve of the
+    /// distance from a rim, [`crate::pinch`]) is shorter than this many remeshing
+    /// target edges; `None`: [`crate::pinch::DEFAULT_PINCH_LOOP_EDGES`], 0: never.
+    pub pinch_loop_edges: Option<f64>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component

@@ -13,6 +13,7 @@ mod config;
 mod error;
 mod flow;
 mod hole;
+mod pinch;
 mod record;
 mod remesher;
 mod topology_events;
@@ -101,6 +102,12 @@ pub struct SimRun {
     borders: Option<crate::thickness::BorderLiquid>,
     /// The radius the borders started with.
     border_radius0: f64,
+    /// Open films pinch once their neck is shorter than this many target edges (0: never).
+    pinch_loop_edges: f64,
+    /// Scene index the next film made by a pinch gets (after every scene entry).
+    next_bubble_id: usize,
+    /// Steps left that remesh whatever `remesh_every` says (after a pinch).
+    remesh_soon: u32,
 }
 
 impl SimRun {
@@ -170,7 +177,18 @@ impl SimRun {
             dt: sim.next_dt(),
         };
         let wire_velocity = wires::wire_velocities(&input.wire_film, &config.wire_velocity);
+        let pinch_loop_edges = config
+            .pinch_loop_edges
+            .unwrap_or(crate::pinch::DEFAULT_PINCH_LOOP_EDGES);
+        if !(pinch_loop_edges.is_finite() && pinch_loop_edges >= 0.0) {
+            return Err(RunError::Params(format!(
+                "pinch_loop_edges must be finite and >= 0, got {pinch_loop_edges}"
+            )));
+        }
         Ok(Self {
+            pinch_loop_edges,
+            next_bubble_id: n_bubbles,
+            remesh_soon: 0,
             wire_nudge: vec![DVec3::ZERO; wire_velocity.len()],
             wire_velocity,
             wire_film: input.wire_film,
@@ -309,7 +327,16 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
-        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
+        let edge = self.remesh.params.target_edge.unwrap_or(self.auto_edge);
+        let soon = pinch::remesh_soon(
+            &mut self.remesh_soon,
+            sim,
+            report.dt,
+            self.remesh_every,
+            edge,
+        );
+        let remesh_due =
+            soon || (self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0);
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -358,6 +385,10 @@ impl SimRun {
             time: report.time,
             dt: report.dt,
         };
+        if self.pinch_due()? {
+            topology_changed = true;
+            self.refresh_report(&mut report);
+        }
         let popped = self.pops_due(report.step, report.time, report.dt)?;
         if popped {
             topology_changed = true;
@@ -395,6 +426,18 @@ impl SimRun {
         match self.wire_nudge.get_mut(wire) {
             Some(n) if by.is_finite() => {
                 *n += by;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Sets wire `wire`'s scripted velocity (units/s); false when there is no such
+    /// wire or `velocity` is not finite. Stops rings that were pulled apart, say.
+    pub fn set_wire_velocity(&mut self, wire: usize, velocity: DVec3) -> bool {
+        match self.wire_velocity.get_mut(wire) {
+            Some(v) if velocity.is_finite() => {
+                *v = velocity;
                 true
             }
             _ => false,
@@ -633,7 +676,6 @@ impl SimRun {
     }
 
     /// Queues a topology change for the next stats line.
-    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
     fn push_topology_event(&mut self, event: TopologyEvent) {
         self.pending_topology.push(event);
     }
