@@ -185,6 +185,40 @@ pub struct BubbleSection {
     /// in order (one entry moves them all alike).
     #[serde(default)]
     pub wire_velocity: Vec<[f64; 3]>,
+    /// Wire films on one ring only: blow into the film until a bubble pinches off
+    /// (`bubble_sim::run::BlowConfig`; the model is in README.md's "Blowing").
+    #[serde(default)]
+    pub blow: Option<BlowSection>,
+}
+
+/// `blow = { volume_rate = …, push = … }` on a `[[wire_film]]`; a missing field takes
+/// `bubble_sim::run::BlowConfig::default()`'s value.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BlowSection {
+    /// Volume blown in per second (scene units³/s).
+    pub volume_rate: f64,
+    /// The jet's drag along the ring's axis on a face it meets head-on (units/s²).
+    pub push: f64,
+}
+
+impl Default for BlowSection {
+    fn default() -> Self {
+        let d = bubble_sim::run::BlowConfig::default();
+        Self {
+            volume_rate: d.volume_rate,
+            push: d.push,
+        }
+    }
+}
+
+impl BlowSection {
+    pub fn config(&self) -> bubble_sim::run::BlowConfig {
+        bubble_sim::run::BlowConfig {
+            volume_rate: self.volume_rate,
+            push: self.push,
+        }
+    }
 }
 
 impl BubbleSection {
@@ -443,6 +477,7 @@ impl Scene {
             wire_radius: None,
             wire_material: None,
             wire_velocity: Vec::new(),
+            blow: None,
         };
         let file = if is_wire_shape(mesh) {
             SceneFile {
@@ -563,6 +598,17 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         }
         if b.wire_velocity.iter().flatten().any(|v| !v.is_finite()) {
             bail!("{name}: {kind} {i}: wire_velocity must be finite");
+        }
+        if let Some(blow) = &b.blow {
+            if kind != "wire_film" {
+                bail!("{name}: {kind} {i}: blow belongs to [[wire_film]] entries");
+            }
+            blow.config()
+                .validate()
+                .map_err(|e| anyhow::anyhow!("{name}: {kind} {i}: {e}"))?;
+            if f.simulation.volume_correction != VolumeCorrection::Normal {
+                bail!("{name}: {kind} {i}: blow needs [simulation] volume_correction = \"normal\"");
+            }
         }
     }
     if let Some(film) = &f.film {
@@ -734,6 +780,45 @@ mod tests {
         ] {
             let msg = format!("{:#}", parse_scene_text(text, "b.toml").unwrap_err());
             assert!(msg.starts_with("b.toml: ") && msg.contains(needle), "{msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+        }
+    }
+
+    #[test]
+    fn blow_and_pinch_are_validated() {
+        let ok = parse_scene_text(
+            "[simulation]\npinch_loop_edges = 4\n[[wire_film]]\nmesh = \"wand:1\"\nblow = { volume_rate = 2.0 }\n",
+            "w.toml",
+        )
+        .unwrap();
+        assert_eq!(ok.simulation.pinch_loop_edges, Some(4.0));
+        let blow = ok.wire_films[0].blow.unwrap();
+        assert_eq!(blow.volume_rate, 2.0);
+        assert_eq!(blow.push, bubble_sim::run::BlowConfig::default().push);
+        for (text, needle) in [
+            (
+                "[[bubble]]\nmesh = \"icosphere:1\"\nblow = {}\n",
+                "bubble 0: blow belongs to [[wire_film]] entries",
+            ),
+            (
+                "[[wire_film]]\nmesh = \"wand:1\"\nblow = { push = -1 }\n",
+                "wire_film 0: blow.push must be >= 0, got -1",
+            ),
+            (
+                "[[wire_film]]\nmesh = \"wand:1\"\nblow = { rate = 1 }\n",
+                "unknown field `rate`",
+            ),
+            (
+                "[simulation]\nvolume_correction = \"scale\"\n[[wire_film]]\nmesh = \"wand:1\"\nblow = {}\n",
+                "blow needs [simulation] volume_correction",
+            ),
+            (
+                "[simulation]\npinch_loop_edges = -2\n",
+                "simulation.pinch_loop_edges must be >= 0, got -2",
+            ),
+        ] {
+            let msg = format!("{:#}", parse_scene_text(text, "w.toml").unwrap_err());
+            assert!(msg.starts_with("w.toml: ") && msg.contains(needle), "{msg}");
             assert!(!msg.contains('\n'), "{msg}");
         }
     }

@@ -53,6 +53,11 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
         // The drawn radius of the borders is where their liquid starts.
         border_radius: f.render.plateau_border_radius,
         pinch_loop_edges: s.pinch_loop_edges,
+        blow: f
+            .wire_films
+            .iter()
+            .map(|w| w.blow.map(|b| b.config()))
+            .collect(),
     })
 }
 

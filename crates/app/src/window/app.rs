@@ -367,6 +367,13 @@ impl BubbleApp {
             let apart = !ctx.input(|i| i.modifiers.shift);
             self.send(Command::SpreadWires { apart });
         }
+        // Held `i`: blow into the wand films (released: they are let go).
+        if pressed(Key::I) {
+            self.send(Command::Blow(true));
+        }
+        if ctx.input(|i| i.key_released(Key::I)) {
+            self.send(Command::Blow(false));
+        }
     }
 
     fn handle_drops(&mut self, ctx: &egui::Context) {

@@ -42,6 +42,8 @@ pub enum Command {
     SpreadWires {
         apart: bool,
     },
+    /// Blow into the wand films while true (the `i` key held).
+    Blow(bool),
 }
 
 /// What a simulation is built from: the scene (its remeshing settings, `[film]`,
@@ -321,6 +323,9 @@ impl Worker {
             },
             Command::SpreadWires { apart } => {
                 self.run.spread_wires(apart);
+            }
+            Command::Blow(on) => {
+                self.run.set_blowing(on);
             }
         }
         self.dirty = true;

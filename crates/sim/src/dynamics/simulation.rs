@@ -77,6 +77,9 @@ pub struct Simulation {
     /// neither the byte per vertex nor the test in the passes).
     pinned_mask: Vec<bool>,
     target_volumes: Vec<f64>,
+    /// Per component: the volume a blown open film is held at
+    /// ([`Simulation::hold_open_volume`]); `None` for free films and closed bubbles.
+    held_open: Vec<Option<f64>>,
     params: SimParams,
     time: f64,
     step: u64,
@@ -185,6 +188,16 @@ fn validate(
     for &v in &pinned {
         open[component_of_vertex[v as usize] as usize] = true;
     }
+    // An open film's volume is measured from a rim vertex: with a flat wire that is
+    // the volume between the film and the wire's disc (what blowing holds).
+    let mut on_rim = vec![false; num_components];
+    for &v in &pinned {
+        let c = component_of_vertex[v as usize] as usize;
+        if !on_rim[c] {
+            on_rim[c] = true;
+            anchors[c] = v;
+        }
+    }
     let mut pinned_mask = Vec::new();
     if !pinned.is_empty() {
         pinned_mask = vec![false; n];
@@ -284,6 +297,7 @@ impl Simulation {
             pinned: v.pinned,
             pinned_mask: v.pinned_mask,
             target_volumes: v.volumes.clone(),
+            held_open: vec![None; v.num_components],
             params,
             time: 0.0,
             step: 0,
@@ -352,6 +366,15 @@ impl Simulation {
             None => self.target_volumes.clone(),
         };
         check_targets(&targets, &v.open)?;
+        // Blown films stay blown when the components are the same ones.
+        if self.held_open.len() != v.num_components {
+            self.held_open = vec![None; v.num_components];
+        }
+        for (held, &open) in self.held_open.iter_mut().zip(&v.open) {
+            if !open {
+                *held = None;
+            }
+        }
         self.install_mesh(soup, component_of_vertex, velocities, v);
         self.target_volumes = targets;
         self.size_scratch();
@@ -421,6 +444,7 @@ impl Simulation {
         let v = validate(&soup.positions, &soup.triangles, &component_of_vertex, true)?;
         // Build everything before touching `self`, so an error leaves it as it was.
         let mut next = self.clone_without_mesh();
+        next.held_open = vec![None; v.num_components];
         next.install_mesh(soup, component_of_vertex, velocities, v);
         next.attach_labels(labels, targets)?;
         next.size_scratch();
@@ -441,6 +465,7 @@ impl Simulation {
             pinned: Vec::new(),
             pinned_mask: Vec::new(),
             target_volumes: Vec::new(),
+            held_open: Vec::new(),
             params: self.params,
             time: self.time,
             step: self.step,
@@ -602,6 +627,61 @@ impl Simulation {
         Ok(())
     }
 
+    /// Holds open film `component` at `target` volume (`None`: free again), measured
+    /// between the film and the flat disc of its wire ([`Simulation::open_volume`]):
+    /// a film being blown into. Only with the normal volume correction (scaling
+    /// about a centroid would move the rim); kept through remeshing while the
+    /// components stay the same, dropped when they change.
+    pub fn hold_open_volume(
+        &mut self,
+        component: usize,
+        target: Option<f64>,
+    ) -> Result<(), SimError> {
+        if self.foam.is_some() {
+            return Err(SimError::LabelsRequired("hold_open_volume"));
+        }
+        if !self.is_open(component) {
+            return Err(SimError::InvalidParams(format!(
+                "component {component} is not an open film"
+            )));
+        }
+        if self.params.volume_correction != VolumeCorrection::Normal {
+            return Err(SimError::InvalidParams(
+                "blowing into a film needs volume_correction = normal".into(),
+            ));
+        }
+        if target.is_some_and(|t| !t.is_finite()) {
+            return Err(SimError::InvalidParams(format!(
+                "blown volume {target:?} is not finite"
+            )));
+        }
+        self.held_open[component] = target;
+        Ok(())
+    }
+
+    /// The volume open film `component` is held at, when it is blown.
+    pub fn held_open_volume(&self, component: usize) -> Option<f64> {
+        self.held_open.get(component).copied().flatten()
+    }
+
+    /// The signed volume between open film `component` and the cone from one of its
+    /// rim vertices over the rim (for a flat wire: the wire's disc), positive on the
+    /// side the film's normals face; at the committed positions.
+    pub fn open_volume(&self, component: usize) -> f64 {
+        let Some(&anchor) = self.anchors.get(component) else {
+            return 0.0;
+        };
+        let o = self.positions[anchor as usize];
+        self.triangles
+            .iter()
+            .filter(|t| self.component_of_vertex[t[0] as usize] as usize == component)
+            .map(|t| {
+                let [a, b, c] = t.map(|v| self.positions[v as usize] - o);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
     /// Direct edit of the positions (e.g. to perturb a shape). The cached volumes
     /// are stale until the next step; the stable-step estimate is recomputed.
     pub fn positions_mut(&mut self) -> &mut [DVec3] {
@@ -750,6 +830,7 @@ impl Simulation {
                 + self.areas.capacity())
                 * 8
             + self.anchors.capacity() * 4
+            + self.held_open.capacity() * std::mem::size_of::<Option<f64>>()
             + self.open.capacity()
             + self.pinned.capacity() * 4
             + self.pinned_mask.capacity()
@@ -966,19 +1047,26 @@ impl Simulation {
             let q = &s.comp_sums[c * FACE_STRIDE..(c + 1) * FACE_STRIDE];
             let target = self.target_volumes[c];
             let (v0, area) = (q[0], q[4]);
-            if self.open[c] {
-                s.comp_volumes[c] = 0.0;
-                s.comp_areas[c] = area;
-                continue;
-            }
-            if !(v0 > 0.0 && v0.is_finite()) {
+            // A blown open film is held like a bubble, its error measured against
+            // a volume of its own size (its target may be 0: a flat disc).
+            let (target, scale) = match (self.open[c], self.held_open[c]) {
+                (false, _) => (target, target),
+                (true, Some(held)) if normal => (held, held.abs().max(0.1 * area * area.sqrt())),
+                (true, _) => {
+                    s.comp_volumes[c] = 0.0;
+                    s.comp_areas[c] = area;
+                    continue;
+                }
+            };
+            let usable = v0 > 0.0 && v0.is_finite();
+            if !self.open[c] && !usable {
                 return Err(blow_up(format!("component {c} volume {v0} collapsed")));
             }
             if normal {
                 // Newton on the exact cubic V(t) = V0 + V1 t + V2 t² + V3 t³.
                 let poly = |t: f64| q[0] + t * (q[1] + t * (q[2] + t * q[3]));
                 let (mut t, mut vol, mut k) = (0.0, v0, 0);
-                while ((vol - target) / target).abs() >= p.volume_tolerance
+                while ((vol - target) / scale).abs() >= p.volume_tolerance
                     && k < MAX_VOLUME_ITERATIONS
                 {
                     let slope = q[1] + t * (2.0 * q[2] + 3.0 * t * q[3]);

@@ -82,6 +82,10 @@ pub struct RunConfig {
     /// distance from a rim, [`crate::pinch`]) is shorter than this many remeshing
     /// target edges; `None`: [`crate::pinch::DEFAULT_PINCH_LOOP_EDGES`], 0: never.
     pub pinch_loop_edges: Option<f64>,
+    /// Blowing into the film on one ring of each wire film, indexed like the values
+    /// of [`RunInput::wire_film`] (none, or a film past the end: not blown); see
+    /// [`super::BlowConfig`].
+    pub blow: Vec<Option<super::BlowConfig>>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component

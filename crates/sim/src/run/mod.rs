@@ -7,6 +7,7 @@
 //! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
 //! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
 
+mod blowing;
 mod borders;
 mod bursting;
 mod config;
@@ -24,6 +25,7 @@ mod foam_tests;
 #[cfg(test)]
 mod tests;
 
+pub use blowing::BlowConfig;
 pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
 pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
@@ -108,6 +110,8 @@ pub struct SimRun {
     next_bubble_id: usize,
     /// Steps left that remesh whatever `remesh_every` says (after a pinch).
     remesh_soon: u32,
+    /// One per wire film: blowing into it (a scene's `blow`, the window's `i`).
+    blowers: Vec<blowing::Blower>,
 }
 
 impl SimRun {
@@ -185,7 +189,25 @@ impl SimRun {
                 "pinch_loop_edges must be finite and >= 0, got {pinch_loop_edges}"
             )));
         }
+        for (f, blow) in config.blow.iter().enumerate() {
+            let Some(b) = blow else { continue };
+            b.validate()
+                .map_err(|e| RunError::Params(format!("wire film {f}: {e}")))?;
+            let wires = input.wire_film.iter().filter(|&&g| g == f).count();
+            if wires != 1 {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs a film on one ring (a wand), this one spans {wires} wires"
+                )));
+            }
+            if config.params.volume_correction != crate::dynamics::VolumeCorrection::Normal {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs volume_correction = normal"
+                )));
+            }
+        }
+        let blowers = blowing::blowers(&input.wire_film, &config.blow);
         Ok(Self {
+            blowers,
             pinch_loop_edges,
             next_bubble_id: n_bubbles,
             remesh_soon: 0,
@@ -314,10 +336,12 @@ impl SimRun {
     /// (or [`Self::take_events`]). Measuring changes nothing, so a run stepped this
     /// way goes exactly as one stepped with [`Self::step`].
     pub fn advance(&mut self) -> Result<StepOutcome, RunError> {
+        self.blow_before_step()?;
         let Some(sim) = self.sim.as_mut() else {
             return Ok(self.step_empty());
         };
         let mut report = sim.step()?;
+        blowing::after_step(&mut self.blowers, report.dt);
         if wires::move_wires(
             sim,
             &mut self.remesh.params,

@@ -64,7 +64,7 @@ struct Probe {
 
 impl SimRun {
     /// The films that may pinch now: open components spanning exactly two wires,
-    /// (later: blown films on one wire, whose far end is their tip).
+    /// and those on one wire whose volume is held (blown).
     fn pinch_probes(&self) -> Vec<Probe> {
         let Some(sim) = &self.sim else {
             return Vec::new();
@@ -94,6 +94,11 @@ impl SimRun {
                         far_rim: Some(far),
                     })
                 }
+                1 if sim.held_open_volume(c).is_some() => Some(Probe {
+                    component: c as u32,
+                    sources: r.pop()?.1,
+                    far_rim: None,
+                }),
                 _ => None,
             })
             .collect()
@@ -260,6 +265,9 @@ impl SimRun {
         }
         self.topology_version += 1;
         self.remesh_soon = RETRACTION_MAX_STEPS;
+        if closed {
+            self.blown_pinched(c);
+        }
         self.push_topology_event(TopologyEvent {
             kind: TopologyKind::Pinch,
             regions: vec![c, far],
