@@ -110,3 +110,87 @@ fn a_blown_wand_film_pinches_off_a_bubble_and_leaves_a_flat_disc() {
     );
     assert!(flat < 0.01, "disc {flat} off flat");
 }
+
+/// The window's `i` key: a wand without a scene `blow` is blown while the key is
+/// held (its volume grows at the ring-scaled default rate) and let go when it is
+/// released (no longer held: it flattens again). A film between two rings is no
+/// wand.
+#[test]
+fn the_key_blows_while_held() {
+    let soup = wand(1.0, 24);
+    let nv = soup.positions.len();
+    let input = RunInput {
+        component: vec![0; nv],
+        thickness_nm: vec![500.0; nv],
+        ior: vec![1.33],
+        wires: wand_wires(1.0),
+        wire_film: vec![0],
+        soup,
+        ..RunInput::default()
+    };
+    let mut run = SimRun::new(input, RunConfig::default()).unwrap();
+    assert!(!run.is_blowing());
+    assert!(run.set_blowing(true));
+    assert!(run.is_blowing());
+    for _ in 0..20 {
+        run.step().unwrap();
+    }
+    let sim = run.simulation().unwrap();
+    let blown = sim.open_volume(0);
+    let want = BlowConfig::default().volume_rate * run.time();
+    eprintln!(
+        "held 20 steps (t {:.3}): volume {blown:.4}, inflow {want:.4}",
+        run.time()
+    );
+    assert!(sim.held_open_volume(0).is_some());
+    assert!(
+        (blown - want).abs() < 0.1 * want,
+        "volume {blown} vs inflow {want}"
+    );
+    run.set_blowing(false);
+    assert!(!run.is_blowing());
+    for _ in 0..400 {
+        run.step().unwrap();
+    }
+    let sim = run.simulation().unwrap();
+    assert_eq!(sim.held_open_volume(0), None);
+    let left = sim.open_volume(0);
+    assert!(
+        left.abs() < 0.05 * blown,
+        "released film kept volume {left} of {blown}"
+    );
+    // Rings have two wires: nothing to blow.
+    let soup = bubble_sim::shapes::rings(1.0, 1.0, 24);
+    let nv = soup.positions.len();
+    let input = RunInput {
+        component: vec![0; nv],
+        thickness_nm: vec![500.0; nv],
+        ior: vec![1.33],
+        wires: bubble_sim::shapes::rings_wires(1.0, 1.0),
+        wire_film: vec![0, 0],
+        soup,
+        ..RunInput::default()
+    };
+    let mut rings = SimRun::new(input, RunConfig::default()).unwrap();
+    assert!(!rings.set_blowing(true));
+    let bad = RunConfig {
+        blow: vec![Some(BlowConfig::default())],
+        ..RunConfig::default()
+    };
+    let soup = bubble_sim::shapes::rings(1.0, 1.0, 24);
+    let nv = soup.positions.len();
+    let input = RunInput {
+        component: vec![0; nv],
+        thickness_nm: vec![500.0; nv],
+        ior: vec![1.33],
+        wires: bubble_sim::shapes::rings_wires(1.0, 1.0),
+        wire_film: vec![0, 0],
+        soup,
+        ..RunInput::default()
+    };
+    let msg = SimRun::new(input, bad).err().unwrap().to_string();
+    assert_eq!(
+        msg,
+        "wire film 0: blow needs a film on one ring (a wand), this one spans 2 wires"
+    );
+}
