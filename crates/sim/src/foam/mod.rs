@@ -12,6 +12,7 @@
 //! air.
 
 pub mod borders;
+pub mod burst;
 pub mod intersect;
 pub mod measure;
 pub mod mesh;
