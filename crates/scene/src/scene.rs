@@ -376,12 +376,16 @@ pub struct BurstingSection {
     pub hole_duration: f64,
 }
 
-/// `[[burst]]`: pop bubble `bubble` (closed surfaces counted from 0 in scene order) after
-/// the first step that reaches `time` seconds, or after step `step`.
+/// `[[burst]]`: pop bubble `bubble` (closed surfaces counted from 0 in scene order; in
+/// a scene with a foam, bubble `k` is region `k + 1` and its outer wall bursts) or burst
+/// a foam's wall `wall = [a, b]` (two region ids; 0 the air: that bubble's outer wall;
+/// otherwise the cells coalesce into `a`) after the first step that reaches `time`
+/// seconds, or after step `step`. Exactly one of `bubble` and `wall`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BurstSection {
-    pub bubble: usize,
+    pub bubble: Option<usize>,
+    pub wall: Option<[u32; 2]>,
     pub time: Option<f64>,
     pub step: Option<u64>,
 }
@@ -596,6 +600,15 @@ fn validate_bursting(f: &SceneFile, name: &str) -> Result<()> {
         }
     }
     for (i, b) in f.bursts.iter().enumerate() {
+        match (b.bubble, b.wall) {
+            (Some(_), Some(_)) | (None, None) => {
+                bail!("{name}: [[burst]] {i}: give exactly one of bubble or wall")
+            }
+            (None, Some([a, c])) if a == c => {
+                bail!("{name}: [[burst]] {i}: wall = [{a}, {c}] must name two different regions")
+            }
+            _ => {}
+        }
         match (b.time, b.step) {
             (Some(_), Some(_)) | (None, None) => {
                 bail!("{name}: [[burst]] {i}: give exactly one of time or step")
@@ -707,6 +720,8 @@ mod tests {
         .unwrap();
         assert_eq!(ok.bursts.len(), 2);
         assert_eq!(ok.bursts[1].step, Some(3));
+        let walls = parse_scene_text("[[burst]]\nwall = [1, 0]\ntime = 0.5\n", "w.toml").unwrap();
+        assert_eq!(walls.bursts[0].wall, Some([1, 0]));
         assert_eq!(ok.bursting.unwrap().threshold_nm, Some(8.0));
         for (text, needle) in [
             ("[[burst]]\nbubble = 1\n", "exactly one of time or step"),
@@ -717,6 +732,17 @@ mod tests {
             ("[[burst]]\nbubble = 1\nstep = 0\n", "step must be >= 1"),
             ("[[burst]]\nbubble = 1\ntime = -1.0\n", "time must be >= 0"),
             ("[[burst]]\nbubble = 1\nwhen = 2\n", "unknown field `when`"),
+            ("[[burst]]\nstep = 2\n", "exactly one of bubble or wall"),
+            (
+                "[[burst]]\nbubble = 1\nwall = [1, 2]\nstep = 2\n",
+                "exactly one of bubble or wall",
+            ),
+            (
+                "[[burst]]\nwall = [2, 2]\nstep = 2\n",
+                "two different regions",
+            ),
+            ("[[burst]]\nwall = [1, -2]\nstep = 2\n", "malformed scene"),
+            ("[[burst]]\nwall = [1]\nstep = 2\n", "malformed scene"),
             ("[bursting]\nthreshold_nm = 5\n", "needs a [film] table"),
             (
                 "[film]\n[bursting]\nthreshold_nm = -5\n",

@@ -7,7 +7,8 @@ use crate::scene::Scene;
 use anyhow::{anyhow, bail, Result};
 use bubble_sim::dynamics::SimParams;
 use bubble_sim::run::{
-    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst, SimRun,
+    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst,
+    ScheduledWallBurst, SimRun,
 };
 use glam::DVec3;
 
@@ -17,16 +18,21 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
     let s = &f.simulation;
     let params = s.validated_params(&scene.name)?;
     let mut bursts = Vec::with_capacity(f.bursts.len());
+    let mut wall_bursts = Vec::new();
     for (i, b) in f.bursts.iter().enumerate() {
         let at = match (b.step, b.time) {
             (Some(s), _) => BurstTrigger::Step(s),
             (None, Some(t)) => BurstTrigger::Time(t),
             (None, None) => bail!("{}: [[burst]] {i}: no time or step", scene.name),
         };
-        bursts.push(ScheduledBurst {
-            bubble: b.bubble,
-            at,
-        });
+        match (b.bubble, b.wall) {
+            (Some(bubble), None) => bursts.push(ScheduledBurst { bubble, at }),
+            (None, Some(wall)) => wall_bursts.push(ScheduledWallBurst { wall, at }),
+            _ => bail!(
+                "{}: [[burst]] {i}: give exactly one of bubble or wall",
+                scene.name
+            ),
+        }
     }
     Ok(RunConfig {
         params,
@@ -45,6 +51,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
                 hole_duration: b.hole_duration,
             }),
         bursts,
+        wall_bursts,
         wire_velocity: f
             .wire_films
             .iter()
@@ -105,6 +112,42 @@ mod tests {
             msg,
             "test.toml: [[burst]] 0: bubble 3 does not exist (the scene has 3 bubbles, numbered from 0)"
         );
+    }
+
+    /// `[[burst]] wall = [a, b]` goes to the run's wall schedule; a wall the foam does
+    /// not have, or a wall in a scene without a foam, is one line naming it.
+    #[test]
+    fn scheduled_walls_must_exist() {
+        let foam = "[simulation]\nremesh_every = 0\n[[bubble]]\nmesh = \"double:1,1\"\n";
+        let c = run_config(&scene(&format!(
+            "{foam}[[burst]]\nwall = [2, 1]\nstep = 4\n"
+        )))
+        .unwrap();
+        assert_eq!(
+            c.wall_bursts,
+            [ScheduledWallBurst {
+                wall: [2, 1],
+                at: BurstTrigger::Step(4)
+            }]
+        );
+        assert!(c.bursts.is_empty());
+        for (text, want) in [
+            (
+                format!("{foam}[[burst]]\nwall = [1, 5]\nstep = 4\n"),
+                "test.toml: [[burst]] wall = [1, 5]: region 5 does not exist (the foam has regions 0..3, 0 the air)",
+            ),
+            (
+                format!("{foam}[[burst]]\nbubble = 2\nstep = 4\n"),
+                "test.toml: [[burst]] bubble = 2: bubble 2 does not exist (the foam's bubbles are regions 1..3, bubble k region k + 1)",
+            ),
+            (
+                format!("{TWO}[[burst]]\nwall = [1, 2]\nstep = 4\n"),
+                "test.toml: [[burst]] wall = [1, 2]: walls burst only in foams (the scene has no [[cluster]] or labelled mesh)",
+            ),
+        ] {
+            let msg = format!("{:#}", build_run(&scene(&text)).err().unwrap());
+            assert_eq!(msg, want);
+        }
     }
 
     /// Every table a run reads arrives in its configuration.

@@ -57,6 +57,15 @@ impl BurstEvent {
     }
 }
 
+/// Whether a trigger is reached after a step ending at `step`, `time` (of size `dt`).
+pub(super) fn is_due(at: BurstTrigger, step: u64, time: f64, dt: f64) -> bool {
+    // Accumulated time may land a hair short of a round `time`.
+    match at {
+        BurstTrigger::Step(n) => step >= n,
+        BurstTrigger::Time(t) => time >= t - 1e-6 * dt,
+    }
+}
+
 /// The scheduled pops, each fired once.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Schedule {
@@ -83,12 +92,7 @@ impl Schedule {
     pub(super) fn due(&mut self, step: u64, time: f64, dt: f64) -> Vec<usize> {
         let mut out = Vec::new();
         for (s, done) in &mut self.entries {
-            // Accumulated time may land a hair short of a round `time`.
-            let due = match s.at {
-                BurstTrigger::Step(n) => step >= n,
-                BurstTrigger::Time(t) => time >= t - 1e-6 * dt,
-            };
-            if due && !*done {
+            if is_due(s.at, step, time, dt) && !*done {
                 *done = true;
                 out.push(s.bubble);
             }

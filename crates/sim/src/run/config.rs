@@ -59,6 +59,16 @@ pub struct ScheduledBurst {
     pub at: BurstTrigger,
 }
 
+/// A scheduled burst of a foam's wall between regions `wall[0]` and `wall[1]`
+/// (`[[burst]] wall = [a, b]`): with 0 on either side the other region's outer wall
+/// bursts (that bubble joins the air), otherwise the inner wall bursts and the two
+/// cells coalesce into `wall[0]` ([`super::SimRun::pop_wall`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScheduledWallBurst {
+    pub wall: [u32; 2],
+    pub at: BurstTrigger,
+}
+
 /// Everything that tunes a run besides its initial geometry.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct RunConfig {
@@ -70,6 +80,8 @@ pub struct RunConfig {
     /// Pops at given steps or times, in the scene's order (its errors name the entry
     /// by this index).
     pub bursts: Vec<ScheduledBurst>,
+    /// Foams: walls that burst at given steps or times, in the scene's order.
+    pub wall_bursts: Vec<ScheduledWallBurst>,
     /// Scripted velocity (units/s) of the wires of each wire film, indexed like the
     /// values of [`RunInput::wire_film`]: none (or a film past the end) keeps them
     /// still, one moves them all alike, otherwise one per wire in order.

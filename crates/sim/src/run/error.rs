@@ -35,11 +35,15 @@ pub enum RunError {
     Params(String),
     #[error(transparent)]
     Io(#[from] MeshIoError),
-    /// Pops (scheduled, by threshold or by hand) need the foam topology changes of
-    /// issue 14's part 2 (HGF's `burstBubbles`: walls to the air go, shared walls
-    /// are relabelled).
-    #[error("{0}: bursting in foams is part 2 (not implemented yet)")]
-    FoamBursting(&'static str),
+    /// A foam's wall could not burst ([`crate::foam::burst`]).
+    #[error("{what}: {err}")]
+    FoamBurst {
+        what: String,
+        err: crate::foam::burst::BurstError,
+    },
+    /// A `[[burst]]` entry names a wall or bubble the foam does not have.
+    #[error("[[burst]] {what}: {why}")]
+    NoSuchWall { what: String, why: String },
     /// [`super::remesh_simulation`] was given a foam, or
     /// [`super::remesh_foam_simulation`] a plain mesh.
     #[error("remesh_simulation is for plain meshes and remesh_foam_simulation for foams")]

@@ -106,23 +106,8 @@ fn single_bubble_stats_have_no_regions() {
 }
 
 #[test]
-fn bursting_a_foam_is_refused() {
-    let mut cfg = config();
-    cfg.bursts = vec![ScheduledBurst {
-        bubble: 0,
-        at: BurstTrigger::Step(3),
-    }];
-    let e = SimRun::new(sample_input(), cfg).err().unwrap();
-    assert!(matches!(e, RunError::FoamBursting(_)));
-    assert_eq!(
-        e.to_string(),
-        "[[burst]]: bursting in foams is part 2 (not implemented yet)"
-    );
+fn a_plain_remesh_of_a_foam_is_refused() {
     let mut run = SimRun::new(sample_input(), config()).unwrap();
-    assert!(matches!(
-        run.pop(0, BurstReason::User),
-        Err(RunError::FoamBursting(_))
-    ));
     let sim = run.sim.as_mut().unwrap();
     assert!(matches!(
         remesh_simulation(sim, &crate::remesh::RemeshParams::default(), None),

@@ -12,6 +12,7 @@ mod bursting;
 mod config;
 mod error;
 mod flow;
+mod foam_burst;
 mod hole;
 mod record;
 mod remesher;
@@ -25,7 +26,10 @@ mod tests;
 
 pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
-pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
+pub use config::{
+    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst,
+    ScheduledWallBurst,
+};
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
@@ -82,6 +86,8 @@ pub struct SimRun {
     threshold_nm: Option<f64>,
     hole_duration: f64,
     schedule: Schedule,
+    /// Foams: the scheduled wall bursts (`[[burst]] wall = [a, b]`).
+    wall_schedule: foam_burst::WallSchedule,
     /// Pops not yet reported in a stats line.
     pending: Vec<BurstEvent>,
     /// Topology changes not yet reported in a stats line.
@@ -113,18 +119,28 @@ impl SimRun {
     /// ([`Simulation::with_labels`]) and is not remeshed yet (the foam remesher is
     /// not wired in); its film flow runs as on any mesh (the edge transport sums
     /// over every face of an edge, so Plateau borders pass liquid between their
-    /// films). Pops of any kind are refused for foams ([`RunError::FoamBursting`]).
+    /// films). In a foam, pops burst walls ([`Self::pop_wall`]; bubble `k` is region
+    /// `k + 1`, see `foam_burst.rs`).
     pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
         let n_bubbles = input.ior.len();
-        if input.labels.is_some() {
-            if !config.bursts.is_empty() {
-                return Err(RunError::FoamBursting("[[burst]]"));
+        let schedule = match &input.labels {
+            Some(labels) => {
+                if let Some((b, why)) = config
+                    .bursts
+                    .iter()
+                    .find_map(|b| foam_burst::bubble_problem(labels, b.bubble).map(|w| (b, w)))
+                {
+                    return Err(RunError::NoSuchWall {
+                        what: format!("bubble = {}", b.bubble),
+                        why,
+                    });
+                }
+                Schedule::new(&config.bursts, labels.regions.saturating_sub(1) as usize)?
             }
-            if config.bursting.threshold_nm.is_some() && config.film.is_some() {
-                return Err(RunError::FoamBursting("a rupture threshold"));
-            }
-        }
-        let schedule = Schedule::new(&config.bursts, n_bubbles)?;
+            None => Schedule::new(&config.bursts, n_bubbles)?,
+        };
+        let wall_schedule =
+            foam_burst::WallSchedule::new(&config.wall_bursts, input.labels.as_ref())?;
         let auto_edge =
             MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
         let mut remesh = Remesher::new(
@@ -191,6 +207,7 @@ impl SimRun {
             threshold_nm: config.bursting.threshold_nm,
             hole_duration: config.bursting.hole_duration,
             schedule,
+            wall_schedule,
             pending: Vec::new(),
             pending_topology: Vec::new(),
             holes: Vec::new(),
@@ -415,6 +432,9 @@ impl SimRun {
 
     /// Rupture and schedule; true when anything popped.
     fn pops_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        if self.face_labels().is_some() {
+            return self.foam_bursts_due(step, time, dt);
+        }
         let before = self.pending.len();
         if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
             let thin: Vec<usize> = self
@@ -432,6 +452,19 @@ impl SimRun {
             self.pop(id, BurstReason::Scheduled)?;
         }
         Ok(self.pending.len() > before)
+    }
+
+    /// [`Self::pops_due`] for a foam: threshold, scheduled bubbles, scheduled walls.
+    fn foam_bursts_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        let version = self.topology_version;
+        if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
+            self.foam_threshold_bursts(th)?;
+        }
+        for id in self.schedule.due(step, time, dt) {
+            self.pop_foam_bubble(id, BurstReason::Scheduled)?;
+        }
+        self.scheduled_wall_bursts(step, time, dt)?;
+        Ok(self.topology_version != version)
     }
 
     /// The step's volume figures describe the mesh before the pops; make them describe
@@ -562,13 +595,18 @@ impl SimRun {
     /// velocities, film thickness, target volume and IOR go, the others are renumbered
     /// and keep their values bit for bit. Returns the event (also reported with the next
     /// stats line), or `None` when that bubble is not (or no longer) there.
+    ///
+    /// In a foam bubble `bubble` is region `bubble + 1` and its outer wall bursts
+    /// ([`Self::pop_wall`]): that is reported as a [`TopologyEvent`] (`burst`), not as
+    /// a pop, so this returns `None`; an inner cell (no wall to the air) is an error.
     pub fn pop(
         &mut self,
         bubble: usize,
         reason: BurstReason,
     ) -> Result<Option<BurstEvent>, RunError> {
         if self.face_labels().is_some() {
-            return Err(RunError::FoamBursting("popping a bubble"));
+            self.pop_foam_bubble(bubble, reason)?;
+            return Ok(None);
         }
         let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
             return Ok(None);
@@ -633,7 +671,6 @@ impl SimRun {
     }
 
     /// Queues a topology change for the next stats line.
-    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
     fn push_topology_event(&mut self, event: TopologyEvent) {
         self.pending_topology.push(event);
     }
