@@ -311,3 +311,60 @@ fn render_frames_after_a_pop_no_longer_show_the_bubble() {
     assert_eq!(differing("frame_00001.png"), 0);
     assert_eq!(differing("frame_00002.png"), 0);
 }
+
+/// A foam's `[[burst]] wall = [a, b]` (issue 15): the stats line of its step carries
+/// the `coalesce` event and the foam has one region fewer from then on; a wall the
+/// foam lacks, or an entry naming both a bubble and a wall, is a one-line error naming
+/// the scene file.
+#[test]
+fn a_foam_wall_bursts_on_schedule_and_bad_walls_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let foam = "[simulation]\nremesh_every = 0\n[[cluster]]\nmesh = \"triple:1\"\n";
+    let scene = write(
+        dir.path(),
+        "wall.toml",
+        &format!("{foam}[[burst]]\nwall = [1, 2]\nstep = 2\n"),
+    );
+    let stats = dir.path().join("wall.jsonl");
+    let o = run(&[
+        "simulate",
+        &scene,
+        "--steps",
+        "3",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = read_stats(&stats);
+    let regions = |l: &serde_json::Value| l["regions"].as_array().unwrap().len();
+    assert_eq!(lines.iter().map(regions).collect::<Vec<_>>(), [3, 2, 2]);
+    assert!(lines[0]["events"].as_array().unwrap().is_empty());
+    let e = &lines[1]["events"].as_array().unwrap()[..];
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert_eq!(e[0]["event"], "coalesce");
+    assert_eq!(e[0]["regions"], serde_json::json!([1, 2]));
+    assert_eq!(e[0]["step"], 2);
+    assert!(e[0]["liquid_removed"].as_f64().unwrap() > 0.0);
+    assert!(e[0]["faces_removed"].as_u64().unwrap() > 0);
+    assert!(lines[2]["events"].as_array().unwrap().is_empty());
+
+    for (entry, needle) in [
+        (
+            "wall = [1, 9]\nstep = 2",
+            "[[burst]] wall = [1, 9]: region 9 does not exist",
+        ),
+        (
+            "wall = [1, 2]\nbubble = 0\nstep = 2",
+            "exactly one of bubble or wall",
+        ),
+    ] {
+        let bad = write(
+            dir.path(),
+            "bad.toml",
+            &format!("{foam}[[burst]]\n{entry}\n"),
+        );
+        let o = run(&["simulate", &bad, "--steps", "1"]);
+        assert_clean_failure(&o, needle);
+        assert!(stderr(&o).contains("bad.toml"), "{}", stderr(&o));
+    }
+}
