@@ -261,7 +261,7 @@ impl BubbleApp {
             Action::RenderSequence => self.exports.start_sequence(&self.s, &mut self.diag),
             Action::CancelSequence => self.exports.cancel_sequence(&mut self.diag),
             Action::Screenshot => self.export_frame(false),
-            Action::PopBubble => self.pop_bubble(None),
+            Action::PopBubble => self.pop_bubble(None, false),
         }
     }
 
@@ -273,13 +273,15 @@ impl BubbleApp {
     }
 
     /// Pops the bubble under `cursor` (a point in the viewport), else the one nearest the
-    /// camera.
-    fn pop_bubble(&mut self, cursor: Option<egui::Pos2>) {
+    /// camera. In a foam the wall under the cursor (else at the view's centre) bursts,
+    /// with `inner` the first inner wall there (Shift+B).
+    fn pop_bubble(&mut self, cursor: Option<egui::Pos2>, inner: bool) {
         let Some(bubble) = self.view.pick_bubble(cursor, &self.scene) else {
             self.diag.status = "no bubble left to pop".into();
             return;
         };
-        self.send(Command::Pop(bubble));
+        let ray = Some(self.view.pick_ray(cursor));
+        self.send(Command::Pop { bubble, ray, inner });
     }
 
     /// Opens a dropped or typed file by kind: scene, environment or mesh. A bad file is
@@ -361,7 +363,8 @@ impl BubbleApp {
         }
         if pressed(Key::B) {
             let cursor = ctx.input(|i| i.pointer.hover_pos());
-            self.pop_bubble(cursor);
+            let inner = ctx.input(|i| i.modifiers.shift);
+            self.pop_bubble(cursor, inner);
         }
         if pressed(Key::L) {
             let apart = !ctx.input(|i| i.modifiers.shift);

@@ -25,6 +25,44 @@ pub fn cursor_ray(camera: &Camera, rect_min: Vec2, rect_size: Vec2, cursor: Vec2
     (near, (far - near).normalize_or_zero())
 }
 
+/// Distance along the ray to triangle `t` (Möller–Trumbore), if the ray hits it.
+fn hit(positions: &[Vec3], t: &[u32; 3], origin: Vec3, dir: Vec3) -> Option<f32> {
+    if t.iter().any(|&v| v as usize >= positions.len()) {
+        return None;
+    }
+    let [a, b, cc] = t.map(|v| positions[v as usize]);
+    let (e1, e2) = (b - a, cc - a);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let s = origin - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = dir.dot(q) / det;
+    let d = e2.dot(q) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && d > 0.0).then_some(d)
+}
+
+/// The first face the ray hits among those `accept` takes, if any: for a foam, its
+/// labels name the wall the `b` key bursts.
+pub fn pick_face(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    origin: Vec3,
+    dir: Vec3,
+    accept: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    triangles
+        .iter()
+        .enumerate()
+        .filter(|(f, _)| accept(*f))
+        .filter_map(|(f, t)| hit(positions, t, origin, dir).map(|d| (d, f)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, f)| f)
+}
+
 /// Component of the first triangle the ray hits (Möller–Trumbore), if any.
 pub fn pick_component(
     positions: &[Vec3],
@@ -38,24 +76,12 @@ pub fn pick_component(
         let Some(&c) = component.get(t[0] as usize) else {
             continue;
         };
-        if c == NO_BUBBLE || t.iter().any(|&v| v as usize >= positions.len()) {
+        if c == NO_BUBBLE {
             continue;
         }
-        let [a, b, cc] = t.map(|v| positions[v as usize]);
-        let (e1, e2) = (b - a, cc - a);
-        let p = dir.cross(e2);
-        let det = e1.dot(p);
-        if det.abs() < 1e-12 {
+        let Some(d) = hit(positions, t, origin, dir) else {
             continue;
-        }
-        let s = origin - a;
-        let u = s.dot(p) / det;
-        let q = s.cross(e1);
-        let v = dir.dot(q) / det;
-        let d = e2.dot(q) / det;
-        if u < 0.0 || v < 0.0 || u + v > 1.0 || d <= 0.0 {
-            continue;
-        }
+        };
         if best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, c));
         }
@@ -133,5 +159,19 @@ mod tests {
         let (o, d) = (Vec3::new(1.5, 0.0, 4.0), -Vec3::Z);
         assert_eq!(pick_component(&pos, &tris, &comp, o, d), None);
         assert_eq!(nearest_component(&[], &[], eye), None);
+    }
+
+    /// Along -Z through the nearer sphere: its front face first, its back face when the
+    /// front ones are refused, nothing when every face is.
+    #[test]
+    fn the_first_accepted_face_is_picked() {
+        let (pos, tris, _) = two_spheres();
+        let (o, d) = (Vec3::new(1.5, 0.0, 4.0), -Vec3::Z);
+        let front = pick_face(&pos, &tris, o, d, |_| true).unwrap();
+        let z = |f: usize| tris[f].iter().map(|&v| pos[v as usize].z).sum::<f32>() / 3.0;
+        assert!(z(front) > 1.0, "{}", z(front));
+        let back = pick_face(&pos, &tris, o, d, |f| z(f) < 0.5).unwrap();
+        assert!(z(back) < 0.0, "{}", z(back));
+        assert_eq!(pick_face(&pos, &tris, o, d, |_| false), None);
     }
 }

@@ -303,6 +303,27 @@ impl Viewport {
 
     /// The scene index of the bubble under `cursor` (a point in the viewport), else of the
     /// one nearest the camera: the one in front, which is what a finger would poke.
+    /// The ray through `cursor` when it is over the view, else the camera's line of
+    /// sight: what a foam's `b` bursts the first wall along.
+    pub(super) fn pick_ray(&self, cursor: Option<egui::Pos2>) -> (glam::Vec3, glam::Vec3) {
+        let camera = self.camera.camera();
+        cursor
+            .zip(self.rect)
+            .filter(|(c, r)| r.contains(*c))
+            .map(|(c, r)| {
+                pick::cursor_ray(
+                    &camera,
+                    glam::Vec2::new(r.min.x, r.min.y),
+                    glam::Vec2::new(r.width(), r.height()),
+                    glam::Vec2::new(c.x, c.y),
+                )
+            })
+            .unwrap_or((
+                camera.position,
+                (camera.target - camera.position).normalize_or_zero(),
+            ))
+    }
+
     pub(super) fn pick_bubble(
         &self,
         cursor: Option<egui::Pos2>,

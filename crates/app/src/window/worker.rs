@@ -36,8 +36,14 @@ pub enum Command {
         iterations: usize,
         target_edge: Option<f64>,
     },
-    /// Pop the bubble with this scene index now (the `b` key and the panel button).
-    Pop(usize),
+    /// Pop the bubble with this scene index now (the `b` key and the panel button). In
+    /// a foam the wall `ray` (origin, direction) hits first bursts instead (with
+    /// `inner`, the first inner wall along it: Shift+B), nothing when it hits none.
+    Pop {
+        bubble: usize,
+        ray: Option<(Vec3, Vec3)>,
+        inner: bool,
+    },
     /// Move the wires apart along their axes, or together (the `l` key, Shift+L).
     SpreadWires {
         apart: bool,
@@ -315,15 +321,42 @@ impl Worker {
                 s.target_edge = target_edge;
                 return;
             }
-            Command::Pop(bubble) => match self.run.pop(bubble, BurstReason::User) {
-                Ok(_) => self.events.extend(self.run.take_events()),
-                Err(e) => self.error = Some(format!("{e:#}")),
-            },
+            Command::Pop { bubble, ray, inner } => {
+                let result = match self.wall_under(ray, inner) {
+                    Some(Some([a, b])) => self.run.pop_wall(a, b, BurstReason::User).map(|_| ()),
+                    Some(None) => Ok(()),
+                    None => self.run.pop(bubble, BurstReason::User).map(|_| ()),
+                };
+                match result {
+                    Ok(()) => self.events.extend(self.run.take_events()),
+                    Err(e) => self.error = Some(format!("{e:#}")),
+                }
+            }
             Command::SpreadWires { apart } => {
                 self.run.spread_wires(apart);
             }
         }
         self.dirty = true;
+    }
+
+    /// In a foam, the wall `ray` hits first (with `inner`, the first inner wall), as
+    /// `pop_wall`'s arguments: an outer wall as `[bubble region, 0]`, an inner one with
+    /// the smaller id first (the region kept); `Some(None)` when it hits none. `None`
+    /// for a plain scene.
+    fn wall_under(&self, ray: Option<(Vec3, Vec3)>, inner: bool) -> Option<Option<[u32; 2]>> {
+        let labels = self.run.face_labels()?;
+        let (origin, dir) = ray?;
+        let positions: Vec<Vec3> = self.run.positions().iter().map(|p| p.as_vec3()).collect();
+        let accept = |f: usize| !inner || !labels.labels[f].contains(&0);
+        let face = super::pick::pick_face(&positions, self.run.triangles(), origin, dir, accept);
+        Some(face.map(|f| {
+            let [a, b] = labels.labels[f];
+            if a == 0 || b == 0 {
+                [a.max(b), 0]
+            } else {
+                [a.min(b), a.max(b)]
+            }
+        }))
     }
 
     /// A fresh run from the recipe; false (with the error shown) when it does not build.
@@ -612,7 +645,11 @@ mod tests {
         let first = wait_for(&w, |_| true);
         let n = first.positions.len();
         assert_eq!(first.bubble_ids, [0, 1]);
-        w.send(Command::Pop(1));
+        w.send(Command::Pop {
+            bubble: 1,
+            ray: None,
+            inner: false,
+        });
         let s = wait_for(&w, |s| !s.events.is_empty());
         assert_eq!(s.bubble_ids, [0]);
         assert_eq!(s.positions.len(), n - n1);
@@ -634,6 +671,44 @@ mod tests {
         assert_eq!(r.positions.len(), n);
     }
 
+    /// In a foam `b` bursts the wall the ray hits first, Shift+B the first inner wall:
+    /// down the axis of `double:1,1` that is the wall between its cells (they coalesce
+    /// into one closed surface), and a ray that misses the foam bursts nothing.
+    #[test]
+    fn b_on_a_foam_bursts_the_wall_under_the_cursor() {
+        let r = recipe("[simulation]\nremesh_every = 0\n[[cluster]]\nmesh = \"double:1,1\"\n");
+        let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
+        let first = wait_for(&w, |_| true);
+        let faces = first.triangles.as_ref().unwrap().len();
+        let miss = (Vec3::new(9.0, 9.0, 9.0), Vec3::X);
+        w.send(Command::Pop {
+            bubble: 0,
+            ray: Some(miss),
+            inner: false,
+        });
+        w.send(Command::Step(1));
+        let s = w_latest_fresh(&w, |s| s.step == 1 && !s.playing);
+        assert!(s.triangles.is_none() && s.error.is_none(), "{:?}", s.error);
+        w.send(Command::Pop {
+            bubble: 0,
+            ray: Some((Vec3::new(0.0, 0.0, 5.0), -Vec3::Z)),
+            inner: true,
+        });
+        let s = wait_for(&w, |s| s.triangles.is_some() || s.error.is_some());
+        assert!(s.error.is_none(), "{:?}", s.error);
+        let tris = s.triangles.unwrap();
+        assert!(tris.len() < faces);
+        // One closed surface: every edge has two faces.
+        let mut edges = std::collections::HashMap::new();
+        for t in tris.iter() {
+            for i in 0..3 {
+                let (u, v) = (t[i], t[(i + 1) % 3]);
+                *edges.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+            }
+        }
+        assert!(edges.values().all(|&n| n == 2));
+    }
+
     #[test]
     fn an_opening_hole_is_drawn_after_the_live_bubbles_until_it_is_gone() {
         let r = recipe(
@@ -644,7 +719,11 @@ mod tests {
         let n0 = bubble_sim::shapes::icosphere(2).positions.len();
         let w = SimWorker::spawn(r, SimParams::default(), || {}).unwrap();
         wait_for(&w, |_| true);
-        w.send(Command::Pop(1));
+        w.send(Command::Pop {
+            bubble: 1,
+            ray: None,
+            inner: false,
+        });
         let s = wait_for(&w, |s| !s.events.is_empty());
         let comp = s.component.as_ref().unwrap();
         let hole = comp.iter().filter(|&&c| c == NO_BUBBLE).count();
