@@ -135,6 +135,7 @@ fn triple_outer_burst_keeps_the_neighbours_and_the_wall_springs_back() {
         run.step().unwrap();
     }
     let d1 = distance(&run);
+    eprintln!("old wall [1, 2]: mean distance from region 2's centre {d0:.5} -> {d1:.5}");
     assert!(d1 > d0 + 1e-3, "the old wall moved from {d0} to {d1}");
     check_untouched(&run, &targets0, &[1], true);
     assert!(!run.simulation().unwrap().is_closed_region(1));
@@ -266,6 +267,14 @@ fn bursts_keep_the_others(foam: LabelledSoup, steps: usize, steps_intersect_free
     let sim = run.simulation().unwrap();
     let v = sim.region_volumes()[a as usize];
     let t = targets0[a as usize] + targets0[b as usize];
+    let worst = (1..targets0.len())
+        .filter(|&r| targets0[r] > 0.0 && ![outer, a, b].contains(&(r as u32)))
+        .map(|r| (sim.region_volumes()[r] / targets0[r] - 1.0).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "outer burst of {outer}, coalesce of [{a}, {b}]: untouched volumes within {worst:.1e}, coalesced {:.1e}",
+        (v / t - 1.0).abs()
+    );
     assert!((v - t).abs() < 1e-6 * t, "coalesced {v} vs {t}");
 }
 
