@@ -78,6 +78,9 @@ pub struct SimulationSection {
     /// Contact without interpenetration (`SimParams::collision_safe`): no step lets
     /// two films pass through each other. `false` only to compare.
     pub collision_safe: bool,
+    /// Open films pinch off once their neck is shorter than this many target edges
+    /// (0: never); default `bubble_sim::pinch::DEFAULT_PINCH_LOOP_EDGES`.
+    pub pinch_loop_edges: Option<f64>,
 }
 
 impl Default for SimulationSection {
@@ -95,6 +98,7 @@ impl Default for SimulationSection {
             target_edge: None,
             border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
             collision_safe: true,
+            pinch_loop_edges: None,
         }
     }
 }
@@ -186,6 +190,40 @@ pub struct BubbleSection {
     /// in order (one entry moves them all alike).
     #[serde(default)]
     pub wire_velocity: Vec<[f64; 3]>,
+    /// Wire films on one ring only: blow into the film until a bubble pinches off
+    /// (`bubble_sim::run::BlowConfig`; the model is in README.md's "Blowing").
+    #[serde(default)]
+    pub blow: Option<BlowSection>,
+}
+
+/// `blow = { volume_rate = …, push = … }` on a `[[wire_film]]`; a missing field takes
+/// `bubble_sim::run::BlowConfig::default()`'s value.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BlowSection {
+    /// Volume blown in per second (scene units³/s).
+    pub volume_rate: f64,
+    /// The jet's drag along the ring's axis on a face it meets head-on (units/s²).
+    pub push: f64,
+}
+
+impl Default for BlowSection {
+    fn default() -> Self {
+        let d = bubble_sim::run::BlowConfig::default();
+        Self {
+            volume_rate: d.volume_rate,
+            push: d.push,
+        }
+    }
+}
+
+impl BlowSection {
+    pub fn config(&self) -> bubble_sim::run::BlowConfig {
+        bubble_sim::run::BlowConfig {
+            volume_rate: self.volume_rate,
+            push: self.push,
+        }
+    }
 }
 
 impl BubbleSection {
@@ -381,12 +419,16 @@ pub struct BurstingSection {
     pub hole_duration: f64,
 }
 
-/// `[[burst]]`: pop bubble `bubble` (closed surfaces counted from 0 in scene order) after
-/// the first step that reaches `time` seconds, or after step `step`.
+/// `[[burst]]`: pop bubble `bubble` (closed surfaces counted from 0 in scene order; in
+/// a scene with a foam, bubble `k` is region `k + 1` and its outer wall bursts) or burst
+/// a foam's wall `wall = [a, b]` (two region ids; 0 the air: that bubble's outer wall;
+/// otherwise the cells coalesce into `a`) after the first step that reaches `time`
+/// seconds, or after step `step`. Exactly one of `bubble` and `wall`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BurstSection {
-    pub bubble: usize,
+    pub bubble: Option<usize>,
+    pub wall: Option<[u32; 2]>,
     pub time: Option<f64>,
     pub step: Option<u64>,
 }
@@ -444,6 +486,7 @@ impl Scene {
             wire_radius: None,
             wire_material: None,
             wire_velocity: Vec::new(),
+            blow: None,
         };
         let file = if is_wire_shape(mesh) {
             SceneFile {
@@ -523,6 +566,11 @@ pub fn parse_scene_text(text: &str, name: &str) -> Result<SceneFile> {
 
 fn validate(f: &SceneFile, name: &str) -> Result<()> {
     f.simulation.validated_params(name)?;
+    if let Some(k) = f.simulation.pinch_loop_edges {
+        if !(k.is_finite() && k >= 0.0) {
+            bail!("{name}: simulation.pinch_loop_edges must be >= 0, got {k}");
+        }
+    }
     let sections = f.bubbles.iter().enumerate().map(|(i, b)| ("bubble", i, b));
     let films = f
         .wire_films
@@ -559,6 +607,17 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         }
         if b.wire_velocity.iter().flatten().any(|v| !v.is_finite()) {
             bail!("{name}: {kind} {i}: wire_velocity must be finite");
+        }
+        if let Some(blow) = &b.blow {
+            if kind != "wire_film" {
+                bail!("{name}: {kind} {i}: blow belongs to [[wire_film]] entries");
+            }
+            blow.config()
+                .validate()
+                .map_err(|e| anyhow::anyhow!("{name}: {kind} {i}: {e}"))?;
+            if f.simulation.volume_correction != VolumeCorrection::Normal {
+                bail!("{name}: {kind} {i}: blow needs [simulation] volume_correction = \"normal\"");
+            }
         }
     }
     if let Some(film) = &f.film {
@@ -601,6 +660,15 @@ fn validate_bursting(f: &SceneFile, name: &str) -> Result<()> {
         }
     }
     for (i, b) in f.bursts.iter().enumerate() {
+        match (b.bubble, b.wall) {
+            (Some(_), Some(_)) | (None, None) => {
+                bail!("{name}: [[burst]] {i}: give exactly one of bubble or wall")
+            }
+            (None, Some([a, c])) if a == c => {
+                bail!("{name}: [[burst]] {i}: wall = [{a}, {c}] must name two different regions")
+            }
+            _ => {}
+        }
         match (b.time, b.step) {
             (Some(_), Some(_)) | (None, None) => {
                 bail!("{name}: [[burst]] {i}: give exactly one of time or step")
@@ -712,6 +780,8 @@ mod tests {
         .unwrap();
         assert_eq!(ok.bursts.len(), 2);
         assert_eq!(ok.bursts[1].step, Some(3));
+        let walls = parse_scene_text("[[burst]]\nwall = [1, 0]\ntime = 0.5\n", "w.toml").unwrap();
+        assert_eq!(walls.bursts[0].wall, Some([1, 0]));
         assert_eq!(ok.bursting.unwrap().threshold_nm, Some(8.0));
         for (text, needle) in [
             ("[[burst]]\nbubble = 1\n", "exactly one of time or step"),
@@ -722,6 +792,17 @@ mod tests {
             ("[[burst]]\nbubble = 1\nstep = 0\n", "step must be >= 1"),
             ("[[burst]]\nbubble = 1\ntime = -1.0\n", "time must be >= 0"),
             ("[[burst]]\nbubble = 1\nwhen = 2\n", "unknown field `when`"),
+            ("[[burst]]\nstep = 2\n", "exactly one of bubble or wall"),
+            (
+                "[[burst]]\nbubble = 1\nwall = [1, 2]\nstep = 2\n",
+                "exactly one of bubble or wall",
+            ),
+            (
+                "[[burst]]\nwall = [2, 2]\nstep = 2\n",
+                "two different regions",
+            ),
+            ("[[burst]]\nwall = [1, -2]\nstep = 2\n", "malformed scene"),
+            ("[[burst]]\nwall = [1]\nstep = 2\n", "malformed scene"),
             ("[bursting]\nthreshold_nm = 5\n", "needs a [film] table"),
             (
                 "[film]\n[bursting]\nthreshold_nm = -5\n",
@@ -730,6 +811,45 @@ mod tests {
         ] {
             let msg = format!("{:#}", parse_scene_text(text, "b.toml").unwrap_err());
             assert!(msg.starts_with("b.toml: ") && msg.contains(needle), "{msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+        }
+    }
+
+    #[test]
+    fn blow_and_pinch_are_validated() {
+        let ok = parse_scene_text(
+            "[simulation]\npinch_loop_edges = 4\n[[wire_film]]\nmesh = \"wand:1\"\nblow = { volume_rate = 2.0 }\n",
+            "w.toml",
+        )
+        .unwrap();
+        assert_eq!(ok.simulation.pinch_loop_edges, Some(4.0));
+        let blow = ok.wire_films[0].blow.unwrap();
+        assert_eq!(blow.volume_rate, 2.0);
+        assert_eq!(blow.push, bubble_sim::run::BlowConfig::default().push);
+        for (text, needle) in [
+            (
+                "[[bubble]]\nmesh = \"icosphere:1\"\nblow = {}\n",
+                "bubble 0: blow belongs to [[wire_film]] entries",
+            ),
+            (
+                "[[wire_film]]\nmesh = \"wand:1\"\nblow = { push = -1 }\n",
+                "wire_film 0: blow.push must be >= 0, got -1",
+            ),
+            (
+                "[[wire_film]]\nmesh = \"wand:1\"\nblow = { rate = 1 }\n",
+                "unknown field `rate`",
+            ),
+            (
+                "[simulation]\nvolume_correction = \"scale\"\n[[wire_film]]\nmesh = \"wand:1\"\nblow = {}\n",
+                "blow needs [simulation] volume_correction",
+            ),
+            (
+                "[simulation]\npinch_loop_edges = -2\n",
+                "simulation.pinch_loop_edges must be >= 0, got -2",
+            ),
+        ] {
+            let msg = format!("{:#}", parse_scene_text(text, "w.toml").unwrap_err());
+            assert!(msg.starts_with("w.toml: ") && msg.contains(needle), "{msg}");
             assert!(!msg.contains('\n'), "{msg}");
         }
     }

@@ -59,6 +59,16 @@ pub struct ScheduledBurst {
     pub at: BurstTrigger,
 }
 
+/// A scheduled burst of a foam's wall between regions `wall[0]` and `wall[1]`
+/// (`[[burst]] wall = [a, b]`): with 0 on either side the other region's outer wall
+/// bursts (that bubble joins the air), otherwise the inner wall bursts and the two
+/// cells coalesce into `wall[0]` ([`super::SimRun::pop_wall`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScheduledWallBurst {
+    pub wall: [u32; 2],
+    pub at: BurstTrigger,
+}
+
 /// Everything that tunes a run besides its initial geometry.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct RunConfig {
@@ -70,6 +80,8 @@ pub struct RunConfig {
     /// Pops at given steps or times, in the scene's order (its errors name the entry
     /// by this index).
     pub bursts: Vec<ScheduledBurst>,
+    /// Foams: walls that burst at given steps or times, in the scene's order.
+    pub wall_bursts: Vec<ScheduledWallBurst>,
     /// Scripted velocity (units/s) of the wires of each wire film, indexed like the
     /// values of [`RunInput::wire_film`]: none (or a film past the end) keeps them
     /// still, one moves them all alike, otherwise one per wire in order.
@@ -78,6 +90,14 @@ pub struct RunConfig {
     /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
     /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
     pub border_radius: Option<f64>,
+    /// An open film pinches off once its neck (the shortest level curve of the
+    /// distance from a rim, [`crate::pinch`]) is shorter than this many remeshing
+    /// target edges; `None`: [`crate::pinch::DEFAULT_PINCH_LOOP_EDGES`], 0: never.
+    pub pinch_loop_edges: Option<f64>,
+    /// Blowing into the film on one ring of each wire film, indexed like the values
+    /// of [`RunInput::wire_film`] (none, or a film past the end: not blown); see
+    /// [`super::BlowConfig`].
+    pub blow: Vec<Option<super::BlowConfig>>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component

@@ -7,12 +7,15 @@
 //! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
 //! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
 
+mod blowing;
 mod borders;
 mod bursting;
 mod config;
 mod error;
 mod flow;
+mod foam_burst;
 mod hole;
+mod pinch;
 mod record;
 mod remesher;
 mod topology_events;
@@ -23,9 +26,13 @@ mod foam_tests;
 #[cfg(test)]
 mod tests;
 
+pub use blowing::BlowConfig;
 pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
-pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
+pub use config::{
+    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst,
+    ScheduledWallBurst,
+};
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
@@ -82,6 +89,8 @@ pub struct SimRun {
     threshold_nm: Option<f64>,
     hole_duration: f64,
     schedule: Schedule,
+    /// Foams: the scheduled wall bursts (`[[burst]] wall = [a, b]`).
+    wall_schedule: foam_burst::WallSchedule,
     /// Pops not yet reported in a stats line.
     pending: Vec<BurstEvent>,
     /// Topology changes not yet reported in a stats line.
@@ -101,6 +110,14 @@ pub struct SimRun {
     borders: Option<crate::thickness::BorderLiquid>,
     /// The radius the borders started with.
     border_radius0: f64,
+    /// Open films pinch once their neck is shorter than this many target edges (0: never).
+    pinch_loop_edges: f64,
+    /// Scene index the next film made by a pinch gets (after every scene entry).
+    next_bubble_id: usize,
+    /// Steps left that remesh whatever `remesh_every` says (after a pinch).
+    remesh_soon: u32,
+    /// One per wire film: blowing into it (a scene's `blow`, the window's `i`).
+    blowers: Vec<blowing::Blower>,
 }
 
 impl SimRun {
@@ -113,18 +130,28 @@ impl SimRun {
     /// ([`Simulation::with_labels`]) and is not remeshed yet (the foam remesher is
     /// not wired in); its film flow runs as on any mesh (the edge transport sums
     /// over every face of an edge, so Plateau borders pass liquid between their
-    /// films). Pops of any kind are refused for foams ([`RunError::FoamBursting`]).
+    /// films). In a foam, pops burst walls ([`Self::pop_wall`]; bubble `k` is region
+    /// `k + 1`, see `foam_burst.rs`).
     pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
         let n_bubbles = input.ior.len();
-        if input.labels.is_some() {
-            if !config.bursts.is_empty() {
-                return Err(RunError::FoamBursting("[[burst]]"));
+        let schedule = match &input.labels {
+            Some(labels) => {
+                if let Some((b, why)) = config
+                    .bursts
+                    .iter()
+                    .find_map(|b| foam_burst::bubble_problem(labels, b.bubble).map(|w| (b, w)))
+                {
+                    return Err(RunError::NoSuchWall {
+                        what: format!("bubble = {}", b.bubble),
+                        why,
+                    });
+                }
+                Schedule::new(&config.bursts, labels.regions.saturating_sub(1) as usize)?
             }
-            if config.bursting.threshold_nm.is_some() && config.film.is_some() {
-                return Err(RunError::FoamBursting("a rupture threshold"));
-            }
-        }
-        let schedule = Schedule::new(&config.bursts, n_bubbles)?;
+            None => Schedule::new(&config.bursts, n_bubbles)?,
+        };
+        let wall_schedule =
+            foam_burst::WallSchedule::new(&config.wall_bursts, input.labels.as_ref())?;
         let auto_edge =
             MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
         let mut remesh = Remesher::new(
@@ -170,7 +197,36 @@ impl SimRun {
             dt: sim.next_dt(),
         };
         let wire_velocity = wires::wire_velocities(&input.wire_film, &config.wire_velocity);
+        let pinch_loop_edges = config
+            .pinch_loop_edges
+            .unwrap_or(crate::pinch::DEFAULT_PINCH_LOOP_EDGES);
+        if !(pinch_loop_edges.is_finite() && pinch_loop_edges >= 0.0) {
+            return Err(RunError::Params(format!(
+                "pinch_loop_edges must be finite and >= 0, got {pinch_loop_edges}"
+            )));
+        }
+        for (f, blow) in config.blow.iter().enumerate() {
+            let Some(b) = blow else { continue };
+            b.validate()
+                .map_err(|e| RunError::Params(format!("wire film {f}: {e}")))?;
+            let wires = input.wire_film.iter().filter(|&&g| g == f).count();
+            if wires != 1 {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs a film on one ring (a wand), this one spans {wires} wires"
+                )));
+            }
+            if config.params.volume_correction != crate::dynamics::VolumeCorrection::Normal {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs volume_correction = normal"
+                )));
+            }
+        }
+        let blowers = blowing::blowers(&input.wire_film, &config.blow);
         Ok(Self {
+            blowers,
+            pinch_loop_edges,
+            next_bubble_id: n_bubbles,
+            remesh_soon: 0,
             wire_nudge: vec![DVec3::ZERO; wire_velocity.len()],
             wire_velocity,
             wire_film: input.wire_film,
@@ -191,6 +247,7 @@ impl SimRun {
             threshold_nm: config.bursting.threshold_nm,
             hole_duration: config.bursting.hole_duration,
             schedule,
+            wall_schedule,
             pending: Vec::new(),
             pending_topology: Vec::new(),
             holes: Vec::new(),
@@ -296,10 +353,12 @@ impl SimRun {
     /// (or [`Self::take_events`]). Measuring changes nothing, so a run stepped this
     /// way goes exactly as one stepped with [`Self::step`].
     pub fn advance(&mut self) -> Result<StepOutcome, RunError> {
+        self.blow_before_step()?;
         let Some(sim) = self.sim.as_mut() else {
             return Ok(self.step_empty());
         };
         let mut report = sim.step()?;
+        blowing::after_step(&mut self.blowers, report.dt);
         if wires::move_wires(
             sim,
             &mut self.remesh.params,
@@ -309,7 +368,16 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
-        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
+        let edge = self.remesh.params.target_edge.unwrap_or(self.auto_edge);
+        let soon = pinch::remesh_soon(
+            &mut self.remesh_soon,
+            sim,
+            report.dt,
+            self.remesh_every,
+            edge,
+        );
+        let remesh_due =
+            soon || (self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0);
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -358,6 +426,10 @@ impl SimRun {
             time: report.time,
             dt: report.dt,
         };
+        if self.pinch_due()? {
+            topology_changed = true;
+            self.refresh_report(&mut report);
+        }
         let popped = self.pops_due(report.step, report.time, report.dt)?;
         if popped {
             topology_changed = true;
@@ -401,6 +473,18 @@ impl SimRun {
         }
     }
 
+    /// Sets wire `wire`'s scripted velocity (units/s); false when there is no such
+    /// wire or `velocity` is not finite. Stops rings that were pulled apart, say.
+    pub fn set_wire_velocity(&mut self, wire: usize, velocity: DVec3) -> bool {
+        match self.wire_velocity.get_mut(wire) {
+            Some(v) if velocity.is_finite() => {
+                *v = velocity;
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// The window's `l` key (Shift+L: `apart` false): every wire moves along its
     /// axis by 2.5% of its size, away from the other wires' centres (a lone wire:
     /// along its axis), or towards them. Pulls a catenoid's rings apart. False when
@@ -415,6 +499,9 @@ impl SimRun {
 
     /// Rupture and schedule; true when anything popped.
     fn pops_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        if self.face_labels().is_some() {
+            return self.foam_bursts_due(step, time, dt);
+        }
         let before = self.pending.len();
         if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
             let thin: Vec<usize> = self
@@ -432,6 +519,19 @@ impl SimRun {
             self.pop(id, BurstReason::Scheduled)?;
         }
         Ok(self.pending.len() > before)
+    }
+
+    /// [`Self::pops_due`] for a foam: threshold, scheduled bubbles, scheduled walls.
+    fn foam_bursts_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        let version = self.topology_version;
+        if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
+            self.foam_threshold_bursts(th)?;
+        }
+        for id in self.schedule.due(step, time, dt) {
+            self.pop_foam_bubble(id, BurstReason::Scheduled)?;
+        }
+        self.scheduled_wall_bursts(step, time, dt)?;
+        Ok(self.topology_version != version)
     }
 
     /// The step's volume figures describe the mesh before the pops; make them describe
@@ -562,13 +662,18 @@ impl SimRun {
     /// velocities, film thickness, target volume and IOR go, the others are renumbered
     /// and keep their values bit for bit. Returns the event (also reported with the next
     /// stats line), or `None` when that bubble is not (or no longer) there.
+    ///
+    /// In a foam bubble `bubble` is region `bubble + 1` and its outer wall bursts
+    /// ([`Self::pop_wall`]): that is reported as a [`TopologyEvent`] (`burst`), not as
+    /// a pop, so this returns `None`; an inner cell (no wall to the air) is an error.
     pub fn pop(
         &mut self,
         bubble: usize,
         reason: BurstReason,
     ) -> Result<Option<BurstEvent>, RunError> {
         if self.face_labels().is_some() {
-            return Err(RunError::FoamBursting("popping a bubble"));
+            self.pop_foam_bubble(bubble, reason)?;
+            return Ok(None);
         }
         let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
             return Ok(None);
@@ -633,7 +738,6 @@ impl SimRun {
     }
 
     /// Queues a topology change for the next stats line.
-    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
     fn push_topology_event(&mut self, event: TopologyEvent) {
         self.pending_topology.push(event);
     }
