@@ -50,6 +50,8 @@ const AUTO_CEILING_RELAX: f64 = 1.01;
 const CONTACT_RETRIES: u32 = 1;
 /// Least factor one contact retry shortens the step by.
 const CONTACT_MIN_FACTOR: f64 = 0.25;
+/// Volume solves after a clamped foam step, each held to the allowances again.
+const CONTACT_RESOLVES: usize = 4;
 
 /// Soap-film dynamics on compact arrays: `M ẍ = σ L x + M g − γ M ẋ` with the
 /// enclosed volume of every closed component held at its target.
@@ -1318,17 +1320,53 @@ impl Simulation {
                     Failure::Error(SimError::DetachedRegion { region })
                 }
             })?;
-        report.volume_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut correction = correction;
         if self.params.collision_safe {
             match self
                 .contact
                 .check(&self.positions, &self.triangles, &mut s.xn, clamp)
             {
                 Verdict::Safe => {}
-                Verdict::Clamped(n) => report.contact_clamped = n as u32,
+                Verdict::Clamped(n) => {
+                    report.contact_clamped = n as u32;
+                    // The pulled-back vertices changed the volumes the solve had
+                    // made exact: solve again from there (a correction along the
+                    // normals, far smaller than the step) and hold that to the
+                    // allowances too, until nothing more is pulled back.
+                    for _ in 0..CONTACT_RESOLVES {
+                        correction = foam
+                            .correct(
+                                &view,
+                                &self.positions,
+                                &mut s.xn,
+                                &mut s.normals,
+                                self.params.volume_tolerance,
+                                MAX_VOLUME_ITERATIONS,
+                                Some(dt),
+                            )
+                            .map_err(|f| match f {
+                                FoamFailure::BadFace(face) => {
+                                    blow_up(format!("triangle {face} inverted or degenerate"))
+                                }
+                                FoamFailure::Collapsed { region, volume } => {
+                                    blow_up(format!("region {region} volume {volume} collapsed"))
+                                }
+                                FoamFailure::Singular { region } => {
+                                    Failure::Error(SimError::DetachedRegion { region })
+                                }
+                            })?;
+                        let again =
+                            self.contact
+                                .check(&self.positions, &self.triangles, &mut s.xn, true);
+                        if again == Verdict::Safe {
+                            break;
+                        }
+                    }
+                }
                 Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
             }
         }
+        report.volume_ms = start.elapsed().as_secs_f64() * 1e3;
         passes::commit_positions(dt, &mut self.positions, &mut self.velocities, &s.xn);
         foam.swap_measured();
         let (volumes, areas, _) = foam.component_totals(self.num_components);
