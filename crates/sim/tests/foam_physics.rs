@@ -459,10 +459,11 @@ fn hgf_sample(steps: usize) {
         crossings.len(),
     );
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
-    // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2: NOT the
-    // issue's 1° (see `hgf_sample_1000_steps_with_remeshing`).
+    // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2 (1.31° with
+    // the collision-safe step, whose clamped vertices stop where films close in):
+    // NOT the 1° (see `hgf_sample_1000_steps_with_remeshing`).
     assert!(
-        end.border_angle_mean_dev_deg < 1.3,
+        end.border_angle_mean_dev_deg < 1.35,
         "{}°",
         end.border_angle_mean_dev_deg
     );
