@@ -14,6 +14,7 @@
 pub mod borders;
 pub mod intersect;
 pub mod measure;
+pub mod merge;
 pub mod mesh;
 pub mod remesh;
 pub mod shapes;

@@ -1,0 +1,233 @@
+//! The new films of a merge: the common border loop between the two contact
+//! loops, the strips that join each bubble's sheet to it, and the wall disc inside
+//! it.
+//!
+//! LosTopos merges by "zippering" two nearby edge loops after deleting the faces
+//! between them (Brochu & Bridson 2009, §4.2; `MeshMerger::zipper`); HGF labels the
+//! zippered faces with the regions on their outer sides (Ishida et al. 2017, §4.3).
+//! Here each loop is kept and joined to a new loop midway between them, and the
+//! disc inside that loop becomes the wall, so both bubbles keep their sheets up to
+//! the new Plateau border and the wall is one film, as the foam expects.
+
+use glam::DVec3;
+
+/// A vertex to append: `position = p[a]·wa + p[b]·wb` of earlier vertices (existing
+/// or appended), and the same blend for every attribute channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Blend {
+    pub(super) a: u32,
+    pub(super) b: u32,
+    pub(super) wa: f64,
+    pub(super) wb: f64,
+}
+
+/// Appended vertices and the faces they make.
+#[derive(Debug, Default)]
+pub(super) struct Stitch {
+    /// In order; vertex `n + k` is `blends[k]` (`n` the vertex count before).
+    pub(super) blends: Vec<Blend>,
+    /// Which appended vertices survive (the helpers of the blends go).
+    pub(super) keep: Vec<bool>,
+    pub(super) faces: Vec<[u32; 3]>,
+    pub(super) labels: Vec<[u32; 2]>,
+}
+
+/// Points at `m` equal steps of arclength round the closed polyline `loop_`, from its
+/// first vertex on: each as a blend of the two ends of its edge.
+fn resample(positions: &[DVec3], loop_: &[u32], m: usize) -> Vec<Blend> {
+    let n = loop_.len();
+    let lengths: Vec<f64> = (0..n)
+        .map(|i| (positions[loop_[(i + 1) % n] as usize] - positions[loop_[i] as usize]).length())
+        .collect();
+    let total: f64 = lengths.iter().sum();
+    let mut out = Vec::with_capacity(m);
+    let (mut i, mut before) = (0usize, 0.0);
+    for j in 0..m {
+        let target = total * j as f64 / m as f64;
+        while i + 1 < n && before + lengths[i] < target {
+            before += lengths[i];
+            i += 1;
+        }
+        let t = if lengths[i] > 0.0 {
+            ((target - before) / lengths[i]).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(Blend {
+            a: loop_[i],
+            b: loop_[(i + 1) % n],
+            wa: 1.0 - t,
+            wb: t,
+        });
+    }
+    out
+}
+
+fn at(positions: &[DVec3], extra: &[DVec3], v: u32) -> DVec3 {
+    let n = positions.len();
+    if (v as usize) < n {
+        positions[v as usize]
+    } else {
+        extra[v as usize - n]
+    }
+}
+
+/// The rotation `s` of `b` that brings `b[j + s]` nearest `a[j]` (least squares).
+fn best_shift(a: &[DVec3], b: &[DVec3]) -> usize {
+    let m = a.len();
+    (0..m)
+        .min_by(|&s, &t| {
+            let cost = |s: usize| -> f64 {
+                (0..m)
+                    .map(|j| (a[j] - b[(j + s) % m]).length_squared())
+                    .sum()
+            };
+            cost(s).total_cmp(&cost(t))
+        })
+        .unwrap_or(0)
+}
+
+/// Triangulates the annulus between `outer` and `inner`, both running the same way
+/// round (counter-clockwise seen from the side the faces are to face), by advancing
+/// along whichever loop gives the shorter new edge (Fuchs, Kedem & Uselton 1977, the
+/// greedy form). Starts at the inner vertex nearest the outer loop's first.
+fn zipper(p: &dyn Fn(u32) -> DVec3, outer: &[u32], inner: &[u32]) -> Vec<[u32; 3]> {
+    let (n, m) = (outer.len(), inner.len());
+    let start = (0..m)
+        .min_by(|&x, &y| {
+            let d = |k: usize| (p(inner[k]) - p(outer[0])).length_squared();
+            d(x).total_cmp(&d(y))
+        })
+        .unwrap_or(0);
+    let l = |i: usize| outer[i % n];
+    let c = |j: usize| inner[(start + j) % m];
+    let mut faces = Vec::with_capacity(n + m);
+    let (mut i, mut j) = (0, 0);
+    while i < n || j < m {
+        let advance_outer = if i == n {
+            false
+        } else if j == m {
+            true
+        } else {
+            (p(l(i + 1)) - p(c(j))).length_squared() <= (p(l(i)) - p(c(j + 1))).length_squared()
+        };
+        if advance_outer {
+            faces.push([l(i), l(i + 1), c(j)]);
+            i += 1;
+        } else {
+            faces.push([c(j), l(i), c(j + 1)]);
+            j += 1;
+        }
+    }
+    faces
+}
+
+/// The merge's new films between the boundary `la` of region `a`'s patch and `lb` of
+/// region `b`'s (each counter-clockwise seen from outside its own region, so they run
+/// opposite ways round in space when the sheets face each other). `n` is the vertex
+/// count before.
+pub(super) fn stitch(positions: &[DVec3], la: &[u32], lb: &[u32], a: u32, b: u32) -> Stitch {
+    let n = positions.len() as u32;
+    let m = ((la.len() + lb.len()) / 2).max(3);
+    let mut s = Stitch::default();
+    let mut extra: Vec<DVec3> = Vec::new();
+    let push = |s: &mut Stitch, extra: &mut Vec<DVec3>, bl: Blend, keep: bool| -> u32 {
+        let q = at(positions, extra, bl.a) * bl.wa + at(positions, extra, bl.b) * bl.wb;
+        extra.push(q);
+        s.blends.push(bl);
+        s.keep.push(keep);
+        n + extra.len() as u32 - 1
+    };
+    let lb_same_way: Vec<u32> = lb.iter().rev().copied().collect();
+    let ra: Vec<u32> = resample(positions, la, m)
+        .into_iter()
+        .map(|bl| push(&mut s, &mut extra, bl, false))
+        .collect();
+    let rb: Vec<u32> = resample(positions, &lb_same_way, m)
+        .into_iter()
+        .map(|bl| push(&mut s, &mut extra, bl, false))
+        .collect();
+    let pa: Vec<DVec3> = ra.iter().map(|&v| at(positions, &extra, v)).collect();
+    let pb: Vec<DVec3> = rb.iter().map(|&v| at(positions, &extra, v)).collect();
+    let shift = best_shift(&pa, &pb);
+    let common: Vec<u32> = (0..m)
+        .map(|j| {
+            let bl = Blend {
+                a: ra[j],
+                b: rb[(j + shift) % m],
+                wa: 0.5,
+                wb: 0.5,
+            };
+            push(&mut s, &mut extra, bl, true)
+        })
+        .collect();
+    // The wall's centre: the running mean of the common loop.
+    let mut centre = common[0];
+    for (k, &c) in common.iter().enumerate().skip(1) {
+        let w = 1.0 / (k + 1) as f64;
+        let bl = Blend {
+            a: centre,
+            b: c,
+            wa: 1.0 - w,
+            wb: w,
+        };
+        centre = push(&mut s, &mut extra, bl, k + 1 == m);
+    }
+    let p = |v: u32| at(positions, &extra, v);
+    for t in zipper(&p, la, &common) {
+        s.faces.push(t);
+        s.labels.push([a, 0]);
+    }
+    let common_b: Vec<u32> = common.iter().rev().copied().collect();
+    for t in zipper(&p, lb, &common_b) {
+        s.faces.push(t);
+        s.labels.push([b, 0]);
+    }
+    for j in 0..m {
+        s.faces.push([centre, common[j], common[(j + 1) % m]]);
+        s.labels.push([a, b]);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_steps_evenly_round_a_square() {
+        let p = vec![DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y];
+        let r = resample(&p, &[0, 1, 2, 3], 8);
+        let q: Vec<DVec3> = r
+            .iter()
+            .map(|b| p[b.a as usize] * b.wa + p[b.b as usize] * b.wb)
+            .collect();
+        for (j, w) in q.iter().zip(q.iter().cycle().skip(1)).enumerate() {
+            assert!(((*w.1 - *w.0).length() - 0.5).abs() < 1e-12, "step {j}");
+        }
+        assert_eq!(q[0], DVec3::ZERO);
+        assert!((q[3] - DVec3::new(1.0, 0.5, 0.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn zipper_fills_an_annulus_facing_up() {
+        let ring = |r: f64, k: usize, n: usize| {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+        };
+        let mut pts: Vec<DVec3> = (0..7).map(|k| ring(2.0, k, 7)).collect();
+        pts.extend((0..4).map(|k| ring(1.0, k, 4)));
+        let p = |v: u32| pts[v as usize];
+        let faces = zipper(&p, &[0, 1, 2, 3, 4, 5, 6], &[7, 8, 9, 10]);
+        assert_eq!(faces.len(), 11);
+        let mut area = 0.0;
+        for t in &faces {
+            let n = (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0]));
+            assert!(n.z > 0.0, "{t:?} faces down");
+            area += n.z / 2.0;
+        }
+        // The heptagon less the square.
+        let hept = 3.5 * 4.0 * (std::f64::consts::TAU / 7.0).sin();
+        assert!((area - (hept - 2.0)).abs() < 1e-12);
+    }
+}
