@@ -56,6 +56,8 @@ pub struct SceneFile {
     /// Scheduled pops.
     #[serde(default, rename = "burst")]
     pub bursts: Vec<BurstSection>,
+    /// Films that touch: merging into walls.
+    pub contact: Option<ContactSection>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -181,6 +183,10 @@ pub struct BubbleSection {
     /// in order (one entry moves them all alike).
     #[serde(default)]
     pub wire_velocity: Vec<[f64; 3]>,
+    /// Initial velocity of every vertex of the entry (scene units/s), e.g. to throw
+    /// bubbles at each other; `[[bubble]]` and `[[cluster]]` only.
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
 }
 
 impl BubbleSection {
@@ -386,6 +392,34 @@ pub struct BurstSection {
     pub step: Option<u64>,
 }
 
+/// `[contact]`: films of different bubbles that come within `merge_distance` (a
+/// fraction of the remeshing target edge) merge into one wall, so bubbles that
+/// touch become a double bubble. Absent: bubbles never merge.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSection {
+    pub merge: bool,
+    pub merge_distance: f64,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        Self {
+            merge: true,
+            merge_distance: bubble_sim::foam::merge::DEFAULT_MERGE_DISTANCE,
+        }
+    }
+}
+
+impl ContactSection {
+    /// The run's merge parameters, `None` when merging is off.
+    pub fn merge_params(&self) -> Option<bubble_sim::foam::merge::MergeParams> {
+        self.merge.then_some(bubble_sim::foam::merge::MergeParams {
+            distance: self.merge_distance,
+        })
+    }
+}
+
 /// A parsed scene and the directory its relative paths refer to.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -439,6 +473,7 @@ impl Scene {
             wire_radius: None,
             wire_material: None,
             wire_velocity: Vec::new(),
+            velocity: None,
         };
         let file = if is_wire_shape(mesh) {
             SceneFile {
@@ -555,6 +590,21 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         if b.wire_velocity.iter().flatten().any(|v| !v.is_finite()) {
             bail!("{name}: {kind} {i}: wire_velocity must be finite");
         }
+        if let Some(v) = b.velocity {
+            if kind == "wire_film" {
+                bail!("{name}: {kind} {i}: velocity belongs to [[bubble]] and [[cluster]] entries (wires move with wire_velocity)");
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                bail!("{name}: {kind} {i}: velocity must be finite");
+            }
+        }
+    }
+    if let Some(c) = &f.contact {
+        bubble_sim::foam::merge::MergeParams {
+            distance: c.merge_distance,
+        }
+        .validate()
+        .map_err(|e| anyhow::anyhow!("{name}: [contact]: {e}"))?;
     }
     if let Some(film) = &f.film {
         film.validate()

@@ -52,6 +52,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             .collect(),
         // The drawn radius of the borders is where their liquid starts.
         border_radius: f.render.plateau_border_radius,
+        merge: f.contact.as_ref().and_then(|c| c.merge_params()),
     })
 }
 
@@ -159,5 +160,47 @@ mod tests {
             msg.contains("border_refinement must be in (0, 1], not 1.5"),
             "{msg}"
         );
+    }
+
+    /// `[[bubble]] velocity` and `[contact]` reach the run: the bubbles start moving
+    /// and, merging, are simulated as one foam (bubble k is region k + 1).
+    #[test]
+    fn velocities_and_contact_reach_the_run() {
+        let text = "[simulation]\nremesh_every = 0\n[contact]\nmerge_distance = 0.25\n\
+            [[bubble]]\nmesh = \"icosphere:1\"\nvelocity = [0.5, 0, 0]\n\
+            [[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [3, 0, 0]\n";
+        let s = scene(text);
+        let c = run_config(&s).unwrap();
+        assert_eq!(c.merge.unwrap().distance, 0.25);
+        let input = crate::world::load_bubbles(&s).unwrap();
+        assert_eq!(input.velocities.len(), input.soup.positions.len());
+        assert_eq!(input.velocities[0], DVec3::new(0.5, 0.0, 0.0));
+        assert_eq!(*input.velocities.last().unwrap(), DVec3::ZERO);
+        let run = build_run(&s).unwrap();
+        assert_eq!(run.face_labels().unwrap().regions, 3);
+        let v = run.simulation().unwrap().velocities();
+        assert_eq!(v[0], DVec3::new(0.5, 0.0, 0.0));
+        // Without [contact] they stay two plain bubbles; `merge = false` likewise.
+        let plain = text.replace("[contact]\nmerge_distance = 0.25\n", "");
+        assert!(run_config(&scene(&plain)).unwrap().merge.is_none());
+        assert!(build_run(&scene(&plain)).unwrap().face_labels().is_none());
+        let off = text.replace("merge_distance = 0.25", "merge = false");
+        assert!(run_config(&scene(&off)).unwrap().merge.is_none());
+        // Bad values are one-line errors naming the entry.
+        let bad = |t: &str| format!("{:#}", parse_scene_text(t, "test.toml").unwrap_err());
+        let msg = bad(&text.replace("0.25", "1.5"));
+        assert_eq!(
+            msg,
+            "test.toml: [contact]: merge distance must be in (0, 1] (a fraction of the target edge), not 1.5"
+        );
+        let msg = bad("[[wire_film]]\nmesh = \"wand:1\"\nvelocity = [1, 0, 0]\n");
+        assert!(
+            msg.contains("wire_film 0: velocity belongs to [[bubble]]"),
+            "{msg}"
+        );
+        let msg = bad("[[bubble]]\nmesh = \"icosphere:1\"\nvelocity = [1, nan, 0]\n");
+        assert_eq!(msg, "test.toml: bubble 0: velocity must be finite");
+        let msg = bad("[contact]\nmerge_dist = 0.2\n");
+        assert!(msg.contains("unknown field `merge_dist`"), "{msg}");
     }
 }

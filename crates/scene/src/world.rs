@@ -375,6 +375,9 @@ fn append(
     out.thickness_nm.extend(h);
     out.component.extend(comp.iter().map(|c| c + base_comp));
     out.ior.extend(std::iter::repeat_n(b.ior, n_comp as usize));
+    let v = DVec3::from(b.velocity.unwrap_or_default());
+    out.velocities
+        .extend(std::iter::repeat_n(v, soup.positions.len()));
     out.soup.append(&soup);
     Ok(())
 }

@@ -78,6 +78,12 @@ pub struct RunConfig {
     /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
     /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
     pub border_radius: Option<f64>,
+    /// Films of different bubbles that come within this distance merge into a wall
+    /// ([`crate::foam::merge`]); `None`: bubbles pass through each other. With it,
+    /// a run of two or more separate closed bubbles simulates them as one labelled
+    /// foam (bubble `k` is region `k + 1`), unless pops are configured (bursts or a
+    /// threshold: foams cannot pop yet, so such runs stay plain meshes for now).
+    pub merge: Option<crate::foam::merge::MergeParams>,
 }
 
 /// The initial geometry of a run, as flat arrays. Vertex `i` belongs to component
@@ -102,4 +108,6 @@ pub struct RunInput {
     /// Per face of `soup`, the regions on its two sides (a foam); `None`: every
     /// closed component is one bubble, as before foams.
     pub labels: Option<FaceLabels>,
+    /// Per-vertex initial velocity (scene units/s); empty: at rest.
+    pub velocities: Vec<DVec3>,
 }

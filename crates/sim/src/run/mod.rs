@@ -13,6 +13,7 @@ mod config;
 mod error;
 mod flow;
 mod hole;
+mod merging;
 mod record;
 mod remesher;
 mod topology_events;
@@ -101,6 +102,11 @@ pub struct SimRun {
     borders: Option<crate::thickness::BorderLiquid>,
     /// The radius the borders started with.
     border_radius0: f64,
+    /// Films of different bubbles closer than this merge ([`RunConfig::merge`]).
+    merge: Option<crate::foam::merge::MergeParams>,
+    /// Region pairs merged lately, with the step of their last merge: the walls
+    /// whose sheets may zip further.
+    zipping: Vec<([u32; 2], u64)>,
 }
 
 impl SimRun {
@@ -125,6 +131,28 @@ impl SimRun {
             }
         }
         let schedule = Schedule::new(&config.bursts, n_bubbles)?;
+        // Merging: separate closed bubbles become one labelled foam so a merge can
+        // give them a wall. Runs with pops stay plain meshes until foams can pop
+        // (issue 15's foam bursting); switch them over when that lands.
+        let mut input = input;
+        if let Some(m) = &config.merge {
+            m.validate().map_err(RunError::Params)?;
+            let pops = !config.bursts.is_empty() || config.bursting.threshold_nm.is_some();
+            if input.labels.is_none() && !pops && input.wires.is_empty() {
+                input.labels = merging::labels_for_merging(&input.soup, &input.component);
+            }
+        }
+        let velocities = std::mem::take(&mut input.velocities);
+        if !velocities.is_empty() && velocities.len() != input.soup.positions.len() {
+            return Err(RunError::Params(format!(
+                "{} initial velocities for {} vertices",
+                velocities.len(),
+                input.soup.positions.len()
+            )));
+        }
+        if velocities.iter().any(|v| !v.is_finite()) {
+            return Err(RunError::Params("initial velocities must be finite".into()));
+        }
         let auto_edge =
             MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
         let mut remesh = Remesher::new(
@@ -148,6 +176,14 @@ impl SimRun {
             }
             None => Simulation::with_params(input.soup, input.component, config.params)?,
         };
+        if !velocities.is_empty() {
+            for (v, &u) in sim.velocities_mut().iter_mut().zip(&velocities) {
+                *v = u;
+            }
+            for &p in sim.pinned().to_vec().iter() {
+                sim.velocities_mut()[p as usize] = DVec3::ZERO;
+            }
+        }
         if config.remesh.every > 0 {
             remesh.run(&mut sim, &mut thickness_nm)?;
         }
@@ -194,6 +230,8 @@ impl SimRun {
             pending: Vec::new(),
             pending_topology: Vec::new(),
             holes: Vec::new(),
+            merge: config.merge,
+            zipping: Vec::new(),
         })
     }
 
@@ -309,7 +347,14 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
-        let remesh_due = self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0;
+        // Merging: after the dynamics, before the film flow and remeshing.
+        let merged = self.merge_due()?;
+        let Some(sim) = self.sim.as_mut() else {
+            return Ok(self.step_empty());
+        };
+        // A merge leaves slivers where the strips join the new border: remesh now.
+        let remesh_due =
+            self.remesh_every > 0 && (merged || report.step % self.remesh_every as u64 == 0);
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -329,7 +374,7 @@ impl SimRun {
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut remesh_ms = 0.0;
-        let mut topology_changed = false;
+        let mut topology_changed = merged;
         if remesh_due {
             let t = Instant::now();
             let before = self
@@ -633,7 +678,6 @@ impl SimRun {
     }
 
     /// Queues a topology change for the next stats line.
-    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
     fn push_topology_event(&mut self, event: TopologyEvent) {
         self.pending_topology.push(event);
     }

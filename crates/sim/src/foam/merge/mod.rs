@@ -114,9 +114,12 @@ pub fn components_near(positions: &[DVec3], component_of_vertex: &[u32], d: f64)
 
 /// Merges one contact at distance `d` (scene units), carrying every attribute
 /// channel to the new vertices, or returns `None` and changes nothing. Contacts
-/// between separate pieces come first (in piece order), then the zipping of
-/// existing walls. `regions` is the foam's region count, `component_of_vertex` its
-/// connected pieces; the caller recomputes the pieces afterwards.
+/// between separate pieces come first (in piece order), then the zipping of the
+/// walls between the region pairs `zip` (ascending pairs: those a run merged
+/// lately; a foam's settled walls are not searched). `regions` is the foam's region
+/// count, `component_of_vertex` its connected pieces; the caller recomputes the
+/// pieces afterwards.
+#[allow(clippy::too_many_arguments)]
 pub fn merge_films(
     positions: &mut Vec<DVec3>,
     triangles: &mut Vec<[u32; 3]>,
@@ -125,6 +128,7 @@ pub fn merge_films(
     component_of_vertex: &[u32],
     attrs: &mut VertexAttributes,
     d: f64,
+    zip: &[[u32; 2]],
 ) -> Option<MergeReport> {
     if d.is_nan() || d <= 0.0 || attrs.check_len(positions.len()).is_err() {
         return None;
@@ -162,7 +166,13 @@ pub fn merge_films(
             return Some(commit(plan, positions, triangles, labels, attrs));
         }
     }
+    if zip.is_empty() {
+        return None;
+    }
     for (pair, (lo, hi, edge)) in walls(positions, triangles, labels) {
+        if !zip.contains(&pair) {
+            continue;
+        }
         // The sheets close in on each other just beyond the wall's border.
         let margin = 2.0 * edge + d;
         let wall_box = (lo - DVec3::splat(margin), hi + DVec3::splat(margin));

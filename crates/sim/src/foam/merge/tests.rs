@@ -52,6 +52,7 @@ fn merged(
         &comp,
         &mut attrs,
         d,
+        &[],
     )
     .expect("the spheres merge");
     drop(attrs);
@@ -132,6 +133,7 @@ fn spheres_beyond_the_distance_do_not_merge() {
         &comp,
         &mut attrs,
         d,
+        &[],
     );
     assert!(report.is_none());
     assert_eq!(foam, before);
