@@ -269,6 +269,7 @@ fn bubbles_of_radius_1_and_1_5_thrown_together_merge() {
     );
     assert_eq!(event["regions"], serde_json::json!([1, 2]));
     assert!(event["faces_added"].as_u64().unwrap() > 0);
+    // At uniform thickness the second patch outweighs the strips across the gap.
     assert!(event["liquid_removed"].as_f64().unwrap() > 0.0);
     let foam = labelled(&run);
     assert!(foam.labels.iter().any(|&l| l == [1, 2] || l == [2, 1]));

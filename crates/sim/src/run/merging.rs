@@ -1,10 +1,13 @@
 //! Merging inside a run (issue 15): after each dynamics step, two bubbles whose
 //! films came within the merge distance join into a double bubble
 //! ([`crate::foam::merge`]). Velocity and film thickness are carried to the new
-//! vertices as the remesher carries them (mass-weighted; blended and not rescaled,
-//! so the liquid of the two contact patches leaves with them and is reported as the
-//! event's `liquid_removed`); the new Plateau border starts with the configured
-//! border radius, as the borders of a foam that is loaded do.
+//! vertices as the remesher carries them (mass-weighted; blended and not rescaled).
+//! The event's `liquid_removed` is the film liquid before less after: the two
+//! contact patches' less the new wall's and strips'. The strips span the gap, so on
+//! a small first contact (strip area ≈ perimeter × gap, comparable to the patch) it
+//! can be negative, and the film then holds a little more liquid than before. The
+//! new Plateau border starts with the configured border radius, as the borders of a
+//! foam that is loaded do.
 //!
 //! Separate bubbles merge only when the run simulates them as one labelled foam
 //! (bubble `k` is region `k + 1`): [`labels_for_merging`] decides that at the start.
