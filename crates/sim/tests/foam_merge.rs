@@ -340,7 +340,7 @@ fn thrown_1_and_1_5_relax_to_the_standard_double_bubble() {
     let m = rec.foam.clone().unwrap();
     let laplace = f1 * f2 / (f2 - f1);
     eprintln!(
-        "thrown 1 + 1.5 t = {:.2}, {} faces; caps r1 = {f1:.4}, r2 = {f2:.4}; wall r3 = {r3:.4} (rms {rms3:.1e}) \
+        "thrown 1 + 1.5: t = {:.2}, {} faces; caps r1 = {f1:.4}, r2 = {f2:.4}; wall r3 = {r3:.4} (rms {rms3:.1e}) \
          vs 3 [{:+.2}%] and vs r1·r2/(r2−r1) of the caps {laplace:.4} [{:+.2}%]; border angles mean dev {:.3}° max {:.3}°; \
          volume error {:.1e}",
         run.time(),
