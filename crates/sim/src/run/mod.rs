@@ -7,13 +7,16 @@
 //! A run is built from plain values ([`RunInput`]: the meshes as flat arrays,
 //! [`RunConfig`]: the parameters), so no scene file is needed to drive one.
 
+mod blowing;
 mod borders;
 mod bursting;
 mod config;
 mod error;
 mod flow;
+mod foam_burst;
 mod hole;
 mod merging;
+mod pinch;
 mod record;
 mod remesher;
 mod topology_events;
@@ -24,9 +27,13 @@ mod foam_tests;
 #[cfg(test)]
 mod tests;
 
+pub use blowing::BlowConfig;
 pub use borders::{BorderStats, BorderTube};
 pub use bursting::{BurstEvent, BurstReason};
-pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst};
+pub use config::{
+    BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput, ScheduledBurst,
+    ScheduledWallBurst,
+};
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
@@ -83,6 +90,8 @@ pub struct SimRun {
     threshold_nm: Option<f64>,
     hole_duration: f64,
     schedule: Schedule,
+    /// Foams: the scheduled wall bursts (`[[burst]] wall = [a, b]`).
+    wall_schedule: foam_burst::WallSchedule,
     /// Pops not yet reported in a stats line.
     pending: Vec<BurstEvent>,
     /// Topology changes not yet reported in a stats line.
@@ -107,6 +116,14 @@ pub struct SimRun {
     /// Region pairs merged lately, with the step of their last merge: the walls
     /// whose sheets may zip further.
     zipping: Vec<([u32; 2], u64)>,
+    /// Open films pinch once their neck is shorter than this many target edges (0: never).
+    pinch_loop_edges: f64,
+    /// Scene index the next film made by a pinch gets (after every scene entry).
+    next_bubble_id: usize,
+    /// Steps left that remesh whatever `remesh_every` says (after a pinch).
+    remesh_soon: u32,
+    /// One per wire film: blowing into it (a scene's `blow`, the window's `i`).
+    blowers: Vec<blowing::Blower>,
 }
 
 impl SimRun {
@@ -119,29 +136,38 @@ impl SimRun {
     /// ([`Simulation::with_labels`]) and is not remeshed yet (the foam remesher is
     /// not wired in); its film flow runs as on any mesh (the edge transport sums
     /// over every face of an edge, so Plateau borders pass liquid between their
-    /// films). Pops of any kind are refused for foams ([`RunError::FoamBursting`]).
+    /// films). In a foam, pops burst walls ([`Self::pop_wall`]; bubble `k` is region
+    /// `k + 1`, see `foam_burst.rs`).
     pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
         let n_bubbles = input.ior.len();
-        if input.labels.is_some() {
-            if !config.bursts.is_empty() {
-                return Err(RunError::FoamBursting("[[burst]]"));
-            }
-            if config.bursting.threshold_nm.is_some() && config.film.is_some() {
-                return Err(RunError::FoamBursting("a rupture threshold"));
-            }
-        }
-        let schedule = Schedule::new(&config.bursts, n_bubbles)?;
-        // Merging: separate closed bubbles become one labelled foam so a merge can
-        // give them a wall. Runs with pops stay plain meshes until foams can pop
-        // (issue 15's foam bursting); switch them over when that lands.
+        // Merging: separate closed bubbles become one labelled foam (bubble k is
+        // region k + 1, as the foam's pops number them) so a merge can give them a
+        // wall.
         let mut input = input;
         if let Some(m) = &config.merge {
             m.validate().map_err(RunError::Params)?;
-            let pops = !config.bursts.is_empty() || config.bursting.threshold_nm.is_some();
-            if input.labels.is_none() && !pops && input.wires.is_empty() {
+            if input.labels.is_none() && input.wires.is_empty() {
                 input.labels = merging::labels_for_merging(&input.soup, &input.component);
             }
         }
+        let schedule = match &input.labels {
+            Some(labels) => {
+                if let Some((b, why)) = config
+                    .bursts
+                    .iter()
+                    .find_map(|b| foam_burst::bubble_problem(labels, b.bubble).map(|w| (b, w)))
+                {
+                    return Err(RunError::NoSuchWall {
+                        what: format!("bubble = {}", b.bubble),
+                        why,
+                    });
+                }
+                Schedule::new(&config.bursts, labels.regions.saturating_sub(1) as usize)?
+            }
+            None => Schedule::new(&config.bursts, n_bubbles)?,
+        };
+        let wall_schedule =
+            foam_burst::WallSchedule::new(&config.wall_bursts, input.labels.as_ref())?;
         let velocities = std::mem::take(&mut input.velocities);
         if !velocities.is_empty() && velocities.len() != input.soup.positions.len() {
             return Err(RunError::Params(format!(
@@ -206,7 +232,36 @@ impl SimRun {
             dt: sim.next_dt(),
         };
         let wire_velocity = wires::wire_velocities(&input.wire_film, &config.wire_velocity);
+        let pinch_loop_edges = config
+            .pinch_loop_edges
+            .unwrap_or(crate::pinch::DEFAULT_PINCH_LOOP_EDGES);
+        if !(pinch_loop_edges.is_finite() && pinch_loop_edges >= 0.0) {
+            return Err(RunError::Params(format!(
+                "pinch_loop_edges must be finite and >= 0, got {pinch_loop_edges}"
+            )));
+        }
+        for (f, blow) in config.blow.iter().enumerate() {
+            let Some(b) = blow else { continue };
+            b.validate()
+                .map_err(|e| RunError::Params(format!("wire film {f}: {e}")))?;
+            let wires = input.wire_film.iter().filter(|&&g| g == f).count();
+            if wires != 1 {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs a film on one ring (a wand), this one spans {wires} wires"
+                )));
+            }
+            if config.params.volume_correction != crate::dynamics::VolumeCorrection::Normal {
+                return Err(RunError::Params(format!(
+                    "wire film {f}: blow needs volume_correction = normal"
+                )));
+            }
+        }
+        let blowers = blowing::blowers(&input.wire_film, &config.blow);
         Ok(Self {
+            blowers,
+            pinch_loop_edges,
+            next_bubble_id: n_bubbles,
+            remesh_soon: 0,
             wire_nudge: vec![DVec3::ZERO; wire_velocity.len()],
             wire_velocity,
             wire_film: input.wire_film,
@@ -227,6 +282,7 @@ impl SimRun {
             threshold_nm: config.bursting.threshold_nm,
             hole_duration: config.bursting.hole_duration,
             schedule,
+            wall_schedule,
             pending: Vec::new(),
             pending_topology: Vec::new(),
             holes: Vec::new(),
@@ -334,10 +390,12 @@ impl SimRun {
     /// (or [`Self::take_events`]). Measuring changes nothing, so a run stepped this
     /// way goes exactly as one stepped with [`Self::step`].
     pub fn advance(&mut self) -> Result<StepOutcome, RunError> {
+        self.blow_before_step()?;
         let Some(sim) = self.sim.as_mut() else {
             return Ok(self.step_empty());
         };
         let mut report = sim.step()?;
+        blowing::after_step(&mut self.blowers, report.dt);
         if wires::move_wires(
             sim,
             &mut self.remesh.params,
@@ -352,9 +410,17 @@ impl SimRun {
         let Some(sim) = self.sim.as_mut() else {
             return Ok(self.step_empty());
         };
+        let edge = self.remesh.params.target_edge.unwrap_or(self.auto_edge);
+        let soon = pinch::remesh_soon(
+            &mut self.remesh_soon,
+            sim,
+            report.dt,
+            self.remesh_every,
+            edge,
+        );
         // A merge leaves slivers where the strips join the new border: remesh now.
-        let remesh_due =
-            self.remesh_every > 0 && (merged || report.step % self.remesh_every as u64 == 0);
+        let remesh_due = soon
+            || (self.remesh_every > 0 && (merged || report.step % self.remesh_every as u64 == 0));
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -403,6 +469,10 @@ impl SimRun {
             time: report.time,
             dt: report.dt,
         };
+        if self.pinch_due()? {
+            topology_changed = true;
+            self.refresh_report(&mut report);
+        }
         let popped = self.pops_due(report.step, report.time, report.dt)?;
         if popped {
             topology_changed = true;
@@ -446,6 +516,18 @@ impl SimRun {
         }
     }
 
+    /// Sets wire `wire`'s scripted velocity (units/s); false when there is no such
+    /// wire or `velocity` is not finite. Stops rings that were pulled apart, say.
+    pub fn set_wire_velocity(&mut self, wire: usize, velocity: DVec3) -> bool {
+        match self.wire_velocity.get_mut(wire) {
+            Some(v) if velocity.is_finite() => {
+                *v = velocity;
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// The window's `l` key (Shift+L: `apart` false): every wire moves along its
     /// axis by 2.5% of its size, away from the other wires' centres (a lone wire:
     /// along its axis), or towards them. Pulls a catenoid's rings apart. False when
@@ -460,6 +542,9 @@ impl SimRun {
 
     /// Rupture and schedule; true when anything popped.
     fn pops_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        if self.face_labels().is_some() {
+            return self.foam_bursts_due(step, time, dt);
+        }
         let before = self.pending.len();
         if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
             let thin: Vec<usize> = self
@@ -477,6 +562,19 @@ impl SimRun {
             self.pop(id, BurstReason::Scheduled)?;
         }
         Ok(self.pending.len() > before)
+    }
+
+    /// [`Self::pops_due`] for a foam: threshold, scheduled bubbles, scheduled walls.
+    fn foam_bursts_due(&mut self, step: u64, time: f64, dt: f64) -> Result<bool, RunError> {
+        let version = self.topology_version;
+        if let (Some(th), true) = (self.threshold_nm, self.flow.is_some()) {
+            self.foam_threshold_bursts(th)?;
+        }
+        for id in self.schedule.due(step, time, dt) {
+            self.pop_foam_bubble(id, BurstReason::Scheduled)?;
+        }
+        self.scheduled_wall_bursts(step, time, dt)?;
+        Ok(self.topology_version != version)
     }
 
     /// The step's volume figures describe the mesh before the pops; make them describe
@@ -607,13 +705,18 @@ impl SimRun {
     /// velocities, film thickness, target volume and IOR go, the others are renumbered
     /// and keep their values bit for bit. Returns the event (also reported with the next
     /// stats line), or `None` when that bubble is not (or no longer) there.
+    ///
+    /// In a foam bubble `bubble` is region `bubble + 1` and its outer wall bursts
+    /// ([`Self::pop_wall`]): that is reported as a [`TopologyEvent`] (`burst`), not as
+    /// a pop, so this returns `None`; an inner cell (no wall to the air) is an error.
     pub fn pop(
         &mut self,
         bubble: usize,
         reason: BurstReason,
     ) -> Result<Option<BurstEvent>, RunError> {
         if self.face_labels().is_some() {
-            return Err(RunError::FoamBursting("popping a bubble"));
+            self.pop_foam_bubble(bubble, reason)?;
+            return Ok(None);
         }
         let Some(c) = self.bubble_ids.iter().position(|&b| b == bubble) else {
             return Ok(None);
