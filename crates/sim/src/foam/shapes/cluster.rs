@@ -124,10 +124,10 @@ impl ClusterPacking {
 
 /// SplitMix64 (Steele, Lea & Flood 2014): a tiny deterministic generator, enough
 /// for placing bubbles.
-struct SplitMix(u64);
+pub(super) struct SplitMix(pub(super) u64);
 
 impl SplitMix {
-    fn next(&mut self) -> u64 {
+    pub(super) fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -136,7 +136,7 @@ impl SplitMix {
     }
 
     /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
+    pub(super) fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 
@@ -207,8 +207,15 @@ pub fn cluster_packing(n: u32, seed: u64) -> ClusterPacking {
 /// seed `seed`, meshed with edges about `h` long (clamped to at least 0.02). The
 /// faces between bubble `i` and the air are `[i, 0]`; walls are `[i, j]`, `i < j`.
 pub fn cluster(n: u32, seed: u64, h: f64) -> LabelledSoup {
-    let packing = cluster_packing(n, seed);
-    let mut foam = mesh(&packing, h.max(0.02));
+    foam_of_balls(&cluster_packing(n, seed), h)
+}
+
+/// The core every ball-based built-in shares ([`cluster`], `lattice`): the foam of
+/// the power diagram of `packing`'s balls (each bubble its power cell ∩ its ball),
+/// meshed with edges about `h` long (clamped to at least 0.02) and labelled `[i, 0]`
+/// against the air, `[i, j]` with `i < j` in walls.
+pub(super) fn foam_of_balls(packing: &ClusterPacking, h: f64) -> LabelledSoup {
+    let mut foam = mesh(packing, h.max(0.02));
     orient_sheets(&mut foam);
     foam
 }

@@ -9,9 +9,12 @@
 //! - `cluster:N[,SEED]` — `N` bubbles (2..=64, regions 1..=N) of random radii packed
 //!   into a connected cluster with flat power-diagram walls ([`cluster`]). `SEED`
 //!   (a u64) defaults to 1; bare `cluster` is `cluster:8,1`.
+//! - `lattice:NX,NY,NZ[,SEED]` — `NX·NY·NZ` cells (at most 64, regions 1..=N) on a
+//!   cubic lattice of spacing 1 with seeded jitter, so that the power diagram is a
+//!   generic foam ([`lattice`]). Bare `lattice` is `lattice:3,3,3,1`.
 //!
 //! Each is meshed at its default edge length ([`double_edge`], [`triple_edge`],
-//! [`CLUSTER_EDGE`]). The double and triple bubbles are the exact minimal
+//! [`CLUSTER_EDGE`], [`LATTICE_EDGE`]). The double and triple bubbles are the exact minimal
 //! configurations (Plateau's 120° and 109.47° already hold); the cluster is only a
 //! plausible start that the dynamics relax. All are deterministic, welded (shared
 //! borders use the same vertices) and pass [`LabelledSoup::validate`].
@@ -19,10 +22,12 @@
 mod builder;
 mod cluster;
 mod double;
+mod lattice;
 mod triple;
 
 pub use cluster::{cluster, CLUSTER_EDGE};
 pub use double::{double_bubble, double_edge};
+pub use lattice::{lattice, lattice_packing, LATTICE_EDGE, LATTICE_MAX_CELLS};
 pub use triple::{triple_bubble, triple_edge};
 
 use super::LabelledSoup;
@@ -31,12 +36,12 @@ use super::LabelledSoup;
 /// scenes' budget (≈ 1.2k faces per bubble).
 pub const CLUSTER_MAX: u32 = 64;
 
-/// Whether `name` names a built-in foam (`double…`, `triple…`, `cluster…`, well formed
+/// Whether `name` names a built-in foam (`double…`, `triple…`, `cluster…`, `lattice…`, well formed
 /// or not), without building it: a cluster takes about a second to mesh, too long
 /// for telling a name from a path.
 pub fn is_foam_builtin(name: &str) -> bool {
     let kind = name.split_once(':').map_or(name, |(k, _)| k);
-    matches!(kind, "double" | "triple" | "cluster")
+    matches!(kind, "double" | "triple" | "cluster" | "lattice")
 }
 
 /// Parses a built-in foam name (see the module docs for the list and defaults).
@@ -98,8 +103,38 @@ pub fn parse_foam_builtin(name: &str) -> Option<Result<LabelledSoup, String>> {
             }
             Some(Ok(cluster(n, seed, CLUSTER_EDGE)))
         }
+        "lattice" => Some(parse_lattice(name, &parts)),
         _ => None,
     }
+}
+
+/// `lattice:NX,NY,NZ[,SEED]` (bare: `3,3,3,1`).
+fn parse_lattice(name: &str, parts: &[&str]) -> Result<LabelledSoup, String> {
+    let usage = || {
+        format!(
+            "{name}: expected NX,NY,NZ[,SEED] with positive integers, NX·NY·NZ in 2..={LATTICE_MAX_CELLS}, and SEED an unsigned integer"
+        )
+    };
+    let (dims, seed) = match parts {
+        [] => ([3, 3, 3], 1),
+        [x, y, z] | [x, y, z, _] => {
+            let dim = |p: &str| p.parse::<u32>().ok().filter(|&d| d >= 1);
+            let (Some(x), Some(y), Some(z)) = (dim(x), dim(y), dim(z)) else {
+                return Err(usage());
+            };
+            let seed = match parts.get(3) {
+                None => 1,
+                Some(p) => p.parse::<u64>().map_err(|_| usage())?,
+            };
+            ([x, y, z], seed)
+        }
+        _ => return Err(usage()),
+    };
+    let cells = dims.iter().try_fold(1u32, |n, &d| n.checked_mul(d));
+    if !cells.is_some_and(|n| (2..=LATTICE_MAX_CELLS).contains(&n)) {
+        return Err(usage());
+    }
+    Ok(lattice(dims[0], dims[1], dims[2], seed, LATTICE_EDGE))
 }
 
 /// Largest radius ratio `double:` accepts: the default edge is capped by the smaller
@@ -127,6 +162,8 @@ mod tests {
         assert_eq!(t, triple_bubble(0.5, triple_edge(0.5)));
         let c = parse_foam_builtin("cluster:3").unwrap().unwrap();
         assert_eq!(c, cluster(3, 1, CLUSTER_EDGE));
+        let l = parse_foam_builtin("lattice:2,1,1,4").unwrap().unwrap();
+        assert_eq!(l, lattice(2, 1, 1, 4, LATTICE_EDGE));
         assert_eq!(
             parse_foam_builtin("double:1").unwrap().unwrap_err(),
             format!(
@@ -148,6 +185,13 @@ mod tests {
             "cluster:65",
             "cluster:4,-1",
             "cluster:4,1,2",
+            "lattice:3,3",
+            "lattice:1,1,1",
+            "lattice:5,5,5",
+            "lattice:0,2,2",
+            "lattice:2,2,x",
+            "lattice:2,2,2,-1",
+            "lattice:2,2,2,1,1",
         ] {
             let e = parse_foam_builtin(bad).unwrap().unwrap_err();
             assert!(e.starts_with(&format!("{bad}: expected")), "{e}");
@@ -165,6 +209,8 @@ mod tests {
             "triple",
             "cluster:3,2",
             "cluster:0",
+            "lattice:2,1,1",
+            "lattice:x",
             "icosphere:3",
             "doubles:1",
             "cube",
