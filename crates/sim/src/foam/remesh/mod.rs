@@ -22,9 +22,15 @@ mod flip;
 mod sizing;
 mod smooth;
 mod split;
+mod t1;
 #[cfg(test)]
 mod tests;
 mod work;
+
+pub use t1::{
+    t1_transitions, t1_transitions_arrays, T1Event, T1Kind, T1Params, T1Report,
+    DEFAULT_T1_THRESHOLD,
+};
 
 use std::time::Instant;
 

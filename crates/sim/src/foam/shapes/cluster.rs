@@ -214,7 +214,7 @@ pub fn cluster(n: u32, seed: u64, h: f64) -> LabelledSoup {
 /// the power diagram of `packing`'s balls (each bubble its power cell ∩ its ball),
 /// meshed with edges about `h` long (clamped to at least 0.02) and labelled `[i, 0]`
 /// against the air, `[i, j]` with `i < j` in walls.
-pub(super) fn foam_of_balls(packing: &ClusterPacking, h: f64) -> LabelledSoup {
+pub(crate) fn foam_of_balls(packing: &ClusterPacking, h: f64) -> LabelledSoup {
     let mut foam = mesh(packing, h.max(0.02));
     orient_sheets(&mut foam);
     foam

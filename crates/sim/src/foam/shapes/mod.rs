@@ -25,7 +25,9 @@ mod double;
 mod lattice;
 mod triple;
 
-pub use cluster::{cluster, CLUSTER_EDGE};
+#[cfg(test)]
+pub(crate) use cluster::foam_of_balls;
+pub use cluster::{cluster, ClusterPacking, CLUSTER_EDGE};
 pub use double::{double_bubble, double_edge};
 pub use lattice::{lattice, lattice_packing, LATTICE_EDGE, LATTICE_MAX_CELLS};
 pub use triple::{triple_bubble, triple_edge};

@@ -1,0 +1,269 @@
+//! T1 transitions: the topology changes that let a foam coarsen (issue 15), run
+//! after the foam remesher, which itself never changes the border graph.
+//!
+//! Two operations, after HGF (Ishida et al. 2017, sdsgisd/HGF), whose vendored
+//! LosTopos does T1 in `LosTopos3D/t1transition.cpp` (`T1Transition::t1_pass`,
+//! `try_pull_vertex_apart_using_surface_tension`, `triangulate_popped_vertex`):
+//!
+//! - **short borders** ([`border_collapse`]): a Plateau border between two corners
+//!   shorter than [`T1Params::threshold`] target edges vanishes and the small
+//!   triangular film between the two regions at its ends takes its place (the 3D
+//!   neighbour swap). HGF gets there by an ordinary edge collapse followed by a vertex
+//!   pop; its pop only separates regions, so this step is done here as one operation
+//!   (see that module for why);
+//! - **invalid junctions** ([`pop`]): any vertex with an edge of four or more faces,
+//!   more than four borders, more than four regions, or two regions in contact only
+//!   there, is split by HGF's vertex pop, pulling one region's films off it along the
+//!   difference of the surface-tension pulls; repeated until every junction is a
+//!   Plateau one (or no pop is possible without a crossing).
+//!
+//! What was taken from HGF: the pop's face assignment and gap triangulation verbatim
+//! (`triangulate_popped_vertex`), its tendency (the area released by a trial pop),
+//! the rule that a pop must not introduce a collision (here: the exact intersection
+//! test of the new faces against every face near them), and running T1 as its own
+//! pass after the remesher's split / collapse / flip / smooth. What differs: the swap
+//! of a short border in one step, the pull direction from the films' tension instead
+//! of face centroids, and the candidate order (fewest invalid junctions left first).
+//!
+//! Volumes: each operation moves vertices by a fraction of an edge, so region volumes
+//! change slightly; the run's volume projection restores them to their (unchanged)
+//! targets. Velocities and thickness ride along in [`VertexAttributes`]: a new vertex
+//! takes the value of the vertex it came from (a collapsed border: the mean of its
+//! vertices), and `Conserved` channels are rescaled per component at the end as the
+//! remesher does.
+
+mod border_collapse;
+mod local;
+mod pop;
+#[cfg(test)]
+mod tests;
+
+use std::time::Instant;
+
+use super::work::Work;
+use super::{compact, conserved_integrals, restore_conserved, FoamRemeshError};
+use crate::foam::mesh::FoamMesh;
+use crate::foam::LabelledSoup;
+use crate::mesh::VertexAttributes;
+use crate::TriangleSoup;
+
+/// T1 controls, lengths in units of the remeshing target edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct T1Params {
+    /// A border shorter than this many target edges swaps (0 disables the swaps; the
+    /// invalid junctions are resolved whatever it is).
+    pub threshold: f64,
+}
+
+/// Default [`T1Params::threshold`]: a border under 0.4 target edges swaps. The film
+/// that replaces it has borders of 1.7× that, so it is not swapped straight back.
+pub const DEFAULT_T1_THRESHOLD: f64 = 0.4;
+
+impl Default for T1Params {
+    fn default() -> Self {
+        Self {
+            threshold: DEFAULT_T1_THRESHOLD,
+        }
+    }
+}
+
+/// Which operation a [`T1Event`] was.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum T1Kind {
+    /// A short border vanished and a film between its caps appeared.
+    BorderSwap,
+    /// An invalid junction was split.
+    VertexPop,
+}
+
+/// One T1 operation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct T1Event {
+    pub kind: T1Kind,
+    /// A swap: the three regions around the vanished border, then the two that now
+    /// share a film. A pop: the region pulled off, then the others at the vertex.
+    pub regions: Vec<u32>,
+    pub faces_removed: usize,
+    pub faces_added: usize,
+}
+
+/// What [`t1_transitions`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct T1Report {
+    pub events: Vec<T1Event>,
+    /// Short borders left as they were (their neighbourhood did not allow the swap).
+    pub swaps_refused: usize,
+    /// Invalid junctions left (no pop stays closed and crossing-free).
+    pub unresolved: usize,
+    pub ms: f64,
+}
+
+/// At most this many operations per call (a foam has few short borders at a time).
+const MAX_OPERATIONS: usize = 256;
+
+/// Runs the T1 pass on `foam` (see the module notes) with remeshing target edge
+/// `target_edge`, and compacts it when anything changed. `attrs` must have one value
+/// per vertex and comes back remapped. On error nothing is changed.
+pub fn t1_transitions(
+    foam: &mut LabelledSoup,
+    attrs: &mut VertexAttributes,
+    target_edge: f64,
+    params: &T1Params,
+) -> Result<T1Report, FoamRemeshError> {
+    let start = Instant::now();
+    FoamMesh::new(foam)?;
+    attrs.check_len(foam.soup.positions.len())?;
+    for (name, value) in [
+        ("target_edge", target_edge),
+        ("t1 threshold", params.threshold),
+    ] {
+        if !value.is_finite() || value < 0.0 || (name == "target_edge" && value == 0.0) {
+            return Err(FoamRemeshError::Param { name, value });
+        }
+    }
+    let mut report = T1Report::default();
+    let mut w = Work::new(
+        foam.soup.positions.clone(),
+        foam.soup.triangles.clone(),
+        foam.labels.clone(),
+    );
+    let conserved_before = conserved_integrals(&w, attrs);
+    let short = params.threshold * target_edge;
+    // The new film's circumradius: its borders are √3·ρ, clear of the threshold.
+    let rho = short.max(0.1 * target_edge);
+    // A pop moves its two vertices this far from the old one, each way (at most a
+    // quarter of the way to its nearest neighbour): the new border is 2·δ = ρ long.
+    let delta = 0.5 * rho;
+    let mut refused: Vec<Vec<u32>> = Vec::new();
+    while short > 0.0 && report.events.len() < MAX_OPERATIONS {
+        let Some(curve) = border_curves(&w)
+            .into_iter()
+            .filter(|c| curve_length(&w, c) < short && !refused.contains(c))
+            .min_by(|a, b| curve_length(&w, a).total_cmp(&curve_length(&w, b)))
+        else {
+            break;
+        };
+        // A smaller film where the first one would cross a neighbour.
+        let swap = [1.0, 0.5, 0.25]
+            .iter()
+            .find_map(|&s| border_collapse::collapse_border(&mut w, attrs, &curve, s * rho));
+        match swap {
+            Some(s) => report.events.push(T1Event {
+                kind: T1Kind::BorderSwap,
+                regions: s.ring.iter().chain(&s.caps).copied().collect(),
+                faces_removed: s.faces_removed,
+                faces_added: s.faces_added,
+            }),
+            None => refused.push(curve),
+        }
+    }
+    report.swaps_refused = refused.len();
+    let mut stuck: Vec<u32> = Vec::new();
+    while report.events.len() < MAX_OPERATIONS {
+        let Some(x) =
+            (0..w.pos.len() as u32).find(|&v| !stuck.contains(&v) && local::is_defect(&w, v))
+        else {
+            break;
+        };
+        let others = local::regions_at(&w, x);
+        match pop::resolve(&mut w, attrs, x, delta) {
+            Some((region, removed, added)) => report.events.push(T1Event {
+                kind: T1Kind::VertexPop,
+                regions: std::iter::once(region)
+                    .chain(others.into_iter().filter(|&r| r != region))
+                    .collect(),
+                faces_removed: removed,
+                faces_added: added,
+            }),
+            None => stuck.push(x),
+        }
+    }
+    report.unresolved = (0..w.pos.len() as u32)
+        .filter(|&v| local::is_defect(&w, v))
+        .count();
+    // Refused attempts leave dead vertices (and their attribute values) behind.
+    if !report.events.is_empty() || w.pos.len() > foam.soup.positions.len() {
+        let (new_foam, map, component) = compact(w, foam.regions);
+        attrs.renumber(&map);
+        restore_conserved(&new_foam, &component, attrs, &conserved_before);
+        *foam = new_foam;
+    }
+    report.ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok(report)
+}
+
+/// [`t1_transitions`] on a simulation's arrays (positions, triangles, one label pair
+/// per face). On error the arrays are untouched.
+pub fn t1_transitions_arrays(
+    positions: &mut Vec<glam::DVec3>,
+    triangles: &mut Vec<[u32; 3]>,
+    labels: &mut Vec<[u32; 2]>,
+    regions: u32,
+    attrs: &mut VertexAttributes,
+    target_edge: f64,
+    params: &T1Params,
+) -> Result<T1Report, FoamRemeshError> {
+    let mut foam = LabelledSoup {
+        soup: TriangleSoup::new(std::mem::take(positions), std::mem::take(triangles)),
+        labels: std::mem::take(labels),
+        regions,
+    };
+    let result = t1_transitions(&mut foam, attrs, target_edge, params);
+    *positions = foam.soup.positions;
+    *triangles = foam.soup.triangles;
+    *labels = foam.labels;
+    result
+}
+
+/// The Plateau borders between corners: maximal chains of 3-face edges whose inner
+/// vertices have exactly two border edges, each from corner to corner (closed loops
+/// and borders ending elsewhere are left out), as vertex lists.
+fn border_curves(w: &Work) -> Vec<Vec<u32>> {
+    let n = w.pos.len();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for e in w.edges() {
+        if e.degree == 3 {
+            adj[e.a as usize].push(e.b);
+            adj[e.b as usize].push(e.a);
+        }
+    }
+    let corner = |v: u32| adj[v as usize].len() >= 3;
+    let mut out = Vec::new();
+    for p in 0..n as u32 {
+        if !corner(p) {
+            continue;
+        }
+        for &first in &adj[p as usize] {
+            let mut curve = vec![p, first];
+            let mut prev = p;
+            let mut cur = first;
+            let mut ok = true;
+            while !corner(cur) {
+                let next: Vec<u32> = adj[cur as usize]
+                    .iter()
+                    .copied()
+                    .filter(|&u| u != prev)
+                    .collect();
+                if next.len() != 1 || curve.len() > n {
+                    ok = false;
+                    break;
+                }
+                prev = cur;
+                cur = next[0];
+                curve.push(cur);
+            }
+            // Each curve once: from its lower-numbered corner (ties: first edge).
+            if ok && cur != p && p < cur {
+                out.push(curve);
+            }
+        }
+    }
+    out
+}
+
+fn curve_length(w: &Work, curve: &[u32]) -> f64 {
+    curve
+        .windows(2)
+        .map(|e| w.pos[e[0] as usize].distance(w.pos[e[1] as usize]))
+        .sum()
+}
