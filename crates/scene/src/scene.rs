@@ -75,6 +75,9 @@ pub struct SimulationSection {
     /// Foams: the remesher's target edge at the Plateau borders as a fraction of
     /// `target_edge`, in (0, 1] (1: uniform); finer borders give truer Plateau angles.
     pub border_refinement: f64,
+    /// Foams: T1 transitions after each remeshing when given: a Plateau border shorter
+    /// than this many target edges swaps (0: none; invalid junctions are split anyway).
+    pub t1_threshold: Option<f64>,
 }
 
 impl Default for SimulationSection {
@@ -91,6 +94,7 @@ impl Default for SimulationSection {
             remesh_iterations: 5,
             target_edge: None,
             border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            t1_threshold: None,
         }
     }
 }

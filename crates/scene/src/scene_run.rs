@@ -35,6 +35,7 @@ pub fn run_config(scene: &Scene) -> Result<RunConfig> {
             iterations: s.remesh_iterations,
             target_edge: s.target_edge,
             border_refinement: s.border_refinement,
+            t1_threshold: s.t1_threshold,
         },
         film: f.film.clone(),
         bursting: f

@@ -20,6 +20,13 @@ pub struct RemeshConfig {
     pub iterations: usize,
     pub target_edge: Option<f64>,
     pub border_refinement: f64,
+    /// Foams: T1 transitions after each remeshing, `None` (the default): none. With
+    /// `Some(t)` a Plateau border shorter than `t` target edges swaps
+    /// ([`crate::foam::remesh::T1Params::threshold`]; 0: no swaps) and every invalid
+    /// junction is split. Off by default for now: on HGF's six-bubble sample the
+    /// films the pops create let the dynamics cross films later (21 crossing pairs
+    /// after 1,000 steps, `tests/foam_physics.rs`), until the contact-safe step lands.
+    pub t1_threshold: Option<f64>,
 }
 
 impl Default for RemeshConfig {
@@ -30,6 +37,7 @@ impl Default for RemeshConfig {
             iterations: 5,
             target_edge: None,
             border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            t1_threshold: None,
         }
     }
 }

@@ -21,6 +21,8 @@ pub enum RunError {
     TargetEdge(f64),
     #[error("border_radius must be finite and >= 0, got {0}")]
     BorderRadius(f64),
+    #[error("t1_threshold must be finite and >= 0, got {0}")]
+    T1Threshold(f64),
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error(transparent)]

@@ -21,6 +21,8 @@ mod wires;
 #[cfg(test)]
 mod foam_tests;
 #[cfg(test)]
+mod t1_tests;
+#[cfg(test)]
 mod tests;
 
 pub use borders::{BorderStats, BorderTube};
@@ -29,13 +31,13 @@ pub use config::{BurstTrigger, BurstingConfig, RemeshConfig, RunConfig, RunInput
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
-pub use remesher::{remesh_foam_simulation, remesh_simulation};
+pub use remesher::{remesh_foam_simulation, remesh_simulation, t1_foam_simulation};
 pub use topology_events::{TopologyEvent, TopologyKind};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
 use crate::foam::measure::FoamMetrics;
-use crate::foam::remesh::FoamRemeshParams;
+use crate::foam::remesh::{FoamRemeshParams, T1Params};
 use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
@@ -135,6 +137,12 @@ impl SimRun {
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
         remesh.border_refinement = config.remesh.border_refinement;
+        if let Some(threshold) = config.remesh.t1_threshold {
+            if !(threshold.is_finite() && threshold >= 0.0) {
+                return Err(RunError::T1Threshold(threshold));
+            }
+            remesh.t1 = Some(T1Params { threshold });
+        }
         FoamRemeshParams {
             border_refinement: remesh.border_refinement,
             ..FoamRemeshParams::default()
@@ -352,6 +360,18 @@ impl SimRun {
                     .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
                     .at(|| "after remeshing".into())?;
             }
+        }
+        // T1 transitions the remeshing made (foams).
+        for t1 in std::mem::take(&mut self.remesh.t1_events) {
+            self.push_topology_event(TopologyEvent {
+                kind: TopologyKind::T1,
+                regions: t1.regions,
+                step: report.step,
+                time: report.time,
+                liquid_removed: 0.0,
+                faces_removed: t1.faces_removed,
+                faces_added: t1.faces_added,
+            });
         }
         self.clock = Clock {
             step: report.step,
@@ -633,7 +653,6 @@ impl SimRun {
     }
 
     /// Queues a topology change for the next stats line.
-    #[allow(dead_code)] // the first producers (merge, T1, pinch, foam bursts) are on their way
     fn push_topology_event(&mut self, event: TopologyEvent) {
         self.pending_topology.push(event);
     }

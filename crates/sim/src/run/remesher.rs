@@ -5,7 +5,10 @@
 
 use super::error::{Context, RunError};
 use crate::dynamics::Simulation;
-use crate::foam::remesh::{remesh_foam_arrays, FoamRemeshParams, FoamRemeshReport};
+use crate::foam::remesh::{
+    remesh_foam_arrays, t1_transitions_arrays, FoamRemeshParams, FoamRemeshReport, T1Event,
+    T1Params, T1Report,
+};
 use crate::geometry::quality::MeshQuality;
 use crate::mesh::{restoring_scales, Channel, TransferRule, VertexAttributes};
 use crate::remesh::{remesh_compact, RemeshParams, RemeshReport};
@@ -16,6 +19,11 @@ pub(super) struct Remesher {
     pub(super) last: RemeshReport,
     /// Foams: [`FoamRemeshParams::border_refinement`].
     pub(super) border_refinement: f64,
+    /// Foams: the T1 pass after each remeshing ([`crate::foam::remesh::t1_transitions`]),
+    /// when on.
+    pub(super) t1: Option<T1Params>,
+    /// T1 operations since the run last took them (for its topology events).
+    pub(super) t1_events: Vec<T1Event>,
 }
 
 impl Remesher {
@@ -40,6 +48,8 @@ impl Remesher {
             },
             last: RemeshReport::default(),
             border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            t1: None,
+            t1_events: Vec::new(),
         })
     }
 
@@ -57,7 +67,14 @@ impl Remesher {
                 ..FoamRemeshParams::default()
             };
             let report = remesh_foam_simulation(sim, &params, Some(thickness))?;
-            return Ok(report.topology_changed);
+            let mut swapped = false;
+            if let Some(t1_params) = &self.t1 {
+                let target = self.params.target_edge.unwrap_or(report.target_edge);
+                let t1 = t1_foam_simulation(sim, target, t1_params, Some(thickness))?;
+                swapped = !t1.events.is_empty();
+                self.t1_events.extend(t1.events);
+            }
+            return Ok(report.topology_changed || swapped);
         }
         let report = remesh_simulation(sim, &self.params, Some(thickness))?;
         let changed = report.topology_changed;
@@ -160,6 +177,70 @@ pub fn remesh_foam_simulation(
         sim.project_region_volumes()
             .at(|| "volumes after remeshing the foam".into())?;
         // The projection stretches the films a little: keep ∫h dA as the remesher left it.
+        if let (Some(h), Some(before)) = (thickness, before) {
+            let scale = restoring_scales(&before, &liquid_per_component(sim, h));
+            for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
+                *h *= scale[c as usize];
+            }
+        }
+    }
+    Ok(report)
+}
+
+/// The T1 pass ([`crate::foam::remesh::t1_transitions`]) on a foam simulation, after
+/// its remeshing: short borders swap, invalid junctions split. Velocity, component and
+/// thickness are carried as in [`remesh_foam_simulation`]; when anything changed the
+/// simulation is rebuilt and its region volumes projected back onto their targets
+/// (which the T1 leaves as they were), keeping `∫h dA` as the pass left it.
+pub fn t1_foam_simulation(
+    sim: &mut Simulation,
+    target_edge: f64,
+    params: &T1Params,
+    mut thickness: Option<&mut Vec<f64>>,
+) -> Result<T1Report, RunError> {
+    let Some(labels) = sim.face_labels() else {
+        return Err(RunError::FoamRemesh);
+    };
+    let mut labels = labels.clone();
+    let mut soup = sim.to_soup();
+    let mut velocities = sim.velocities().to_vec();
+    let mut component: Vec<f64> = sim
+        .component_of_vertex()
+        .iter()
+        .map(|&c| c as f64)
+        .collect();
+    let mut attrs = VertexAttributes::new()
+        .with(Channel::new(
+            "velocity",
+            &mut velocities,
+            TransferRule::MassWeighted,
+        ))
+        .with(Channel::new(
+            "component",
+            &mut component,
+            TransferRule::MassWeighted,
+        ));
+    if let Some(h) = thickness.as_deref_mut() {
+        attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
+    }
+    let report = t1_transitions_arrays(
+        &mut soup.positions,
+        &mut soup.triangles,
+        &mut labels.labels,
+        labels.regions,
+        &mut attrs,
+        target_edge,
+        params,
+    )
+    .map_err(RunError::FoamRemesher)?;
+    drop(attrs);
+    if !report.events.is_empty() {
+        let component = component.iter().map(|&c| c.round() as u32).collect();
+        sim.replace_foam_mesh(soup, component, labels, velocities, None)
+            .at(|| "after a T1 transition".into())?;
+        let before = thickness.as_deref().map(|h| liquid_per_component(sim, h));
+        sim.project_region_volumes()
+            .at(|| "volumes after a T1 transition".into())?;
         if let (Some(h), Some(before)) = (thickness, before) {
             let scale = restoring_scales(&before, &liquid_per_component(sim, h));
             for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {

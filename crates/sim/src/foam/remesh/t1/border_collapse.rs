@@ -40,12 +40,14 @@ pub(super) struct Swap {
 }
 
 /// Replaces the border `curve` (its vertices from corner to corner, ≥ 2) by a
-/// triangular film of circumradius `rho`; `None` (nothing changed) when refused.
+/// triangular film of circumradius `rho` (at most half the distance to the nearest
+/// vertex around, times `shrink`); `None` (nothing changed) when refused.
 pub(super) fn collapse_border(
     w: &mut Work,
     attrs: &mut VertexAttributes,
     curve: &[u32],
     rho: f64,
+    shrink: f64,
 ) -> Option<Swap> {
     let (p, q) = (curve[0], *curve.last()?);
     if curve.len() < 2 || p == q {
@@ -190,7 +192,7 @@ pub(super) fn collapse_border(
         .iter()
         .map(|&u| w.pos[u as usize].distance(x_pos))
         .fold(f64::INFINITY, f64::min);
-    let rho = rho.min(0.5 * nearest);
+    let rho = rho.min(0.5 * nearest) * shrink;
     // Everything the edit needs, read before anything changes.
     let ring_fans: Vec<Vec<u32>> = ring_films
         .iter()
@@ -292,12 +294,7 @@ type Fan = Vec<(u32, u32)>;
 /// curve) to the other end; each with the spoke on its far side before it, i.e.
 /// `(face, spoke_before)` where `spoke_before` is shared with the previous face (the
 /// first one's: the start border's vertex). `None` if it is not a single fan.
-fn order_fan(
-    w: &Work,
-    fan: &[(u32, [u32; 2])],
-    curve: &[u32],
-    start: [u32; 2],
-) -> Option<Fan> {
+fn order_fan(w: &Work, fan: &[(u32, [u32; 2])], curve: &[u32], start: [u32; 2]) -> Option<Fan> {
     if fan.is_empty() {
         return None;
     }

@@ -146,7 +146,7 @@ pub fn t1_transitions(
         // A smaller film where the first one would cross a neighbour.
         let swap = [1.0, 0.5, 0.25]
             .iter()
-            .find_map(|&s| border_collapse::collapse_border(&mut w, attrs, &curve, s * rho));
+            .find_map(|&s| border_collapse::collapse_border(&mut w, attrs, &curve, rho, s));
         match swap {
             Some(s) => report.events.push(T1Event {
                 kind: T1Kind::BorderSwap,

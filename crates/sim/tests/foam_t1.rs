@@ -1,0 +1,147 @@
+//! Issue 15's T1 check: a jittered lattice of cells coarsens through T1 transitions
+//! with no intersection, every volume kept and the borders at Plateau's 120°.
+//!
+//! The fast test runs `lattice:2,2,2` briefly; the issue's `lattice:3,3,3` for 2,000
+//! steps runs with `BUBBLE_SLOW_TESTS=1` (`LATTICE_STEPS` overrides the count) and
+//! prints its figures:
+//! `BUBBLE_SLOW_TESTS=1 cargo test -p bubble-sim --test foam_t1 -- --nocapture`.
+
+mod common;
+
+use std::time::Instant;
+
+use bubble_sim::dynamics::SimParams;
+use bubble_sim::foam::intersect::find_intersections;
+use bubble_sim::foam::measure::FoamMetrics;
+use bubble_sim::foam::remesh::DEFAULT_T1_THRESHOLD;
+use bubble_sim::foam::shapes::{lattice, LATTICE_EDGE};
+use bubble_sim::foam::LabelledSoup;
+use bubble_sim::run::{RemeshConfig, RunConfig, SimRun};
+use common::foam_input;
+
+struct Figures {
+    t1: usize,
+    /// The first checked step with crossing films, and how many pairs.
+    first_crossing: Option<(usize, usize)>,
+    steps: u64,
+    secs: f64,
+    worst_volume: f64,
+    metrics: FoamMetrics,
+}
+
+fn foam_of(run: &SimRun) -> LabelledSoup {
+    LabelledSoup::from_parts(run.soup(), run.face_labels().unwrap().clone())
+}
+
+/// Runs `foam` for `steps` steps (remeshing every 10, T1 on; `T1_OFF=1`: off, for
+/// comparison), checking every `check` steps that it is valid (and recording the first
+/// step with crossing films), every step that each region holds its target within
+/// 1e-6, and that no target moved.
+fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
+    let config = RunConfig {
+        params: SimParams {
+            damping: std::env::var("DAMPING")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(5.0),
+            ..SimParams::default()
+        },
+        remesh: RemeshConfig {
+            every: 10,
+            t1_threshold: std::env::var("T1_OFF")
+                .is_err()
+                .then_some(DEFAULT_T1_THRESHOLD),
+            ..RemeshConfig::default()
+        },
+        ..RunConfig::default()
+    };
+    let mut run = SimRun::new(foam_input(foam, 500.0), config).unwrap();
+    let targets = run.simulation().unwrap().target_volumes().to_vec();
+    let start = Instant::now();
+    let (mut t1, mut worst_volume, mut first_crossing) = (0, 0.0f64, None);
+    for k in 1..=steps {
+        let rec = run.step().unwrap();
+        for g in &rec.regions {
+            let rel = (g.volume / g.target - 1.0).abs();
+            worst_volume = worst_volume.max(rel);
+            assert!(rel < 1e-6, "step {k}: {g:?}");
+        }
+        t1 += rec
+            .topology_events
+            .iter()
+            .filter(|e| e.kind.as_str() == "t1")
+            .count();
+        if k % check == 0 || k == steps {
+            let foam = foam_of(&run);
+            foam.validate().unwrap_or_else(|e| panic!("step {k}: {e}"));
+            let pairs = find_intersections(&foam.soup.positions, &foam.soup.triangles);
+            if first_crossing.is_none() && !pairs.is_empty() {
+                first_crossing = Some((k, pairs.len()));
+            }
+        }
+    }
+    assert_eq!(run.simulation().unwrap().target_volumes(), &targets[..]);
+    let foam = foam_of(&run);
+    Figures {
+        t1,
+        first_crossing,
+        steps: run.steps_done(),
+        secs: start.elapsed().as_secs_f64(),
+        worst_volume,
+        metrics: FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles),
+    }
+}
+
+fn report(name: &str, f: &Figures) {
+    let m = &f.metrics;
+    println!(
+        "{name}: {} steps in {:.1} s ({:.1} ms/step), {} T1 events, first crossing (step, pairs) {:?}, worst |V/V0 − 1| {:.1e}, \
+         border edges {} (4+: {}), border angle mean {:.3}° max {:.3}° off 120°, corners {} \
+         (regular {}), corner angle mean {:.3}° max {:.3}°",
+        f.steps,
+        f.secs,
+        1e3 * f.secs / f.steps.max(1) as f64,
+        f.t1,
+        f.first_crossing,
+        f.worst_volume,
+        m.border_edges,
+        m.border_edges_4plus,
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg,
+        m.border_vertices,
+        m.border_vertices_4,
+        m.corner_angle_mean_dev_deg,
+        m.corner_angle_max_dev_deg,
+    );
+}
+
+#[test]
+fn a_small_lattice_runs_through_t1s_clean() {
+    let f = coarsen(lattice(2, 2, 2, 1, LATTICE_EDGE), 60, 10);
+    report("lattice:2,2,2,1", &f);
+    assert_eq!(f.metrics.border_edges_4plus, 0);
+    // Not asserted here: the dynamics (with or without T1) let films cross on the
+    // lattice within 30 steps until issue 15's contact-safe step lands; the slow
+    // test asserts it.
+}
+
+#[test]
+fn the_lattice_coarsens_for_2000_steps() {
+    if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
+        eprintln!("skipped: set BUBBLE_SLOW_TESTS=1 to run the 3×3×3 lattice for 2,000 steps");
+        return;
+    }
+    let steps = std::env::var("LATTICE_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2000);
+    let f = coarsen(lattice(3, 3, 3, 1, LATTICE_EDGE), steps, 100);
+    report("lattice:3,3,3,1", &f);
+    assert_eq!(f.first_crossing, None, "films crossed");
+    assert_eq!(f.metrics.border_edges_4plus, 0);
+    assert!(
+        f.metrics.border_angle_max_dev_deg < 2.0,
+        "border angles up to {:.2}° off 120°",
+        f.metrics.border_angle_max_dev_deg
+    );
+}
