@@ -125,6 +125,12 @@ fn a_small_lattice_runs_through_t1s_clean() {
     // test asserts it.
 }
 
+/// The issue's check. FAILS today, on the crossings: measured (2 shared cores, test
+/// profile) with T1 on, 2,000 steps in 216 s (108 ms/step), 19 T1 events, first
+/// crossing at step 200 (9 pairs), volumes within 9.9e-11, no 4+-face edge at the
+/// end, border angles 8.5° mean / 174° max off 120°; with `T1_OFF=1`, first crossing
+/// at step 400 (10 pairs), 5.4° / 135°. The step is not contact-safe yet (issue 15's
+/// first part); the T1 operations themselves are checked crossing-free.
 #[test]
 fn the_lattice_coarsens_for_2000_steps() {
     if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
