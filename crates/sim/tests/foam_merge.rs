@@ -172,14 +172,26 @@ fn separate_bubbles_are_one_foam_only_when_merging() {
     assert_eq!(run.bubble_ids(), [0, 1]);
     let run = SimRun::new(thrown(2, 1.0, 1.0, 1.0, 0.0), config(1.0, false)).unwrap();
     assert!(run.face_labels().is_none());
-    // Pops keep them plain until foams can pop.
+    // Pops of a merging run burst the bubble's outer wall, as in any foam.
     let mut c = config(1.0, true);
     c.bursts.push(bubble_sim::run::ScheduledBurst {
         bubble: 0,
         at: bubble_sim::run::BurstTrigger::Step(5),
     });
-    let run = SimRun::new(thrown(2, 1.0, 1.0, 1.0, 0.0), c).unwrap();
-    assert!(run.face_labels().is_none());
+    let mut run = SimRun::new(thrown(2, 1.0, 1.0, 1.0, 0.0), c).unwrap();
+    assert!(run.face_labels().is_some());
+    let events: Vec<String> = (0..5)
+        .flat_map(|_| {
+            run.step().unwrap().to_json()["events"]
+                .as_array()
+                .unwrap()
+                .clone()
+        })
+        .map(|e| e["event"].as_str().unwrap().to_owned())
+        .collect();
+    assert_eq!(events, ["burst"]);
+    let sim = run.simulation().unwrap();
+    assert!(!sim.is_closed_region(1) && sim.is_closed_region(2));
 }
 
 /// The pair, radius 1 and 1.5, thrown together: returns the run after the
