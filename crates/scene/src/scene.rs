@@ -56,6 +56,8 @@ pub struct SceneFile {
     /// Scheduled pops.
     #[serde(default, rename = "burst")]
     pub bursts: Vec<BurstSection>,
+    /// Films that touch: merging into walls.
+    pub contact: Option<ContactSection>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -78,6 +80,9 @@ pub struct SimulationSection {
     /// Contact without interpenetration (`SimParams::collision_safe`): no step lets
     /// two films pass through each other. `false` only to compare.
     pub collision_safe: bool,
+    /// Foams: T1 transitions after each remeshing when given: a Plateau border shorter
+    /// than this many target edges swaps (0: none; invalid junctions are split anyway).
+    pub t1_threshold: Option<f64>,
     /// Open films pinch off once their neck is shorter than this many target edges
     /// (0: never); default `bubble_sim::pinch::DEFAULT_PINCH_LOOP_EDGES`.
     pub pinch_loop_edges: Option<f64>,
@@ -98,6 +103,7 @@ impl Default for SimulationSection {
             target_edge: None,
             border_refinement: bubble_sim::foam::remesh::DEFAULT_BORDER_REFINEMENT,
             collision_safe: true,
+            t1_threshold: None,
             pinch_loop_edges: None,
         }
     }
@@ -190,6 +196,10 @@ pub struct BubbleSection {
     /// in order (one entry moves them all alike).
     #[serde(default)]
     pub wire_velocity: Vec<[f64; 3]>,
+    /// Initial velocity of every vertex of the entry (scene units/s), e.g. to throw
+    /// bubbles at each other; `[[bubble]]` and `[[cluster]]` only.
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
     /// Wire films on one ring only: blow into the film until a bubble pinches off
     /// (`bubble_sim::run::BlowConfig`; the model is in README.md's "Blowing").
     #[serde(default)]
@@ -433,6 +443,34 @@ pub struct BurstSection {
     pub step: Option<u64>,
 }
 
+/// `[contact]`: films of different bubbles that come within `merge_distance` (a
+/// fraction of the remeshing target edge) merge into one wall, so bubbles that
+/// touch become a double bubble. Absent: bubbles never merge.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSection {
+    pub merge: bool,
+    pub merge_distance: f64,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        Self {
+            merge: true,
+            merge_distance: bubble_sim::foam::merge::DEFAULT_MERGE_DISTANCE,
+        }
+    }
+}
+
+impl ContactSection {
+    /// The run's merge parameters, `None` when merging is off.
+    pub fn merge_params(&self) -> Option<bubble_sim::foam::merge::MergeParams> {
+        self.merge.then_some(bubble_sim::foam::merge::MergeParams {
+            distance: self.merge_distance,
+        })
+    }
+}
+
 /// A parsed scene and the directory its relative paths refer to.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -486,6 +524,7 @@ impl Scene {
             wire_radius: None,
             wire_material: None,
             wire_velocity: Vec::new(),
+            velocity: None,
             blow: None,
         };
         let file = if is_wire_shape(mesh) {
@@ -608,6 +647,14 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
         if b.wire_velocity.iter().flatten().any(|v| !v.is_finite()) {
             bail!("{name}: {kind} {i}: wire_velocity must be finite");
         }
+        if let Some(v) = b.velocity {
+            if kind == "wire_film" {
+                bail!("{name}: {kind} {i}: velocity belongs to [[bubble]] and [[cluster]] entries (wires move with wire_velocity)");
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                bail!("{name}: {kind} {i}: velocity must be finite");
+            }
+        }
         if let Some(blow) = &b.blow {
             if kind != "wire_film" {
                 bail!("{name}: {kind} {i}: blow belongs to [[wire_film]] entries");
@@ -619,6 +666,13 @@ fn validate(f: &SceneFile, name: &str) -> Result<()> {
                 bail!("{name}: {kind} {i}: blow needs [simulation] volume_correction = \"normal\"");
             }
         }
+    }
+    if let Some(c) = &f.contact {
+        bubble_sim::foam::merge::MergeParams {
+            distance: c.merge_distance,
+        }
+        .validate()
+        .map_err(|e| anyhow::anyhow!("{name}: [contact]: {e}"))?;
     }
     if let Some(film) = &f.film {
         film.validate()

@@ -15,6 +15,7 @@ pub mod borders;
 pub mod burst;
 pub mod intersect;
 pub mod measure;
+pub mod merge;
 pub mod mesh;
 pub mod remesh;
 pub mod shapes;

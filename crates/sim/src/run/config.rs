@@ -20,6 +20,13 @@ pub struct RemeshConfig {
     pub iterations: usize,
     pub target_edge: Option<f64>,
     pub border_refinement: f64,
+    /// Foams: T1 transitions after each remeshing, `None` (the default): none. With
+    /// `Some(t)` a Plateau border shorter than `t` target edges swaps
+    /// ([`crate::foam::remesh::T1Params::threshold`]; 0: no swaps) and every invalid
+    /// junction is split. Off by default for now: on HGF's six-bubble sample the
+    /// films the pops create let the dynamics cross films later (21 crossing pairs
+    /// after 1,000 steps, `tests/foam_physics.rs`), until the contact-safe step lands.
+    pub t1_threshold: Option<f64>,
 }
 
 impl Default for RemeshConfig {
@@ -30,6 +37,7 @@ impl Default for RemeshConfig {
             iterations: 5,
             target_edge: None,
             border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
+            t1_threshold: None,
         }
     }
 }
@@ -90,6 +98,11 @@ pub struct RunConfig {
     /// cross-section `(√3 − π/2) r²`, see [`crate::thickness::BorderLiquid`]); `None`:
     /// a fifth of the remeshing target edge. Their liquid then follows the film flow.
     pub border_radius: Option<f64>,
+    /// Films of different bubbles that come within this distance merge into a wall
+    /// ([`crate::foam::merge`]); `None`: bubbles pass through each other. With it,
+    /// a run of two or more separate closed bubbles simulates them as one labelled
+    /// foam (bubble `k` is region `k + 1`; pops then burst walls).
+    pub merge: Option<crate::foam::merge::MergeParams>,
     /// An open film pinches off once its neck (the shortest level curve of the
     /// distance from a rim, [`crate::pinch`]) is shorter than this many remeshing
     /// target edges; `None`: [`crate::pinch::DEFAULT_PINCH_LOOP_EDGES`], 0: never.
@@ -122,4 +135,6 @@ pub struct RunInput {
     /// Per face of `soup`, the regions on its two sides (a foam); `None`: every
     /// closed component is one bubble, as before foams.
     pub labels: Option<FaceLabels>,
+    /// Per-vertex initial velocity (scene units/s); empty: at rest.
+    pub velocities: Vec<DVec3>,
 }

@@ -15,6 +15,7 @@ mod error;
 mod flow;
 mod foam_burst;
 mod hole;
+mod merging;
 mod pinch;
 mod record;
 mod remesher;
@@ -23,6 +24,8 @@ mod wires;
 
 #[cfg(test)]
 mod foam_tests;
+#[cfg(test)]
+mod t1_tests;
 #[cfg(test)]
 mod tests;
 
@@ -36,13 +39,13 @@ pub use config::{
 pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
-pub use remesher::{remesh_foam_simulation, remesh_simulation};
+pub use remesher::{remesh_foam_simulation, remesh_simulation, t1_foam_simulation};
 pub use topology_events::{TopologyEvent, TopologyKind};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
 use crate::foam::measure::FoamMetrics;
-use crate::foam::remesh::FoamRemeshParams;
+use crate::foam::remesh::{FoamRemeshParams, T1Params};
 use crate::foam::{FaceLabels, LabelledSoup};
 use crate::geometry::quality::MeshQuality;
 use crate::thickness::ThicknessStats;
@@ -110,6 +113,11 @@ pub struct SimRun {
     borders: Option<crate::thickness::BorderLiquid>,
     /// The radius the borders started with.
     border_radius0: f64,
+    /// Films of different bubbles closer than this merge ([`RunConfig::merge`]).
+    merge: Option<crate::foam::merge::MergeParams>,
+    /// Region pairs merged lately, with the step of their last merge: the walls
+    /// whose sheets may zip further.
+    zipping: Vec<([u32; 2], u64)>,
     /// Open films pinch once their neck is shorter than this many target edges (0: never).
     pinch_loop_edges: f64,
     /// Scene index the next film made by a pinch gets (after every scene entry).
@@ -134,6 +142,16 @@ impl SimRun {
     /// `k + 1`, see `foam_burst.rs`).
     pub fn new(input: RunInput, config: RunConfig) -> Result<Self, RunError> {
         let n_bubbles = input.ior.len();
+        // Merging: separate closed bubbles become one labelled foam (bubble k is
+        // region k + 1, as the foam's pops number them) so a merge can give them a
+        // wall.
+        let mut input = input;
+        if let Some(m) = &config.merge {
+            m.validate().map_err(RunError::Params)?;
+            if input.labels.is_none() && input.wires.is_empty() {
+                input.labels = merging::labels_for_merging(&input.soup, &input.component);
+            }
+        }
         let schedule = match &input.labels {
             Some(labels) => {
                 if let Some((b, why)) = config
@@ -152,6 +170,17 @@ impl SimRun {
         };
         let wall_schedule =
             foam_burst::WallSchedule::new(&config.wall_bursts, input.labels.as_ref())?;
+        let velocities = std::mem::take(&mut input.velocities);
+        if !velocities.is_empty() && velocities.len() != input.soup.positions.len() {
+            return Err(RunError::Params(format!(
+                "{} initial velocities for {} vertices",
+                velocities.len(),
+                input.soup.positions.len()
+            )));
+        }
+        if velocities.iter().any(|v| !v.is_finite()) {
+            return Err(RunError::Params("initial velocities must be finite".into()));
+        }
         let auto_edge =
             MeshQuality::measure(&input.soup.positions, &input.soup.triangles).edge_length_mean;
         let mut remesh = Remesher::new(
@@ -162,6 +191,12 @@ impl SimRun {
         // Wire films: split rim edges land on the wire, rim vertices never move.
         remesh.params.wires = input.wires.clone();
         remesh.border_refinement = config.remesh.border_refinement;
+        if let Some(threshold) = config.remesh.t1_threshold {
+            if !(threshold.is_finite() && threshold >= 0.0) {
+                return Err(RunError::T1Threshold(threshold));
+            }
+            remesh.t1 = Some(T1Params { threshold });
+        }
         FoamRemeshParams {
             border_refinement: remesh.border_refinement,
             ..FoamRemeshParams::default()
@@ -175,6 +210,14 @@ impl SimRun {
             }
             None => Simulation::with_params(input.soup, input.component, config.params)?,
         };
+        if !velocities.is_empty() {
+            for (v, &u) in sim.velocities_mut().iter_mut().zip(&velocities) {
+                *v = u;
+            }
+            for &p in sim.pinned().to_vec().iter() {
+                sim.velocities_mut()[p as usize] = DVec3::ZERO;
+            }
+        }
         if config.remesh.every > 0 {
             remesh.run(&mut sim, &mut thickness_nm)?;
         }
@@ -251,6 +294,8 @@ impl SimRun {
             pending: Vec::new(),
             pending_topology: Vec::new(),
             holes: Vec::new(),
+            merge: config.merge,
+            zipping: Vec::new(),
         })
     }
 
@@ -368,6 +413,11 @@ impl SimRun {
         )? {
             self.wires_version += 1;
         }
+        // Merging: after the dynamics, before the film flow and remeshing.
+        let merged = self.merge_due()?;
+        let Some(sim) = self.sim.as_mut() else {
+            return Ok(self.step_empty());
+        };
         let edge = self.remesh.params.target_edge.unwrap_or(self.auto_edge);
         let soon = pinch::remesh_soon(
             &mut self.remesh_soon,
@@ -376,8 +426,9 @@ impl SimRun {
             self.remesh_every,
             edge,
         );
-        let remesh_due =
-            soon || (self.remesh_every > 0 && report.step % self.remesh_every as u64 == 0);
+        // A merge leaves slivers where the strips join the new border: remesh now.
+        let remesh_due = soon
+            || (self.remesh_every > 0 && (merged || report.step % self.remesh_every as u64 == 0));
         let t = Instant::now();
         if let Some(flow) = &mut self.flow {
             // The remesher measures the liquid on the current areas: no interval may
@@ -397,7 +448,7 @@ impl SimRun {
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut remesh_ms = 0.0;
-        let mut topology_changed = false;
+        let mut topology_changed = merged;
         if remesh_due {
             let t = Instant::now();
             let before = self
@@ -420,6 +471,18 @@ impl SimRun {
                     .on_topology_change(sim.positions(), sim.triangles(), sim.topology())
                     .at(|| "after remeshing".into())?;
             }
+        }
+        // T1 transitions the remeshing made (foams).
+        for t1 in std::mem::take(&mut self.remesh.t1_events) {
+            self.push_topology_event(TopologyEvent {
+                kind: TopologyKind::T1,
+                regions: t1.regions,
+                step: report.step,
+                time: report.time,
+                liquid_removed: 0.0,
+                faces_removed: t1.faces_removed,
+                faces_added: t1.faces_added,
+            });
         }
         self.clock = Clock {
             step: report.step,
