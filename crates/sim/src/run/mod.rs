@@ -204,11 +204,17 @@ impl SimRun {
         .validate()
         .map_err(RunError::FoamRemesher)?;
         let mut thickness_nm = input.thickness_nm;
+        // Contact guards films that can meet. A lone plain surface can only fold onto
+        // itself, which the remesher cleans up, and clamping its vertices there only
+        // makes slivers (a scanned bunny stalled at dt ≈ 1e-7 with it on).
+        let mut params = config.params;
+        let components = input.component.iter().max().map_or(0, |&c| c as usize + 1);
+        if input.labels.is_none() && components <= 1 {
+            params.collision_safe = false;
+        }
         let mut sim = match input.labels {
-            Some(labels) => {
-                Simulation::with_labels(input.soup, input.component, labels, config.params)?
-            }
-            None => Simulation::with_params(input.soup, input.component, config.params)?,
+            Some(labels) => Simulation::with_labels(input.soup, input.component, labels, params)?,
+            None => Simulation::with_params(input.soup, input.component, params)?,
         };
         if !velocities.is_empty() {
             for (v, &u) in sim.velocities_mut().iter_mut().zip(&velocities) {
@@ -345,6 +351,11 @@ impl SimRun {
     pub fn set_params(&mut self, params: SimParams) -> Result<(), RunError> {
         params.validate().map_err(RunError::Params)?;
         if let Some(sim) = &mut self.sim {
+            let mut params = params;
+            // A lone plain surface stays unguarded (see `SimRun::new`).
+            if sim.face_labels().is_none() && sim.num_components() <= 1 {
+                params.collision_safe = false;
+            }
             sim.set_params(params)?;
         }
         Ok(())
