@@ -1297,9 +1297,18 @@ impl Simulation {
         let Some(foam) = self.foam.as_mut() else {
             unreachable!("finish_foam_step runs only for foams");
         };
+        let failure = |f: FoamFailure| match f {
+            FoamFailure::BadFace(face) => {
+                blow_up(format!("triangle {face} inverted or degenerate"))
+            }
+            FoamFailure::Collapsed { region, volume } => {
+                blow_up(format!("region {region} volume {volume} collapsed"))
+            }
+            FoamFailure::Singular { region } => Failure::Error(SimError::DetachedRegion { region }),
+        };
         let s = &mut self.scratch;
         let start = Instant::now();
-        let correction = foam
+        let mut correction = foam
             .correct(
                 &view,
                 &self.positions,
@@ -1309,18 +1318,7 @@ impl Simulation {
                 MAX_VOLUME_ITERATIONS,
                 Some(dt),
             )
-            .map_err(|f| match f {
-                FoamFailure::BadFace(face) => {
-                    blow_up(format!("triangle {face} inverted or degenerate"))
-                }
-                FoamFailure::Collapsed { region, volume } => {
-                    blow_up(format!("region {region} volume {volume} collapsed"))
-                }
-                FoamFailure::Singular { region } => {
-                    Failure::Error(SimError::DetachedRegion { region })
-                }
-            })?;
-        let mut correction = correction;
+            .map_err(failure)?;
         if self.params.collision_safe {
             match self
                 .contact
@@ -1344,17 +1342,7 @@ impl Simulation {
                                 MAX_VOLUME_ITERATIONS,
                                 Some(dt),
                             )
-                            .map_err(|f| match f {
-                                FoamFailure::BadFace(face) => {
-                                    blow_up(format!("triangle {face} inverted or degenerate"))
-                                }
-                                FoamFailure::Collapsed { region, volume } => {
-                                    blow_up(format!("region {region} volume {volume} collapsed"))
-                                }
-                                FoamFailure::Singular { region } => {
-                                    Failure::Error(SimError::DetachedRegion { region })
-                                }
-                            })?;
+                            .map_err(failure)?;
                         let again =
                             self.contact
                                 .check(&self.positions, &self.triangles, &mut s.xn, true);

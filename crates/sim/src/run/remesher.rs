@@ -192,22 +192,46 @@ pub fn remesh_foam_simulation(
         *h = new;
     }
     if report.positions_changed || report.topology_changed {
-        let component = component.iter().map(|&c| c.round() as u32).collect();
-        sim.replace_foam_mesh(soup, component, labels, velocities, None)
-            .at(|| "after remeshing the foam".into())?;
         // The remesher keeps each volume within its budget, not exactly.
-        let before = thickness.as_deref().map(|h| liquid_per_component(sim, h));
-        sim.project_region_volumes()
-            .at(|| "volumes after remeshing the foam".into())?;
-        // The projection stretches the films a little: keep ∫h dA as the remesher left it.
-        if let (Some(h), Some(before)) = (thickness, before) {
-            let scale = restoring_scales(&before, &liquid_per_component(sim, h));
-            for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
-                *h *= scale[c as usize];
-            }
-        }
+        install_foam_edit(
+            sim,
+            soup,
+            &component,
+            labels,
+            velocities,
+            thickness,
+            "remeshing the foam",
+        )?;
     }
     Ok(report)
+}
+
+/// Installs a foam edited by the remesher or a T1 pass (`component` carried as a
+/// mass-weighted channel, so rounding recovers it), then projects the region volumes
+/// back onto their targets; the projection stretches the films a little, so `∫h dA`
+/// per component is restored to what the edit left.
+fn install_foam_edit(
+    sim: &mut Simulation,
+    soup: TriangleSoup,
+    component: &[f64],
+    labels: crate::foam::FaceLabels,
+    velocities: Vec<glam::DVec3>,
+    thickness: Option<&mut Vec<f64>>,
+    what: &str,
+) -> Result<(), RunError> {
+    let component = component.iter().map(|&c| c.round() as u32).collect();
+    sim.replace_foam_mesh(soup, component, labels, velocities, None)
+        .at(|| format!("after {what}"))?;
+    let before = thickness.as_deref().map(|h| liquid_per_component(sim, h));
+    sim.project_region_volumes()
+        .at(|| format!("volumes after {what}"))?;
+    if let (Some(h), Some(before)) = (thickness, before) {
+        let scale = restoring_scales(&before, &liquid_per_component(sim, h));
+        for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
+            *h *= scale[c as usize];
+        }
+    }
+    Ok(())
 }
 
 /// Whether `soup`, a remeshing of the simulation's surface, has faces that meet
@@ -269,18 +293,15 @@ pub fn t1_foam_simulation(
     .map_err(RunError::FoamRemesher)?;
     drop(attrs);
     if !report.events.is_empty() {
-        let component = component.iter().map(|&c| c.round() as u32).collect();
-        sim.replace_foam_mesh(soup, component, labels, velocities, None)
-            .at(|| "after a T1 transition".into())?;
-        let before = thickness.as_deref().map(|h| liquid_per_component(sim, h));
-        sim.project_region_volumes()
-            .at(|| "volumes after a T1 transition".into())?;
-        if let (Some(h), Some(before)) = (thickness, before) {
-            let scale = restoring_scales(&before, &liquid_per_component(sim, h));
-            for (h, &c) in h.iter_mut().zip(sim.component_of_vertex()) {
-                *h *= scale[c as usize];
-            }
-        }
+        install_foam_edit(
+            sim,
+            soup,
+            &component,
+            labels,
+            velocities,
+            thickness,
+            "a T1 transition",
+        )?;
     }
     Ok(report)
 }
