@@ -74,6 +74,38 @@ fn film_colour_matches_colour_science_every_row() {
     eprintln!("worst |error| against colour-science (in AP1) over {n} rows: {worst:e}");
 }
 
+/// The rim of a bubble, where Bubble and Cycles part (README, "Against Cycles"): 60–87.5°
+/// of incidence, which the shared table (0° and 45°) does not reach. The reference is
+/// tmm + colour-science under the shared table's definition, written by
+/// `scripts/film_angle_compare.py --reference-csv`; it holds Bubble's integral to it, so
+/// the Cycles differences that script prints are Cycles' own.
+#[test]
+fn film_colour_matches_tmm_at_grazing_incidence() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/film_colour_grazing_tmm.csv"
+    );
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let (mut n, mut grazing, mut worst) = (0, 0, 0.0f64);
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let v: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap()).collect();
+        let want = apply(rec709_to_ap1(), [v[3], v[4], v[5]]);
+        let got = film_ap1_unmapped(&FilmStack::in_air(v[0]), v[1], v[2].to_radians().cos());
+        for c in 0..3 {
+            let err = (got.r[c] - want[c]).abs();
+            worst = worst.max(err);
+            assert!(err < 1e-3, "{line}: got {:?}, want {want:?}", got.r);
+        }
+        n += 1;
+        grazing += usize::from(v[2] >= 80.0);
+    }
+    assert!(
+        n >= 30 && grazing >= 12,
+        "only {n} rows, {grazing} at 80° or more"
+    );
+    eprintln!("worst |error| against tmm at 60–87.5° (in AP1) over {n} rows: {worst:e}");
+}
+
 #[test]
 fn film_colour_lossless_r_plus_t_is_white() {
     let stack = FilmStack::in_air(1.33);
