@@ -19,6 +19,8 @@ bilinearly in Bubble's equirect convention (crates/render/src/env/coords.rs), ea
 - `cycles`: Cycles' thin film (Belcour-Barla series to m = 3, equal-energy CMFs
   normalised per Rec.709 channel, clamped to [0, 1]; film_angle_compare.py's "BB m<=3",
   which matches Cycles' renders), products in Rec.709.
+`spectral, mapped` is `spectral` brought into Rec.709 per pixel the way Bubble writes its
+EXR (desaturated toward the grey of the same luminance until no channel is negative).
 It prints the ring means of each model and, given cycles_compare.py's output folder, of
 the Bubble and Cycles renders there (same rings, same pixels).
 
@@ -122,6 +124,19 @@ def spectral_tables(ior, d_nm, angles, depth):
     return out
 
 
+def desaturate_to_rec709(x):
+    """Bubble's output mapping (crates/render/src/colour/gamut.rs, `desaturate_to_gamut`,
+    applied per pixel when an EXR is written in Rec.709): a colour with a negative channel
+    moves toward the grey of its luminance until none is negative."""
+    w = np.array([0.2126, 0.7152, 0.0722])
+    y = (x * w).sum(-1, keepdims=True)
+    d = x - y
+    lo = d.min(-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(lo < 0, np.minimum(1.0, y / -lo), 1.0)
+    return np.where(y > 0, np.maximum(y + s * d, 0.0), 0.0)
+
+
 def reflect(d, n):
     return d - 2.0 * np.sum(d * n, axis=-1, keepdims=True) * n
 
@@ -200,6 +215,7 @@ def main():
     tables = colour_tables(a.ior, a.thickness, angles)
     tables["spectral"] = spectral_tables(a.ior, a.thickness, angles, a.depth)
     images = analytic(a, env, tables, angles)
+    images["spectral, mapped"] = desaturate_to_rec709(images["spectral"])
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     import cycles_compare as cc
 
@@ -221,7 +237,7 @@ def main():
     pairs = [("d65", "cycles"), ("d65-ap1", "cycles"), ("spectral", "cycles")]
     if a.renders:
         pairs += [("Bubble render", "Cycles render"), ("Bubble render", "d65-ap1"),
-                  ("Bubble render", "spectral"),
+                  ("Bubble render", "spectral"), ("Bubble render", "spectral, mapped"),
                   ("Cycles render", "cycles")]
     print("\nRatios, R, G, B:\n")
     print("| ring | " + " | ".join(f"{x} / {y}" for x, y in pairs) + " |")
