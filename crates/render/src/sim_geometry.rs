@@ -45,8 +45,7 @@ pub fn bubble_meshes(run: &SimRun) -> Vec<BubbleMesh> {
             positions: h.positions.iter().map(|p| p.as_vec3()).collect(),
             triangles: h.triangles,
             thickness_nm: h.thickness_nm.iter().map(|&h| h as f32).collect(),
-            // a hole does not say whose film it was: the first bubble's
-            ior: ior.first().map_or(1.33, |&n| n as f32),
+            ior: h.ior as f32,
         });
     }
     meshes
@@ -111,7 +110,8 @@ mod tests {
     use bubble_sim::run::{BurstReason, BurstingConfig, RemeshConfig, RunConfig, RunInput};
 
     /// Two icospheres side by side, the second popped with a slow hole: both layouts
-    /// hold the live bubble and the hole, with the same vertices.
+    /// hold the live bubble and the hole, with the same vertices, and the hole keeps
+    /// the popped bubble's film index (not the first bubble's).
     #[test]
     fn both_layouts_hold_the_live_bubbles_then_the_holes() {
         let mut soup = bubble_sim::shapes::icosphere(2);
@@ -125,7 +125,7 @@ mod tests {
         let input = RunInput {
             component: [vec![0; n0], vec![1; n - n0]].concat(),
             thickness_nm: (0..n).map(|i| 300.0 + i as f64).collect(),
-            ior: vec![1.33; 2],
+            ior: vec![1.33, 1.45],
             soup,
             ..RunInput::default()
         };
@@ -150,6 +150,7 @@ mod tests {
         let meshes = bubble_meshes(&run);
         assert_eq!(meshes.len(), 2, "the live bubble, then the hole");
         assert_eq!(meshes[0].positions.len(), n0);
+        assert_eq!((meshes[0].ior, meshes[1].ior), (1.33, 1.45));
         let flat = FlatFilms::new(&run);
         let (p, t, c, h) = (
             flat.positions(),

@@ -306,6 +306,8 @@ fn the_threshold_bursts_the_thinnest_wall_and_its_film_opens_as_a_hole() {
             *h = 100.0;
         }
     }
+    // A film index other than the renderers' 1.33 default, which the hole must keep.
+    input.ior = vec![1.41];
     let mut cfg = config(1.0);
     cfg.film = Some(ThicknessParams::default());
     cfg.bursting = BurstingConfig {
@@ -333,6 +335,7 @@ fn the_threshold_bursts_the_thinnest_wall_and_its_film_opens_as_a_hole() {
     let holes = run.hole_meshes();
     assert_eq!(holes.len(), 1);
     assert!(holes[0].triangles.len() < e.faces_removed);
+    assert_eq!(holes[0].ior, 1.41, "the hole is shaded as the foam's film");
     assert!(run.topology_version > 0);
     // Nothing thin left: no further burst.
     assert!(run.step().unwrap().topology_events.is_empty());

@@ -258,6 +258,12 @@ impl SimRun {
                         .sum::<f64>()
             })
             .sum();
+        // A foam is one component; its film index is the burst wall's.
+        let ior = removed
+            .first()
+            .map(|&f| sim.component_of_vertex()[old_triangles[f as usize][0] as usize] as usize)
+            .and_then(|c| self.ior.get(c).copied())
+            .unwrap_or(1.33);
         let hole = (self.hole_duration > 0.0 && !removed.is_empty()).then(|| {
             let mut remap = vec![u32::MAX; old_positions.len()];
             let (mut pos, mut tris, mut h) = (Vec::new(), Vec::new(), Vec::new());
@@ -274,7 +280,7 @@ impl SimRun {
             let seed = (0..h.len())
                 .min_by(|&i, &j| h[i].total_cmp(&h[j]))
                 .unwrap_or(0);
-            Hole::new(pos, tris, h, seed, time, self.hole_duration)
+            Hole::new(pos, tris, h, ior, seed, time, self.hole_duration)
         });
         let faces_removed = removed.len();
         let old_component = sim.component_of_vertex().to_vec();

@@ -11,6 +11,9 @@ pub(super) struct Hole {
     positions: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
     thickness: Vec<f64>,
+    /// The popped film's refractive index: the renderers shade what is left of it with
+    /// its own film table, not another bubble's.
+    ior: f64,
     /// Geodesic (edge-path) distance of each vertex from the rupture point.
     dist: Vec<f64>,
     reach: f64,
@@ -23,6 +26,7 @@ impl Hole {
         positions: Vec<DVec3>,
         triangles: Vec<[u32; 3]>,
         thickness: Vec<f64>,
+        ior: f64,
         seed: usize,
         start: f64,
         duration: f64,
@@ -37,6 +41,7 @@ impl Hole {
             positions,
             triangles,
             thickness,
+            ior,
             dist,
             reach,
             start,
@@ -71,6 +76,7 @@ impl Hole {
             positions: pos,
             triangles: tris,
             thickness_nm: h,
+            ior: self.ior,
         })
     }
 }
@@ -81,4 +87,5 @@ pub struct HoleFilm {
     pub positions: Vec<DVec3>,
     pub triangles: Vec<[u32; 3]>,
     pub thickness_nm: Vec<f64>,
+    pub ior: f64,
 }

@@ -785,12 +785,13 @@ impl SimRun {
         }
         self.thickness_nm = s_h;
         self.bubble_ids.remove(c);
-        self.ior.remove(c);
+        let ior = self.ior.remove(c);
         if self.hole_duration > 0.0 {
             self.holes.push(Hole::new(
                 removed.positions,
                 removed.triangles,
                 g_h,
+                ior,
                 seed,
                 event.time,
                 self.hole_duration,
