@@ -1,9 +1,9 @@
 //! Issue 15's T1 check: a jittered lattice of cells coarsens through T1 transitions
 //! with no intersection, every volume kept and the borders at Plateau's 120°.
 //!
-//! The fast test runs `lattice:2,2,2` briefly; the issue's `lattice:3,3,3` for 2,000
+//! The fast test runs the lattice's first 30 steps; the issue's `lattice:3,3,3` for 2,000
 //! steps runs with `BUBBLE_SLOW_TESTS=1` (`LATTICE_STEPS` overrides the count) and
-//! prints its figures:
+//! prints its figures (`LATTICE_EVENTS=1` also each T1 event's regions):
 //! `BUBBLE_SLOW_TESTS=1 cargo test -p bubble-sim --test foam_t1 -- --nocapture`.
 
 mod common;
@@ -66,6 +66,18 @@ fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
             worst_volume = worst_volume.max(rel);
             assert!(rel < 1e-6, "step {k}: {g:?}");
         }
+        for e in rec
+            .topology_events
+            .iter()
+            .filter(|e| e.kind.as_str() == "t1")
+        {
+            if std::env::var("LATTICE_EVENTS").is_ok() {
+                eprintln!(
+                    "t1 at {k}: {:?} -{} +{}",
+                    e.regions, e.faces_removed, e.faces_added
+                );
+            }
+        }
         t1 += rec
             .topology_events
             .iter()
@@ -78,6 +90,20 @@ fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
             if first_crossing.is_none() && !pairs.is_empty() {
                 first_crossing = Some((k, pairs.len()));
             }
+            let m = rec.foam.as_ref();
+            eprintln!(
+                "step {k}: t {:.3}, dt {:.2e}, {} faces, {t1} T1, {} crossing pairs, min angle {:.2}°, \
+                 border angle mean {:.3}° max {:.3}°, 4+ edges {}, {:.1} s",
+                rec.report.time,
+                rec.report.dt,
+                rec.faces,
+                pairs.len(),
+                rec.quality.min_angle_deg,
+                m.map_or(f64::NAN, |m| m.border_angle_mean_dev_deg),
+                m.map_or(f64::NAN, |m| m.border_angle_max_dev_deg),
+                m.map_or(0, |m| m.border_edges_4plus),
+                start.elapsed().as_secs_f64(),
+            );
         }
     }
     assert_eq!(run.simulation().unwrap().target_volumes(), &targets[..]);
@@ -115,14 +141,16 @@ fn report(name: &str, f: &Figures) {
     );
 }
 
+/// The first 30 steps of the issue's lattice: the burst of T1s that opens its
+/// four-cell edges (measured: 19 events, 11 by step 10; 6 s of CPU), with no
+/// crossing at the checks and every volume held at every step.
 #[test]
-fn a_small_lattice_runs_through_t1s_clean() {
-    let f = coarsen(lattice(2, 2, 2, 1, LATTICE_EDGE), 60, 10);
-    report("lattice:2,2,2,1", &f);
+fn the_lattice_starts_coarsening_through_t1s_clean() {
+    let f = coarsen(lattice(3, 3, 3, 1, LATTICE_EDGE), 30, 10);
+    report("lattice:3,3,3,1 ×30", &f);
+    assert!(f.t1 > 0, "no T1 event");
+    assert_eq!(f.first_crossing, None, "films crossed");
     assert_eq!(f.metrics.border_edges_4plus, 0);
-    // Not asserted here: the dynamics (with or without T1) let films cross on the
-    // lattice within 30 steps until issue 15's contact-safe step lands; the slow
-    // test asserts it.
 }
 
 /// The issue's check. FAILS today, on the crossings: measured (2 shared cores, test

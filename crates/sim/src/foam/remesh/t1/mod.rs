@@ -11,6 +11,10 @@
 //!   neighbour swap). HGF gets there by an ordinary edge collapse followed by a vertex
 //!   pop; its pop only separates regions, so this step is done here as one operation
 //!   (see that module for why);
+//! - **films that shrank back** ([`film_collapse`]): a triangular film whose three
+//!   borders are all short (a swap the foam undoes) collapses to a point and the
+//!   junction left is popped, the inverse swap; done before the swaps, which cannot
+//!   take those borders;
 //! - **invalid junctions** ([`pop`]): any vertex with an edge of four or more faces,
 //!   more than four borders, more than four regions, or two regions in contact only
 //!   there, is split by HGF's vertex pop, pulling one region's films off it along the
@@ -33,6 +37,7 @@
 //! remesher does.
 
 mod border_collapse;
+mod film_collapse;
 mod local;
 mod pop;
 #[cfg(test)]
@@ -74,6 +79,9 @@ pub enum T1Kind {
     BorderSwap,
     /// An invalid junction was split.
     VertexPop,
+    /// A small triangular film vanished and the junction it left was split: the
+    /// inverse of a swap.
+    FilmCollapse,
 }
 
 /// One T1 operation.
@@ -81,7 +89,8 @@ pub enum T1Kind {
 pub struct T1Event {
     pub kind: T1Kind,
     /// A swap: the three regions around the vanished border, then the two that now
-    /// share a film. A pop: the region pulled off, then the others at the vertex.
+    /// share a film. A pop: the region pulled off, then the others at the vertex. A
+    /// film collapse: the film's two regions, then the region pulled off.
     pub regions: Vec<u32>,
     pub faces_removed: usize,
     pub faces_added: usize,
@@ -97,6 +106,12 @@ pub struct T1Report {
     pub unresolved: usize,
     pub ms: f64,
 }
+
+/// A triangular film collapses once all its sides are under this many target edges
+/// (and under the swap threshold): smaller than the mesh resolves, so it has shrunk
+/// since a swap made it, and clear of the size a swap gives it, so the two do not
+/// undo each other from one pass to the next.
+const FILM_COLLAPSE: f64 = 0.25;
 
 /// At most this many operations per call (a foam has few short borders at a time).
 const MAX_OPERATIONS: usize = 256;
@@ -134,11 +149,55 @@ pub fn t1_transitions(
     // A pop moves its two vertices this far from the old one, each way (at most a
     // quarter of the way to its nearest neighbour): the new border is 2·δ = ρ long.
     let delta = 0.5 * rho;
+    // Films that shrank back first: their sides are short borders that no swap can
+    // take (see [`film_collapse`]). Not the films this pass makes, nor one as large
+    // as a swap makes them (sides √3·ρ, ρ at most half-way to the nearest vertex).
+    let film_short = short.min(FILM_COLLAPSE * target_edge);
+    let before = w.tris.len();
+    // Vertices from here on are this pass's: a border between two of them (one a
+    // film collapse just made) is left to the dynamics until the next pass.
+    let made_from = w.pos.len() as u32;
+    let mut films_refused: Vec<u32> = Vec::new();
+    while short > 0.0 && report.events.len() < MAX_OPERATIONS {
+        let Some(f) = film_collapse::small_films(&w, film_short, before)
+            .into_iter()
+            .find(|f| !films_refused.contains(f))
+        else {
+            break;
+        };
+        let film = w.labels[f as usize];
+        let collapsed = film_collapse::collapse_film(&mut w, attrs, f).and_then(|(x, journal)| {
+            // The border the pop makes is 2·ρ long (at most half-way to the nearest
+            // vertex), clear of the swap threshold ρ, so it is not swapped straight
+            // back.
+            let gone = journal.killed.len() - journal.added.len();
+            match pop::resolve(&mut w, attrs, x, rho) {
+                Some((region, removed, added)) => Some((region, removed + gone, added)),
+                None => {
+                    journal.undo(&mut w);
+                    None
+                }
+            }
+        });
+        match collapsed {
+            Some((region, removed, added)) => report.events.push(T1Event {
+                kind: T1Kind::FilmCollapse,
+                regions: vec![film[0].min(film[1]), film[0].max(film[1]), region],
+                faces_removed: removed,
+                faces_added: added,
+            }),
+            None => films_refused.push(f),
+        }
+    }
     let mut refused: Vec<Vec<u32>> = Vec::new();
     while short > 0.0 && report.events.len() < MAX_OPERATIONS {
         let Some(curve) = border_curves(&w)
             .into_iter()
-            .filter(|c| curve_length(&w, c) < short && !refused.contains(c))
+            .filter(|c| {
+                curve_length(&w, c) < short
+                    && !refused.contains(c)
+                    && (c[0] < made_from || c[c.len() - 1] < made_from)
+            })
             .min_by(|a, b| curve_length(&w, a).total_cmp(&curve_length(&w, b)))
         else {
             break;

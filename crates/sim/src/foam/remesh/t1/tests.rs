@@ -264,3 +264,61 @@ fn a_lattice_coarsens_through_swaps_and_stays_clean() {
     assert!(!report.events.is_empty());
     assert_clean(&foam, "lattice:2,2,2 after swaps");
 }
+
+/// The inverse swap: the film a swap made between the caps 4 and 5, shrunk to a
+/// twentieth, collapses and its junction pops back into a border of the ring 1, 2, 3.
+#[test]
+fn a_film_that_shrank_back_collapses_into_the_old_border() {
+    let mut foam = short_border_foam(1.0);
+    let params = T1Params { threshold: 2.5 };
+    let swap = t1_transitions(&mut foam, &mut VertexAttributes::new(), 0.1, &params).unwrap();
+    assert!(swap.events.iter().any(|e| e.kind == T1Kind::BorderSwap));
+    let film: Vec<usize> = (0..foam.labels.len())
+        .filter(|&f| local::pair(foam.labels[f]) == [4, 5])
+        .collect();
+    assert_eq!(film.len(), 1, "the swap makes a one-face film");
+    let t = foam.soup.triangles[film[0]];
+    let c = t
+        .iter()
+        .map(|&v| foam.soup.positions[v as usize])
+        .sum::<DVec3>()
+        / 3.0;
+    for v in t {
+        let p = &mut foam.soup.positions[v as usize];
+        *p = c + (*p - c) * 0.05;
+    }
+    assert_clean(&foam, "shrunk");
+    let report = t1_transitions(&mut foam, &mut VertexAttributes::new(), 0.1, &params).unwrap();
+    let collapses: Vec<&T1Event> = report
+        .events
+        .iter()
+        .filter(|e| e.kind == T1Kind::FilmCollapse)
+        .collect();
+    assert_eq!(collapses.len(), 1, "{report:?}");
+    assert_eq!(collapses[0].regions[..2], [4, 5]);
+    assert!([4, 5].contains(&collapses[0].regions[2]), "{report:?}");
+    assert!(
+        !report.events.iter().any(|e| e.kind == T1Kind::BorderSwap),
+        "the new border is not swapped in the pass that made it: {report:?}"
+    );
+    assert_clean(&foam, "after");
+    assert!(!foam.labels.iter().any(|&l| local::pair(l) == [4, 5]));
+    let w = Work::new(
+        foam.soup.positions.clone(),
+        foam.soup.triangles.clone(),
+        foam.labels.clone(),
+    );
+    let ring_border = w.edges().iter().any(|e| {
+        e.degree == 3 && {
+            let mut r: Vec<u32> = w
+                .edge_faces(e.a, e.b)
+                .iter()
+                .flat_map(|&f| w.labels[f as usize])
+                .collect();
+            r.sort_unstable();
+            r.dedup();
+            r == [1, 2, 3]
+        }
+    });
+    assert!(ring_border, "the ring's border is back");
+}
