@@ -153,12 +153,19 @@ fn the_lattice_starts_coarsening_through_t1s_clean() {
     assert_eq!(f.metrics.border_edges_4plus, 0);
 }
 
-/// The issue's check. FAILS today, on the crossings: measured (2 shared cores, test
-/// profile) with T1 on, 2,000 steps in 216 s (108 ms/step), 19 T1 events, first
-/// crossing at step 200 (9 pairs), volumes within 9.9e-11, no 4+-face edge at the
-/// end, border angles 8.5° mean / 174° max off 120°; with `T1_OFF=1`, first crossing
-/// at step 400 (10 pairs), 5.4° / 135°. The step is not contact-safe yet (issue 15's
-/// first part); the T1 operations themselves are checked crossing-free.
+/// The issue's check. FAILS today, on the border angles only. Measured (test
+/// profile, 2 shared cores under load 9–15) with the collision-safe step and T1 on:
+/// 2,000 steps in 692 s, 462 T1 events, no crossing at any 100th step, volumes within
+/// 9.9e-11, no 4+-face edge, t = 1.79 (automatic step 3.4e-3 at the end), border
+/// angles 6.07° mean / 110° max off 120°, corners 18.4° mean off 109.47°. Most of
+/// the events (about 45 in 300 steps) are one site flipping each pass: the films
+/// 8|13 and 7|17 across the lattice point of cells 4, 5, 7, 8, 13, 14, 16, 17
+/// alternately collapse and are swapped back in, both under the film-collapse size
+/// (a quarter of a target edge), finer than this mesh resolves. Before the film
+/// collapse (same profile, load 15): 18 T1 events, all by step 30, then shrunken
+/// swap films stayed as slivers (min angle 0.00°) and the step fell to 3.6e-7,
+/// t = 0.887 after 2,000 steps, 8.04° / 120° off 120°, 0 crossings. Before the
+/// collision-safe step: first crossing at step 200.
 #[test]
 fn the_lattice_coarsens_for_2000_steps() {
     if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
@@ -171,6 +178,7 @@ fn the_lattice_coarsens_for_2000_steps() {
         .unwrap_or(2000);
     let f = coarsen(lattice(3, 3, 3, 1, LATTICE_EDGE), steps, 100);
     report("lattice:3,3,3,1", &f);
+    assert!(f.t1 > 0, "no T1 event");
     assert_eq!(f.first_crossing, None, "films crossed");
     assert_eq!(f.metrics.border_edges_4plus, 0);
     assert!(
