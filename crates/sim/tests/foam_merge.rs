@@ -400,3 +400,252 @@ fn equal_bubbles_that_touch_relax_to_a_flat_wall() {
     assert!(flat < 0.01, "wall off its plane by {flat}");
     assert!(n.x.abs() > 0.999, "wall normal {n}");
 }
+
+// ---------------------------------------------------------------------------
+// A third bubble joining a double bubble
+
+/// `foam` (at rest) and a bubble of radius `r` at `centre` moving at `velocity`, as
+/// the foam's next region: a run's input in which the bubble can merge into it.
+fn foam_and_bubble(foam: &LabelledSoup, r: f64, centre: DVec3, velocity: DVec3) -> RunInput {
+    let ball = sphere(3, r, centre);
+    let mut soup = foam.soup.clone();
+    let n_foam = soup.positions.len();
+    soup.append(&ball);
+    let mut labels = foam.labels.clone();
+    labels.extend(vec![[foam.regions, 0]; ball.triangles.len()]);
+    let n = soup.positions.len();
+    let mut velocities = vec![DVec3::ZERO; n_foam];
+    velocities.extend(vec![velocity; n - n_foam]);
+    RunInput {
+        component: soup.vertex_components(),
+        thickness_nm: vec![500.0; n],
+        ior: vec![1.33, 1.40],
+        labels: Some(bubble_sim::foam::FaceLabels {
+            labels,
+            regions: foam.regions + 1,
+        }),
+        soup,
+        velocities,
+        ..RunInput::default()
+    }
+}
+
+/// Runs `input` until a merge whose regions are `want` and `after` steps more,
+/// every step's volumes (after that merge) within 1e-6 of the unchanged targets and
+/// every `every_check`-th step (and every merge's) free of crossings. Returns the run,
+/// the event and the foam's metrics right after it.
+fn run_to_merge(
+    input: RunInput,
+    config: RunConfig,
+    want: &[u32],
+    after: usize,
+    every_check: u64,
+) -> (
+    SimRun,
+    serde_json::Value,
+    bubble_sim::foam::measure::FoamMetrics,
+) {
+    let mut run = SimRun::new(input, config).unwrap();
+    let targets0 = run.simulation().unwrap().region_targets().to_vec();
+    let mut found = None;
+    let mut steps_after = 0;
+    for _ in 0..600 {
+        let rec = run.step().unwrap();
+        let step = rec.report.step;
+        let m = merges(&rec);
+        if !m.is_empty() {
+            let foam = labelled(&run);
+            foam.validate().unwrap();
+            assert_eq!(
+                run.simulation().unwrap().region_targets(),
+                &targets0[..],
+                "targets changed"
+            );
+        }
+        if let Some(e) = m.iter().find(|e| e["regions"] == serde_json::json!(want)) {
+            if found.is_none() {
+                eprintln!("step {step}: merge {e}");
+                found = Some((e.clone(), rec.foam.clone().unwrap()));
+            }
+        } else if found.is_some() {
+            let e = volume_error(&rec);
+            assert!(e < 1e-6, "step {step}: volume error {e:e}");
+        }
+        if !m.is_empty() || step.is_multiple_of(every_check) {
+            let crossing = find_intersections(run.positions(), run.triangles());
+            assert!(
+                crossing.is_empty(),
+                "step {step}: {} crossing pairs",
+                crossing.len()
+            );
+        }
+        if found.is_some() {
+            steps_after += 1;
+            if steps_after > after {
+                break;
+            }
+        }
+    }
+    let (event, metrics) = found.unwrap_or_else(|| panic!("no merge of {want:?}"));
+    (run, event, metrics)
+}
+
+/// The equal double bubble with a unit icosphere's edges (border circle of radius
+/// √3/2 in z = 0, bubble 1's cap centred at z = −1/2 below it, bubble 2's above).
+fn equal_double() -> LabelledSoup {
+    let s = sphere(3, 1.0, DVec3::ZERO);
+    let h = bubble_sim::geometry::quality::MeshQuality::measure(&s.positions, &s.triangles)
+        .edge_length_mean;
+    bubble_sim::foam::shapes::double_bubble(1.0, 1.0, h)
+}
+
+#[test]
+fn a_bubble_thrown_at_one_lobe_of_a_double_bubble_merges_with_it() {
+    // Bubble 1's pole is at z = −3/2; bubble 3 comes up from below.
+    let input = foam_and_bubble(
+        &equal_double(),
+        1.0,
+        DVec3::new(0.0, 0.0, -2.8),
+        DVec3::Z * 0.5,
+    );
+    let (mut run, event, at_merge) = run_to_merge(input, config(1.0, true), &[1, 3], 20, 2);
+    assert!(event["faces_added"].as_u64().unwrap() > 0);
+    let rec = relax_merged(&mut run, 100);
+    let m = rec.foam.clone().unwrap();
+    eprintln!(
+        "lobe merge: border angles off 120° mean {:.2}° max {:.2}° after the merge, \
+         {:.2}° / {:.2}° after 100 relaxing steps; volume error {:.1e}",
+        at_merge.border_angle_mean_dev_deg,
+        at_merge.border_angle_max_dev_deg,
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg,
+        volume_error(&rec)
+    );
+    let foam = labelled(&run);
+    assert!(foam.labels.iter().any(|&l| l == [1, 3] || l == [3, 1]));
+    assert!(!foam
+        .labels
+        .iter()
+        .any(|&l| l.contains(&2) && l.contains(&3)));
+    assert!(m.border_angle_mean_dev_deg < at_merge.border_angle_mean_dev_deg);
+}
+
+#[test]
+fn a_bubble_thrown_at_the_border_of_a_double_bubble_joins_both_lobes() {
+    // A unit sphere at (c, 0, 0) is 2 + g from both caps' centres (0, 0, ∓1/2).
+    let g = 0.3f64;
+    let c = ((2.0 + g) * (2.0 + g) - 0.25).sqrt();
+    let input = foam_and_bubble(
+        &equal_double(),
+        1.0,
+        DVec3::new(c, 0.0, 0.0),
+        -DVec3::X * 0.5,
+    );
+    let (mut run, event, at_merge) = run_to_merge(input, config(1.0, true), &[1, 2, 3], 20, 2);
+    assert!(event["faces_added"].as_u64().unwrap() > 0);
+    assert_eq!(at_merge.border_vertices_4, 2, "{at_merge:?}");
+    let rec = relax_merged(&mut run, 100);
+    let m = rec.foam.clone().unwrap();
+    eprintln!(
+        "border merge: corners {} ; border angles off 120° mean {:.2}° max {:.2}° after the merge, \
+         {:.2}° / {:.2}° after 100 relaxing steps; corners off 109.47° mean {:.2}° → {:.2}°; volume error {:.1e}",
+        m.border_vertices_4,
+        at_merge.border_angle_mean_dev_deg,
+        at_merge.border_angle_max_dev_deg,
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg,
+        at_merge.corner_angle_mean_dev_deg,
+        m.corner_angle_mean_dev_deg,
+        volume_error(&rec)
+    );
+    let foam = labelled(&run);
+    for (a, b) in [(1, 2), (1, 3), (2, 3)] {
+        assert!(
+            foam.labels.iter().any(|&l| l == [a, b] || l == [b, a]),
+            "no wall {a}-{b}"
+        );
+    }
+    assert!(m.border_angle_mean_dev_deg < at_merge.border_angle_mean_dev_deg);
+}
+
+/// The border of a double bubble's wall `[1, 2]`: its centre, the unit normal of its
+/// plane and its mean radius.
+fn border_circle(foam: &LabelledSoup) -> (DVec3, DVec3, f64) {
+    let mut count: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    for t in &foam.soup.triangles {
+        for i in 0..3 {
+            let (u, v) = (t[i], t[(i + 1) % 3]);
+            *count.entry((u.min(v), u.max(v))).or_default() += 1;
+        }
+    }
+    let mut vs: Vec<u32> = count
+        .iter()
+        .filter(|(_, &n)| n > 2)
+        .flat_map(|(&(u, v), _)| [u, v])
+        .collect();
+    vs.sort_unstable();
+    vs.dedup();
+    let p: Vec<DVec3> = vs
+        .iter()
+        .map(|&v| foam.soup.positions[v as usize])
+        .collect();
+    let (o, n, _) = fit_plane(&p);
+    let r = p.iter().map(|&q| (q - o).length()).sum::<f64>() / p.len() as f64;
+    (o, n, r)
+}
+
+#[test]
+fn a_third_bubble_joins_a_thrown_double_bubble_to_make_the_triple_bubble() {
+    if !slow_tests() {
+        return;
+    }
+    // Two equal bubbles thrown together relax to a double bubble with a flat wall.
+    let (mut run, _, _) = throw_and_merge(3, 1.0, 1, 10, 1.0);
+    relax_merged(&mut run, 600);
+    let double = labelled(&run);
+    let (o, n, rho) = border_circle(&double);
+    let (c1, r1, _) = fit_sphere(&wall_areas(&double, 1, 0));
+    let (c2, r2, _) = fit_sphere(&wall_areas(&double, 2, 0));
+    // A third, equal, on the wall's plane, 0.3 from both caps, thrown at the border.
+    let u = n.cross(DVec3::Z).normalize();
+    let s = ((c1 - o).length() + (c2 - o).length()) / 2.0;
+    let reach = (r1 + r2) / 2.0 + 1.0 + 0.3;
+    let centre = o + u * (reach * reach - s * s).sqrt();
+    eprintln!(
+        "double bubble: border radius {rho:.4} round {o:.4} (normal {n:.4}), caps r {r1:.4}, {r2:.4}; third at {centre:.4}"
+    );
+    let input = foam_and_bubble(&double, 1.0, centre, -u * 0.5);
+    let (mut run, _, at_merge) = run_to_merge(input, config(1.0, true), &[1, 2, 3], 1, 10);
+    assert_eq!(at_merge.border_vertices_4, 2);
+    let rec = relax_merged(&mut run, 1500);
+    let foam = labelled(&run);
+    let walls: Vec<(DVec3, DVec3, f64)> = [(1, 2), (2, 3), (1, 3)]
+        .iter()
+        .map(|&(a, b)| fit_plane(&wall_vertices(&foam, a, b)))
+        .collect();
+    let flat = walls.iter().map(|w| w.2).fold(0.0, f64::max);
+    // Three half-planes round one line at 120°: normals 60° apart as lines.
+    let mut wall_dev = 0.0f64;
+    for i in 0..3 {
+        for j in i + 1..3 {
+            let a = walls[i].1.dot(walls[j].1).abs().acos().to_degrees();
+            wall_dev = wall_dev.max((a - 60.0).abs());
+        }
+    }
+    let m = rec.foam.clone().unwrap();
+    eprintln!(
+        "triple from throws: t = {:.2}, {} faces; walls off their planes ≤ {flat:.2e}, \
+         their angles off 120° ≤ {wall_dev:.2}°; border angles off 120° mean {:.2}° max {:.2}°; \
+         {} four-border vertices, their angles off 109.47° mean {:.2}° max {:.2}° (chords); volume error {:.1e}",
+        run.time(),
+        rec.faces,
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg,
+        m.border_vertices_4,
+        m.corner_angle_mean_dev_deg,
+        m.corner_angle_max_dev_deg,
+        volume_error(&rec),
+    );
+    assert_eq!(m.border_vertices_4, 2);
+    assert!(volume_error(&rec) < 1e-6);
+}

@@ -164,13 +164,21 @@ impl SimRun {
                 .at(|| format!("merging regions {:?}", report.regions))?;
         }
         self.topology_version += 1;
-        let [a, b] = report.regions;
-        let pair = [a.min(b), a.max(b)];
-        self.zipping.retain(|z| z.0 != pair);
-        self.zipping.push((pair, step));
+        if let [[a, b]] = report.walls[..] {
+            let pair = [a.min(b), a.max(b)];
+            self.zipping.retain(|z| z.0 != pair);
+            self.zipping.push((pair, step));
+        }
+        // A merge across a foam's border (two walls) has none to zip: its walls meet
+        // the border of three bubbles, which a zip's patch may not reach.
+        let mut regions: Vec<u32> = report.walls.iter().flatten().copied().collect();
+        if report.walls.len() > 1 {
+            regions.sort_unstable();
+            regions.dedup();
+        }
         self.push_topology_event(TopologyEvent {
             kind: TopologyKind::Merge,
-            regions: report.regions.to_vec(),
+            regions,
             step,
             time,
             liquid_removed: liquid_before - liquid_after,

@@ -12,11 +12,18 @@
 //! The result is checked ([`LabelledSoup::validate`], and no new face crosses any
 //! other, [`crate::foam::intersect::triangles_intersect`]) before anything changes.
 //!
+//! A separate bubble meeting a foam merges the same way when its contact lies inside
+//! one of the foam's sheets (the new wall's rim is then a border of that bubble, the
+//! newcomer and the air); where the newcomer meets two sheets across the border
+//! between them (the third bubble of a triple bubble), both contacts and the valley
+//! between them merge at once ([`across`]).
+//!
 //! Not merged (`None`, the films stay apart and a later check may merge them):
-//! a patch that is not one disc, reaches a Plateau border (a third bubble joining a
-//! double bubble), or a contact inside one connected piece. Region targets are not
+//! a patch that is not one disc, one that reaches a Plateau border other than as
+//! [`across`] allows, or a contact inside one connected piece. Region targets are not
 //! touched: the volume solve of the next step takes back the small gap volume.
 
+mod across;
 pub mod detect;
 mod patch;
 mod stitch;
@@ -67,8 +74,12 @@ impl MergeParams {
 /// What one merge did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MergeReport {
-    /// The wall's regions: its normal points from the first into the second.
+    /// The (first) new wall's regions: its normal points from the first into the
+    /// second.
     pub regions: [u32; 2],
+    /// Every new wall's regions, the same way: one, or two where a bubble met a
+    /// foam across a border between two of its bubbles.
+    pub walls: Vec<[u32; 2]>,
     pub faces_removed: usize,
     pub faces_added: usize,
     /// Old to new vertex ids. New ids whose `new_to_old` entry is at least the old
@@ -147,22 +158,37 @@ pub fn merge_films(
                 } else {
                     return false;
                 };
-                sheet_region(labels[f]).is_some() && boxes_within(face_box(positions, t), other, d)
+                sheet_region(labels[f]).is_some()
+                    && boxes_within(face_box(positions, t), other, across::WIDEST * d)
             })
             .collect();
-        let across = |f: usize, g: usize| {
+        let apart = |f: usize, g: usize| {
             component_of_vertex[triangles[f][0] as usize]
                 != component_of_vertex[triangles[g][0] as usize]
         };
-        if let Some(plan) = plan(
+        // A bubble at a foam's border first: there the plain merge of one side would
+        // leave a tunnel of air.
+        let found = across::plan(
             positions,
             triangles,
             labels,
             regions,
             &candidates,
-            &across,
+            &apart,
             d,
-        ) {
+        )
+        .or_else(|| {
+            plan(
+                positions,
+                triangles,
+                labels,
+                regions,
+                &candidates,
+                &apart,
+                d,
+            )
+        });
+        if let Some(plan) = found {
             return Some(commit(plan, positions, triangles, labels, attrs));
         }
     }
@@ -192,7 +218,7 @@ pub fn merge_films(
             &beside,
             d,
         ) {
-            if plan.regions == pair || plan.regions == [pair[1], pair[0]] {
+            if plan.walls == [pair] || plan.walls == [[pair[1], pair[0]]] {
                 return Some(commit(plan, positions, triangles, labels, attrs));
             }
         }
@@ -224,9 +250,78 @@ fn walls(
         .collect()
 }
 
+/// Close pairs `(f, g)` of sheet faces among `candidates` whose outward normals face
+/// each other, by region pair `[a, b]` (`a < b`, `f` of `a`'s sheet, `g` of `b`'s).
+fn facing_pairs(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    labels: &[[u32; 2]],
+    candidates: &[usize],
+    allowed: &dyn Fn(usize, usize) -> bool,
+    d: f64,
+) -> BTreeMap<[u32; 2], Vec<(usize, usize)>> {
+    let local: Vec<[u32; 3]> = candidates.iter().map(|&f| triangles[f]).collect();
+    // Close pairs whose outward normals face each other.
+    let normal = |f: usize, r: u32| {
+        let t = outward(triangles[f], labels[f], r);
+        let [p, q, s] = t.map(|i| positions[i as usize]);
+        ((q - p).cross(s - p), (p + q + s) / 3.0)
+    };
+    let mut by_pair: BTreeMap<[u32; 2], Vec<(usize, usize)>> = BTreeMap::new();
+    for (i, j, _) in detect::close_pairs(positions, &local, d) {
+        let (mut f, mut g) = (candidates[i as usize], candidates[j as usize]);
+        let (Some(mut a), Some(mut b)) = (sheet_region(labels[f]), sheet_region(labels[g])) else {
+            continue;
+        };
+        if a == b || !allowed(f, g) {
+            continue;
+        }
+        if a > b {
+            std::mem::swap(&mut f, &mut g);
+            std::mem::swap(&mut a, &mut b);
+        }
+        let ((na, ca), (nb, cb)) = (normal(f, a), normal(g, b));
+        if na.dot(nb) < 0.0 && na.dot(cb - ca) > 0.0 && nb.dot(ca - cb) > 0.0 {
+            by_pair.entry([a, b]).or_default().push((f, g));
+        }
+    }
+    by_pair
+}
+
+/// The faces of `mine` whose centroid is within `d` of a face of `theirs`: asking it
+/// of all three corners leaves no face at the distance the first check sees (corners
+/// one edge `h` off the contact axis are `h²/R` further apart).
+fn near_faces(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    mine: &BTreeSet<usize>,
+    theirs: &BTreeSet<usize>,
+    d: f64,
+) -> Vec<usize> {
+    let theirs: Vec<[DVec3; 3]> = theirs
+        .iter()
+        .map(|&g| triangles[g].map(|i| positions[i as usize]))
+        .collect();
+    mine.iter()
+        .copied()
+        .filter(|&f| {
+            let c = triangles[f]
+                .iter()
+                .map(|&i| positions[i as usize])
+                .sum::<DVec3>()
+                / 3.0;
+            theirs
+                .iter()
+                .any(|&t| detect::point_triangle_distance(c, t) < d)
+        })
+        .collect()
+}
+
 /// A checked merge, not yet applied.
 struct Plan {
-    regions: [u32; 2],
+    /// The new walls' region pairs, each from the foam's side (or the lower region)
+    /// into the other.
+    walls: Vec<[u32; 2]>,
     removed: BTreeSet<usize>,
     interior: BTreeSet<u32>,
     stitch: stitch::Stitch,
@@ -261,57 +356,14 @@ fn plan(
     allowed: &dyn Fn(usize, usize) -> bool,
     d: f64,
 ) -> Option<Plan> {
-    let local: Vec<[u32; 3]> = candidates.iter().map(|&f| triangles[f]).collect();
-    // Close pairs whose outward normals face each other.
-    let normal = |f: usize, r: u32| {
-        let t = outward(triangles[f], labels[f], r);
-        let [p, q, s] = t.map(|i| positions[i as usize]);
-        ((q - p).cross(s - p), (p + q + s) / 3.0)
-    };
-    let mut by_pair: BTreeMap<[u32; 2], Vec<(usize, usize)>> = BTreeMap::new();
-    for (i, j, _) in detect::close_pairs(positions, &local, d) {
-        let (mut f, mut g) = (candidates[i as usize], candidates[j as usize]);
-        let (Some(mut a), Some(mut b)) = (sheet_region(labels[f]), sheet_region(labels[g])) else {
-            continue;
-        };
-        if a == b || !allowed(f, g) {
-            continue;
-        }
-        if a > b {
-            std::mem::swap(&mut f, &mut g);
-            std::mem::swap(&mut a, &mut b);
-        }
-        let ((na, ca), (nb, cb)) = (normal(f, a), normal(g, b));
-        if na.dot(nb) < 0.0 && na.dot(cb - ca) > 0.0 && nb.dot(ca - cb) > 0.0 {
-            by_pair.entry([a, b]).or_default().push((f, g));
-        }
-    }
+    let by_pair = facing_pairs(positions, triangles, labels, candidates, allowed, d);
     let ([a, b], pairs) = by_pair.into_iter().max_by_key(|(_, p)| p.len())?;
     let fa: BTreeSet<usize> = pairs.iter().map(|p| p.0).collect();
     let fb: BTreeSet<usize> = pairs.iter().map(|p| p.1).collect();
-    // A face is in the patch when its centroid is within `d` of the other sheet:
-    // asking it of all three corners leaves no face at the distance the first check
-    // sees (corners one edge `h` off the contact axis are `h²/R` further apart).
-    let patch_faces = |mine: &BTreeSet<usize>, theirs: &BTreeSet<usize>| -> Vec<usize> {
-        let theirs: Vec<[DVec3; 3]> = theirs
-            .iter()
-            .map(|&g| triangles[g].map(|i| positions[i as usize]))
-            .collect();
-        mine.iter()
-            .copied()
-            .filter(|&f| {
-                let c = triangles[f]
-                    .iter()
-                    .map(|&i| positions[i as usize])
-                    .sum::<DVec3>()
-                    / 3.0;
-                theirs
-                    .iter()
-                    .any(|&t| detect::point_triangle_distance(c, t) < d)
-            })
-            .collect()
-    };
-    let (mut pa, mut pb) = (patch_faces(&fa, &fb), patch_faces(&fb, &fa));
+    let (mut pa, mut pb) = (
+        near_faces(positions, triangles, &fa, &fb, d),
+        near_faces(positions, triangles, &fb, &fa, d),
+    );
     if pa.is_empty() || pb.is_empty() {
         return None;
     }
@@ -357,6 +409,43 @@ fn plan(
         return None;
     }
     let s = stitch::stitch(positions, &patch_a.boundary, &patch_b.boundary, a, b);
+    let removed: BTreeSet<usize> = patch_a
+        .faces
+        .iter()
+        .chain(&patch_b.faces)
+        .copied()
+        .collect();
+    let interior: BTreeSet<u32> = patch_a
+        .interior
+        .iter()
+        .chain(&patch_b.interior)
+        .copied()
+        .collect();
+    checked(
+        positions,
+        triangles,
+        labels,
+        regions,
+        vec![[a, b]],
+        removed,
+        interior,
+        s,
+    )
+}
+
+/// The plan that removes the faces `removed` and the vertices `interior` and adds
+/// the stitch `s`, if the result is a valid foam in which no new face crosses another.
+#[allow(clippy::too_many_arguments)]
+fn checked(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    labels: &[[u32; 2]],
+    regions: u32,
+    walls: Vec<[u32; 2]>,
+    removed: BTreeSet<usize>,
+    interior: BTreeSet<u32>,
+    s: stitch::Stitch,
+) -> Option<Plan> {
     let mut extra: Vec<DVec3> = Vec::with_capacity(s.blends.len());
     let n = positions.len();
     for bl in &s.blends {
@@ -370,18 +459,6 @@ fn plan(
         let q = p(bl.a) * bl.wa + p(bl.b) * bl.wb;
         extra.push(q);
     }
-    let removed: BTreeSet<usize> = patch_a
-        .faces
-        .iter()
-        .chain(&patch_b.faces)
-        .copied()
-        .collect();
-    let interior: BTreeSet<u32> = patch_a
-        .interior
-        .iter()
-        .chain(&patch_b.interior)
-        .copied()
-        .collect();
     // Check the result before touching anything.
     let all: Vec<DVec3> = positions.iter().chain(&extra).copied().collect();
     let mut tri: Vec<[u32; 3]> = Vec::with_capacity(triangles.len() + s.faces.len());
@@ -404,7 +481,7 @@ fn plan(
         return None;
     }
     Some(Plan {
-        regions: [a, b],
+        walls,
         removed,
         interior,
         stitch: s,
@@ -480,7 +557,8 @@ fn commit(
     *triangles = tri;
     *labels = lab;
     MergeReport {
-        regions: plan.regions,
+        regions: plan.walls[0],
+        walls: plan.walls.clone(),
         faces_removed,
         faces_added: s.faces.len(),
         vertices: map,

@@ -76,29 +76,37 @@ pub(super) fn disc_patch(
     region: u32,
     films: &dyn Fn([u32; 2]) -> bool,
 ) -> Option<Patch> {
-    if faces.is_empty() {
+    if faces.is_empty() || faces.iter().any(|&f| !labels[f].contains(&region)) {
         return None;
     }
     let oriented: Vec<[u32; 3]> = faces
         .iter()
         .map(|&f| outward(triangles[f], labels[f], region))
         .collect();
-    let mut vertices = BTreeSet::new();
-    for t in &oriented {
-        vertices.extend(t.iter().copied());
-    }
     // No vertex touches another film.
-    if faces.iter().any(|&f| !labels[f].contains(&region)) {
+    for t in &oriented {
+        for &v in t {
+            if incidence
+                .faces(v)
+                .iter()
+                .any(|&g| !films(labels[g as usize]))
+            {
+                return None;
+            }
+        }
+    }
+    oriented_disc(faces, &oriented)
+}
+
+/// `faces`, given as `oriented` (each the same way round as its neighbours), as a
+/// [`Patch`] when they are one disc.
+pub(super) fn oriented_disc(faces: &[usize], oriented: &[[u32; 3]]) -> Option<Patch> {
+    if faces.is_empty() {
         return None;
     }
-    for &v in &vertices {
-        if incidence
-            .faces(v)
-            .iter()
-            .any(|&g| !films(labels[g as usize]))
-        {
-            return None;
-        }
+    let mut vertices = BTreeSet::new();
+    for t in oriented {
+        vertices.extend(t.iter().copied());
     }
     // Directed edges of the patch; those whose reverse is missing bound it.
     let mut directed: BTreeMap<(u32, u32), usize> = BTreeMap::new();

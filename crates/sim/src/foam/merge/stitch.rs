@@ -190,6 +190,217 @@ pub(super) fn stitch(positions: &[DVec3], la: &[u32], lb: &[u32], a: u32, b: u32
     s
 }
 
+/// Points at `m` equal steps of arclength along the open polyline `path`, from its
+/// first vertex on, short of its last.
+fn resample_open(positions: &[DVec3], path: &[u32], m: usize) -> Vec<Blend> {
+    let n = path.len() - 1;
+    let lengths: Vec<f64> = (0..n)
+        .map(|i| (positions[path[i + 1] as usize] - positions[path[i] as usize]).length())
+        .collect();
+    let total: f64 = lengths.iter().sum();
+    let mut out = Vec::with_capacity(m);
+    let (mut i, mut before) = (0usize, 0.0);
+    for j in 0..m {
+        let target = total * j as f64 / m as f64;
+        while i + 1 < n && before + lengths[i] < target {
+            before += lengths[i];
+            i += 1;
+        }
+        let t = if lengths[i] > 0.0 {
+            ((target - before) / lengths[i]).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(Blend {
+            a: path[i],
+            b: path[i + 1],
+            wa: 1.0 - t,
+            wb: t,
+        });
+    }
+    out
+}
+
+/// [`zipper`] for two open paths whose first vertices and last vertices face each
+/// other: the strip between them.
+fn zipper_open(p: &dyn Fn(u32) -> DVec3, outer: &[u32], inner: &[u32]) -> Vec<[u32; 3]> {
+    let (n, m) = (outer.len() - 1, inner.len() - 1);
+    let mut faces = Vec::with_capacity(n + m);
+    let (mut i, mut j) = (0, 0);
+    while i < n || j < m {
+        let advance_outer = if i == n {
+            false
+        } else if j == m {
+            true
+        } else {
+            (p(outer[i + 1]) - p(inner[j])).length_squared()
+                <= (p(outer[i]) - p(inner[j + 1])).length_squared()
+        };
+        if advance_outer {
+            faces.push([outer[i], outer[i + 1], inner[j]]);
+            i += 1;
+        } else {
+            faces.push([inner[j], outer[i], inner[j + 1]]);
+            j += 1;
+        }
+    }
+    faces
+}
+
+/// A face of `label` on the vertices `t` turned to run the edge `(u, v)` the other
+/// way from `old`, the face of the same label across that edge, so the film is
+/// oriented throughout.
+fn against(t: [u32; 3], old: [u32; 3], (u, v): (u32, u32)) -> [u32; 3] {
+    let runs = |t: [u32; 3], u: u32, v: u32| (0..3).any(|i| t[i] == u && t[(i + 1) % 3] == v);
+    let forward = runs(old, u, v);
+    if runs(t, u, v) == forward {
+        [t[0], t[2], t[1]]
+    } else {
+        t
+    }
+}
+
+/// The foam side of a merge across a Plateau border: its patch's boundary split at
+/// the border into `arcs[0]` (from `path[0]` to `path[k]`, round region `regions[0]`'s
+/// sheet) and `arcs[1]` (back, round `regions[1]`'s), both counter-clockwise seen
+/// from the air, and the border's vertices `path` inside the patch, which stay.
+/// `old_ends` are the faces of the wall `label` on the border's first and last edges
+/// in the patch.
+pub(super) struct FoamSide<'a> {
+    pub(super) arcs: [&'a [u32]; 2],
+    pub(super) regions: [u32; 2],
+    pub(super) path: &'a [u32],
+    pub(super) label: [u32; 2],
+    pub(super) old_ends: [[u32; 3]; 2],
+}
+
+/// The new films where the lone bubble `x`, whose patch is bounded by `lb`, meets a
+/// foam's two sheets across the border between them: the common loop (two of whose
+/// vertices, where the old border reaches it, join four borders), the strips of the
+/// three sheets to it, the walls `[regions[0], x]` and `[regions[1], x]` inside it,
+/// split along the old border's path, and the old wall carried up to the loop.
+pub(super) fn stitch_across(positions: &[DVec3], foam: &FoamSide, lb: &[u32], x: u32) -> Stitch {
+    let n = positions.len() as u32;
+    let arc_length = |a: &[u32]| -> f64 {
+        a.windows(2)
+            .map(|w| (positions[w[1] as usize] - positions[w[0] as usize]).length())
+            .sum()
+    };
+    let la_len = foam.arcs[0].len() + foam.arcs[1].len() - 2;
+    let m = ((la_len + lb.len()) / 2).max(6);
+    let (l0, l1) = (arc_length(foam.arcs[0]), arc_length(foam.arcs[1]));
+    let m0 = ((m as f64 * l0 / (l0 + l1)).round() as usize).clamp(2, m - 2);
+    let mut s = Stitch::default();
+    let mut extra: Vec<DVec3> = Vec::new();
+    let push = |s: &mut Stitch, extra: &mut Vec<DVec3>, bl: Blend, keep: bool| -> u32 {
+        let q = at(positions, extra, bl.a) * bl.wa + at(positions, extra, bl.b) * bl.wb;
+        extra.push(q);
+        s.blends.push(bl);
+        s.keep.push(keep);
+        n + extra.len() as u32 - 1
+    };
+    let lb_same_way: Vec<u32> = lb.iter().rev().copied().collect();
+    let ra: Vec<u32> = resample_open(positions, foam.arcs[0], m0)
+        .into_iter()
+        .chain(resample_open(positions, foam.arcs[1], m - m0))
+        .map(|bl| push(&mut s, &mut extra, bl, false))
+        .collect();
+    let rb: Vec<u32> = resample(positions, &lb_same_way, m)
+        .into_iter()
+        .map(|bl| push(&mut s, &mut extra, bl, false))
+        .collect();
+    let pa: Vec<DVec3> = ra.iter().map(|&v| at(positions, &extra, v)).collect();
+    let pb: Vec<DVec3> = rb.iter().map(|&v| at(positions, &extra, v)).collect();
+    let shift = best_shift(&pa, &pb);
+    let common: Vec<u32> = (0..m)
+        .map(|j| {
+            let bl = Blend {
+                a: ra[j],
+                b: rb[(j + shift) % m],
+                wa: 0.5,
+                wb: 0.5,
+            };
+            push(&mut s, &mut extra, bl, true)
+        })
+        .collect();
+    let inner = &foam.path[1..foam.path.len() - 1];
+    // The two walls' loops, each counter-clockwise seen from the lone bubble.
+    let mut w0: Vec<u32> = common[..=m0].to_vec();
+    w0.extend(inner.iter().rev());
+    let mut w1: Vec<u32> = common[m0..].to_vec();
+    w1.push(common[0]);
+    w1.extend(inner);
+    let mut centres = [0u32; 2];
+    for (w, c) in [&w0, &w1].into_iter().zip(&mut centres) {
+        let mut centre = w[0];
+        for (k, &v) in w.iter().enumerate().skip(1) {
+            let wk = 1.0 / (k + 1) as f64;
+            let bl = Blend {
+                a: centre,
+                b: v,
+                wa: 1.0 - wk,
+                wb: wk,
+            };
+            centre = push(&mut s, &mut extra, bl, k + 1 == w.len());
+        }
+        *c = centre;
+    }
+    let p = |v: u32| at(positions, &extra, v);
+    let [r0, r1] = foam.regions;
+    for t in zipper_open(&p, foam.arcs[0], &common[..=m0]) {
+        s.faces.push(t);
+        s.labels.push([r0, 0]);
+    }
+    let mut back: Vec<u32> = common[m0..].to_vec();
+    back.push(common[0]);
+    for t in zipper_open(&p, foam.arcs[1], &back) {
+        s.faces.push(t);
+        s.labels.push([r1, 0]);
+    }
+    let common_b: Vec<u32> = common.iter().rev().copied().collect();
+    for t in zipper(&p, lb, &common_b) {
+        s.faces.push(t);
+        s.labels.push([x, 0]);
+    }
+    for (w, (&c, r)) in [&w0, &w1].into_iter().zip(centres.iter().zip([r0, r1])) {
+        for j in 0..w.len() {
+            s.faces.push([c, w[j], w[(j + 1) % w.len()]]);
+            s.labels.push([r, x]);
+        }
+    }
+    // The old wall reaches up to the loop: a triangle at each end of the path, or
+    // (the path one edge long) a quad.
+    let path = foam.path;
+    let k = path.len() - 1;
+    let (first, last) = (common[0], common[m0]);
+    let mut wall = Vec::new();
+    if k == 1 {
+        let t = against(
+            [path[0], path[1], last],
+            foam.old_ends[0],
+            (path[0], path[1]),
+        );
+        wall.push(t);
+        wall.push(against([path[0], last, first], t, (path[0], last)));
+    } else {
+        wall.push(against(
+            [path[0], path[1], first],
+            foam.old_ends[0],
+            (path[0], path[1]),
+        ));
+        wall.push(against(
+            [path[k - 1], path[k], last],
+            foam.old_ends[1],
+            (path[k - 1], path[k]),
+        ));
+    }
+    for t in wall {
+        s.faces.push(t);
+        s.labels.push(foam.label);
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

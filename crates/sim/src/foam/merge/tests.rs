@@ -150,3 +150,137 @@ fn merge_distance_is_checked() {
         assert!(e.contains("merge distance"), "{e}");
     }
 }
+
+/// The equal double bubble `double:1,1` (border circle of radius √3/2 in z = 0, caps
+/// centred at z = ∓1/2) with edges of a unit icosphere's (`sub`), and a unit sphere
+/// as bubble 3 at `centre`; the merge distance `0.3·h`.
+fn double_and_one(sub: u32, centre: DVec3) -> (LabelledSoup, f64) {
+    let s = crate::shapes::icosphere(sub);
+    let h = MeshQuality::measure(&s.positions, &s.triangles).edge_length_mean;
+    let mut foam = crate::foam::shapes::double_bubble(1.0, 1.0, h);
+    let mut c = s.clone();
+    for p in &mut c.positions {
+        *p += centre;
+    }
+    foam.soup.append(&c);
+    foam.labels.extend(vec![[3, 0]; c.triangles.len()]);
+    foam.regions = 4;
+    foam.validate().unwrap();
+    (foam, 0.3 * h)
+}
+
+fn merge_all(foam: &mut LabelledSoup, d: f64) -> Option<MergeReport> {
+    let comp = foam.soup.vertex_components();
+    let mut attrs = VertexAttributes::new();
+    merge_films(
+        &mut foam.soup.positions,
+        &mut foam.soup.triangles,
+        &mut foam.labels,
+        foam.regions,
+        &comp,
+        &mut attrs,
+        d,
+        &[],
+    )
+}
+
+/// Edges of three or more faces, by the sorted labels of their faces.
+fn border_kinds(foam: &LabelledSoup) -> BTreeMap<(u32, u32), Vec<[u32; 2]>> {
+    let mut faces: BTreeMap<(u32, u32), Vec<[u32; 2]>> = BTreeMap::new();
+    for (t, &[a, b]) in foam.soup.triangles.iter().zip(&foam.labels) {
+        for i in 0..3 {
+            let (u, v) = (t[i], t[(i + 1) % 3]);
+            faces
+                .entry((u.min(v), u.max(v)))
+                .or_default()
+                .push([a.min(b), a.max(b)]);
+        }
+    }
+    faces
+        .into_iter()
+        .filter(|(_, l)| l.len() > 2)
+        .map(|(e, mut l)| {
+            l.sort_unstable();
+            (e, l)
+        })
+        .collect()
+}
+
+#[test]
+fn a_bubble_at_one_lobe_of_a_double_bubble_merges_with_that_lobe() {
+    // Bubble 1's outer pole is at z = −3/2; bubble 3 just below it.
+    let (mut foam, d) = double_and_one(3, DVec3::new(0.0, 0.0, -2.5 - 0.5 * d_of(3)));
+    let before = foam.region_volumes();
+    let report = merge_all(&mut foam, d).expect("merged");
+    assert_eq!(report.walls, [[1, 3]]);
+    foam.validate().unwrap();
+    assert!(find_intersections(&foam.soup.positions, &foam.soup.triangles).is_empty());
+    let kinds = border_kinds(&foam);
+    let new_border = kinds
+        .values()
+        .filter(|l| **l == [[0, 1], [0, 3], [1, 3]])
+        .count();
+    let old_border = kinds
+        .values()
+        .filter(|l| **l == [[0, 1], [0, 2], [1, 2]])
+        .count();
+    assert!(new_border >= 3, "{new_border} edges of the new border");
+    assert!(old_border >= 6, "{old_border} edges of the old border");
+    assert_eq!(kinds.len(), new_border + old_border, "other junctions");
+    let after = foam.region_volumes();
+    for r in 1..4 {
+        assert!((after[r] / before[r] - 1.0).abs() < 1e-3, "region {r}");
+    }
+}
+
+fn d_of(sub: u32) -> f64 {
+    let s = crate::shapes::icosphere(sub);
+    0.3 * MeshQuality::measure(&s.positions, &s.triangles).edge_length_mean
+}
+
+#[test]
+fn a_bubble_at_the_border_of_a_double_bubble_joins_both_lobes() {
+    // A unit sphere at (c, 0, 0) is 2 + g from both caps' centres (0, 0, ∓1/2).
+    let g = 0.5 * d_of(3);
+    let c = ((2.0 + g) * (2.0 + g) - 0.25f64).sqrt();
+    let (mut foam, d) = double_and_one(3, DVec3::new(c, 0.0, 0.0));
+    let before = foam.region_volumes();
+    let report = merge_all(&mut foam, d).expect("merged");
+    eprintln!(
+        "walls {:?}: {} faces off, {} on",
+        report.walls, report.faces_removed, report.faces_added
+    );
+    assert_eq!(report.walls, [[1, 3], [2, 3]]);
+    foam.validate().unwrap();
+    assert!(find_intersections(&foam.soup.positions, &foam.soup.triangles).is_empty());
+    let kinds = border_kinds(&foam);
+    let count = |want: [[u32; 2]; 3]| kinds.values().filter(|l| **l == want).count();
+    let air_1_2 = count([[0, 1], [0, 2], [1, 2]]);
+    let air_1_3 = count([[0, 1], [0, 3], [1, 3]]);
+    let air_2_3 = count([[0, 2], [0, 3], [2, 3]]);
+    let inner = count([[1, 2], [1, 3], [2, 3]]);
+    eprintln!("border edges: 1-2 {air_1_2}, 1-3 {air_1_3}, 2-3 {air_2_3}, 1-2-3 {inner}");
+    assert!(air_1_2 >= 6 && air_1_3 >= 2 && air_2_3 >= 2 && inner >= 1);
+    assert_eq!(
+        kinds.len(),
+        air_1_2 + air_1_3 + air_2_3 + inner,
+        "other junctions"
+    );
+    // Two vertices where the four borders meet.
+    let mut kinds_at: BTreeMap<u32, BTreeSet<Vec<[u32; 2]>>> = BTreeMap::new();
+    for (&(u, v), l) in &kinds {
+        kinds_at.entry(u).or_default().insert(l.clone());
+        kinds_at.entry(v).or_default().insert(l.clone());
+    }
+    let corners = kinds_at.values().filter(|k| k.len() == 4).count();
+    assert_eq!(corners, 2);
+    assert!(kinds_at.values().all(|k| k.len() == 1 || k.len() == 4));
+    // The patches reach across the valley (a few merge distances wide), so the
+    // bubbles gain a little of its air (measured +0.22% for bubbles 1 and 2); the
+    // volume solve of the next step takes it back.
+    let after = foam.region_volumes();
+    for r in 1..4 {
+        let e = after[r] / before[r] - 1.0;
+        assert!(e.abs() < 5e-3, "region {r}: {e:+.2e}");
+    }
+}
