@@ -646,6 +646,25 @@ fn a_third_bubble_joins_a_thrown_double_bubble_to_make_the_triple_bubble() {
         m.corner_angle_max_dev_deg,
         volume_error(&rec),
     );
+    // Measured (3,420 faces, t = 38.8): walls off their planes ≤ 2.2e-3, their angles
+    // off 120° ≤ 0.02°; border angles off 120° mean 2.24°, max 6.33°; the corners'
+    // angles off 109.47° mean 3.47°, max 5.44° by chords (the built-in triple:1 of
+    // foam_physics, relaxed from the exact shape with border refinement 0.7, is
+    // within 1° by second-order tangents; here the borders are remeshed uniformly).
     assert_eq!(m.border_vertices_4, 2);
+    assert!(flat < 0.01, "walls off their planes by {flat}");
+    assert!(wall_dev < 1.0, "walls {wall_dev}° off 120°");
+    assert!(
+        m.border_angle_mean_dev_deg < 3.0 && m.border_angle_max_dev_deg < 8.0,
+        "border angles off by {}° on average, up to {}°",
+        m.border_angle_mean_dev_deg,
+        m.border_angle_max_dev_deg
+    );
+    assert!(
+        m.corner_angle_mean_dev_deg < 5.0 && m.corner_angle_max_dev_deg < 7.0,
+        "corners off by {}° on average, up to {}°",
+        m.corner_angle_mean_dev_deg,
+        m.corner_angle_max_dev_deg
+    );
     assert!(volume_error(&rec) < 1e-6);
 }
