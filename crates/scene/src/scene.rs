@@ -213,8 +213,11 @@ pub struct BubbleSection {
 pub struct BlowSection {
     /// Volume blown in per second (scene units³/s).
     pub volume_rate: f64,
-    /// The jet's drag along the ring's axis on a face it meets head-on (units/s²).
+    /// The jet's pressure gradient along the ring's axis (1/s², see `BlowConfig`).
     pub push: f64,
+    /// Thickness (nm) of the film the wand's meniscus gives as the film grows;
+    /// absent: Frankel's law at the speed the film leaves the ring.
+    pub film_nm: Option<f64>,
 }
 
 impl Default for BlowSection {
@@ -223,6 +226,7 @@ impl Default for BlowSection {
         Self {
             volume_rate: d.volume_rate,
             push: d.push,
+            film_nm: d.film_nm,
         }
     }
 }
@@ -232,6 +236,7 @@ impl BlowSection {
         bubble_sim::run::BlowConfig {
             volume_rate: self.volume_rate,
             push: self.push,
+            film_nm: self.film_nm,
         }
     }
 }

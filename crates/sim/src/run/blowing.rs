@@ -28,6 +28,9 @@
 //! previous step's `dt`), operator-split from the dynamics' passes so closed bubbles
 //! and unblown films run exactly the code they ran before.
 //!
+//! While it grows the film is fed from the wand's meniscus at Frankel's thickness
+//! ([`super::meniscus`]), so blowing does not dilute its liquid over the new area.
+//!
 //! A scene's `blow` stops once its bubble has pinched off; the window's `i` key
 //! blows while held ([`SimRun::set_blowing`]).
 
@@ -46,6 +49,10 @@ pub struct BlowConfig {
     /// pressure per unit height on a film of unit areal mass, as the dynamics
     /// measure mass). A bubble leaves the ring once `push · V > 2πσR`.
     pub push: f64,
+    /// Thickness (nm) of the film the wand's meniscus gives as the film grows;
+    /// `None`: Frankel's law at the speed the film leaves the ring
+    /// ([`super::meniscus`]). Either is capped at the flow's `wire_thickness_nm`.
+    pub film_nm: Option<f64>,
 }
 
 impl Default for BlowConfig {
@@ -56,6 +63,7 @@ impl Default for BlowConfig {
         Self {
             volume_rate: 1.5,
             push: 2.0,
+            film_nm: None,
         }
     }
 }
@@ -71,6 +79,11 @@ impl BlowConfig {
         if !(self.push.is_finite() && self.push >= 0.0) {
             return Err(format!("blow.push must be >= 0, got {}", self.push));
         }
+        if let Some(h) = self.film_nm {
+            if !(h.is_finite() && h >= 0.0) {
+                return Err(format!("blow.film_nm must be >= 0, got {h}"));
+            }
+        }
         Ok(())
     }
 
@@ -81,6 +94,7 @@ impl BlowConfig {
         Self {
             volume_rate: d.volume_rate * radius.powi(3),
             push: d.push / (radius * radius),
+            film_nm: d.film_nm,
         }
     }
 }
@@ -102,6 +116,9 @@ pub(super) struct Blower {
     target: Option<f64>,
     /// The film's component in the last step it was blown.
     pub(super) component: Option<u32>,
+    /// The largest area (units²) the meniscus has fed the film for, and when it
+    /// was last measured (`None`: not yet).
+    fed: Option<(f64, f64)>,
 }
 
 /// One blower per wire film, active where `per_film` blows into it.
@@ -118,6 +135,7 @@ pub(super) fn blowers(wire_film: &[usize], per_film: &[Option<BlowConfig>]) -> V
                 once: true,
                 target: None,
                 component: None,
+                fed: None,
             }
         })
         .collect()
@@ -173,6 +191,65 @@ fn push(sim: &mut Simulation, c: u32, centre: DVec3, axis: DVec3, push: f64, dt:
     }
 }
 
+/// After the film flow advanced (its areas are the surface's now): the wand's
+/// meniscus feeds each blown film for the area it grew past the largest it was fed
+/// for, at [`super::meniscus::drawn_thickness_nm`], as one uniform thickness
+/// increment over the film; the liquid added goes to `liquid_supplied`.
+pub(super) fn feed(
+    blowers: &mut [Blower],
+    sim: &Simulation,
+    flow: &mut super::flow::Flow,
+    thickness_nm: &mut [f64],
+    wire_film: &[usize],
+    wires: &[crate::wire::Wire],
+) {
+    let areas = flow.solver.areas();
+    if areas.len() != thickness_nm.len() {
+        return;
+    }
+    let (comp, time) = (sim.component_of_vertex(), sim.time());
+    for b in blowers.iter_mut() {
+        let Some(c) = b.component.filter(|_| b.active) else {
+            b.fed = None;
+            continue;
+        };
+        let area: f64 = areas
+            .iter()
+            .zip(comp)
+            .filter(|(_, &cv)| cv == c)
+            .map(|(a, _)| a)
+            .sum();
+        let Some((fed_area, fed_time)) = b.fed else {
+            b.fed = Some((area, time));
+            continue;
+        };
+        let Some(w) = wire_film.iter().position(|&f| f == b.film) else {
+            continue;
+        };
+        if area <= fed_area {
+            b.fed = Some((fed_area, time));
+            continue;
+        }
+        let grown = area - fed_area;
+        let h = super::meniscus::drawn_thickness_nm(
+            b.config.film_nm,
+            grown,
+            time - fed_time,
+            super::meniscus::wire_length(&wires[w]),
+            flow.params.scene_unit_m,
+            flow.params.wire_thickness_nm,
+        );
+        let dh = h * grown / area;
+        for ((hv, &cv), a) in thickness_nm.iter_mut().zip(comp).zip(areas) {
+            if cv == c {
+                *hv += dh;
+                flow.supplied += dh * a;
+            }
+        }
+        b.fed = Some((area, time));
+    }
+}
+
 impl SimRun {
     /// Before a step: hold each blown film at its target and give it the jet's push.
     pub(super) fn blow_before_step(&mut self) -> Result<(), RunError> {
@@ -212,12 +289,27 @@ impl SimRun {
         Ok(())
     }
 
+    /// [`feed`] with the run's fields (after a flush of the film flow).
+    pub(super) fn feed_blown_films(&mut self) {
+        if let (Some(sim), Some(flow)) = (self.sim.as_ref(), self.flow.as_mut()) {
+            feed(
+                &mut self.blowers,
+                sim,
+                flow,
+                &mut self.thickness_nm,
+                &self.wire_film,
+                &self.remesh.params.wires,
+            );
+        }
+    }
+
     /// After a blown film `c` pinched off: its volume starts afresh from the disc's,
     /// and a scene's blow is done.
     pub(super) fn blown_pinched(&mut self, c: u32) {
         for b in self.blowers.iter_mut().filter(|b| b.component == Some(c)) {
             b.target = None;
             b.component = None;
+            b.fed = None;
             if b.once {
                 b.active = false;
             }

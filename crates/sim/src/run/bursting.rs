@@ -40,6 +40,9 @@ pub struct BurstEvent {
     /// Vertices and faces the bubble had.
     pub vertices: usize,
     pub faces: usize,
+    /// Its film liquid `∫h dA` (nm × scene area, as `liquid_volume`), which left
+    /// the simulation with it.
+    pub liquid_removed: f64,
 }
 
 impl BurstEvent {
@@ -53,6 +56,7 @@ impl BurstEvent {
             "min_thickness_nm": self.min_thickness_nm,
             "vertices": self.vertices,
             "faces": self.faces,
+            "liquid_removed": self.liquid_removed,
         })
     }
 }

@@ -16,6 +16,11 @@ pub(super) struct Flow {
     pub(super) absorbed: f64,
     /// Film liquid (nm × units²) a foam's Plateau borders have sucked in so far.
     pub(super) border_absorbed: f64,
+    /// Film liquid evaporated so far.
+    pub(super) evaporated: f64,
+    /// Film liquid the wands' menisci have given blown films so far
+    /// ([`super::meniscus`]).
+    pub(super) supplied: f64,
 }
 
 impl Flow {
@@ -26,6 +31,8 @@ impl Flow {
             cadence: FilmCadence::default(),
             absorbed: 0.0,
             border_absorbed: 0.0,
+            evaporated: 0.0,
+            supplied: 0.0,
         })
     }
 
@@ -55,6 +62,7 @@ impl Flow {
         )?;
         self.cadence.advanced(&info, interval, dt, p);
         self.absorbed += info.absorbed_volume;
+        self.evaporated += info.evaporated_volume;
         if let Some(b) = borders {
             if let Some(cap) = p.border_thickness_nm {
                 self.border_absorbed +=

@@ -4,8 +4,9 @@
 //! vertices as the remesher carries them (mass-weighted; blended and not rescaled).
 //! The event's `liquid_removed` is the film liquid before less after: the two
 //! contact patches' less the new wall's and strips'. The strips span the gap, so on
-//! a small first contact (strip area ≈ perimeter × gap, comparable to the patch) it
-//! can be negative, and the film then holds a little more liquid than before. The
+//! a small first contact (strip area ≈ perimeter × gap, comparable to the patch) the
+//! carried thickness would hold more liquid than before; a merge makes no liquid, so
+//! then the film is scaled back to what it held and `liquid_removed` is 0. The
 //! new Plateau border starts with the configured border radius, as the borders of a
 //! foam that is loaded do.
 //!
@@ -148,7 +149,12 @@ impl SimRun {
         self.bubble_ids = from.iter().map(|&c| self.bubble_ids[c]).collect();
         self.ior = from.iter().map(|&c| self.ior[c]).collect();
         self.thickness_nm = thickness;
-        let liquid_after = total_liquid(sim.positions(), sim.triangles(), &self.thickness_nm);
+        let mut liquid_after = total_liquid(sim.positions(), sim.triangles(), &self.thickness_nm);
+        if liquid_after > liquid_before {
+            let scale = liquid_before / liquid_after;
+            self.thickness_nm.iter_mut().for_each(|h| *h *= scale);
+            liquid_after = liquid_before;
+        }
         if self.borders.is_some() {
             // Old borders keep nothing of a merge's region pair; the new border is
             // filled as a loaded foam's is.

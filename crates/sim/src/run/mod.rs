@@ -15,6 +15,7 @@ mod error;
 mod flow;
 mod foam_burst;
 mod hole;
+pub mod meniscus;
 mod merging;
 mod pinch;
 mod record;
@@ -126,6 +127,9 @@ pub struct SimRun {
     remesh_soon: u32,
     /// One per wire film: blowing into it (a scene's `blow`, the window's `i`).
     blowers: Vec<blowing::Blower>,
+    /// Film liquid (nm × units²) that left with removed films so far: pops and the
+    /// topology events' `liquid_removed`.
+    liquid_removed: f64,
 }
 
 impl SimRun {
@@ -273,6 +277,7 @@ impl SimRun {
         let blowers = blowing::blowers(&input.wire_film, &config.blow);
         Ok(Self {
             blowers,
+            liquid_removed: 0.0,
             pinch_loop_edges,
             next_bubble_id: n_bubbles,
             remesh_soon: 0,
@@ -455,6 +460,14 @@ impl SimRun {
                     report.dt,
                 )
                 .at(|| format!("film thickness flow at step {step}"))?;
+                blowing::feed(
+                    &mut self.blowers,
+                    sim,
+                    flow,
+                    &mut self.thickness_nm,
+                    &self.wire_film,
+                    &self.remesh.params.wires,
+                );
             }
         }
         let thickness_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -720,6 +733,9 @@ impl SimRun {
             topology_changed,
             thickness,
             wire_absorbed_volume: self.flow.as_ref().map_or(0.0, |f| f.absorbed),
+            liquid_supplied: self.flow.as_ref().map_or(0.0, |f| f.supplied),
+            evaporated_volume: self.flow.as_ref().map_or(0.0, |f| f.evaporated),
+            liquid_removed: self.liquid_removed,
             thickness_ms,
             events: std::mem::take(&mut self.pending),
             topology_events: std::mem::take(&mut self.pending_topology),
@@ -758,6 +774,18 @@ impl SimRun {
             return Ok(None);
         };
         let (step, time) = (sim.step_count(), sim.time());
+        // Its liquid on the areas the stats measure (the flow's, else the lumped ones).
+        let areas = match &self.flow {
+            Some(flow) => flow.solver.areas().to_vec(),
+            None => crate::geometry::lumped_mass(sim.positions(), sim.triangles(), sim.topology()),
+        };
+        let liquid_removed: f64 = areas
+            .iter()
+            .zip(&self.thickness_nm)
+            .zip(sim.component_of_vertex())
+            .filter(|(_, &cv)| cv == c as u32)
+            .map(|((a, h), _)| a * h)
+            .sum();
         let removed = sim
             .remove_component(c as u32)
             .at(|| format!("popping bubble {bubble}"))?;
@@ -775,7 +803,9 @@ impl SimRun {
             min_thickness_nm: min_h,
             vertices: removed.positions.len(),
             faces: removed.triangles.len(),
+            liquid_removed,
         };
+        self.liquid_removed += liquid_removed;
         if removed.was_last {
             self.sim = None;
         } else if let Some(flow) = &mut self.flow {
@@ -813,6 +843,7 @@ impl SimRun {
 
     /// Queues a topology change for the next stats line.
     fn push_topology_event(&mut self, event: TopologyEvent) {
+        self.liquid_removed += event.liquid_removed;
         self.pending_topology.push(event);
     }
 

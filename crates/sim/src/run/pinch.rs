@@ -5,7 +5,9 @@
 //! ([`crate::pinch::cut_at_level`]). Velocity and film thickness follow the kept
 //! vertices, a cap's centre takes its loop's means; the simulation gets the new
 //! components (the far side after the last), the flow solver the new mesh, and the
-//! pinch is a `pinch` event naming the two components.
+//! pinch is a `pinch` event naming the two components. Its `liquid_removed` is the
+//! removed band's `∫h dA`; each piece fills its new cap from its own liquid, so the
+//! film liquid drops by exactly that.
 //!
 //! The probe runs every step: a neck moves at most a quarter edge per step
 //! (`Dt::Auto`'s displacement limit), so a threshold of a few edges cannot be
@@ -14,7 +16,7 @@
 
 use super::error::{Context, RunError};
 use super::{SimRun, TopologyEvent, TopologyKind};
-use crate::geometry::{component_volumes, lumped_mass};
+use crate::geometry::component_volumes;
 use crate::pinch::{cut_at_level, find_neck, rim_distances, Origin};
 use crate::TriangleSoup;
 use glam::DVec3;
@@ -52,6 +54,12 @@ pub(super) fn remesh_soon(
         *left = 0;
     }
     true
+}
+
+/// `∫h dA` of face `t` on its barycentric vertex shares (a third of its area each).
+fn face_liquid(x: &[DVec3], t: [u32; 3], h: &[f64]) -> f64 {
+    let [a, b, c] = t.map(|v| x[v as usize]);
+    (b - a).cross(c - a).length() / 6.0 * t.iter().map(|&v| h[v as usize]).sum::<f64>()
 }
 
 /// One film to probe: its component, the rim the distance starts from, and the far
@@ -155,6 +163,7 @@ impl SimRun {
         closed: bool,
     ) -> Result<bool, RunError> {
         self.flush_film()?;
+        self.feed_blown_films();
         let Some(sim) = self.sim.as_mut() else {
             return Ok(false);
         };
@@ -197,27 +206,15 @@ impl SimRun {
                 }
             })
             .collect();
-        let thickness = carry(&self.thickness_nm);
-        let liquid =
-            |x: &[DVec3], t: &[[u32; 3]], comp: &[u32], h: &[f64], keep: &dyn Fn(u32) -> bool| {
-                let topo = crate::geometry::Topology::new(x.len(), t).ok();
-                topo.map_or(0.0, |topo| {
-                    lumped_mass(x, t, &topo)
-                        .iter()
-                        .zip(h)
-                        .zip(comp)
-                        .filter(|(_, cv)| keep(**cv))
-                        .map(|((a, h), _)| a * h)
-                        .sum()
-                })
-            };
-        let before = liquid(
-            sim.positions(),
-            sim.triangles(),
-            sim.component_of_vertex(),
-            &self.thickness_nm,
-            &|cv| cv == c,
-        );
+        let mut thickness = carry(&self.thickness_nm);
+        // The band's film leaves the simulation: its liquid on the barycentric areas
+        // the stats use (what the kept vertices' lumped areas lose with it).
+        let old_x = sim.positions();
+        let liquid_removed: f64 = cut
+            .removed
+            .iter()
+            .map(|&t| face_liquid(old_x, t, &self.thickness_nm))
+            .sum();
         let far = cut.far_component;
         let mut triangles = cut.triangles;
         let mut volumes =
@@ -231,13 +228,30 @@ impl SimRun {
             }
             volumes[far as usize] = -volumes[far as usize];
         }
-        let after = liquid(
-            &cut.positions,
-            &triangles,
-            &cut.component,
-            &thickness,
-            &|cv| cv == c || cv == far,
-        );
+        // The caps are new film: each piece fills its cap from its own liquid (one
+        // uniform dilution), so it keeps exactly what its kept faces held and
+        // `liquid_removed` is the band's, never negative.
+        let is_cap: Vec<bool> = cut
+            .origin
+            .iter()
+            .map(|o| matches!(o, Origin::Cap(_)))
+            .collect();
+        let pieces = nc as usize + 1;
+        let (mut kept, mut all) = (vec![0.0; pieces], vec![0.0; pieces]);
+        for &t in &triangles {
+            let k = cut.component[t[0] as usize] as usize;
+            let q = face_liquid(&cut.positions, t, &thickness);
+            all[k] += q;
+            if !t.iter().any(|&v| is_cap[v as usize]) {
+                kept[k] += q;
+            }
+        }
+        for (h, &k) in thickness.iter_mut().zip(&cut.component) {
+            let k = k as usize;
+            if (k == c as usize || k == far as usize) && all[k] > 0.0 {
+                *h *= kept[k] / all[k];
+            }
+        }
         let mut targets = sim.target_volumes().to_vec();
         targets[c as usize] = 0.0;
         targets.push(if closed { volumes[far as usize] } else { 0.0 });
@@ -273,7 +287,7 @@ impl SimRun {
             regions: vec![c, far],
             step,
             time,
-            liquid_removed: before - after,
+            liquid_removed,
             faces_removed,
             faces_added: cut.faces_added,
         });

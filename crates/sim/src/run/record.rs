@@ -49,6 +49,16 @@ pub struct StepRecord {
     pub thickness: ThicknessStats,
     /// Liquid (nm × area) the open films have given their wires since the start.
     pub wire_absorbed_volume: f64,
+    /// Liquid the wands' menisci have given blown films since the start
+    /// ([`super::meniscus`]).
+    pub liquid_supplied: f64,
+    /// Liquid evaporated since the start.
+    pub evaporated_volume: f64,
+    /// Liquid that left with removed films since the start: pops and the topology
+    /// events' `liquid_removed`. With the others, `liquid_volume` = initial +
+    /// `liquid_supplied` − this − `wire_absorbed_volume` − `evaporated_volume`
+    /// (foams: `total_liquid`, with the borders' share, in place of `liquid_volume`).
+    pub liquid_removed: f64,
     pub thickness_ms: f64,
     /// Pops since the previous line (this step's, and user pops made between steps).
     pub events: Vec<BurstEvent>,
@@ -90,6 +100,9 @@ impl StepRecord {
             "topology_changed": self.topology_changed,
             "liquid_volume": self.thickness.liquid_volume,
             "wire_absorbed_volume": self.wire_absorbed_volume,
+            "liquid_supplied": self.liquid_supplied,
+            "evaporated_volume": self.evaporated_volume,
+            "liquid_removed": self.liquid_removed,
             "thickness_min_nm": self.thickness.min_nm,
             "thickness_mean_nm": self.thickness.mean_nm,
             "thickness_max_nm": self.thickness.max_nm,

@@ -5,7 +5,9 @@
 //! uses), and evolved by a finite-volume scheme on mesh edges: every flux is taken
 //! from one vertex and given to the other, so `Σ q = ∫h dA` is conserved to
 //! round-off by transport, and `h = q/A` with the *current* areas keeps it
-//! conserved while the surface stretches. Terms: lubrication drainage (tangential
+//! conserved while the surface stretches. The stretch is shared evenly over each
+//! connected piece of film (each vertex's liquid is not carried with it: the mesh's
+//! vertices slide along the surface, see `transport`). Terms: lubrication drainage (tangential
 //! gravity, flow ∝ h³), swirl advection by a curl-noise stream function (exactly
 //! discretely divergence-free), Marangoni-like smoothing (diffusion) and uniform
 //! evaporation (the one term that removes liquid). A per-vertex limiter keeps

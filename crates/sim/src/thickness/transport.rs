@@ -95,6 +95,38 @@ fn edge_flux(
     ]
 }
 
+/// Connected pieces of the vertices joined by `edges` (union-find), numbered from 0
+/// in order of their lowest vertex.
+fn pieces(n: usize, edges: &[[u32; 2]]) -> Vec<u32> {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            let up = parent[parent[v as usize] as usize];
+            parent[v as usize] = up;
+            v = up;
+        }
+        v
+    }
+    for &[a, b] in edges {
+        let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+    let mut id = vec![u32::MAX; n];
+    let mut next = 0;
+    (0..n as u32)
+        .map(|v| {
+            let r = root(&mut parent, v) as usize;
+            if id[r] == u32::MAX {
+                id[r] = next;
+                next += 1;
+            }
+            id[r]
+        })
+        .collect()
+}
+
 /// What the vertex pass of a step found.
 #[derive(Clone, Copy, Debug, Default)]
 struct VertexPass {
@@ -249,6 +281,11 @@ pub struct ThicknessSolver {
     cap: Vec<f64>,
     /// Vertices on an open film's rim (empty for closed surfaces).
     rim: Vec<u32>,
+    /// Per vertex: its connected piece of the mesh, within which a step's stretch
+    /// is shared (see [`ThicknessSolver::share_stretch`]).
+    piece: Vec<u32>,
+    /// Per piece: liquid and liquid over the new areas (scratch of the share).
+    piece_sums: Vec<[f64; 2]>,
 }
 
 impl ThicknessSolver {
@@ -289,6 +326,7 @@ impl ThicknessSolver {
         }
         self.graph.rebuild(positions.len(), triangles);
         self.rim = self.graph.boundary_vertices();
+        self.piece = pieces(positions.len(), &self.graph.edges);
         self.lumped_areas(positions, triangles, topo);
         // The swirl cache survives a remesh that only moved vertices a little;
         // renumbered or moved ones make it stale here, before the next step uses it.
@@ -387,6 +425,7 @@ impl ThicknessSolver {
         }
         self.face_terms(positions, triangles, time, params, swirl);
         self.edge_fluxes(thickness, positions, gravity, params);
+        self.share_stretch(thickness);
         let evaporate = params.evaporation_rate * dt;
         let pass = self.explicit_update(thickness, dt, evaporate);
         let mut info = StepInfo {
@@ -587,6 +626,63 @@ impl ThicknessSolver {
                 }
             }),
         }
+    }
+
+    /// Spreads the change of area since the last step evenly over each connected
+    /// piece of film: the old areas the update takes its liquid `q = h·A` from
+    /// become the new ones times the piece's own `Σ h A_old / Σ h A_new`, so a
+    /// piece keeps its liquid (to round-off) and, fluxes aside, every vertex of it
+    /// is thinned or thickened by the same factor.
+    ///
+    /// Why not each vertex's own `A_old/A_new`: the mesh's vertices are not material
+    /// points. The dynamics and the remesher slide them along the surface, and
+    /// carrying each vertex's liquid with it turned that sliding into transport:
+    /// after a blown bubble pinched off, its retracting tips dragged the mesh so
+    /// that within 0.2 s (30 steps) a few vertices held 7·10⁴ nm and 81% of its area
+    /// was black (93% after 5 s), with drainage, swirl and smoothing all off as
+    /// well. A soap film resists uneven stretching anyway: a stretched patch is
+    /// poorer in surfactant, and its higher tension pulls surface (and the liquid
+    /// under it) from around it (Marangoni elasticity), so sharing the stretch is
+    /// the film's own tendency, not only the mesh's cure.
+    fn share_stretch(&mut self, h: &[f64]) {
+        let n = h.len();
+        let (graph, edge) = (&self.graph, &self.edge);
+        self.new_areas.resize(n, 0.0);
+        self.new_areas
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(chunk, out)| {
+                for (k, a) in out.iter_mut().enumerate() {
+                    let mut area = 0.0;
+                    for &p in graph.vertex_edges(chunk * CHUNK + k) {
+                        area += edge[(p >> 1) as usize][1];
+                    }
+                    *a = area * (1.0 / 6.0);
+                }
+            });
+        let pieces = self
+            .piece
+            .iter()
+            .map(|&c| c as usize + 1)
+            .max()
+            .unwrap_or(0);
+        self.piece_sums.clear();
+        self.piece_sums.resize(pieces, [0.0; 2]);
+        for v in 0..n {
+            let sums = &mut self.piece_sums[self.piece[v] as usize];
+            sums[0] += h[v] * self.areas[v];
+            sums[1] += h[v] * self.new_areas[v];
+        }
+        let (sums, piece) = (&self.piece_sums, &self.piece);
+        self.areas
+            .par_iter_mut()
+            .with_min_len(MIN_LEN)
+            .zip(self.new_areas.par_iter())
+            .enumerate()
+            .for_each(|(v, (old, &new))| {
+                let [q, q_new] = sums[piece[v] as usize];
+                *old = if q_new > 0.0 { new * (q / q_new) } else { *old };
+            });
     }
 
     /// The whole explicit update in one gather per vertex: liquid at the old areas,
