@@ -668,10 +668,16 @@ impl ThicknessSolver {
             .unwrap_or(0);
         self.piece_sums.clear();
         self.piece_sums.resize(pieces, [0.0; 2]);
-        for v in 0..n {
-            let sums = &mut self.piece_sums[self.piece[v] as usize];
-            sums[0] += h[v] * self.areas[v];
-            sums[1] += h[v] * self.new_areas[v];
+        for (((&c, &hv), &old), &new) in self
+            .piece
+            .iter()
+            .zip(h)
+            .zip(&self.areas)
+            .zip(&self.new_areas)
+        {
+            let sums = &mut self.piece_sums[c as usize];
+            sums[0] += hv * old;
+            sums[1] += hv * new;
         }
         let (sums, piece) = (&self.piece_sums, &self.piece);
         self.areas
