@@ -206,7 +206,7 @@ pub struct BubbleSection {
     pub blow: Option<BlowSection>,
 }
 
-/// `blow = { volume_rate = …, push = … }` on a `[[wire_film]]`; a missing field takes
+/// `blow = { volume_rate = …, push = …, film_nm = … }` on a `[[wire_film]]`; a missing field takes
 /// `bubble_sim::run::BlowConfig::default()`'s value.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
