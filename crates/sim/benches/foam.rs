@@ -1,6 +1,7 @@
 //! Foam steps beside a single bubble's, per face (issue 14's target: at most 1.5× a
-//! single bubble's step per face, the region volume solve at most 10% of a step), and
-//! the foam remesher on HGF's six-bubble sample.
+//! single bubble's step per face, the region volume solve at most 10% of a step),
+//! each with the contact check off and on (issue 15), and the foam remesher on HGF's
+//! six-bubble sample.
 
 use bubble_sim::dynamics::{SimParams, Simulation};
 use bubble_sim::foam::remesh::{remesh_foam, FoamRemeshParams};
@@ -20,39 +21,64 @@ fn hgf() -> LabelledSoup {
     .expect("the shipped sample loads")
 }
 
-fn foam_sim(foam: LabelledSoup) -> Simulation {
+fn foam_sim(foam: LabelledSoup, params: SimParams) -> Simulation {
     let comp = foam.soup.vertex_components();
     let (soup, labels) = foam.split();
-    Simulation::with_labels(soup, comp, labels, SimParams::default()).expect("a valid foam")
+    Simulation::with_labels(soup, comp, labels, params).expect("a valid foam")
 }
 
+/// Each case with the contact check (`SimParams::collision_safe`, issue 15: at most
+/// +50% on a foam, +5% on a lone bubble) off and on, side by side. A lone bubble is
+/// stepped with it on here although `SimRun` leaves a lone plain surface unguarded:
+/// the figure is what the guard costs where nothing is near.
 fn bench_foam(c: &mut Criterion) {
     let mut group = c.benchmark_group("foam_step");
     group.sample_size(20);
-    let single = icosphere(6);
-    let n = single.positions.len();
-    let mut cases = vec![(
-        "icosphere6",
-        Simulation::with_params(single, vec![0; n], SimParams::default()).expect("a bubble"),
-    )];
-    cases.push(("hgf_6bubbles", foam_sim(hgf())));
-    cases.push(("cluster20", foam_sim(cluster(20, 1, CLUSTER_EDGE))));
-    for (name, mut s) in cases {
-        let faces = s.triangles().len();
-        // The solve's share, from the step's own timers, over a few steps.
-        let (mut step_ms, mut volume_ms) = (0.0, 0.0);
-        for _ in 0..20 {
-            let r = s.step().expect("stable");
-            step_ms += r.step_ms;
-            volume_ms += r.volume_ms;
+    for on in [false, true] {
+        let params = SimParams {
+            collision_safe: on,
+            ..SimParams::default()
+        };
+        let single = icosphere(6);
+        let n = single.positions.len();
+        let cases = vec![
+            (
+                "icosphere6",
+                Simulation::with_params(single, vec![0; n], params).expect("a bubble"),
+            ),
+            ("hgf_6bubbles", foam_sim(hgf(), params)),
+            ("cluster20", foam_sim(cluster(20, 1, CLUSTER_EDGE), params)),
+        ];
+        let label = if on { "on" } else { "off" };
+        for (name, mut s) in cases {
+            let faces = s.triangles().len();
+            // The solve's share, from the step's own timers, over a few steps.
+            let (mut step_ms, mut volume_ms) = (0.0, 0.0);
+            for _ in 0..20 {
+                let r = s.step().expect("stable");
+                step_ms += r.step_ms;
+                volume_ms += r.volume_ms;
+            }
+            eprintln!(
+                "{name}_{label}: {faces} faces, volume correction {:.1}% of the step",
+                100.0 * volume_ms / step_ms
+            );
+            let (t0, mut steps, mut contact_ms) = (s.time(), 0u64, 0.0);
+            group.bench_function(format!("{name}_{faces}_faces_contact_{label}"), |b| {
+                b.iter(|| {
+                    let r = s.step().expect("stable");
+                    steps += 1;
+                    contact_ms += r.contact_ms;
+                    black_box(r)
+                })
+            });
+            // Shortened steps cost simulated time: the mean step says how much.
+            eprintln!(
+                "{name}_{label}: mean dt {:.3e} over {steps} steps, contact check {:.3} ms/step",
+                (s.time() - t0) / steps.max(1) as f64,
+                contact_ms / steps.max(1) as f64
+            );
         }
-        eprintln!(
-            "{name}: {faces} faces, volume correction {:.1}% of the step",
-            100.0 * volume_ms / step_ms
-        );
-        group.bench_function(format!("{name}_{faces}_faces"), |b| {
-            b.iter(|| black_box(s.step().expect("stable")))
-        });
     }
     group.finish();
 

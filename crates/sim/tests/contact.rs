@@ -358,23 +358,127 @@ fn contact_cost_figures() {
             on.step().unwrap();
             off.step().unwrap();
         }
-        let (mut t_on, mut t_off, mut refreshes) = (0.0, 0.0, 0);
+        let (mut t_on, mut t_off) = (0.0, 0.0);
+        let (mut refreshes, mut measures, mut retries, mut clamped, mut contact_ms) =
+            (0, 0, 0, 0, 0.0);
+        let (time_on, time_off) = (on.time(), off.time());
         let steps = 100;
         for _ in 0..steps {
             let t = std::time::Instant::now();
             let r = on.step().unwrap();
             t_on += t.elapsed().as_secs_f64();
             refreshes += r.contact_refreshes;
+            measures += r.contact_measures;
+            retries += r.contact_retries;
+            clamped += r.contact_clamped;
+            contact_ms += r.contact_ms;
             let t = std::time::Instant::now();
             off.step().unwrap();
             t_off += t.elapsed().as_secs_f64();
         }
+        let (sim_on, sim_off) = (on.time() - time_on, off.time() - time_off);
         eprintln!(
-            "{name}: {} faces, on {:.3} ms, off {:.3} ms per step (+{:.1}%), {refreshes} refreshes in {steps} steps",
+            "{name}: {} faces, on {:.3} ms, off {:.3} ms per step (+{:.1}%), \
+             per simulated second on {:.1} s, off {:.1} s (+{:.1}%); contact check \
+             {:.3} ms/step; {refreshes} refreshes ({measures} whole), {retries} retries, \
+             {clamped} vertices clamped in {steps} steps",
             on.triangles().len(),
             1e3 * t_on / steps as f64,
             1e3 * t_off / steps as f64,
-            100.0 * (t_on / t_off - 1.0)
+            100.0 * (t_on / t_off - 1.0),
+            t_on / sim_on,
+            t_off / sim_off,
+            100.0 * ((t_on / sim_on) / (t_off / sim_off) - 1.0),
+            contact_ms / steps as f64,
         );
     }
+}
+
+/// Which pairs set the smallest clearances on `cluster:20` after a few steps
+/// (diagnostic; prints).
+#[test]
+#[ignore]
+fn diagnose_small_clearances() {
+    use bubble_sim::contact::bvh::{triangle_box, Bvh};
+    use bubble_sim::contact::clearance::face_clearances;
+    use bubble_sim::contact::distance::pair_clearance_sq;
+    let name = std::env::var("BUBBLE_DIAG_FOAM").unwrap_or("cluster:20".into());
+    let foam = if name == "hgf" {
+        hgf_foam()
+    } else {
+        parse_foam_builtin(&name).unwrap().unwrap()
+    };
+    let (soup, labels) = foam.split();
+    let comp = soup.vertex_components();
+    let mut sim = Simulation::with_labels(soup, comp, labels, SimParams::default()).unwrap();
+    for k in 0..40 {
+        let r = sim.step().unwrap();
+        if k >= 20 {
+            eprintln!(
+                "step {k}: dt {:.3e} refreshes {} retries {} clamped {} contact {:.1} ms step {:.1} ms",
+                r.dt, r.contact_refreshes, r.contact_retries, r.contact_clamped, r.contact_ms, r.step_ms
+            );
+        }
+    }
+    let (x, tris) = (sim.positions(), sim.triangles());
+    let c = face_clearances(x, tris);
+    let mut edges: Vec<f64> = tris
+        .iter()
+        .flat_map(|t| [x[t[0] as usize].distance(x[t[1] as usize])])
+        .collect();
+    edges.sort_by(f64::total_cmp);
+    let mean = edges.iter().sum::<f64>() / edges.len() as f64;
+    let mut cs = c.clone();
+    cs.sort_by(f64::total_cmp);
+    let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize] / mean;
+    eprintln!(
+        "mean edge {mean:.4}; edges/mean min {:.3} p1 {:.3} p10 {:.3}; clearance/mean min {:.3} p1 {:.3} p5 {:.3} p10 {:.3} p50 {:.3}",
+        q(&edges, 0.0), q(&edges, 0.01), q(&edges, 0.1),
+        q(&cs, 0.0), q(&cs, 0.01), q(&cs, 0.05), q(&cs, 0.1), q(&cs, 0.5)
+    );
+    let boxes: Vec<_> = tris.iter().map(|&t| triangle_box(x, t)).collect();
+    let bvh = Bvh::build(&boxes);
+    let labels = &sim.face_labels().unwrap().labels;
+    let mut order: Vec<usize> = (0..tris.len()).collect();
+    order.sort_by(|&a, &b| c[a].total_cmp(&c[b]));
+    let mut kinds = [0usize; 4];
+    let mut same_label = 0;
+    let limit = cs[(cs.len() - 1) / 20];
+    for &f in order.iter().take_while(|&&f| c[f] <= limit) {
+        let t = tris[f];
+        let r = DVec3::splat(c[f] * 1.0001);
+        let mut best = (f64::INFINITY, 0usize);
+        bvh.query(boxes[f].0 - r, boxes[f].1 + r, |u| {
+            let u = u as usize;
+            if u == f {
+                return;
+            }
+            if let Some(e) = pair_clearance_sq(x, t, tris[u]) {
+                if e > 0.0 && e < best.0 {
+                    best = (e, u);
+                }
+            }
+        });
+        let u = best.1;
+        let shared = t.iter().filter(|i| tris[u].contains(i)).count();
+        kinds[shared] += 1;
+        same_label += (labels[f] == labels[u]) as usize;
+        let size = |t: [u32; 3]| {
+            let p = t.map(|i| x[i as usize]);
+            p[0].distance(p[1])
+                .min(p[1].distance(p[2]))
+                .min(p[2].distance(p[0]))
+                / mean
+        };
+        if kinds.iter().sum::<usize>() <= 12 {
+            eprintln!(
+                "face {f} c/mean {:.3} partner {u} shared {shared} labels {:?} {:?} min edges {:.3} {:.3}",
+                c[f] / mean, labels[f], labels[u], size(t), size(tris[u])
+            );
+        }
+    }
+    eprintln!(
+        "lowest 5%: partner shares 0/1/2 vertices: {:?}, same labels {same_label}",
+        &kinds[..3]
+    );
 }

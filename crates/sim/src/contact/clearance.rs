@@ -43,6 +43,7 @@
 
 use super::bvh::{box_distance_sq, triangle_box, Aabb, Bvh};
 use super::distance::pair_clearance_sq;
+use crate::foam::intersect::triangles_intersect;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -65,6 +66,9 @@ pub struct Clearance {
     pub allowance_sq: Vec<f64>,
     /// Per face: its clearance at the reference.
     face: Vec<f64>,
+    /// Faces with a pair the clearances leave out (meeting at the reference, or
+    /// duplicates), sorted: the bound promises nothing for them.
+    uncovered: Vec<u32>,
     cap: f64,
     eps: f64,
     /// Over the face boxes at `built`, the reference of the last full measurement.
@@ -93,11 +97,14 @@ fn cap_of(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
 }
 
 /// The clearance of face `f` at `positions` (distance to the nearest other face in
-/// the sense of [`pair_clearance_sq`], at most `cap`), with `visit(u, e²)` called
-/// for every other face `u` measured closer than `cap`. Duplicate faces (all three
-/// vertices shared) and pairs at distance 0 are left out: a pair that already meets
-/// at the reference (given so) cannot be undone by any allowance, and a zero would
-/// freeze both faces; everything else is still kept from meeting.
+/// the sense of [`pair_clearance_sq`], at most `cap`), and whether some pair of it
+/// is left uncovered; `visit(u, e²)` is called for every other face `u` measured
+/// closer than `cap` (with `e² = 0` for an uncovered pair). Duplicate faces (all
+/// three vertices shared) and pairs at distance 0 are left out of the clearance: a
+/// pair that already meets at the reference (given so) cannot be undone by any
+/// allowance, and a zero would freeze both faces; both faces are marked uncovered
+/// instead, so the exact test of a step beyond the bound ([`Clearance::meets_anew`])
+/// looks at them.
 fn face_clearance(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
@@ -106,33 +113,44 @@ fn face_clearance(
     cap: f64,
     f: usize,
     mut visit: Option<&mut dyn FnMut(u32, f64)>,
-) -> f64 {
+) -> (f64, bool) {
     let t = triangles[f];
     let bx = triangle_box(positions, t);
     let r = DVec3::splat(cap + widen);
     let cap2 = cap * cap;
     let mut best = cap2;
+    let mut uncovered = false;
     bvh.query(bx.0 - r, bx.1 + r, |u| {
         let ui = u as usize;
         if ui == f {
             return;
         }
         let tu = triangles[ui];
-        // Without a visitor only the least distance matters: prune by it.
+        // Without a visitor only the least distance matters: prune by it. Pruning
+        // can skip a pair at distance 0 only where the box distance is positive,
+        // and then the pair does not meet.
         let bound = if visit.is_some() { cap2 } else { best };
         if box_distance_sq(bx, triangle_box(positions, tu)) >= bound {
             return;
         }
-        if let Some(e) = pair_clearance_sq(positions, t, tu) {
-            if e > 0.0 && e < cap2 {
-                best = best.min(e);
+        match pair_clearance_sq(positions, t, tu) {
+            Some(e) if e > 0.0 => {
+                if e < cap2 {
+                    best = best.min(e);
+                    if let Some(v) = visit.as_mut() {
+                        v(u, e);
+                    }
+                }
+            }
+            _ => {
+                uncovered = true;
                 if let Some(v) = visit.as_mut() {
-                    v(u, e);
+                    v(u, 0.0);
                 }
             }
         }
     });
-    best.sqrt()
+    (best.sqrt(), uncovered)
 }
 
 /// Per face: its clearance in the sense of [`pair_clearance_sq`], capped at
@@ -148,7 +166,7 @@ pub fn face_clearances(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f64> 
     (0..triangles.len())
         .into_par_iter()
         .with_min_len(64)
-        .map(|f| face_clearance(positions, triangles, &bvh, 0.0, cap, f, None))
+        .map(|f| face_clearance(positions, triangles, &bvh, 0.0, cap, f, None).0)
         .collect()
 }
 
@@ -162,10 +180,16 @@ impl Clearance {
             .collect();
         let bvh = Bvh::build(&boxes);
         let cap = cap_of(positions, triangles);
-        let face: Vec<f64> = (0..triangles.len())
+        let (face, uncovered): (Vec<f64>, Vec<bool>) = (0..triangles.len())
             .into_par_iter()
             .with_min_len(64)
             .map(|f| face_clearance(positions, triangles, &bvh, 0.0, cap, f, None))
+            .unzip();
+        let uncovered = uncovered
+            .iter()
+            .enumerate()
+            .filter(|(_, &u)| u)
+            .map(|(f, _)| f as u32)
             .collect();
         let n = positions.len();
         let mut start = vec![0u32; n + 1];
@@ -193,6 +217,7 @@ impl Clearance {
             reference: positions.to_vec(),
             allowance_sq: vec![f64::INFINITY; n],
             face,
+            uncovered,
             cap,
             eps: ABS_EPS * (hi - lo).length(),
             bvh,
@@ -259,12 +284,13 @@ impl Clearance {
         around.dedup();
         // The refreshed faces, measured in full; their partners lowered.
         let widen = 2.0 * self.drift;
-        let mut lowered: Vec<(u32, f64)> = Vec::new();
-        let fresh: Vec<f64> = around
-            .iter()
+        let measured: Vec<((f64, bool), Vec<(u32, f64)>)> = around
+            .par_iter()
+            .with_min_len(16)
             .map(|&f| {
+                let mut lowered = Vec::new();
                 let mut push = |u: u32, e: f64| lowered.push((u, e));
-                face_clearance(
+                let c = face_clearance(
                     &self.reference,
                     triangles,
                     &self.bvh,
@@ -272,14 +298,25 @@ impl Clearance {
                     self.cap,
                     f as usize,
                     Some(&mut push),
-                )
+                );
+                (c, lowered)
             })
             .collect();
-        for (&f, &c) in around.iter().zip(&fresh) {
-            self.face[f as usize] = c;
+        let mut newly_uncovered: Vec<u32> = Vec::new();
+        for (&f, ((c, uncovered), _)) in around.iter().zip(&measured) {
+            self.face[f as usize] = *c;
+            if *uncovered {
+                newly_uncovered.push(f);
+            }
         }
+        let lowered = measured.into_iter().flat_map(|(_, l)| l);
         let mut touched: Vec<u32> = Vec::new();
         for (u, e) in lowered {
+            if e == 0.0 {
+                // Kept marked until the next whole measurement: conservative.
+                newly_uncovered.push(u);
+                continue;
+            }
             let e = e.sqrt();
             if around.binary_search(&u).is_err() && e < self.face[u as usize] {
                 self.face[u as usize] = e;
@@ -287,6 +324,11 @@ impl Clearance {
             }
         }
         touched.extend_from_slice(&around);
+        if !newly_uncovered.is_empty() {
+            self.uncovered.append(&mut newly_uncovered);
+            self.uncovered.sort_unstable();
+            self.uncovered.dedup();
+        }
         let mut verts: Vec<u32> = touched
             .iter()
             .flat_map(|&f| triangles[f as usize])
@@ -346,6 +388,67 @@ impl Clearance {
                 1
             })
             .sum()
+    }
+}
+
+impl Clearance {
+    /// Whether some pair of faces meets at `xn` that did not at `x` (the exact test
+    /// of [`triangles_intersect`]), as a test of the whole mesh would say, looking
+    /// only at the pairs the bound leaves open: those with a face that has a vertex
+    /// outside its allowance for `xn`, or that is uncovered. Every other pair has all
+    /// six corners inside their balls and a positive clearance at the reference, so
+    /// it meets at no state of the step, its end included.
+    ///
+    /// The broad phase is the BVH of the last whole measurement: a face's box at
+    /// `xn` lies within `w = max |xnᵢ − builtᵢ|` of its box there, so queries are
+    /// widened by `w`.
+    pub fn meets_anew(&self, x: &[DVec3], triangles: &[[u32; 3]], xn: &[DVec3]) -> bool {
+        let outside: Vec<bool> = xn
+            .par_iter()
+            .zip(self.reference.par_iter())
+            .zip(self.allowance_sq.par_iter())
+            .with_min_len(4096)
+            .map(|((p, r), &a)| {
+                let d = (*p - *r).length_squared();
+                d > 0.0 && !(d < a)
+            })
+            .collect();
+        let mut open: Vec<u32> = (0..triangles.len() as u32)
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&f| triangles[f as usize].iter().any(|&i| outside[i as usize]))
+            .collect();
+        open.extend_from_slice(&self.uncovered);
+        open.sort_unstable();
+        open.dedup();
+        if open.is_empty() {
+            return false;
+        }
+        let w = xn
+            .par_iter()
+            .zip(self.built.par_iter())
+            .with_min_len(4096)
+            .map(|(p, b)| p.distance(*b))
+            .reduce(|| 0.0, f64::max);
+        let finite = |t: [u32; 3]| t.iter().all(|&i| xn[i as usize].is_finite());
+        let r = DVec3::splat(w);
+        open.par_iter().with_min_len(8).any(|&f| {
+            let t = triangles[f as usize];
+            if !finite(t) {
+                return false;
+            }
+            let bx = triangle_box(xn, t);
+            let mut found = false;
+            self.bvh.query(bx.0 - r, bx.1 + r, |u| {
+                let tu = triangles[u as usize];
+                if found || u == f || !finite(tu) || box_distance_sq(bx, triangle_box(xn, tu)) > 0.0
+                {
+                    return;
+                }
+                found = triangles_intersect(xn, t, tu) && !triangles_intersect(x, t, tu);
+            });
+            found
+        })
     }
 }
 
@@ -416,5 +519,47 @@ mod tests {
             .collect();
         assert!(cl.worst_ratio_sq(&moved) > 1.0);
         assert!(!find_intersections(&moved, &tris).is_empty());
+    }
+
+    /// The local exact test against the whole mesh's: on two nearly touching
+    /// spheres moved by random amounts up to several allowances (some vertices
+    /// outside theirs, some pairs meeting), `meets_anew` says what a test of every
+    /// pair says (a pair meeting at the end that did not at the start).
+    #[test]
+    fn the_local_exact_test_agrees_with_the_whole_mesh() {
+        let s = icosphere(2);
+        let n = s.positions.len() as u32;
+        let mut pos = s.positions.clone();
+        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.03));
+        let mut tris = s.triangles.clone();
+        tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
+        let cl = Clearance::measure(&pos, &tris);
+        let before = find_intersections(&pos, &tris);
+        assert!(before.is_empty());
+        let mut rng = crate::contact::distance::tests::Rng(17);
+        let (mut met, mut open) = (0, 0);
+        for case in 0..60 {
+            let scale = 0.5 + 4.0 * rng.next();
+            let share = rng.next();
+            let moved: Vec<DVec3> = pos
+                .iter()
+                .zip(&cl.allowance_sq)
+                .enumerate()
+                .map(|(i, (p, a))| {
+                    if rng.next() > share {
+                        return *p;
+                    }
+                    let toward = if i < n as usize { DVec3::X } else { -DVec3::X };
+                    *p + (toward + rng.vec(0.7)) * (scale * a.sqrt())
+                })
+                .collect();
+            let want = !find_intersections(&moved, &tris).is_empty();
+            assert_eq!(cl.meets_anew(&pos, &tris, &moved), want, "case {case}");
+            met += want as usize;
+            open += (cl.worst_ratio_sq(&moved) >= 1.0) as usize;
+        }
+        // Both answers came up, and often with vertices outside their allowance.
+        assert!(met > 5 && met < 55, "{met} of 60 met");
+        assert!(open > met + 5, "{open} outside, {met} met");
     }
 }

@@ -10,9 +10,11 @@
 //! leaves them is shortened ([`crate::dynamics::Simulation::step`] documents how).
 //! The bound is conservative: a long step (an implicit integrator at many times
 //! the stable step) can leave the allowances with nothing near. Such a step, once
-//! it cannot be shortened, has its end state tested exactly
-//! ([`find_intersections`]) and is committed when no faces meet there that did not
-//! meet at its start; only otherwise are the offending vertices clamped.
+//! it cannot be shortened (or when shortening it to the least factor would not
+//! bring it inside: films pressed together), has its end state tested exactly
+//! ([`Clearance::meets_anew`], which looks only at the faces the bound leaves open)
+//! and is committed when no faces meet there that did not meet at its start; only
+//! otherwise are the offending vertices clamped.
 //! [`close_pairs`] is the query merge detection needs.
 
 pub mod bvh;
@@ -21,7 +23,6 @@ pub mod distance;
 
 pub use clearance::Clearance;
 
-use crate::foam::intersect::find_intersections;
 use bvh::{box_distance_sq, triangle_box, Bvh};
 use distance::triangle_triangle_sq;
 use glam::DVec3;
@@ -92,6 +93,10 @@ pub(crate) struct ContactGuard {
     pub refreshes: u64,
     /// End states tested exactly so far (steps beyond the bound).
     pub exact_checks: u64,
+    /// Wall-clock seconds spent in [`ContactGuard::check`] so far.
+    pub seconds: f64,
+    /// Whole-mesh measurements so far (the rest of `refreshes` were local).
+    pub measures: u64,
 }
 
 /// Local refreshes one check may make before it settles for what it has.
@@ -106,20 +111,36 @@ impl ContactGuard {
 
     /// Decides the step from `x` to `xn`. Where the kept allowances reject it, the
     /// offending vertices' references move to `x` and are measured again
-    /// ([`Clearance::refresh`]); with `clamp`, a step they still reject is tested
-    /// exactly and, if faces would meet, made safe by pulling the offending
+    /// ([`Clearance::refresh`]). A step they still reject by a factor below
+    /// `shorten_below` is returned [`Verdict::Unsafe`], for the caller to shorten;
+    /// one beyond it (all of them with 0: shortening would not bring it inside) is
+    /// tested exactly and, if faces would meet, made safe by pulling the offending
     /// vertices back (`xn` changes).
     pub fn check(
         &mut self,
         x: &[DVec3],
         triangles: &[[u32; 3]],
         xn: &mut [DVec3],
-        clamp: bool,
+        shorten_below: f64,
+    ) -> Verdict {
+        let start = std::time::Instant::now();
+        let verdict = self.decide(x, triangles, xn, shorten_below);
+        self.seconds += start.elapsed().as_secs_f64();
+        verdict
+    }
+
+    fn decide(
+        &mut self,
+        x: &[DVec3],
+        triangles: &[[u32; 3]],
+        xn: &mut [DVec3],
+        shorten_below: f64,
     ) -> Verdict {
         let c = match &mut self.clearance {
             Some(c) => c,
             None => {
                 self.refreshes += 1;
+                self.measures += 1;
                 self.clearance.insert(Clearance::measure(x, triangles))
             }
         };
@@ -129,25 +150,23 @@ impl ContactGuard {
                 break;
             }
             self.refreshes += 1;
+            self.measures += (c.drift == 0.0) as u64;
             ratio = c.worst_ratio_sq(xn);
         }
         if ratio < 1.0 {
             return Verdict::Safe;
         }
-        if !clamp {
+        if ratio.sqrt() < shorten_below {
             return Verdict::Unsafe(ratio.sqrt());
         }
         self.exact_checks += 1;
-        let after = find_intersections(xn, triangles);
-        if after.is_empty() || {
-            let before = find_intersections(x, triangles);
-            after.iter().all(|p| before.binary_search(p).is_ok())
-        } {
+        if !c.meets_anew(x, triangles, xn) {
             return Verdict::Safe;
         }
         // Every vertex still outside must be at its reference for the clamp.
         while c.refresh(x, triangles, xn) {
             self.refreshes += 1;
+            self.measures += (c.drift == 0.0) as u64;
         }
         Verdict::Clamped(c.clamp(x, xn))
     }

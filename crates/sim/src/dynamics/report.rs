@@ -36,9 +36,13 @@ pub struct StepReport {
     /// Contact clearances measured during this step (`SimParams::collision_safe`;
     /// 0 on most steps: see `crate::contact`).
     pub contact_refreshes: u32,
+    /// Of `contact_refreshes`, those that measured the whole mesh.
+    pub contact_measures: u32,
     /// Attempts rejected because some vertex would have left its contact
     /// allowance (each retried with a shorter step).
     pub contact_retries: u32,
     /// Vertices pulled back along their step to stay clear of contact.
     pub contact_clamped: u32,
+    /// Wall-clock milliseconds of the contact checks within `step` (all attempts).
+    pub contact_ms: f64,
 }

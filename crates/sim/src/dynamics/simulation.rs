@@ -50,6 +50,18 @@ const AUTO_CEILING_RELAX: f64 = 1.01;
 const CONTACT_RETRIES: u32 = 1;
 /// Least factor one contact retry shortens the step by.
 const CONTACT_MIN_FACTOR: f64 = 0.25;
+/// The excess over the contact allowances below which an attempt is handed back to
+/// be shortened (without `clamp`): beyond it even the shortest retry
+/// ([`CONTACT_MIN_FACTOR`]) would leave them (a vertex's travel shrinks with its
+/// step), so the attempt goes straight to the exact test and clamp, and a step
+/// pressed against another film costs one attempt, not three.
+fn shorten_below(clamp: bool) -> f64 {
+    if clamp {
+        0.0
+    } else {
+        0.9 / CONTACT_MIN_FACTOR
+    }
+}
 /// Volume solves after a clamped foam step, each held to the allowances again.
 const CONTACT_RESOLVES: usize = 4;
 
@@ -881,7 +893,8 @@ impl Simulation {
     /// anew at the step's start and asked again. A step they still reject is
     /// shortened like a blow-up: `Dt::Auto` retries with the step scaled by
     /// `0.9 / excess` (at least ×[`CONTACT_MIN_FACTOR`]) up to [`CONTACT_RETRIES`]
-    /// times; after that it goes back to the step it first tried (so films pressed
+    /// times, unless the excess is beyond what that factor can make up
+    /// ([`shorten_below`]); after that it goes back to the step it first tried (so films pressed
     /// together do not drive the step to zero), and that step, or at once a fixed
     /// `dt`, has its end state tested
     /// exactly and committed if no faces meet there that did not at the start (the
@@ -914,6 +927,8 @@ impl Simulation {
         // next step starts from it, so contact does not stall the clock.
         let mut dt_free = None;
         let refreshes = self.contact.refreshes;
+        let contact_s = self.contact.seconds;
+        let measures = self.contact.measures;
         loop {
             let clamp = !auto || contact_retries >= CONTACT_RETRIES;
             if clamp {
@@ -934,6 +949,8 @@ impl Simulation {
                 Ok(mut report) => {
                     report.contact_refreshes = (self.contact.refreshes - refreshes) as u32;
                     report.contact_retries = contact_retries;
+                    report.contact_ms = (self.contact.seconds - contact_s) * 1e3;
+                    report.contact_measures = (self.contact.measures - measures) as u32;
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
                         if contact_retries > 0 {
@@ -1165,10 +1182,12 @@ impl Simulation {
                 &s.normals,
                 &mut s.xn,
             );
-            match self
-                .contact
-                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
-            {
+            match self.contact.check(
+                &self.positions,
+                &self.triangles,
+                &mut s.xn,
+                shorten_below(clamp),
+            ) {
                 Verdict::Safe => {}
                 Verdict::Clamped(n) => report.contact_clamped = n as u32,
                 Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
@@ -1264,7 +1283,7 @@ impl Simulation {
             // Not a step, but it moves vertices: held to the same allowances (a
             // projection that would bring two films into contact is clamped there).
             self.contact
-                .check(&self.positions, &self.triangles, &mut xn, true);
+                .check(&self.positions, &self.triangles, &mut xn, 0.0);
         }
         self.positions = xn;
         foam.swap_measured();
@@ -1320,10 +1339,12 @@ impl Simulation {
             )
             .map_err(failure)?;
         if self.params.collision_safe {
-            match self
-                .contact
-                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
-            {
+            match self.contact.check(
+                &self.positions,
+                &self.triangles,
+                &mut s.xn,
+                shorten_below(clamp),
+            ) {
                 Verdict::Safe => {}
                 Verdict::Clamped(n) => {
                     report.contact_clamped = n as u32;
@@ -1345,7 +1366,7 @@ impl Simulation {
                             .map_err(failure)?;
                         let again =
                             self.contact
-                                .check(&self.positions, &self.triangles, &mut s.xn, true);
+                                .check(&self.positions, &self.triangles, &mut s.xn, 0.0);
                         if again == Verdict::Safe {
                             break;
                         }
