@@ -51,15 +51,15 @@ const CONTACT_RETRIES: u32 = 1;
 /// Least factor one contact retry shortens the step by.
 const CONTACT_MIN_FACTOR: f64 = 0.25;
 /// The excess over the contact allowances below which an attempt is handed back to
-/// be shortened (without `clamp`): beyond it even the shortest retry
-/// ([`CONTACT_MIN_FACTOR`]) would leave them (a vertex's travel shrinks with its
-/// step), so the attempt goes straight to the exact test and clamp, and a step
-/// pressed against another film costs one attempt, not three.
+/// be shortened: any, without `clamp`. (Going straight to the exact test and clamp
+/// when even the shortest retry could not bring a step inside saved two attempts
+/// per pressed step, but clamped more and left HGF's sample at 1.40° after 1000
+/// steps against 1.31°, over `foam_physics`'s bound.)
 fn shorten_below(clamp: bool) -> f64 {
     if clamp {
         0.0
     } else {
-        0.9 / CONTACT_MIN_FACTOR
+        f64::INFINITY
     }
 }
 /// Volume solves after a clamped foam step, each held to the allowances again.
@@ -893,8 +893,7 @@ impl Simulation {
     /// anew at the step's start and asked again. A step they still reject is
     /// shortened like a blow-up: `Dt::Auto` retries with the step scaled by
     /// `0.9 / excess` (at least ×[`CONTACT_MIN_FACTOR`]) up to [`CONTACT_RETRIES`]
-    /// times, unless the excess is beyond what that factor can make up
-    /// ([`shorten_below`]); after that it goes back to the step it first tried (so films pressed
+    /// times; after that it goes back to the step it first tried (so films pressed
     /// together do not drive the step to zero), and that step, or at once a fixed
     /// `dt`, has its end state tested
     /// exactly and committed if no faces meet there that did not at the start (the
