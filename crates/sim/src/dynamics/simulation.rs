@@ -50,6 +50,18 @@ const AUTO_CEILING_RELAX: f64 = 1.01;
 const CONTACT_RETRIES: u32 = 1;
 /// Least factor one contact retry shortens the step by.
 const CONTACT_MIN_FACTOR: f64 = 0.25;
+/// The excess over the contact allowances below which an attempt is handed back to
+/// be shortened: any, without `clamp`. (Going straight to the exact test and clamp
+/// when even the shortest retry could not bring a step inside saved two attempts
+/// per pressed step, but clamped more and left HGF's sample at 1.40° after 1000
+/// steps against 1.31°, over `foam_physics`'s bound.)
+fn shorten_below(clamp: bool) -> f64 {
+    if clamp {
+        0.0
+    } else {
+        f64::INFINITY
+    }
+}
 /// Volume solves after a clamped foam step, each held to the allowances again.
 const CONTACT_RESOLVES: usize = 4;
 
@@ -914,6 +926,8 @@ impl Simulation {
         // next step starts from it, so contact does not stall the clock.
         let mut dt_free = None;
         let refreshes = self.contact.refreshes;
+        let contact_s = self.contact.seconds;
+        let measures = self.contact.measures;
         loop {
             let clamp = !auto || contact_retries >= CONTACT_RETRIES;
             if clamp {
@@ -934,6 +948,8 @@ impl Simulation {
                 Ok(mut report) => {
                     report.contact_refreshes = (self.contact.refreshes - refreshes) as u32;
                     report.contact_retries = contact_retries;
+                    report.contact_ms = (self.contact.seconds - contact_s) * 1e3;
+                    report.contact_measures = (self.contact.measures - measures) as u32;
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
                         if contact_retries > 0 {
@@ -1165,10 +1181,12 @@ impl Simulation {
                 &s.normals,
                 &mut s.xn,
             );
-            match self
-                .contact
-                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
-            {
+            match self.contact.check(
+                &self.positions,
+                &self.triangles,
+                &mut s.xn,
+                shorten_below(clamp),
+            ) {
                 Verdict::Safe => {}
                 Verdict::Clamped(n) => report.contact_clamped = n as u32,
                 Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
@@ -1264,7 +1282,7 @@ impl Simulation {
             // Not a step, but it moves vertices: held to the same allowances (a
             // projection that would bring two films into contact is clamped there).
             self.contact
-                .check(&self.positions, &self.triangles, &mut xn, true);
+                .check(&self.positions, &self.triangles, &mut xn, 0.0);
         }
         self.positions = xn;
         foam.swap_measured();
@@ -1320,10 +1338,12 @@ impl Simulation {
             )
             .map_err(failure)?;
         if self.params.collision_safe {
-            match self
-                .contact
-                .check(&self.positions, &self.triangles, &mut s.xn, clamp)
-            {
+            match self.contact.check(
+                &self.positions,
+                &self.triangles,
+                &mut s.xn,
+                shorten_below(clamp),
+            ) {
                 Verdict::Safe => {}
                 Verdict::Clamped(n) => {
                     report.contact_clamped = n as u32;
@@ -1345,7 +1365,7 @@ impl Simulation {
                             .map_err(failure)?;
                         let again =
                             self.contact
-                                .check(&self.positions, &self.triangles, &mut s.xn, true);
+                                .check(&self.positions, &self.triangles, &mut s.xn, 0.0);
                         if again == Verdict::Safe {
                             break;
                         }
