@@ -13,11 +13,16 @@ use bubble_sim::thickness::ThicknessParams;
 use glam::DVec3;
 
 fn wand_run(n: u32, blow: BlowConfig) -> SimRun {
+    wand_run_with(n, 500.0, blow, None)
+}
+
+/// A `wand:1,n` film at `start_nm`, blown by `blow`, with the film flow `film`.
+fn wand_run_with(n: u32, start_nm: f64, blow: BlowConfig, film: Option<ThicknessParams>) -> SimRun {
     let soup = wand(1.0, n);
     let nv = soup.positions.len();
     let input = RunInput {
         component: vec![0; nv],
-        thickness_nm: vec![500.0; nv],
+        thickness_nm: vec![start_nm; nv],
         ior: vec![1.33],
         wires: wand_wires(1.0),
         wire_film: vec![0],
@@ -34,6 +39,7 @@ fn wand_run(n: u32, blow: BlowConfig) -> SimRun {
             every: 10,
             ..RemeshConfig::default()
         },
+        film,
         blow: vec![Some(blow)],
         ..RunConfig::default()
     };
@@ -231,41 +237,18 @@ fn area_of(run: &SimRun, c: u32) -> f64 {
 /// A wand film with blow.toml's film flow (drainage under gravity, swirl), blown
 /// with the meniscus drawing film at `film_nm` (`None`: Frankel's law).
 fn fed_wand_run(n: u32, start_nm: f64, film_nm: Option<f64>) -> SimRun {
-    let soup = wand(1.0, n);
-    let nv = soup.positions.len();
-    let input = RunInput {
-        component: vec![0; nv],
-        thickness_nm: vec![start_nm; nv],
-        ior: vec![1.33],
-        wires: wand_wires(1.0),
-        wire_film: vec![0],
-        soup,
-        ..RunInput::default()
+    let film = ThicknessParams {
+        gravity: Some([0.0, -9.81, 0.0]),
+        drainage: 2e-4,
+        swirl_strength: 0.08,
+        swirl_scale: 0.3,
+        ..ThicknessParams::default()
     };
-    let config = RunConfig {
-        params: SimParams {
-            dt: Dt::Auto,
-            damping: 1.0,
-            ..SimParams::default()
-        },
-        remesh: RemeshConfig {
-            every: 10,
-            ..RemeshConfig::default()
-        },
-        film: Some(ThicknessParams {
-            gravity: Some([0.0, -9.81, 0.0]),
-            drainage: 2e-4,
-            swirl_strength: 0.08,
-            swirl_scale: 0.3,
-            ..ThicknessParams::default()
-        }),
-        blow: vec![Some(BlowConfig {
-            film_nm,
-            ..BlowConfig::default()
-        })],
-        ..RunConfig::default()
+    let blow = BlowConfig {
+        film_nm,
+        ..BlowConfig::default()
     };
-    SimRun::new(input, config).unwrap()
+    wand_run_with(n, start_nm, blow, Some(film))
 }
 
 /// The liquid accounting of a run: what the film holds now against what it started

@@ -127,67 +127,101 @@ fn zipper(p: &dyn Fn(u32) -> DVec3, outer: &[u32], inner: &[u32]) -> Vec<[u32; 3
 /// opposite ways round in space when the sheets face each other). `n` is the vertex
 /// count before.
 pub(super) fn stitch(positions: &[DVec3], la: &[u32], lb: &[u32], a: u32, b: u32) -> Stitch {
-    let n = positions.len() as u32;
     let m = ((la.len() + lb.len()) / 2).max(3);
-    let mut s = Stitch::default();
-    let mut extra: Vec<DVec3> = Vec::new();
-    let push = |s: &mut Stitch, extra: &mut Vec<DVec3>, bl: Blend, keep: bool| -> u32 {
-        let q = at(positions, extra, bl.a) * bl.wa + at(positions, extra, bl.b) * bl.wb;
-        extra.push(q);
-        s.blends.push(bl);
-        s.keep.push(keep);
-        n + extra.len() as u32 - 1
-    };
+    let mut s = Builder::new(positions);
     let lb_same_way: Vec<u32> = lb.iter().rev().copied().collect();
-    let ra: Vec<u32> = resample(positions, la, m)
-        .into_iter()
-        .map(|bl| push(&mut s, &mut extra, bl, false))
-        .collect();
-    let rb: Vec<u32> = resample(positions, &lb_same_way, m)
-        .into_iter()
-        .map(|bl| push(&mut s, &mut extra, bl, false))
-        .collect();
-    let pa: Vec<DVec3> = ra.iter().map(|&v| at(positions, &extra, v)).collect();
-    let pb: Vec<DVec3> = rb.iter().map(|&v| at(positions, &extra, v)).collect();
-    let shift = best_shift(&pa, &pb);
-    let common: Vec<u32> = (0..m)
-        .map(|j| {
-            let bl = Blend {
-                a: ra[j],
-                b: rb[(j + shift) % m],
-                wa: 0.5,
-                wb: 0.5,
-            };
-            push(&mut s, &mut extra, bl, true)
-        })
-        .collect();
-    // The wall's centre: the running mean of the common loop.
-    let mut centre = common[0];
-    for (k, &c) in common.iter().enumerate().skip(1) {
-        let w = 1.0 / (k + 1) as f64;
-        let bl = Blend {
-            a: centre,
-            b: c,
-            wa: 1.0 - w,
-            wb: w,
-        };
-        centre = push(&mut s, &mut extra, bl, k + 1 == m);
-    }
-    let p = |v: u32| at(positions, &extra, v);
-    for t in zipper(&p, la, &common) {
-        s.faces.push(t);
-        s.labels.push([a, 0]);
-    }
+    let common = s.common_loop(
+        resample(positions, la, m),
+        resample(positions, &lb_same_way, m),
+    );
+    let centre = s.centre(&common);
+    let t = zipper(&|v| s.at(v), la, &common);
+    s.faces(t, [a, 0]);
     let common_b: Vec<u32> = common.iter().rev().copied().collect();
-    for t in zipper(&p, lb, &common_b) {
-        s.faces.push(t);
-        s.labels.push([b, 0]);
+    let t = zipper(&|v| s.at(v), lb, &common_b);
+    s.faces(t, [b, 0]);
+    s.faces(
+        (0..m).map(|j| [centre, common[j], common[(j + 1) % m]]),
+        [a, b],
+    );
+    s.s
+}
+
+/// A stitch as it is built: the blends so far and their positions, which later
+/// blends and the zippers read.
+struct Builder<'a> {
+    positions: &'a [DVec3],
+    s: Stitch,
+    extra: Vec<DVec3>,
+}
+
+impl<'a> Builder<'a> {
+    fn new(positions: &'a [DVec3]) -> Self {
+        Self {
+            positions,
+            s: Stitch::default(),
+            extra: Vec::new(),
+        }
     }
-    for j in 0..m {
-        s.faces.push([centre, common[j], common[(j + 1) % m]]);
-        s.labels.push([a, b]);
+
+    fn at(&self, v: u32) -> DVec3 {
+        at(self.positions, &self.extra, v)
     }
-    s
+
+    /// Appends `bl` and returns its vertex.
+    fn push(&mut self, bl: Blend, keep: bool) -> u32 {
+        let q = self.at(bl.a) * bl.wa + self.at(bl.b) * bl.wb;
+        self.extra.push(q);
+        self.s.blends.push(bl);
+        self.s.keep.push(keep);
+        (self.positions.len() + self.extra.len()) as u32 - 1
+    }
+
+    /// The new Plateau border: midway between the two rims' resampled points, which
+    /// are paired by the cyclic shift that matches them closest (the helpers go).
+    fn common_loop(&mut self, ra: Vec<Blend>, rb: Vec<Blend>) -> Vec<u32> {
+        let m = ra.len();
+        let ra: Vec<u32> = ra.into_iter().map(|bl| self.push(bl, false)).collect();
+        let rb: Vec<u32> = rb.into_iter().map(|bl| self.push(bl, false)).collect();
+        let pa: Vec<DVec3> = ra.iter().map(|&v| self.at(v)).collect();
+        let pb: Vec<DVec3> = rb.iter().map(|&v| self.at(v)).collect();
+        let shift = best_shift(&pa, &pb);
+        (0..m)
+            .map(|j| {
+                let bl = Blend {
+                    a: ra[j],
+                    b: rb[(j + shift) % m],
+                    wa: 0.5,
+                    wb: 0.5,
+                };
+                self.push(bl, true)
+            })
+            .collect()
+    }
+
+    /// A wall disc's centre, the mean of its loop `w` as a chain of running-mean
+    /// blends of which only the last survives.
+    fn centre(&mut self, w: &[u32]) -> u32 {
+        let mut centre = w[0];
+        for (k, &v) in w.iter().enumerate().skip(1) {
+            let wk = 1.0 / (k + 1) as f64;
+            let bl = Blend {
+                a: centre,
+                b: v,
+                wa: 1.0 - wk,
+                wb: wk,
+            };
+            centre = self.push(bl, k + 1 == w.len());
+        }
+        centre
+    }
+
+    fn faces(&mut self, faces: impl IntoIterator<Item = [u32; 3]>, label: [u32; 2]) {
+        for t in faces {
+            self.s.faces.push(t);
+            self.s.labels.push(label);
+        }
+    }
 }
 
 /// Points at `m` equal steps of arclength along the open polyline `path`, from its
@@ -280,7 +314,6 @@ pub(super) struct FoamSide<'a> {
 /// three sheets to it, the walls `[regions[0], x]` and `[regions[1], x]` inside it,
 /// split along the old border's path, and the old wall carried up to the loop.
 pub(super) fn stitch_across(positions: &[DVec3], foam: &FoamSide, lb: &[u32], x: u32) -> Stitch {
-    let n = positions.len() as u32;
     let arc_length = |a: &[u32]| -> f64 {
         a.windows(2)
             .map(|w| (positions[w[1] as usize] - positions[w[0] as usize]).length())
@@ -290,39 +323,11 @@ pub(super) fn stitch_across(positions: &[DVec3], foam: &FoamSide, lb: &[u32], x:
     let m = ((la_len + lb.len()) / 2).max(6);
     let (l0, l1) = (arc_length(foam.arcs[0]), arc_length(foam.arcs[1]));
     let m0 = ((m as f64 * l0 / (l0 + l1)).round() as usize).clamp(2, m - 2);
-    let mut s = Stitch::default();
-    let mut extra: Vec<DVec3> = Vec::new();
-    let push = |s: &mut Stitch, extra: &mut Vec<DVec3>, bl: Blend, keep: bool| -> u32 {
-        let q = at(positions, extra, bl.a) * bl.wa + at(positions, extra, bl.b) * bl.wb;
-        extra.push(q);
-        s.blends.push(bl);
-        s.keep.push(keep);
-        n + extra.len() as u32 - 1
-    };
+    let mut s = Builder::new(positions);
     let lb_same_way: Vec<u32> = lb.iter().rev().copied().collect();
-    let ra: Vec<u32> = resample_open(positions, foam.arcs[0], m0)
-        .into_iter()
-        .chain(resample_open(positions, foam.arcs[1], m - m0))
-        .map(|bl| push(&mut s, &mut extra, bl, false))
-        .collect();
-    let rb: Vec<u32> = resample(positions, &lb_same_way, m)
-        .into_iter()
-        .map(|bl| push(&mut s, &mut extra, bl, false))
-        .collect();
-    let pa: Vec<DVec3> = ra.iter().map(|&v| at(positions, &extra, v)).collect();
-    let pb: Vec<DVec3> = rb.iter().map(|&v| at(positions, &extra, v)).collect();
-    let shift = best_shift(&pa, &pb);
-    let common: Vec<u32> = (0..m)
-        .map(|j| {
-            let bl = Blend {
-                a: ra[j],
-                b: rb[(j + shift) % m],
-                wa: 0.5,
-                wb: 0.5,
-            };
-            push(&mut s, &mut extra, bl, true)
-        })
-        .collect();
+    let mut ra = resample_open(positions, foam.arcs[0], m0);
+    ra.extend(resample_open(positions, foam.arcs[1], m - m0));
+    let common = s.common_loop(ra, resample(positions, &lb_same_way, m));
     let inner = &foam.path[1..foam.path.len() - 1];
     // The two walls' loops, each counter-clockwise seen from the lone bubble.
     let mut w0: Vec<u32> = common[..=m0].to_vec();
@@ -330,43 +335,22 @@ pub(super) fn stitch_across(positions: &[DVec3], foam: &FoamSide, lb: &[u32], x:
     let mut w1: Vec<u32> = common[m0..].to_vec();
     w1.push(common[0]);
     w1.extend(inner);
-    let mut centres = [0u32; 2];
-    for (w, c) in [&w0, &w1].into_iter().zip(&mut centres) {
-        let mut centre = w[0];
-        for (k, &v) in w.iter().enumerate().skip(1) {
-            let wk = 1.0 / (k + 1) as f64;
-            let bl = Blend {
-                a: centre,
-                b: v,
-                wa: 1.0 - wk,
-                wb: wk,
-            };
-            centre = push(&mut s, &mut extra, bl, k + 1 == w.len());
-        }
-        *c = centre;
-    }
-    let p = |v: u32| at(positions, &extra, v);
+    let centres = [s.centre(&w0), s.centre(&w1)];
     let [r0, r1] = foam.regions;
-    for t in zipper_open(&p, foam.arcs[0], &common[..=m0]) {
-        s.faces.push(t);
-        s.labels.push([r0, 0]);
-    }
+    let t = zipper_open(&|v| s.at(v), foam.arcs[0], &common[..=m0]);
+    s.faces(t, [r0, 0]);
     let mut back: Vec<u32> = common[m0..].to_vec();
     back.push(common[0]);
-    for t in zipper_open(&p, foam.arcs[1], &back) {
-        s.faces.push(t);
-        s.labels.push([r1, 0]);
-    }
+    let t = zipper_open(&|v| s.at(v), foam.arcs[1], &back);
+    s.faces(t, [r1, 0]);
     let common_b: Vec<u32> = common.iter().rev().copied().collect();
-    for t in zipper(&p, lb, &common_b) {
-        s.faces.push(t);
-        s.labels.push([x, 0]);
-    }
+    let t = zipper(&|v| s.at(v), lb, &common_b);
+    s.faces(t, [x, 0]);
     for (w, (&c, r)) in [&w0, &w1].into_iter().zip(centres.iter().zip([r0, r1])) {
-        for j in 0..w.len() {
-            s.faces.push([c, w[j], w[(j + 1) % w.len()]]);
-            s.labels.push([r, x]);
-        }
+        s.faces(
+            (0..w.len()).map(|j| [c, w[j], w[(j + 1) % w.len()]]),
+            [r, x],
+        );
     }
     // The old wall reaches up to the loop: a triangle at each end of the path, or
     // (the path one edge long) a quad.
@@ -394,11 +378,8 @@ pub(super) fn stitch_across(positions: &[DVec3], foam: &FoamSide, lb: &[u32], x:
             (path[k - 1], path[k]),
         ));
     }
-    for t in wall {
-        s.faces.push(t);
-        s.labels.push(foam.label);
-    }
-    s
+    s.faces(wall, foam.label);
+    s.s
 }
 
 #[cfg(test)]
