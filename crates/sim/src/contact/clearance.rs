@@ -251,15 +251,17 @@ impl Clearance {
         };
     }
 
-    /// Moves the reference of the vertices of `x` that are outside their allowance
-    /// for `xn` (and not at `x` already) to `x`, and measures around them (see the
+    /// Moves the reference of the vertices that are outside their allowance at `xn`
+    /// or at `x` (and not at `x` already) to `x`, and measures around them (see the
     /// module notes); the whole mesh when that would be most of it. Returns whether
     /// anything changed (false: every vertex outside is at its reference already).
     pub fn refresh(&mut self, x: &[DVec3], triangles: &[[u32; 3]], xn: &[DVec3]) -> bool {
         let moved: Vec<usize> = (0..x.len())
             .filter(|&i| {
+                let a = self.allowance_sq[i];
                 self.reference[i] != x[i]
-                    && (xn[i] - self.reference[i]).length_squared() >= self.allowance_sq[i]
+                    && ((xn[i] - self.reference[i]).length_squared() >= a
+                        || (x[i] - self.reference[i]).length_squared() >= a)
             })
             .collect();
         if moved.is_empty() {
@@ -344,6 +346,14 @@ impl Clearance {
         true
     }
 
+    /// [`Clearance::worst_ratio_sq`] of both ends of the step from `x` to `xn`: the
+    /// convexity argument needs both inside. `x` was inside when it was committed,
+    /// but a refresh since may have lowered the allowance of a vertex whose reference
+    /// stayed (a partner's clearance to a re-measured face).
+    pub fn worst_ratio_sq_of_step(&self, x: &[DVec3], xn: &[DVec3]) -> f64 {
+        self.worst_ratio_sq(xn).max(self.worst_ratio_sq(x))
+    }
+
     /// The largest `|xᵢ − Xᵢ|² / aᵢ²` (0 where a vertex has not moved, ∞ where one
     /// with no allowance has): below 1, `x` is safe, and so was every state on the
     /// straight way to it from any safe state.
@@ -367,7 +377,8 @@ impl Clearance {
 
     /// Pulls every vertex of `xn` that is outside its allowance back along its
     /// step from `x` to [`CLAMP_TO`] of it; every such vertex must have its
-    /// reference at `x` (after [`Clearance::refresh`] found nothing more to do).
+    /// reference at `x` (after [`Clearance::refresh`] found nothing more to do,
+    /// which also leaves every vertex of `x` inside).
     /// Returns how many moved.
     pub fn clamp(&self, x: &[DVec3], xn: &mut [DVec3]) -> usize {
         xn.par_iter_mut()

@@ -144,14 +144,14 @@ impl ContactGuard {
                 self.clearance.insert(Clearance::measure(x, triangles))
             }
         };
-        let mut ratio = c.worst_ratio_sq(xn);
+        let mut ratio = c.worst_ratio_sq_of_step(x, xn);
         for _ in 0..REFRESH_ROUNDS {
             if ratio < 1.0 || !c.refresh(x, triangles, xn) {
                 break;
             }
             self.refreshes += 1;
             self.measures += (c.drift == 0.0) as u64;
-            ratio = c.worst_ratio_sq(xn);
+            ratio = c.worst_ratio_sq_of_step(x, xn);
         }
         if ratio < 1.0 {
             return Verdict::Safe;
