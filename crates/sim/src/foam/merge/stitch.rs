@@ -35,32 +35,10 @@ pub(super) struct Stitch {
 /// Points at `m` equal steps of arclength round the closed polyline `loop_`, from its
 /// first vertex on: each as a blend of the two ends of its edge.
 fn resample(positions: &[DVec3], loop_: &[u32], m: usize) -> Vec<Blend> {
-    let n = loop_.len();
-    let lengths: Vec<f64> = (0..n)
-        .map(|i| (positions[loop_[(i + 1) % n] as usize] - positions[loop_[i] as usize]).length())
-        .collect();
-    let total: f64 = lengths.iter().sum();
-    let mut out = Vec::with_capacity(m);
-    let (mut i, mut before) = (0usize, 0.0);
-    for j in 0..m {
-        let target = total * j as f64 / m as f64;
-        while i + 1 < n && before + lengths[i] < target {
-            before += lengths[i];
-            i += 1;
-        }
-        let t = if lengths[i] > 0.0 {
-            ((target - before) / lengths[i]).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        out.push(Blend {
-            a: loop_[i],
-            b: loop_[(i + 1) % n],
-            wa: 1.0 - t,
-            wb: t,
-        });
-    }
-    out
+    // The loop as the open path that comes back to its first vertex.
+    let mut path = loop_.to_vec();
+    path.extend(loop_.first());
+    resample_open(positions, &path, m)
 }
 
 fn at(positions: &[DVec3], extra: &[DVec3], v: u32) -> DVec3 {
