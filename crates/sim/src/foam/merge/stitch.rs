@@ -102,8 +102,8 @@ fn zipper(p: &dyn Fn(u32) -> DVec3, outer: &[u32], inner: &[u32]) -> Vec<[u32; 3
 
 /// The merge's new films between the boundary `la` of region `a`'s patch and `lb` of
 /// region `b`'s (each counter-clockwise seen from outside its own region, so they run
-/// opposite ways round in space when the sheets face each other). `n` is the vertex
-/// count before.
+/// opposite ways round in space when the sheets face each other). New vertices are
+/// numbered on from `positions.len()`.
 pub(super) fn stitch(positions: &[DVec3], la: &[u32], lb: &[u32], a: u32, b: u32) -> Stitch {
     let m = ((la.len() + lb.len()) / 2).max(3);
     let mut s = Builder::new(positions);
