@@ -146,32 +146,9 @@ pub fn remesh_foam_simulation(
     params: &FoamRemeshParams,
     mut thickness: Option<&mut Vec<f64>>,
 ) -> Result<FoamRemeshReport, RunError> {
-    let Some(labels) = sim.face_labels() else {
-        return Err(RunError::FoamRemesh);
-    };
-    let mut labels = labels.clone();
-    let mut soup = sim.to_soup();
-    let mut velocities = sim.velocities().to_vec();
-    let mut component: Vec<f64> = sim
-        .component_of_vertex()
-        .iter()
-        .map(|&c| c as f64)
-        .collect();
+    let (mut labels, mut soup, mut velocities, mut component) = foam_edit_input(sim)?;
     let mut new_thickness = thickness.as_deref().cloned();
-    let mut attrs = VertexAttributes::new()
-        .with(Channel::new(
-            "velocity",
-            &mut velocities,
-            TransferRule::MassWeighted,
-        ))
-        .with(Channel::new(
-            "component",
-            &mut component,
-            TransferRule::MassWeighted,
-        ));
-    if let Some(h) = new_thickness.as_mut() {
-        attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
-    }
+    let mut attrs = foam_edit_channels(&mut velocities, &mut component, new_thickness.as_mut());
     let mut report = remesh_foam_arrays(
         &mut soup.positions,
         &mut soup.triangles,
@@ -204,6 +181,50 @@ pub fn remesh_foam_simulation(
         )?;
     }
     Ok(report)
+}
+
+/// What a foam edit (the remesher, a T1 pass) works on: the simulation's labels,
+/// surface and velocities, and each vertex's component as a real number (carried
+/// mass-weighted, so rounding recovers it; see [`install_foam_edit`]).
+type FoamEditInput = (
+    crate::foam::FaceLabels,
+    TriangleSoup,
+    Vec<glam::DVec3>,
+    Vec<f64>,
+);
+
+fn foam_edit_input(sim: &Simulation) -> Result<FoamEditInput, RunError> {
+    let labels = sim.face_labels().ok_or(RunError::FoamRemesh)?.clone();
+    let component = sim
+        .component_of_vertex()
+        .iter()
+        .map(|&c| c as f64)
+        .collect();
+    Ok((labels, sim.to_soup(), sim.velocities().to_vec(), component))
+}
+
+/// The channels a foam edit carries: velocity and component mass-weighted, the film
+/// thickness (where there is one) conserved.
+fn foam_edit_channels<'a>(
+    velocities: &'a mut Vec<glam::DVec3>,
+    component: &'a mut Vec<f64>,
+    thickness: Option<&'a mut Vec<f64>>,
+) -> VertexAttributes<'a> {
+    let attrs = VertexAttributes::new()
+        .with(Channel::new(
+            "velocity",
+            velocities,
+            TransferRule::MassWeighted,
+        ))
+        .with(Channel::new(
+            "component",
+            component,
+            TransferRule::MassWeighted,
+        ));
+    match thickness {
+        Some(h) => attrs.with(Channel::new("thickness", h, TransferRule::Conserved)),
+        None => attrs,
+    }
 }
 
 /// Installs a foam edited by the remesher or a T1 pass (`component` carried as a
@@ -256,31 +277,8 @@ pub fn t1_foam_simulation(
     params: &T1Params,
     mut thickness: Option<&mut Vec<f64>>,
 ) -> Result<T1Report, RunError> {
-    let Some(labels) = sim.face_labels() else {
-        return Err(RunError::FoamRemesh);
-    };
-    let mut labels = labels.clone();
-    let mut soup = sim.to_soup();
-    let mut velocities = sim.velocities().to_vec();
-    let mut component: Vec<f64> = sim
-        .component_of_vertex()
-        .iter()
-        .map(|&c| c as f64)
-        .collect();
-    let mut attrs = VertexAttributes::new()
-        .with(Channel::new(
-            "velocity",
-            &mut velocities,
-            TransferRule::MassWeighted,
-        ))
-        .with(Channel::new(
-            "component",
-            &mut component,
-            TransferRule::MassWeighted,
-        ));
-    if let Some(h) = thickness.as_deref_mut() {
-        attrs = attrs.with(Channel::new("thickness", h, TransferRule::Conserved));
-    }
+    let (mut labels, mut soup, mut velocities, mut component) = foam_edit_input(sim)?;
+    let mut attrs = foam_edit_channels(&mut velocities, &mut component, thickness.as_deref_mut());
     let report = t1_transitions_arrays(
         &mut soup.positions,
         &mut soup.triangles,
