@@ -13,11 +13,12 @@ struct Globals {
     sky_inv_view_proj: mat4x4f,
     // xyz: camera position; w: exposure scale 2^stops.
     cam_pos: vec4f,
-    // cos and sin of the environment's rotation about +Y, its intensity, and outer/film IOR.
+    // cos and sin of the environment's rotation about +Y, its intensity; w unused.
     env: vec4f,
     // Wireframe colour (rgb) and opacity (a).
     wire: vec4f,
-    // Film LUT: x = path-thickness columns, y = cos θ rows, z = the LUT's max thickness (nm).
+    // Film LUT: x = path-thickness columns, y = cos θ rows (of each film's table), z = the
+    // LUT's max thickness (nm), w = how many films' tables are stacked by rows.
     lut: vec4f,
     // Cosine-weighted mean radiance (rgb, intensity applied) about +Y and about −Y: the
     // irradiance / π of an upward and a downward facing surface.
@@ -182,10 +183,12 @@ fn fs_sky_cached(in: SkyOut) -> @location(0) vec4f {
 
 // ---- film -----------------------------------------------------------------------------------
 
+// `film`: x = the vertex's film's table in the stack, y = that film's outer/film IOR.
 struct FilmIn {
     @location(0) position: vec3f,
     @location(1) normal: vec3f,
     @location(2) thickness_nm: f32,
+    @location(3) film: vec2f,
 }
 
 struct FilmOut {
@@ -193,6 +196,7 @@ struct FilmOut {
     @location(0) world: vec3f,
     @location(1) normal: vec3f,
     @location(2) thickness_nm: f32,
+    @location(3) film: vec2f,
 }
 
 @vertex
@@ -202,18 +206,22 @@ fn vs_film(v: FilmIn) -> FilmOut {
     out.world = v.position;
     out.normal = v.normal;
     out.thickness_nm = v.thickness_nm;
+    out.film = v.film;
     return out;
 }
 
-// Bilinear lookup at texel centres, the arithmetic of FilmLut::lookup.
-fn lut_coords(cos_theta: f32, thickness_nm: f32) -> vec2f {
+// Bilinear lookup at texel centres, the arithmetic of FilmLut::lookup, in the rows of
+// `film`'s own table (the layer is rounded: a triangle's three vertices share it, and
+// interpolation must not carry it into the neighbouring table).
+fn lut_coords(cos_theta: f32, thickness_nm: f32, film: vec2f) -> vec2f {
     let c = clamp(cos_theta, 0.0, 1.0);
-    let k = g.env.w;
+    let k = film.y;
     let cf = sqrt(abs(1.0 - k * k * (1.0 - c * c)));
     let p = min(max(thickness_nm, 0.0) * cf, g.lut.z);
     let cols = g.lut.x;
     let rows = g.lut.y;
-    return vec2f((p / g.lut.z * (cols - 1.0) + 0.5) / cols, (c * (rows - 1.0) + 0.5) / rows);
+    let row = round(film.x) * rows + c * (rows - 1.0) + 0.5;
+    return vec2f((p / g.lut.z * (cols - 1.0) + 0.5) / cols, row / (rows * g.lut.w));
 }
 
 // Blended as src·1 + dst·src_alpha: the reflection is added and what lies behind is
@@ -226,7 +234,7 @@ fn fs_film(in: FilmOut) -> @location(0) vec4f {
         n = -n; // a film has two equal sides
     }
     let c = clamp(dot(n, v), 0.0, 1.0);
-    let uv = lut_coords(c, in.thickness_nm);
+    let uv = lut_coords(c, in.thickness_nm, in.film);
     let r = textureSampleLevel(lut_r, lut_sampler, uv, 0.0);
     let t = textureSampleLevel(lut_t, lut_sampler, uv, 0.0);
     let reflected = r.rgb * env_lookup(reflect(-v, n));
@@ -251,7 +259,7 @@ fn vs_film_lit(v: FilmIn) -> LitOut {
         n = -n;
     }
     let c = clamp(dot(n, view), 0.0, 1.0);
-    let uv = lut_coords(c, v.thickness_nm);
+    let uv = lut_coords(c, v.thickness_nm, v.film);
     let r = textureSampleLevel(lut_r, lut_sampler, uv, 0.0);
     let t = textureSampleLevel(lut_t, lut_sampler, uv, 0.0);
     out.colour = vec4f(r.rgb * env_lookup(reflect(-view, n)) * g.cam_pos.w, t.a);

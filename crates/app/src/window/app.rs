@@ -108,9 +108,7 @@ impl BubbleApp {
     /// Starts (or restarts) the simulation on the scene's bubbles.
     fn load_scene_bubbles(&mut self, scene: &Scene) -> Result<(), String> {
         let b = world::load_bubbles(scene).map_err(|e| format!("{e:#}"))?;
-        if let Some(&ior) = b.ior.first() {
-            self.s.ior = ior;
-        }
+        self.take_bubble_ior(&b.ior);
         self.start_sim(self.recipe(scene, b))
     }
 
@@ -184,8 +182,28 @@ impl BubbleApp {
     }
 
     fn rebuild_lut(&mut self) {
-        if let Err(e) = self.view.set_film_ior(self.s.ior) {
+        if let Err(e) = self.view.set_films(&self.scene) {
             self.diag.error = Some(e);
+        }
+    }
+
+    /// Newly loaded bubbles: each is shaded with its own film index again, and the
+    /// panel shows the first one's.
+    fn take_bubble_ior(&mut self, ior: &[f64]) {
+        self.scene.set_bubble_ior(ior);
+        if let Some(&n) = ior.first() {
+            self.s.ior = n;
+        }
+    }
+
+    /// The films' indices changed (a scene was loaded, the panel's IOR moved): the
+    /// raster preview's table, and the path tracer's tables and the geometry it shades
+    /// with them.
+    fn films_changed(&mut self) {
+        self.rebuild_lut();
+        if let Some(t) = &self.trace {
+            t.send(TraceCmd::Films(self.scene.film_iors()));
+            self.view.retrace_geometry();
         }
     }
 
@@ -238,10 +256,8 @@ impl BubbleApp {
             }
             Action::Thickness => self.recompute_thickness(),
             Action::FilmIor => {
-                self.rebuild_lut();
-                if let Some(t) = &self.trace {
-                    t.send(TraceCmd::FilmIor(self.s.ior));
-                }
+                self.scene.override_ior(self.s.ior);
+                self.films_changed();
             }
             Action::Render => self.view.restart_trace(),
             Action::Environment => self.load_environment(),
@@ -307,9 +323,7 @@ impl BubbleApp {
         };
         match world::load_bubbles(&scene) {
             Ok(b) => {
-                if let Some(&ior) = b.ior.first() {
-                    self.s.ior = ior;
-                }
+                self.take_bubble_ior(&b.ior);
                 if path.to_ascii_lowercase().ends_with(".toml") {
                     self.s.apply_scene(&scene);
                     self.view.camera = viewport::scene_camera(&scene);
@@ -328,7 +342,7 @@ impl BubbleApp {
                     self.diag.error = Some(e);
                     return;
                 }
-                self.rebuild_lut();
+                self.films_changed();
                 self.diag.error = None;
                 self.diag.status = format!("opened {path}");
                 self.load_props();
@@ -400,7 +414,7 @@ impl BubbleApp {
             return;
         }
         let t = TraceWorker::spawn(self.wake());
-        t.send(TraceCmd::FilmIor(self.s.ior));
+        t.send(TraceCmd::Films(self.scene.film_iors()));
         t.send(TraceCmd::Environment(self.scene.env.clone()));
         self.trace = Some(t);
         self.view.retrace_geometry();

@@ -1,13 +1,15 @@
 //! What the window knows of the scene and its simulation: the loaded scene file, the
 //! environment and props it names, and the mirror of the simulation worker's latest
-//! snapshot (the mesh, its film, which bubble each vertex belongs to, the wires). The
+//! snapshot (the mesh, its film, which bubble each vertex belongs to, the wires) and the
+//! film refractive indices the path tracer's colour tables are built for. The
 //! simulation itself runs on the worker thread (`worker`); this copy is what the raster
 //! preview, the path tracer, picking and exports read.
 
 use super::pick;
 use super::worker::Snapshot;
 use bubble_render::env::{EnvSpec, Environment};
-use bubble_render::tracer::{BubbleMesh, GroundPlane, PropMesh, SceneGeometry};
+use bubble_render::sim_geometry::{split_films, FilmParts};
+use bubble_render::tracer::{GroundPlane, PropMesh, SceneGeometry};
 use bubble_scene::scene::Scene;
 use glam::Vec3;
 use std::sync::Arc;
@@ -21,6 +23,14 @@ pub(super) struct SceneMirror {
     pub(super) component: Arc<Vec<u32>>,
     /// Scene index of each live bubble, by component.
     pub(super) bubble_ids: Vec<usize>,
+    /// Which film each vertex belongs to and each film's refractive index.
+    pub(super) films: Arc<FilmParts>,
+    /// The film index of each loaded bubble (by component, as the scene gives them): the
+    /// films the colour tables are built for, as `bubble render` builds them.
+    bubble_ior: Vec<f64>,
+    /// The panel's film index once it was moved: every film then takes it, until a
+    /// scene is loaded again.
+    ior_override: Option<f64>,
     /// The scene's opaque props (placed) and ground plane...
     props: Arc<Vec<PropMesh>>,
     /// ...and the tubes of the films' wires, where the simulation has them now.
@@ -49,6 +59,9 @@ impl SceneMirror {
             thickness: Vec::new(),
             component: Arc::new(Vec::new()),
             bubble_ids: Vec::new(),
+            films: Arc::new(FilmParts::default()),
+            bubble_ior: Vec::new(),
+            ior_override: None,
             props: Arc::new(Vec::new()),
             wire_props: Arc::new(Vec::new()),
             ground: None,
@@ -72,6 +85,9 @@ impl SceneMirror {
         }
         if let Some(c) = snap.component {
             self.component = c;
+        }
+        if let Some(f) = snap.films {
+            self.films = f;
         }
         let new_thickness = snap.thickness_nm.is_some();
         if let Some(t) = snap.thickness_nm {
@@ -134,21 +150,53 @@ impl SceneMirror {
         all
     }
 
-    /// Everything the path tracer draws.
+    /// A scene's bubbles were loaded with these film indices (by component): each
+    /// bubble is shaded with its own again, whatever the panel set before.
+    pub(super) fn set_bubble_ior(&mut self, ior: &[f64]) {
+        self.bubble_ior = ior.to_vec();
+        self.ior_override = None;
+    }
+
+    /// The panel's film index, for every film from now on.
+    pub(super) fn override_ior(&mut self, ior: f64) {
+        self.ior_override = Some(ior);
+    }
+
+    /// The film indices the path tracer's colour tables are built for
+    /// ([`bubble_render::film::FilmLuts::build`]): the loaded bubbles' (a popped
+    /// bubble's opening hole keeps its own), or the panel's alone once it was moved.
+    pub(super) fn film_iors(&self) -> Vec<f64> {
+        match self.ior_override {
+            Some(n) => vec![n],
+            None => self.bubble_ior.clone(),
+        }
+    }
+
+    /// The film index of each vertex, for the raster preview's choice of table.
+    pub(super) fn vertex_film_ior(&self) -> Vec<f32> {
+        match self.ior_override {
+            Some(n) => vec![n as f32; self.films.of_vertex.len()],
+            None => self.films.vertex_ior(),
+        }
+    }
+
+    /// Everything the path tracer draws: one mesh per film, each with its own film
+    /// index (the panel's for all once it was moved), as `bubble render` splits the
+    /// same run ([`bubble_render::sim_geometry::bubble_meshes`]).
     pub(super) fn geometry(&self) -> SceneGeometry {
+        let mut bubbles = split_films(
+            &self.positions,
+            &self.triangles,
+            &self.thickness,
+            &self.films,
+        );
+        if let Some(n) = self.ior_override {
+            for b in &mut bubbles {
+                b.ior = n as f32;
+            }
+        }
         SceneGeometry {
-            // Once every bubble popped there is only the environment.
-            bubbles: if self.triangles.is_empty() {
-                Vec::new()
-            } else {
-                vec![BubbleMesh {
-                    positions: self.positions.clone(),
-                    triangles: self.triangles.to_vec(),
-                    thickness_nm: self.thickness.clone(),
-                    // one table in the window: every film gets the scene's first IOR
-                    ..Default::default()
-                }]
-            },
+            bubbles,
             props: self.all_props(),
             ground: self.ground,
         }

@@ -1,12 +1,19 @@
 //! The window's mirror of the simulation (`scene_state`): what a snapshot keeps and
-//! replaces, the film sent back to the worker, and which paths open as environments.
+//! replaces, the film sent back to the worker, each bubble's film index and table as
+//! `bubble render` gives them, and which paths open as environments.
 
 use super::pick::NO_BUBBLE;
 use super::scene_state::{is_environment, SceneMirror};
-use super::worker::Snapshot;
-use bubble_scene::scene::Scene;
+use super::worker::{Command, Recipe, SimWorker, Snapshot};
+use bubble_render::film::FilmLuts;
+use bubble_render::sim_geometry::bubble_meshes;
+use bubble_render::tracer::BubbleMesh;
+use bubble_scene::scene::{parse_scene_text, Scene};
+use bubble_scene::scene_run::{build_run, run_config};
+use bubble_sim::run::{BurstReason, SimRun};
 use glam::Vec3;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 fn snapshot(positions: Vec<Vec3>) -> Snapshot {
     Snapshot {
@@ -14,6 +21,7 @@ fn snapshot(positions: Vec<Vec3>) -> Snapshot {
         triangles: None,
         thickness_nm: None,
         component: None,
+        films: None,
         bubble_ids: vec![0],
         events: Vec::new(),
         step: 1,
@@ -70,4 +78,111 @@ fn environments_are_told_from_scenes_and_meshes_by_name() {
     for other in ["scene.toml", "bunny.obj", "icosphere:3", "film.glb"] {
         assert!(!is_environment(other), "{other}");
     }
+}
+
+/// Takes the worker's snapshots into `m`, as the window does each frame, until one
+/// satisfies `done`.
+fn absorb_until(w: &SimWorker, m: &mut SceneMirror, mut done: impl FnMut(&Snapshot) -> bool) {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = w.latest() {
+            let stop = done(&s);
+            m.absorb(s, 500.0);
+            if stop {
+                return;
+            }
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "worker timed out"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The table each mesh's film is shaded with: the one built for its index.
+fn film_index(tables: &FilmLuts, meshes: &[BubbleMesh]) -> Vec<usize> {
+    let iors = tables.film_iors();
+    meshes
+        .iter()
+        .map(|m| {
+            iors.iter()
+                .position(|&n| n == m.ior)
+                .unwrap_or_else(|| panic!("no table for film index {}", m.ior))
+        })
+        .collect()
+}
+
+/// The meshes the window traces are `bubble render`'s for the same run state: the
+/// same vertices, triangles, film and film index, mesh by mesh.
+fn assert_same_meshes(window: &SceneMirror, render: &SimRun) {
+    let got = window.geometry().bubbles;
+    let want = bubble_meshes(render);
+    assert_eq!(got.len(), want.len());
+    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert_eq!(g.ior, w.ior, "mesh {i}");
+        assert_eq!(g.positions, w.positions, "mesh {i}");
+        assert_eq!(g.triangles, w.triangles, "mesh {i}");
+        assert_eq!(g.thickness_nm, w.thickness_nm, "mesh {i}");
+    }
+}
+
+/// Two bubbles of film index 1.33 and 1.45, as the window's simulation thread sends
+/// them and as `bubble render` builds them from the same scene: the same colour tables
+/// (one per index, texel for texel) and the same meshes, each shaded with the table of
+/// its own index, not the first bubble's; also once the first bubble popped (its
+/// opening hole keeps 1.33 after the live 1.45). Moved, the panel's index is every
+/// film's; a scene loaded again gives each bubble its own back.
+#[test]
+fn each_bubble_is_traced_with_its_own_film_table_as_bubble_render_does() {
+    const TWO: &str = "[simulation]\nremesh_every = 0\ndt = 0.002\n\
+        [bursting]\nhole_duration = 10\n\
+        [[bubble]]\nmesh = \"icosphere:2\"\ntranslate = [-1.5, 0, 0]\nior = 1.33\n\
+        [[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [1.5, 0, 0]\nior = 1.45\n";
+    let scene = Scene {
+        file: parse_scene_text(TWO, "two.toml").unwrap(),
+        base_dir: ".".into(),
+        name: "two.toml".into(),
+    };
+    // What `bubble render` traces (cmd/render.rs through FrameRenderer::open/render).
+    let mut render = build_run(&scene).unwrap();
+    let render_tables = FilmLuts::build(render.bubble_ior(), 1.0).unwrap();
+    assert_eq!(render_tables.film_iors(), [1.33, 1.45]);
+    // What the window traces: its mirror of the worker's snapshots.
+    let bubbles = bubble_scene::world::load_bubbles(&scene).unwrap();
+    let mut window = SceneMirror::new(scene.clone());
+    window.set_bubble_ior(&bubbles.ior);
+    let params = run_config(&scene).unwrap().params;
+    let w = SimWorker::spawn(Recipe { scene, bubbles }, params, || {}).unwrap();
+    absorb_until(&w, &mut window, |s| s.triangles.is_some());
+    let tables = FilmLuts::build(&window.film_iors(), 1.0).unwrap();
+    assert_eq!(tables.film_iors(), render_tables.film_iors());
+    for (a, b) in tables.luts().iter().zip(render_tables.luts()) {
+        assert_eq!(a.dims(), b.dims());
+        assert!(a.reflect_texels() == b.reflect_texels());
+        assert!(a.transmit_texels() == b.transmit_texels());
+    }
+    assert_same_meshes(&window, &render);
+    assert_eq!(film_index(&tables, &window.geometry().bubbles), [0, 1]);
+
+    w.send(Command::Pop {
+        bubble: 0,
+        ray: None,
+        inner: false,
+    });
+    absorb_until(&w, &mut window, |s| !s.events.is_empty());
+    render.pop(0, BurstReason::User).unwrap().unwrap();
+    assert_same_meshes(&window, &render);
+    assert_eq!(
+        film_index(&tables, &window.geometry().bubbles),
+        [1, 0],
+        "the live 1.45 bubble, then the 1.33 one's opening hole"
+    );
+
+    window.override_ior(1.5);
+    assert_eq!(window.film_iors(), [1.5]);
+    assert!(window.geometry().bubbles.iter().all(|b| b.ior == 1.5));
+    window.set_bubble_ior(&[1.33, 1.45]);
+    assert_eq!(window.film_iors(), [1.33, 1.45]);
+    assert_same_meshes(&window, &render);
 }

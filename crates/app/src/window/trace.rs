@@ -7,6 +7,7 @@
 //! cores), in a pool of low-priority threads so the window keeps its frame rate.
 
 use bubble_render::env::Environment;
+use bubble_render::film::FilmLuts;
 use bubble_render::gpu::GpuContext;
 use bubble_render::tracer::{
     open_tracer, Backend, Camera, HdrImage, RenderSettings, SceneGeometry, Tracer,
@@ -27,8 +28,10 @@ pub enum TraceCmd {
         settings: RenderSettings,
     },
     Environment(Arc<Environment>),
-    /// The film's refractive index (in air), as the panel sets it for the raster view.
-    FilmIor(f64),
+    /// The films' refractive indices (in air): one colour table is built per distinct
+    /// one, and each bubble is shaded with the table of its own index
+    /// ([`bubble_render::film::FilmLuts`], as `bubble render` does).
+    Films(Vec<f64>),
 }
 
 pub struct TraceFrame {
@@ -84,8 +87,8 @@ struct State {
     /// Where the CPU tracer runs (the global pool if it could not be built).
     pool: Option<rayon::ThreadPool>,
     env: Option<Arc<Environment>>,
-    /// The film's index, from which the thin-film table is built.
-    ior: f64,
+    /// The films' indices, from which the thin-film tables are built.
+    film_iors: Vec<f64>,
     scene: Option<Arc<SceneGeometry>>,
     geometry_loaded: bool,
     view: Option<(Camera, RenderSettings)>,
@@ -98,7 +101,9 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         renderer: None,
         pool: None,
         env: None,
-        ior: 1.33,
+        // The default film, as FilmLuts builds it for none: told of that one
+        // film, the thread keeps its samples.
+        film_iors: vec![1.33],
         scene: None,
         geometry_loaded: false,
         view: None,
@@ -207,9 +212,9 @@ fn apply(st: &mut State, c: TraceCmd) {
             }
             st.view = Some((camera, settings));
         }
-        TraceCmd::FilmIor(ior) if ior == st.ior => {}
-        TraceCmd::FilmIor(ior) => {
-            st.ior = ior;
+        TraceCmd::Films(iors) if iors == st.film_iors => {}
+        TraceCmd::Films(iors) => {
+            st.film_iors = iors;
             st.renderer = None;
             st.geometry_loaded = false;
             st.error = None;
@@ -229,8 +234,8 @@ fn ensure_renderer(st: &mut State) -> Result<(), String> {
     if st.renderer.is_some() {
         return Ok(());
     }
-    let lut = bubble_render::film::FilmLut::build(st.ior, 1.0).map_err(|e| e.to_string())?;
-    let r = open_tracer(Backend::Auto, &mut st.ctx, st.env.as_deref(), lut)
+    let films = FilmLuts::build(&st.film_iors, 1.0).map_err(|e| format!("film tables: {e}"))?;
+    let r = open_tracer(Backend::Auto, &mut st.ctx, st.env.as_deref(), films)
         .map_err(|e| e.to_string())?;
     if r.kind() == Backend::Cpu && st.pool.is_none() {
         st.pool = super::worker::background_pool("bubble-trace");

@@ -1,5 +1,6 @@
-//! The window's path-tracer thread: it accumulates to the requested samples, and restarts
-//! with a new thin-film table when the film's index changes (and only then). On a
+//! The window's path-tracer thread: it accumulates to the requested samples, restarts
+//! with new thin-film tables when the films' indices change (and only then), and
+//! shades each bubble with the table of its own index. On a
 //! software adapter this is the CPU tracer in its low-priority pool, which is
 //! deterministic: the same scene and seed give the same image.
 
@@ -42,19 +43,20 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
     t.send(TraceCmd::Environment(Arc::new(env)));
     let s = bubble_sim::shapes::icosphere(3);
     let positions: Vec<glam::Vec3> = s.positions.iter().map(|p| p.as_vec3()).collect();
-    t.send(TraceCmd::Geometry {
+    let sphere = |ior: f32| TraceCmd::Geometry {
         scene: Arc::new(SceneGeometry {
             bubbles: vec![BubbleMesh {
                 thickness_nm: vec![400.0; positions.len()],
-                positions,
+                positions: positions.clone(),
                 triangles: s.triangles.clone(),
-                ..Default::default()
+                ior,
             }],
             props: Vec::new(),
             ground: None,
         }),
         topology: true,
-    });
+    };
+    t.send(sphere(1.33));
     let settings = RenderSettings {
         width: 24,
         height: 24,
@@ -75,14 +77,14 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
     assert_eq!((water.image.width, water.image.height), (24, 24));
     assert_eq!(water.spp, 8);
     // The same index again: nothing restarts.
-    t.send(TraceCmd::FilmIor(1.33));
+    t.send(TraceCmd::Films(vec![1.33]));
     std::thread::sleep(Duration::from_millis(300));
     assert!(
         t.latest().is_none(),
         "an unchanged index restarted the samples"
     );
     // A denser film reflects more: the samples restart and the picture changes.
-    t.send(TraceCmd::FilmIor(1.8));
+    t.send(TraceCmd::Films(vec![1.8]));
     let dense = until_spp(&t, 8);
     let changed = water
         .image
@@ -92,4 +94,23 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
         .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
         .count();
     assert!(changed > 50, "only {changed} pixels changed with the index");
+    // Both tables: the bubble takes its own index's, whichever comes first.
+    let same = |a: &TraceFrame, b: &TraceFrame| {
+        a.image
+            .pixels
+            .iter()
+            .zip(&b.image.pixels)
+            .all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() <= 1e-4 * (1.0 + q[k].abs())))
+    };
+    t.send(TraceCmd::Films(vec![1.33, 1.8]));
+    t.send(sphere(1.8));
+    assert!(
+        same(&until_spp(&t, 8), &dense),
+        "a 1.8 film in 1.33's table"
+    );
+    t.send(sphere(1.33));
+    assert!(
+        same(&until_spp(&t, 8), &water),
+        "a 1.33 film in 1.8's table"
+    );
 }

@@ -10,7 +10,7 @@ use super::scene_state::{Absorbed, SceneMirror};
 use super::settings::Settings;
 use super::trace::{TraceCmd, TraceWorker};
 use bubble_render::env::Environment;
-use bubble_render::film::FilmLut;
+use bubble_render::film::FilmLuts;
 use bubble_render::preview::{self, PreviewRenderer, PreviewSettings};
 use bubble_render::tracer::{Camera, GroundPlane, PropMesh, RenderSettings};
 use bubble_scene::scene::Scene;
@@ -137,8 +137,8 @@ pub(super) struct Viewport {
     raster: Option<Raster>,
     /// Draws images into egui's frame; `None` without a wgpu renderer (headless tests).
     pub(super) blit: Option<ViewportBlit>,
-    /// The film IOR the raster preview's colour table was built for.
-    lut_ior: Option<f64>,
+    /// The film indices the raster preview's colour tables were built for.
+    lut_iors: Option<Vec<f64>>,
     /// Whether eframe draws on a software rasteriser (lavapipe, llvmpipe).
     software: bool,
     /// The camera of the last frame, and until when the view counts as moving.
@@ -184,7 +184,7 @@ impl Viewport {
             rect: None,
             raster,
             blit,
-            lut_ior: None,
+            lut_iors: None,
             software,
             last_camera: None,
             moving_until: Instant::now(),
@@ -220,18 +220,25 @@ impl Viewport {
         res
     }
 
-    /// Rebuilds the raster preview's film colour table for `ior`, unless it was built for
-    /// that already.
-    pub(super) fn set_film_ior(&mut self, ior: f64) -> Result<(), String> {
-        if self.lut_ior == Some(ior) {
-            return Ok(());
+    /// Builds the raster preview's film colour tables for the scene's film indices (the
+    /// path tracer's, unless built for them already) and tells it each vertex's film,
+    /// so the preview too shows each bubble in its own film's colours.
+    pub(super) fn set_films(&mut self, mesh: &SceneMirror) -> Result<(), String> {
+        let iors = mesh.film_iors();
+        if self.lut_iors.as_ref() != Some(&iors) {
+            let luts = FilmLuts::build(&iors, 1.0).map_err(|e| format!("film tables: {e}"))?;
+            if let Some(r) = &mut self.raster {
+                r.renderer_mut().set_films(&luts);
+            }
+            self.lut_iors = Some(iors);
         }
-        let lut = FilmLut::build(ior, 1.0).map_err(|e| e.to_string())?;
-        if let Some(r) = &mut self.raster {
-            r.renderer_mut().set_film(&lut);
+        match &mut self.raster {
+            Some(r) => r
+                .renderer_mut()
+                .set_vertex_film_ior(&mesh.vertex_film_ior())
+                .map_err(|e| e.to_string()),
+            None => Ok(()),
         }
-        self.lut_ior = Some(ior);
-        Ok(())
     }
 
     /// Uploads what a snapshot changed: the whole mesh after a topology change, the
@@ -246,6 +253,10 @@ impl Viewport {
             Some(r) if change.topology => r
                 .renderer_mut()
                 .set_mesh(&mesh.positions, &mesh.triangles, &mesh.thickness)
+                .and_then(|()| {
+                    r.renderer_mut()
+                        .set_vertex_film_ior(&mesh.vertex_film_ior())
+                })
                 .map_err(|e| e.to_string()),
             Some(r) => r
                 .renderer_mut()
@@ -259,7 +270,9 @@ impl Viewport {
                 })
                 .or_else(|_| {
                     r.renderer_mut()
-                        .set_mesh(&mesh.positions, &mesh.triangles, &mesh.thickness)
+                        .set_mesh(&mesh.positions, &mesh.triangles, &mesh.thickness)?;
+                    r.renderer_mut()
+                        .set_vertex_film_ior(&mesh.vertex_film_ior())
                 })
                 .map_err(|e| e.to_string()),
         };

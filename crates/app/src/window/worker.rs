@@ -8,7 +8,7 @@
 //! snapshot the UI received, the `topologyUpdated` flag of Sun, Hu & Lyu's CS184 bubble demo (2025); otherwise only positions
 //! (`verticesUpdated`).
 
-use bubble_render::sim_geometry::FlatFilms;
+use bubble_render::sim_geometry::{FilmParts, FlatFilms};
 use bubble_render::tracer::PropMesh;
 use bubble_scene::scene::Scene;
 use bubble_sim::dynamics::{SimParams, StepReport};
@@ -79,6 +79,10 @@ pub struct Snapshot {
     /// Simulation component of each vertex ([`super::pick::NO_BUBBLE`] for hole films), with every
     /// topology change.
     pub component: Option<Arc<Vec<u32>>>,
+    /// Which film each vertex belongs to and each film's refractive index (the live
+    /// bubbles', then each opening hole's), with every topology change: what shades each
+    /// bubble with its own film.
+    pub films: Option<Arc<FilmParts>>,
     /// Scene index of each live bubble, by component.
     pub bubble_ids: Vec<usize>,
     /// Pops since the previous snapshot.
@@ -172,6 +176,7 @@ fn merge(older: Snapshot, newer: Snapshot) -> Snapshot {
     Snapshot {
         triangles: newer.triangles.or(older.triangles),
         component: newer.component.or(older.component),
+        films: newer.films.or(older.films),
         thickness_nm: newer.thickness_nm.or(older.thickness_nm),
         wires: newer.wires.or(older.wires),
         events,
@@ -455,6 +460,7 @@ impl Worker {
         let topology = self.topology_pending;
         let triangles = topology.then(|| Arc::new(films.triangles()));
         let component = topology.then(|| Arc::new(films.component()));
+        let film_parts = topology.then(|| Arc::new(films.films()));
         let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
         let wires_key = (
             run.wires_version,
@@ -482,6 +488,7 @@ impl Worker {
             triangles,
             thickness_nm,
             component,
+            films: film_parts,
             bubble_ids: run.bubble_ids().to_vec(),
             events: self.events.clone(),
             step: run.steps_done(),

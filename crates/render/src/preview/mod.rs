@@ -39,6 +39,8 @@ pub enum PreviewError {
         "preview: {got} thickness values for {expected} vertices (give one per vertex, or one)"
     )]
     ThicknessCount { expected: usize, got: usize },
+    #[error("preview: {got} film indices for {expected} vertices (give one per vertex, or none)")]
+    FilmCount { expected: usize, got: usize },
     #[error("preview: prop {prop}: {problem}")]
     Prop { prop: usize, problem: String },
     #[error("preview: no mesh yet (call set_mesh first)")]

@@ -6,10 +6,10 @@ use super::mesh::{interleave, unique_edges, vertex_normals};
 use super::PreviewError;
 use crate::colour::spaces::ap1_to_rec709_vec3;
 use crate::env::Environment;
-use crate::film::{FilmLut, LUT_MAX_THICKNESS_NM};
+use crate::film::{FilmLut, FilmLuts, LUT_MAX_THICKNESS_NM};
 use crate::gpu::bind::{bind_group, uniform_entry};
 use crate::gpu::buffers::empty_buffer;
-use crate::tracer::{Camera, GroundPlane, Material, PropMesh};
+use crate::tracer::{nearest_film, Camera, GroundPlane, Material, PropMesh};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 use wgpu::util::DeviceExt;
@@ -188,6 +188,8 @@ struct SkyKey {
 struct GpuMesh {
     vertices: wgpu::Buffer,
     thickness: wgpu::Buffer,
+    /// Per vertex: its film's table in the stacked LUT and that film's outer/film IOR.
+    film: wgpu::Buffer,
     indices: wgpu::Buffer,
     edges: wgpu::Buffer,
     index_count: u32,
@@ -210,8 +212,14 @@ pub struct PreviewRenderer {
     lut_sampler: wgpu::Sampler,
     /// cos, sin of the rotation and the intensity.
     env_params: [f32; 3],
-    /// Columns, rows, and outer/film IOR of the current LUT.
+    /// Columns and rows of each table of the stacked LUT, and how many tables it holds.
     lut_params: [f32; 3],
+    /// The film refractive index of each table, and the medium's around the films.
+    film_iors: Vec<f32>,
+    film_outer: f32,
+    /// Each vertex's film index (empty: every vertex takes the first table), which
+    /// picks its table: each bubble shows its own film, as the path tracer shades it.
+    vertex_ior: Vec<f32>,
     /// Cosine-weighted hemisphere means of the environment, about +Y and −Y.
     env_up: Vec3,
     env_down: Vec3,
@@ -399,6 +407,11 @@ impl PreviewRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![2 => Float32],
         };
+        let film_of_vertex = wgpu::VertexBufferLayout {
+            array_stride: 8,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![3 => Float32x2],
+        };
         let make_for = |layout: &wgpu::PipelineLayout,
                         format: wgpu::TextureFormat,
                         label: &str,
@@ -509,7 +522,11 @@ impl PreviewRenderer {
         );
         // The film and wireframe only test against the props' depth, never write it.
         let test = Some((false, wgpu::CompareFunction::LessEqual));
-        let film_buffers = [Some(pos_normal.clone()), Some(thickness.clone())];
+        let film_buffers = [
+            Some(pos_normal.clone()),
+            Some(thickness.clone()),
+            Some(film_of_vertex.clone()),
+        ];
         let film_lit = make(
             "preview film (per vertex)",
             "vs_film_lit",
@@ -602,7 +619,10 @@ impl PreviewRenderer {
             env_sampler,
             lut_sampler,
             env_params: [1.0, 0.0, 1.0],
-            lut_params: [2.0, 2.0, 1.0 / 1.33],
+            lut_params: [2.0, 2.0, 1.0],
+            film_iors: vec![1.33],
+            film_outer: 1.0,
+            vertex_ior: Vec::new(),
             env_up: Vec3::splat(0.5),
             env_down: Vec3::splat(0.5),
             ground: None,
@@ -764,32 +784,85 @@ impl PreviewRenderer {
     }
 
     /// Uploads the film colour table (reflected and transmitted colour per cos θ and path
-    /// thickness); its IOR is the film's.
+    /// thickness) that every film shows.
     pub fn set_film(&mut self, lut: &FilmLut) {
-        let (w, h) = lut.dims();
+        self.set_films(&FilmLuts::from(lut.clone()));
+    }
+
+    /// Uploads one colour table per film, stacked by rows as the path tracer stacks
+    /// them; each vertex shows the table nearest its film index
+    /// ([`Self::set_vertex_film_ior`]), so a scene of several liquids previews each
+    /// bubble in its own colours.
+    pub fn set_films(&mut self, luts: &FilmLuts) {
+        let tables = luts.luts();
+        let (w, h) = tables[0].dims();
+        let stacked = |texels: fn(&FilmLut) -> &[[f32; 4]]| {
+            tables
+                .iter()
+                .flat_map(move |l| texels(l).iter().map(|&t| texel_to_rec709(t)))
+        };
+        let rows = h * tables.len();
         self.lut_r_view = hdr_texture(
             &self.device,
             &self.queue,
             "preview lut r",
             w,
-            h,
-            lut.reflect_texels().iter().map(|&t| texel_to_rec709(t)),
+            rows,
+            stacked(FilmLut::reflect_texels),
         );
         self.lut_t_view = hdr_texture(
             &self.device,
             &self.queue,
             "preview lut t",
             w,
-            h,
-            lut.transmit_texels().iter().map(|&t| texel_to_rec709(t)),
+            rows,
+            stacked(FilmLut::transmit_texels),
         );
-        let stack = lut.stack();
-        self.lut_params = [
-            w as f32,
-            h as f32,
-            (stack.outer_ior / stack.film_ior) as f32,
-        ];
+        self.lut_params = [w as f32, h as f32, tables.len() as f32];
+        self.film_iors = luts.film_iors();
+        self.film_outer = tables[0].stack().outer_ior as f32;
         self.rebuild_group();
+        self.write_films();
+    }
+
+    /// Each vertex's film refractive index, which picks its colour table: one per
+    /// vertex, or none for the first table everywhere. Kept across position updates;
+    /// a new mesh of another vertex count drops it.
+    pub fn set_vertex_film_ior(&mut self, ior: &[f32]) -> Result<(), PreviewError> {
+        let n = self.mesh.as_ref().map_or(ior.len(), |m| m.vertex_count);
+        if !(ior.is_empty() || ior.len() == n) {
+            return Err(PreviewError::FilmCount {
+                expected: n,
+                got: ior.len(),
+            });
+        }
+        self.vertex_ior = ior.to_vec();
+        self.write_films();
+        Ok(())
+    }
+
+    /// Per vertex: its table in the stack and that film's outer/film IOR (for the angle
+    /// inside the film), as the film shaders read them.
+    fn film_attributes(&self, n: usize) -> Vec<[f32; 2]> {
+        (0..n)
+            .map(|v| {
+                let layer = self
+                    .vertex_ior
+                    .get(v)
+                    .map_or(0, |&ior| nearest_film(&self.film_iors, ior) as usize);
+                [layer as f32, self.film_outer / self.film_iors[layer]]
+            })
+            .collect()
+    }
+
+    fn write_films(&mut self) {
+        if let Some(m) = &self.mesh {
+            let a = self.film_attributes(m.vertex_count);
+            if !a.is_empty() {
+                self.queue
+                    .write_buffer(&m.film, 0, bytemuck::cast_slice(&a));
+            }
+        }
     }
 
     /// A new topology: all buffers are rebuilt. `thickness_nm` has one value per vertex, or
@@ -814,6 +887,10 @@ impl PreviewRenderer {
             });
         }
         let thickness = expand_thickness(thickness_nm, n)?;
+        if self.vertex_ior.len() != n {
+            self.vertex_ior.clear();
+        }
+        let films = self.film_attributes(n);
         let normals = vertex_normals(positions, triangles);
         let verts = interleave(positions, &normals);
         let edges = unique_edges(triangles);
@@ -840,6 +917,11 @@ impl PreviewRenderer {
         } else {
             make("preview thickness", bytemuck::cast_slice(&thickness), vb)
         };
+        let film = if films.is_empty() {
+            make("preview films", bytemuck::cast_slice(&[[0f32; 2]]), vb)
+        } else {
+            make("preview films", bytemuck::cast_slice(&films), vb)
+        };
         let indices = if triangles.is_empty() {
             make("preview indices", bytemuck::cast_slice(&dummy_i), ib)
         } else {
@@ -853,6 +935,7 @@ impl PreviewRenderer {
         self.mesh = Some(GpuMesh {
             vertices,
             thickness,
+            film,
             indices,
             edges: edge_buf,
             index_count: (triangles.len() * 3) as u32,
@@ -1134,6 +1217,7 @@ impl PreviewRenderer {
             });
             pass.set_vertex_buffer(0, m.vertices.slice(..));
             pass.set_vertex_buffer(1, m.thickness.slice(..));
+            pass.set_vertex_buffer(2, m.film.slice(..));
             pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         }
@@ -1168,14 +1252,14 @@ impl PreviewRenderer {
                 self.env_params[0],
                 self.env_params[1],
                 self.env_params[2],
-                self.lut_params[2],
+                0.0,
             ],
             wire: Vec4::new(0.85, 0.9, 1.0, 0.55).into(),
             lut: [
                 self.lut_params[0],
                 self.lut_params[1],
                 LUT_MAX_THICKNESS_NM as f32,
-                0.0,
+                self.lut_params[2],
             ],
             env_up: self.env_up.extend(0.0).into(),
             env_down: self.env_down.extend(0.0).into(),

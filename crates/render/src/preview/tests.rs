@@ -168,6 +168,69 @@ fn film_is_reflection_plus_transmission_from_the_lut() {
     );
 }
 
+/// What a film pixel shows in a uniform sky: the table's reflection plus the sky
+/// through the film's luminous transmittance, in Rec.709.
+fn film_pixel(lut: &FilmLut, cos: f64, d_nm: f64, sky: f32) -> Vec3 {
+    let film = lut.lookup(cos, d_nm);
+    let r = crate::colour::spaces::apply(crate::colour::ap1_to_rec709(), film.r);
+    let w = crate::colour::AP1_LUMINANCE;
+    let yt = w[0] * film.t[0] + w[1] * film.t[1] + w[2] * film.t[2];
+    Vec3::new((r[0] + yt) as f32, (r[1] + yt) as f32, (r[2] + yt) as f32) * sky
+}
+
+/// Two films side by side, of index 1.33 (left) and 1.45 (right), with the tables of
+/// both stacked: each half shows its own film's table (the CPU lookup of a table built
+/// for that index alone), not the first one's. Read next to the seam, where the view
+/// is normal to the films (the preview's rows are linear in cos θ, the table's are
+/// not: away from normal incidence the two part by more than this test's tolerance).
+#[test]
+fn each_film_shows_the_table_of_its_own_index() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let sky = 0.9;
+    r.set_environment(&Environment::uniform(Vec3::splat(sky)));
+    r.set_films(&crate::film::FilmLuts::build(&[1.33, 1.45], 1.0).unwrap());
+    let half = |x0: f32, x1: f32| {
+        [
+            Vec3::new(x0, -10.0, 0.0),
+            Vec3::new(x1, -10.0, 0.0),
+            Vec3::new(x1, 10.0, 0.0),
+            Vec3::new(x0, 10.0, 0.0),
+        ]
+    };
+    let p = [half(-10.0, 0.0), half(0.0, 10.0)].concat();
+    let t = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+    let d = 450.0;
+    r.set_mesh(&p, &t, &[d]).unwrap();
+    r.set_vertex_film_ior(&[1.33, 1.33, 1.33, 1.33, 1.45, 1.45, 1.45, 1.45])
+        .unwrap();
+    assert!(
+        r.set_vertex_film_ior(&[1.33; 3]).is_err(),
+        "3 indices for 8 vertices"
+    );
+    let cam = Camera::default();
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let want = [1.33, 1.45].map(|n| {
+        let (x, y) = (if n < 1.4 { W / 2 - 2 } else { W / 2 + 1 }, H / 2);
+        let cos = pixel_dir(&cam, x, y).dot(Vec3::Z).abs() as f64;
+        let lut = FilmLut::build(n, 1.0).unwrap();
+        (film_pixel(&lut, cos, d as f64, sky), pixel(&img, x, y))
+    });
+    assert!(
+        (want[0].0 - want[1].0).abs().max_element() > 0.04,
+        "the two films must look different: {want:?}"
+    );
+    for (n, (want, got)) in [1.33, 1.45].iter().zip(want) {
+        assert!(
+            (want - got).abs().max_element() < 0.015,
+            "film {n}: pixel {got}, expected {want}"
+        );
+    }
+}
+
 #[test]
 fn exposure_scales_by_powers_of_two() {
     let Some(ctx) = GpuContext::for_tests() else {

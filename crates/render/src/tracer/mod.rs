@@ -24,6 +24,7 @@ pub use cpu::{CpuRenderer, CpuSamples};
 pub use gpu::{GpuSamples, Renderer};
 pub use image::HdrImage;
 pub use progressive::{Progressive, RenderStats, SampleBackend};
+pub(crate) use scene::nearest_film;
 pub use scene::{
     BubbleMesh, Camera, FilmModel, GroundPlane, Material, PropMesh, RenderSettings, SceneGeometry,
     MAX_SPLIT_BOUNCES,
