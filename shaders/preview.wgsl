@@ -13,7 +13,8 @@ struct Globals {
     sky_inv_view_proj: mat4x4f,
     // xyz: camera position; w: exposure scale 2^stops.
     cam_pos: vec4f,
-    // cos and sin of the environment's rotation about +Y, its intensity; w unused.
+    // cos and sin of the environment's rotation about +Y, its intensity; w = ln of the
+    // film table's smallest row cosine (LUT_MIN_COS).
     env: vec4f,
     // Wireframe colour (rgb) and opacity (a).
     wire: vec4f,
@@ -210,9 +211,11 @@ fn vs_film(v: FilmIn) -> FilmOut {
     return out;
 }
 
-// Bilinear lookup at texel centres, the arithmetic of FilmLut::lookup, in the rows of
-// `film`'s own table (the layer is rounded: a triangle's three vertices share it, and
-// interpolation must not carry it into the neighbouring table).
+// Bilinear lookup at texel centres (FilmLut::lookup's rows and columns; it interpolates
+// the thickness axis with Catmull-Rom), in the rows of `film`'s own table (the layer is
+// rounded: a triangle's three vertices share it, and interpolation must not carry it into
+// the neighbouring table). The rows are geometric in cos θ (`row_cos`), as the path
+// tracer reads them (film_lut.wgsl).
 fn lut_coords(cos_theta: f32, thickness_nm: f32, film: vec2f) -> vec2f {
     let c = clamp(cos_theta, 0.0, 1.0);
     let k = film.y;
@@ -220,7 +223,8 @@ fn lut_coords(cos_theta: f32, thickness_nm: f32, film: vec2f) -> vec2f {
     let p = min(max(thickness_nm, 0.0) * cf, g.lut.z);
     let cols = g.lut.x;
     let rows = g.lut.y;
-    let row = round(film.x) * rows + c * (rows - 1.0) + 0.5;
+    let t = clamp(1.0 - log(max(c, 1e-6)) / g.env.w, 0.0, 1.0);
+    let row = round(film.x) * rows + t * (rows - 1.0) + 0.5;
     return vec2f((p / g.lut.z * (cols - 1.0) + 0.5) / cols, row / (rows * g.lut.w));
 }
 

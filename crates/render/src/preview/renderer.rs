@@ -6,7 +6,7 @@ use super::mesh::{interleave, unique_edges, vertex_normals};
 use super::PreviewError;
 use crate::colour::spaces::ap1_to_rec709_vec3;
 use crate::env::Environment;
-use crate::film::{FilmLut, FilmLuts, LUT_MAX_THICKNESS_NM};
+use crate::film::{FilmLut, FilmLuts, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
 use crate::gpu::bind::{bind_group, uniform_entry};
 use crate::gpu::buffers::empty_buffer;
 use crate::tracer::{nearest_film, Camera, GroundPlane, Material, PropMesh};
@@ -1252,7 +1252,7 @@ impl PreviewRenderer {
                 self.env_params[0],
                 self.env_params[1],
                 self.env_params[2],
-                0.0,
+                LUT_MIN_COS.ln() as f32,
             ],
             wire: Vec4::new(0.85, 0.9, 1.0, 0.55).into(),
             lut: [

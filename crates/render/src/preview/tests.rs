@@ -169,10 +169,14 @@ fn film_is_reflection_plus_transmission_from_the_lut() {
 }
 
 /// What a film pixel shows in a uniform sky: the table's reflection plus the sky
-/// through the film's luminous transmittance, in Rec.709.
+/// through the film's luminous transmittance, in Rec.709. A reflection outside
+/// Rec.709 (a negative channel, as 1.45 at 450 nm has in red off normal incidence)
+/// is clamped to 0 first, as a fixed-point target clamps the film's colour before
+/// blending it over the sky.
 fn film_pixel(lut: &FilmLut, cos: f64, d_nm: f64, sky: f32) -> Vec3 {
     let film = lut.lookup(cos, d_nm);
-    let r = crate::colour::spaces::apply(crate::colour::ap1_to_rec709(), film.r);
+    let r =
+        crate::colour::spaces::apply(crate::colour::ap1_to_rec709(), film.r).map(|v| v.max(0.0));
     let w = crate::colour::AP1_LUMINANCE;
     let yt = w[0] * film.t[0] + w[1] * film.t[1] + w[2] * film.t[2];
     Vec3::new((r[0] + yt) as f32, (r[1] + yt) as f32, (r[2] + yt) as f32) * sky
@@ -180,9 +184,8 @@ fn film_pixel(lut: &FilmLut, cos: f64, d_nm: f64, sky: f32) -> Vec3 {
 
 /// Two films side by side, of index 1.33 (left) and 1.45 (right), with the tables of
 /// both stacked: each half shows its own film's table (the CPU lookup of a table built
-/// for that index alone), not the first one's. Read next to the seam, where the view
-/// is normal to the films (the preview's rows are linear in cos θ, the table's are
-/// not: away from normal incidence the two part by more than this test's tolerance).
+/// for that index alone), not the first one's, at normal incidence (by the seam) and
+/// off it (a quarter of the view in, where the table's geometric rows matter).
 #[test]
 fn each_film_shows_the_table_of_its_own_index() {
     let Some(ctx) = GpuContext::for_tests() else {
@@ -213,22 +216,74 @@ fn each_film_shows_the_table_of_its_own_index() {
     );
     let cam = Camera::default();
     let img = render(&ctx, &r, &cam, &PreviewSettings::default());
-    let want = [1.33, 1.45].map(|n| {
-        let (x, y) = (if n < 1.4 { W / 2 - 2 } else { W / 2 + 1 }, H / 2);
-        let cos = pixel_dir(&cam, x, y).dot(Vec3::Z).abs() as f64;
-        let lut = FilmLut::build(n, 1.0).unwrap();
-        (film_pixel(&lut, cos, d as f64, sky), pixel(&img, x, y))
-    });
-    assert!(
-        (want[0].0 - want[1].0).abs().max_element() > 0.04,
-        "the two films must look different: {want:?}"
-    );
-    for (n, (want, got)) in [1.33, 1.45].iter().zip(want) {
+    for (left, right) in [(W / 2 - 2, W / 2 + 1), (W / 8, 7 * W / 8)] {
+        let want = [(1.33, left), (1.45, right)].map(|(n, x)| {
+            let y = H / 2;
+            let cos = pixel_dir(&cam, x, y).dot(Vec3::Z).abs() as f64;
+            let lut = FilmLut::build(n, 1.0).unwrap();
+            (
+                n,
+                cos,
+                film_pixel(&lut, cos, d as f64, sky),
+                pixel(&img, x, y),
+            )
+        });
         assert!(
-            (want - got).abs().max_element() < 0.015,
-            "film {n}: pixel {got}, expected {want}"
+            (want[0].2 - want[1].2).abs().max_element() > 0.04,
+            "the two films must look different: {want:?}"
         );
+        for (n, cos, want, got) in want {
+            assert!(
+                (want - got).abs().max_element() < 0.015,
+                "film {n} at cos {cos:.3}: pixel {got}, expected {want}"
+            );
+        }
     }
+}
+
+/// A film turned 60° from the view: its colour is the table's at cos θ = 0.5, whose
+/// rows are geometric in cos θ (rows read as if linear would show the colour of
+/// cos θ ≈ 0.32 there).
+#[test]
+fn an_oblique_film_shows_the_table_at_its_angle() {
+    let Some(ctx) = GpuContext::for_tests() else {
+        return;
+    };
+    let mut r =
+        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let sky = 0.9;
+    r.set_environment(&Environment::uniform(Vec3::splat(sky)));
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    r.set_film(&lut);
+    let (s, c) = 60f32.to_radians().sin_cos();
+    let n = Vec3::new(s, 0.0, c);
+    let (p, t) = square(0.0);
+    let turned: Vec<Vec3> = p
+        .iter()
+        .map(|q| Vec3::new(q.x * c, q.y, -q.x * s))
+        .collect();
+    assert!(
+        turned.iter().all(|q| q.dot(n).abs() < 1e-5),
+        "the plane is turned"
+    );
+    let d = 450.0;
+    r.set_mesh(&turned, &t, &[d]).unwrap();
+    let cam = Camera::default();
+    let img = render(&ctx, &r, &cam, &PreviewSettings::default());
+    let (x, y) = (W / 2, H / 2);
+    let cos = pixel_dir(&cam, x, y).dot(n).abs() as f64;
+    assert!((cos - 0.5).abs() < 0.02, "cos {cos}");
+    let want = film_pixel(&lut, cos, d as f64, sky);
+    let linear_rows = film_pixel(&lut, 0.1f64.powf(1.0 - cos), d as f64, sky);
+    assert!(
+        (want - linear_rows).abs().max_element() > 0.04,
+        "the test must tell the rows apart: {want} against {linear_rows}"
+    );
+    let got = pixel(&img, x, y);
+    assert!(
+        (want - got).abs().max_element() < 0.015,
+        "pixel {got}, expected {want}"
+    );
 }
 
 #[test]
