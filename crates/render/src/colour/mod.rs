@@ -8,6 +8,7 @@
 
 pub mod agx;
 pub mod gamut;
+pub mod lut3d;
 pub mod spaces;
 
 pub use gamut::{desaturate_to_gamut, film_pair_to_gamut};

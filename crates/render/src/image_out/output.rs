@@ -152,15 +152,13 @@ pub fn view_to_srgb8(img: &HdrImage, exposure_ev: f32, view: View, tonemap: Tone
             tonemap_to_srgb8(&to_output(img, OutputSpace::Rec709), exposure_ev, tonemap)
         }
         View::Agx => {
-            let gain = exposure_ev.exp2() as f64;
+            let gain = exposure_ev.exp2();
             let mut out = Vec::with_capacity(img.pixels.len() * 3);
             for p in &img.pixels {
-                let c = agx_display_linear([p[0], p[1], p[2]].map(|v| v as f64 * gain));
-                out.extend(c.map(|v| {
-                    (linear_to_srgb(v as f32) * 255.0 + 0.5)
-                        .floor()
-                        .clamp(0.0, 255.0) as u8
-                }));
+                let c = agx_display_linear([p[0], p[1], p[2]].map(|v| v * gain));
+                out.extend(
+                    c.map(|v| (linear_to_srgb(v) * 255.0 + 0.5).floor().clamp(0.0, 255.0) as u8),
+                );
             }
             out
         }
