@@ -1,11 +1,13 @@
 //! Cost of the 8-bit view transforms on a 480×360 frame (what every PNG frame and the
 //! window's AgX path pay per pixel): `standard` and `agx`, on an image of saturated,
-//! bright and out-of-gamut working-space colours so that no branch is favoured.
+//! bright and out-of-gamut working-space colours so that no branch is favoured; and the
+//! one-off cost of building AgX's formation LUT.
 //!
 //! `cargo bench -p bubble-render --bench view`
 
 use std::hint::black_box;
 
+use bubble_render::colour::agx::build_lut;
 use bubble_render::image_out::{view_to_srgb8, HdrImage, Tonemap, View};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
@@ -35,6 +37,11 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(view_to_srgb8(black_box(&img), 0.0, view, Tonemap::Clamp)))
         });
     }
+    g.finish();
+    // What the first AgX frame pays once (a OnceLock keeps the LUT).
+    let mut g = c.benchmark_group("agx_lut");
+    g.sample_size(10);
+    g.bench_function("build_57x57x57", |b| b.iter(|| black_box(build_lut())));
     g.finish();
 }
 

@@ -44,23 +44,21 @@ struct View {
 
 fn view() -> &'static View {
     static V: OnceLock<View> = OnceLock::new();
-    V.get_or_init(|| {
-        let to_2020 = rgb_to_rgb(&E_GAMUT, &REC2020);
-        let span = LUT_STOPS[1] - LUT_STOPS[0];
-        let lut = Lut3::build(LUT_SIZE, |u| {
-            let e = u.map(|u| formation::MID_GREY * (LUT_STOPS[0] + u * span).exp2());
-            formation::form(apply(&to_2020, e))
-        });
-        View {
-            ap1_to_egamut: to_f32(&rgb_to_rgb(&AP1, &E_GAMUT)),
-            lut,
-        }
+    V.get_or_init(|| View {
+        ap1_to_egamut: to_f32(&rgb_to_rgb(&AP1, &E_GAMUT)),
+        lut: build_lut(),
     })
 }
 
-/// Builds the formation LUT now (it is otherwise built on the first colour).
-pub fn warm_up() {
-    view();
+/// The formation sampled on the LUT's grid of E-Gamut log2 (what the view reads; public
+/// for the benchmark of its cost).
+pub fn build_lut() -> Lut3 {
+    let to_2020 = rgb_to_rgb(&E_GAMUT, &REC2020);
+    let span = LUT_STOPS[1] - LUT_STOPS[0];
+    Lut3::build(LUT_SIZE, |u| {
+        let e = u.map(|u| formation::MID_GREY * (LUT_STOPS[0] + u * span).exp2());
+        formation::form(apply(&to_2020, e))
+    })
 }
 
 /// Display-linear Rec.709 in [0, 1] for a working-space (AP1) colour; encode with the sRGB
