@@ -69,10 +69,24 @@ impl Lut3 {
     }
 }
 
-/// Axis indices by decreasing fraction, and the fractions in that order.
+/// Axis indices by decreasing fraction, and the fractions in that order (the six
+/// tetrahedra as branches: this runs per pixel).
 fn sort_desc(f: [f32; 3]) -> ([usize; 3], [f32; 3]) {
-    let mut order = [0, 1, 2];
-    order.sort_by(|&a, &b| f[b].total_cmp(&f[a]));
+    let order = if f[0] >= f[1] {
+        if f[1] >= f[2] {
+            [0, 1, 2]
+        } else if f[0] >= f[2] {
+            [0, 2, 1]
+        } else {
+            [2, 0, 1]
+        }
+    } else if f[0] >= f[2] {
+        [1, 0, 2]
+    } else if f[1] >= f[2] {
+        [1, 2, 0]
+    } else {
+        [2, 1, 0]
+    };
     (order, order.map(|a| f[a]))
 }
 
@@ -115,9 +129,19 @@ mod tests {
     #[test]
     fn the_interpolation_is_tetrahedral_not_trilinear() {
         // f = r·g·b is 0 on every corner of the unit cell except (1, 1, 1); tetrahedral
-        // interpolation gives min(r, g, b) there, trilinear would give r·g·b.
+        // interpolation gives min(r, g, b) there, in each of the six tetrahedra; trilinear
+        // would give r·g·b.
         let lut = Lut3::build(2, |p| [p[0] * p[1] * p[2]; 3]);
-        let got = lut.lookup([0.9, 0.5, 0.7])[0];
-        assert!((got - 0.5).abs() < 1e-6, "{got}");
+        for p in [
+            [0.9, 0.5, 0.7],
+            [0.9, 0.7, 0.5],
+            [0.5, 0.9, 0.7],
+            [0.7, 0.9, 0.5],
+            [0.5, 0.7, 0.9],
+            [0.7, 0.5, 0.9],
+        ] {
+            let got = lut.lookup(p)[0];
+            assert!((got - 0.5).abs() < 1e-6, "{p:?}: {got}");
+        }
     }
 }
