@@ -8,9 +8,14 @@
 //!   (the wall's inner parts too), the border angles, and per film the discrete mean
 //!   curvature `(L x)·n / 2M` against the fitted `1/r`.
 //! - `hgf_sample_angles`: HGF's six-bubble sample at `EXP_REFINE`, `EXP_DAMP`,
-//!   `EXP_EVERY` (remesh cadence); prints the angles on the way, where the remaining
-//!   deviation sits (next to the four-film edges or not), and the vertices whose
-//!   Gershgorin rows set the automatic step, with their worst faces.
+//!   `EXP_EVERY` (remesh cadence) for `EXP_STEPS`; `EXP_T1` (T1 threshold, 0 off),
+//!   `EXP_IMPLICIT=1` (the implicit integrator), `EXP_TRACE_FROM` (report every step
+//!   from there), `EXP_THEN_STEPS` more at damping `EXP_THEN_DAMP`, then
+//!   `EXP_FROZEN` without remeshing. Prints the angles every 100 steps with what held
+//!   the step back in that window (mean and least step, the automatic limit against
+//!   the median vertex's, contact retries and clamps), where the remaining deviation
+//!   sits (next to the four-film edges or not), and the vertices whose Gershgorin
+//!   rows set the automatic step, with their worst faces.
 //!
 //! `EXP_REFINE=0.4 EXP_STEPS=3001 EXP_FROZEN=10000 cargo test -p bubble-sim --test
 //! foam_angles_experiment double -- --ignored --nocapture`
@@ -194,12 +199,36 @@ fn hgf_sample_angles() {
     let frozen = env("EXP_FROZEN", 0.0) as usize;
     let damping = env("EXP_DAMP", 5.0);
     let every = env("EXP_EVERY", 10.0) as usize;
+    // Every step from this one on is reported (how the angles go between remeshes).
+    let trace_from = env("EXP_TRACE_FROM", f64::INFINITY) as usize;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/foams/hgf/6bubbles.obj");
     let foam = bubble_sim::io::load_labelled_obj(&path).unwrap();
-    let mut run = run_of(foam, damping, every, refine);
+    // T1 transitions after each remeshing at this threshold (target edges; 0: off).
+    let t1 = env("EXP_T1", 0.0);
+    let implicit = env("EXP_IMPLICIT", 0.0) != 0.0;
+    let config = bubble_sim::run::RunConfig {
+        params: bubble_sim::dynamics::SimParams {
+            damping,
+            integrator: if implicit {
+                bubble_sim::dynamics::Integrator::Implicit
+            } else {
+                bubble_sim::dynamics::Integrator::SemiImplicit
+            },
+            ..Default::default()
+        },
+        remesh: bubble_sim::run::RemeshConfig {
+            every,
+            border_refinement: refine,
+            t1_threshold: (t1 > 0.0).then_some(t1),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut run = SimRun::new(common::foam_input(foam, 500.0), config).unwrap();
     let t0 = Instant::now();
-    let name = format!("hgf refine {refine} damping {damping} every {every}");
+    let name =
+        format!("hgf refine {refine} damping {damping} every {every} implicit {implicit} t1 {t1}");
     let rep = |run: &SimRun, rec: &bubble_sim::run::StepRecord, label: &str| {
         let m = rec.foam.clone().unwrap();
         let ve = rec
@@ -218,15 +247,48 @@ fn hgf_sample_angles() {
             t0.elapsed().as_secs_f64()
         );
     };
-    let mut last = None;
+    // Per window of 100 steps: the steps taken against the automatic limit at the
+    // window's end (half the Gershgorin bound's, as `Dt::Auto`), and the contact
+    // retries and clamps, to tell what holds the step back.
+    let (mut dt_sum, mut dt_min, mut retries, mut clamped) = (0.0, f64::INFINITY, 0, 0);
     for i in 0..steps {
         let rec = run.step().unwrap();
+        dt_sum += rec.report.dt;
+        dt_min = dt_min.min(rec.report.dt);
+        retries += rec.report.contact_retries;
+        clamped += rec.report.contact_clamped;
+        if i + 1 >= trace_from && (i + 1) % 100 != 0 {
+            rep(&run, &rec, &format!("{name} trace"));
+        }
         if (i + 1) % 100 == 0 || i + 1 == steps {
             rep(&run, &rec, &name);
+            let lam = gershgorin_rows(run.positions(), run.triangles());
+            eprintln!(
+                "  window: dt mean {:.2e} min {dt_min:.2e}; auto limit now {:.2e} (median row's {:.2e}); contact retries {retries}, clamped {clamped}",
+                dt_sum / 100.0,
+                1.0 / lam[0].0.sqrt(),
+                1.0 / lam[lam.len() / 2].0.sqrt()
+            );
+            (dt_sum, dt_min, retries, clamped) = (0.0, f64::INFINITY, 0, 0);
         }
-        last = Some(rec);
     }
-    let _ = last;
+    // Then `EXP_THEN_STEPS` more steps at damping `EXP_THEN_DAMP`, remeshing as before:
+    // whether what remains is ringing (which strong damping stills) or the rest state.
+    let then_steps = env("EXP_THEN_STEPS", 0.0) as usize;
+    if then_steps > 0 {
+        let then_damp = env("EXP_THEN_DAMP", damping);
+        let params = bubble_sim::dynamics::SimParams {
+            damping: then_damp,
+            ..*run.simulation().unwrap().params()
+        };
+        run.set_params(params).unwrap();
+        for i in 0..then_steps {
+            let rec = run.step().unwrap();
+            if (i + 1) % 50 == 0 || i + 1 == then_steps {
+                rep(&run, &rec, &format!("{name} then damping {then_damp}"));
+            }
+        }
+    }
     if frozen > 0 {
         let te = run.target_edge();
         run.set_remesh(0, 1, Some(te));
@@ -374,4 +436,35 @@ fn hgf_sample_angles() {
         (s_near + s_far) / (c_near + c_far) as f64,
         top / sorted.len() as f64
     );
+}
+
+/// Gershgorin's row bounds of `M⁻¹L` per vertex, largest first (what `Dt::Auto`
+/// takes the largest of: its step is `1/√λ` at σ = 1).
+fn gershgorin_rows(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<(f64, usize)> {
+    let nv = pos.len();
+    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    for t in tris {
+        let p3 = t.map(|v| pos[v as usize]);
+        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
+        for k in 0..3 {
+            let (i, j, l) = (
+                t[k] as usize,
+                t[(k + 1) % 3] as usize,
+                t[(k + 2) % 3] as usize,
+            );
+            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
+            let wij = 0.5 * u.dot(w) / u.cross(w).length();
+            diag[i] -= wij;
+            diag[j] -= wij;
+            abs[i] += wij.abs();
+            abs[j] += wij.abs();
+            mass[t[k] as usize] += a2 / 6.0;
+        }
+    }
+    let mut lam: Vec<(f64, usize)> = (0..nv)
+        .filter(|&i| mass[i] > 0.0)
+        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
+        .collect();
+    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
+    lam
 }

@@ -483,6 +483,26 @@ fn hgf_sample(steps: usize) {
 /// with it t = 2.65 (1.22°, no better than 0.7); at 0.4 the sample still tangles
 /// (29 intersecting pairs, automatic step 1.6e-4). No
 /// intersecting triangle pairs; volumes within 1e-6 at every step (see [`relax`]).
+///
+/// Not only "not at rest yet": run longer (3000 steps, damping 2, release build,
+/// `hgf_sample_angles`) the mean at 0.7 hovers at 1.12–1.23° from t = 4 to t = 9.4
+/// (1.245° at step 1000, 1.213° at 2000, 1.206° at 3000), so 0.7 has no sub-1° rest
+/// state; at 0.55 it falls below 1° only once the films stop pressing on each other
+/// (contact retries in 60–100 of every 100 steps until step 2200, none after; the mesh
+/// then stops changing): 1.488° at step 1000 (t = 2.22), 1.011° at 2200 (t = 4.42),
+/// 0.945° at 3000 (t = 5.87), 0.90° on the ordinary border edges, 3.07° on the 8
+/// next to a four-film edge (0.5: 3.28° at step 1000, t = 1.30). What holds 0.55
+/// back is the step: the automatic limit sits ~10× below the median vertex's (1.5e-3
+/// against 2.8e-2 at the end), set by a four-film edge shrunk to 0.002 L between two
+/// junction vertices (Gershgorin row 4.2e5), then by 175° caps in strips between
+/// nearly touching borders (8.3e4). Not remedies: damping 20 after the 1000 steps
+/// raises the mean to 1.34° over 600 more steps (overdamped creep against the
+/// remesher); the implicit integrator (10× the step) gets no further in time (t = 1.35
+/// after 800 steps, its step down to 9e-5–2e-3; 2.75°, max 118°); T1 at 0.4 gives
+/// 3.9° (max 120°) at step 800 with 650–1800 contact clamps per 100 steps; remeshing
+/// every 50 steps 1.63°. The remesh itself costs little (1.225° at step 999, 1.245°
+/// after the remesh at 1000); between remeshes a few edges ring (max 25° → 80° → 28°
+/// over 20 steps, the mean 1.23–1.55°).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {
     hgf_sample(1000);
