@@ -4,7 +4,8 @@
 //! 3. raw traversal: GPU ray queries vs obvhs CPU traversal of the same rays (Mrays/s).
 //!
 //! `cargo bench -p bubble-render --bench tracer` (set `BUBBLE_BENCH_QUICK=1` for a short run).
-//! Without a GPU: `BUBBLE_BENCH_ONLY=cpu` renders the frame on the CPU tracer, and
+//! Without a GPU: `BUBBLE_BENCH_ONLY=cpu` renders the frame on the CPU tracer (in the
+//! default `lut` colour model and in the issue's `spectral` one), and
 //! `BUBBLE_BENCH_ONLY=cpu-traversal` compares CPU BVH layouts on the traversal rays.
 
 use bubble_render::bvh::SceneBvh;
@@ -13,8 +14,8 @@ use bubble_render::film::FilmLut;
 use bubble_render::gpu::GpuContext;
 use bubble_render::tracer::raycast::{GpuRaycaster, QueryRay};
 use bubble_render::tracer::{
-    BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, HdrImage, RenderSettings, Renderer,
-    SceneGeometry,
+    BubbleMesh, Camera, CpuRenderer, EnvBinding, FilmBinding, FilmModel, HdrImage, RenderSettings,
+    Renderer, SceneGeometry,
 };
 use glam::Vec3;
 use rayon::prelude::*;
@@ -197,17 +198,24 @@ fn cpu_frame() {
     } else {
         3
     };
-    for _ in 0..runs {
-        let cpu0 = process_cpu_seconds();
-        let (_, st) = r.render(&cam, &frame).unwrap();
-        println!(
-            "cpu frame 480x360 32spp depth 12 ({}): {:.2} s, {:.1} Mrays ({:.2} Mrays/s), {:.2} CPU-s",
-            r.adapter(),
-            st.seconds,
-            st.rays as f64 / 1e6,
-            st.mrays_per_s,
-            process_cpu_seconds() - cpu0
-        );
+    // the default colour model, and the (`--film-model spectral`)
+    for model in [FilmModel::Lut, FilmModel::Spectral] {
+        let frame = RenderSettings {
+            film_model: model,
+            ..frame
+        };
+        for _ in 0..runs {
+            let cpu0 = process_cpu_seconds();
+            let (_, st) = r.render(&cam, &frame).unwrap();
+            println!(
+                "cpu frame 480x360 32spp depth 12 {model:?} ({}): {:.2} s, {:.1} Mrays ({:.2} Mrays/s), {:.2} CPU-s",
+                r.adapter(),
+                st.seconds,
+                st.rays as f64 / 1e6,
+                st.mrays_per_s,
+                process_cpu_seconds() - cpu0
+            );
+        }
     }
 }
 

@@ -247,12 +247,7 @@ fn build_row(stack: &FilmStack, c: f64, path_count: usize, step: &[f64]) -> Row 
 
     let i = stack.interfaces(c);
     let evanescent = i.nf_cos_f.im != 0.0;
-    let real = !evanescent
-        && i.r01
-            .iter()
-            .chain(&i.r13)
-            .chain(&i.t01t13)
-            .all(|z| z.im == 0.0);
+    let real = i.real;
 
     if real {
         // Real amplitudes a = r01, b = r13, τ = t01 t13 and |z| = 1 with Re z = cos 2δ:

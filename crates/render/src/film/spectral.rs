@@ -52,7 +52,13 @@ fn interpolate(w: &[[f64; 3]; CIE_COUNT], lambda_nm: f64) -> [f64; 3] {
     let i = (x.floor() as usize).min(CIE_COUNT - 2);
     let f = x - i as f64;
     let scale = (CIE_END_NM - CIE_START_NM) / CIE_STEP_NM;
-    [0, 1, 2].map(|c| (w[i][c] * (1.0 - f) + w[i + 1][c] * f) * scale)
+    // written out: `[0, 1, 2].map(..)` stayed an out-of-line call, per tracer sample
+    let (a, b) = (&w[i], &w[i + 1]);
+    [
+        (a[0] * (1.0 - f) + b[0] * f) * scale,
+        (a[1] * (1.0 - f) + b[1] * f) * scale,
+        (a[2] * (1.0 - f) + b[2] * f) * scale,
+    ]
 }
 
 fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
@@ -86,6 +92,16 @@ pub fn uplift_matrix() -> [[f64; 3]; 3] {
     })
 }
 
+/// The uplift at λ as weights on the working-space channels: `uplift(rgb, λ)` is their dot
+/// product with `rgb` (to rounding). A path carries its wavelengths from start to end, so
+/// a tracer computes these once per path and uplifts every colour it meets with 3 products.
+pub fn uplift_weights(lambda_nm: f64) -> [f64; 3] {
+    let m = uplift_matrix();
+    let b = uplift_basis(lambda_nm);
+    let w = |k: usize| b[0] * m[0][k] + b[1] * m[1][k] + b[2] * m[2][k];
+    [w(0), w(1), w(2)]
+}
+
 /// The uplifted spectrum of a working-space (AP1) colour at λ.
 pub fn uplift(rgb: [f64; 3], lambda_nm: f64) -> f64 {
     let m = uplift_matrix();
@@ -93,4 +109,24 @@ pub fn uplift(rgb: [f64; 3], lambda_nm: f64) -> f64 {
     (0..3)
         .map(|j| b[j] * (m[j][0] * rgb[0] + m[j][1] * rgb[1] + m[j][2] * rgb[2]))
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uplift_weights_are_the_uplift_as_a_dot_product() {
+        for k in 0..=80 {
+            let lambda = 380.0 + 5.0 * k as f64 + 0.37;
+            let w = uplift_weights(lambda);
+            for rgb in [[1.0, 1.0, 1.0], [0.9, 0.1, 0.05], [0.02, 0.3, 2.5]] {
+                let dot = w[0] * rgb[0] + w[1] * rgb[1] + w[2] * rgb[2];
+                assert!(
+                    (dot - uplift(rgb, lambda)).abs() < 1e-12,
+                    "λ {lambda} {rgb:?}"
+                );
+            }
+        }
+    }
 }

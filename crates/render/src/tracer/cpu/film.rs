@@ -5,7 +5,6 @@
 use super::super::FilmModel;
 use crate::colour::{film_pair_to_gamut, AP1_LUMINANCE};
 use crate::film::cie::{observer, CIE_COUNT};
-use crate::film::optics::airy;
 use crate::film::{film_rgb_rgb3, FilmLut, FilmLuts, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
 use glam::{Vec3, Vec4};
 
@@ -18,6 +17,20 @@ pub trait FilmColour: Sync {
     fn rgb(&self, film: u32, model: FilmModel, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3);
     /// Scalar (R, T) at one wavelength, for the `Spectral` model.
     fn spectral(&self, film: u32, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32);
+    /// [`FilmColour::spectral`] at the three wavelengths a path carries, as (R, T) per
+    /// wavelength: one hit, one angle, so exact optics share the Fresnel amplitudes.
+    fn spectral3(
+        &self,
+        film: u32,
+        cos_theta: f32,
+        thickness_nm: f32,
+        lambda: Vec3,
+    ) -> (Vec3, Vec3) {
+        let [a, b, c] = lambda
+            .to_array()
+            .map(|l| self.spectral(film, cos_theta, thickness_nm, l));
+        (Vec3::new(a.0, b.0, c.0), Vec3::new(a.1, b.1, c.1))
+    }
 }
 
 fn rgb3(stack: &FilmStack, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3) {
@@ -31,6 +44,26 @@ fn rgb3(stack: &FilmStack, cos_theta: f32, thickness_nm: f32) -> (Vec3, Vec3) {
 fn spectral(stack: &FilmStack, cos_theta: f32, thickness_nm: f32, lambda_nm: f32) -> (f32, f32) {
     let r = stack.evaluate(thickness_nm as f64, cos_theta as f64, lambda_nm as f64);
     (r.r() as f32, r.t() as f32)
+}
+
+/// [`spectral`] at three wavelengths with the amplitudes computed once: the Fresnel
+/// amplitudes and square roots were two thirds of the spectral film's cost per hit.
+fn spectral3(stack: &FilmStack, cos_theta: f32, thickness_nm: f32, lambda: Vec3) -> (Vec3, Vec3) {
+    if thickness_nm <= 0.0 {
+        // the bare interface: the same at every wavelength
+        let (r, t) = spectral(stack, cos_theta, thickness_nm, lambda.x);
+        return (Vec3::splat(r), Vec3::splat(t));
+    }
+    let (i, d) = (stack.interfaces(cos_theta as f64), thickness_nm as f64);
+    let (a, b, c) = (
+        i.rt(d, lambda.x as f64),
+        i.rt(d, lambda.y as f64),
+        i.rt(d, lambda.z as f64),
+    );
+    (
+        Vec3::new(a.0 as f32, b.0 as f32, c.0 as f32),
+        Vec3::new(a.1 as f32, b.1 as f32, c.1 as f32),
+    )
 }
 
 /// The same film as `FilmBinding::grey`: grey `lut`, exact optics of n = 1.33 in air.
@@ -49,6 +82,9 @@ impl FilmColour for GreyFilm {
     fn spectral(&self, _: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
         spectral(&FilmStack::in_air(1.33), c, t, l)
     }
+    fn spectral3(&self, _: u32, c: f32, t: f32, l: Vec3) -> (Vec3, Vec3) {
+        spectral3(&FilmStack::in_air(1.33), c, t, l)
+    }
 }
 
 /// The film module's table and optics: the same film as `FilmBinding::from_lut`, for
@@ -66,6 +102,9 @@ impl FilmColour for FilmLut {
     fn spectral(&self, _: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
         spectral(&self.stack(), c, t, l)
     }
+    fn spectral3(&self, _: u32, c: f32, t: f32, l: Vec3) -> (Vec3, Vec3) {
+        spectral3(&self.stack(), c, t, l)
+    }
 }
 
 /// One table and film per index: the same films as `FilmBinding::from_luts`.
@@ -78,6 +117,9 @@ impl FilmColour for FilmLuts {
     }
     fn spectral(&self, film: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
         self.luts()[film as usize].spectral(0, c, t, l)
+    }
+    fn spectral3(&self, film: u32, c: f32, t: f32, l: Vec3) -> (Vec3, Vec3) {
+        self.luts()[film as usize].spectral3(0, c, t, l)
     }
 }
 
@@ -99,32 +141,9 @@ fn rim_rgb(lut: &FilmLut, c: f32, thickness_nm: f32) -> (Vec3, Vec3) {
     }
     let obs = observer();
     let i = stack.interfaces(c);
-    let real = i.nf_cos_f.im == 0.0
-        && i.r01
-            .iter()
-            .chain(&i.r13)
-            .chain(&i.t01t13)
-            .all(|z| z.im == 0.0);
     let (mut r, mut t) = ([0.0f64; 3], [0.0f64; 3]);
-    let (a, b) = ([i.r01[0].re, i.r01[1].re], [i.r13[0].re, i.r13[1].re]);
-    let tau2 = [i.t01t13[0].re.powi(2), i.t01t13[1].re.powi(2)];
     for k in 0..CIE_COUNT {
-        let phase = 4.0 * std::f64::consts::PI * d / obs.wavelength_nm[k];
-        let (rk, tk) = if real {
-            // R = (a² + b² + 2ab cos 2δ) / (1 + a²b² + 2ab cos 2δ), T = flux τ² / (same)
-            let cos2d = (i.nf_cos_f.re * phase).cos();
-            let (mut rr, mut tt) = (0.0, 0.0);
-            for pol in 0..2 {
-                let ab2 = 2.0 * a[pol] * b[pol] * cos2d;
-                let inv = 1.0 / (1.0 + a[pol] * a[pol] * b[pol] * b[pol] + ab2);
-                rr += (a[pol] * a[pol] + b[pol] * b[pol] + ab2) * inv;
-                tt += tau2[pol] * inv;
-            }
-            (0.5 * rr, 0.5 * i.flux * tt)
-        } else {
-            let res = airy(&i, (i.nf_cos_f * phase).exp_i());
-            (res.r(), res.t())
-        };
+        let (rk, tk) = i.rt(d, obs.wavelength_nm[k]);
         for ch in 0..3 {
             r[ch] += rk * obs.ap1_weight[k][ch];
             t[ch] += tk * obs.ap1_weight[k][ch];

@@ -10,9 +10,9 @@ use super::bsdf::{bsdf_eval, bsdf_pdf, bsdf_sample, dielectric, reflect};
 use super::env::EnvLight;
 use super::film::FilmColour;
 use super::scene::CpuScene;
-use crate::film::spectral::{spectral_xyz_weight, uplift};
+use crate::film::spectral::{spectral_xyz_weight, uplift_weights};
 use crate::tracer::progressive::mean_image;
-use glam::{Vec2, Vec3};
+use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 use std::f32::consts::PI;
 
@@ -156,17 +156,27 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
         self.s.film_model == FilmModel::Spectral
     }
 
-    /// An RGB quantity as the path's channels see it (uplifted in the spectral model).
-    fn colour(&self, c: Vec3, lambda: Vec3) -> Vec3 {
+    /// How [`Self::colour`] uplifts for a path of wavelengths `lambda`: row i holds the
+    /// working-space weights of wavelength i ([`uplift_weights`], once per path rather than
+    /// once per colour and wavelength).
+    fn uplift_rows(&self, lambda: Vec3) -> Mat3 {
+        if !self.spectral_mode() {
+            return Mat3::IDENTITY;
+        }
+        let row = |l: f32| {
+            let w = uplift_weights(l as f64);
+            Vec3::new(w[0] as f32, w[1] as f32, w[2] as f32)
+        };
+        Mat3::from_cols(row(lambda.x), row(lambda.y), row(lambda.z)).transpose()
+    }
+
+    /// An RGB quantity as the path's channels see it (uplifted in the spectral model);
+    /// `up` is [`Self::uplift_rows`] of the path.
+    fn colour(&self, c: Vec3, up: &Mat3) -> Vec3 {
         if !self.spectral_mode() {
             return c;
         }
-        let rgb = [c.x as f64, c.y as f64, c.z as f64];
-        Vec3::new(
-            uplift(rgb, lambda.x as f64) as f32,
-            uplift(rgb, lambda.y as f64) as f32,
-            uplift(rgb, lambda.z as f64) as f32,
-        )
+        *up * c
     }
 
     fn to_rgb(&self, l: Vec3, lambda: Vec3) -> Vec3 {
@@ -174,7 +184,10 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
             return l;
         }
         // CIE XYZ (never negative); `mean_image` converts the mean to the working space.
-        let w = |x: f32| Vec3::from(spectral_xyz_weight(x as f64).map(|v| v as f32));
+        let w = |x: f32| {
+            let w = spectral_xyz_weight(x as f64);
+            Vec3::new(w[0] as f32, w[1] as f32, w[2] as f32)
+        };
         (w(lambda.x) * l.x + w(lambda.y) * l.y + w(lambda.z) * l.z) / 3.0
     }
 
@@ -182,12 +195,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
     fn film(&self, meta: u32, cos_t: f32, thickness: f32, lambda: Vec3) -> (Vec3, Vec3) {
         let film = meta & !FILM_META_FLAG;
         match self.s.film_model {
-            FilmModel::Spectral => {
-                let a = self.film.spectral(film, cos_t, thickness, lambda.x);
-                let b = self.film.spectral(film, cos_t, thickness, lambda.y);
-                let c = self.film.spectral(film, cos_t, thickness, lambda.z);
-                (Vec3::new(a.0, b.0, c.0), Vec3::new(a.1, b.1, c.1))
-            }
+            FilmModel::Spectral => self.film.spectral3(film, cos_t, thickness, lambda),
             m => self.film.rgb(film, m, cos_t, thickness),
         }
     }
@@ -208,6 +216,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
     /// the light sample never covers: it resets `mis_pdf` to 0 (weight 1), as before.
     fn radiance(&self, o0: Vec3, d0: Vec3, lambda: Vec3, rng: &mut Rng, rays: &mut u64) -> Vec3 {
         let mut l = Vec3::ZERO;
+        let up = self.uplift_rows(lambda);
         let mut stack = [Branch::ZERO; MAX_SPLIT];
         let mut sp = 0usize;
         let mut b = Branch {
@@ -228,7 +237,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                         let pe = self.env.pdf(b.d);
                         w = b.mis_pdf * b.mis_pdf / (b.mis_pdf * b.mis_pdf + pe * pe);
                     }
-                    l += b.beta * self.colour(self.env.radiance(b.d), lambda) * w;
+                    l += b.beta * self.colour(self.env.radiance(b.d), &up) * w;
                     break;
                 };
                 if b.depth >= self.s.max_depth {
@@ -296,7 +305,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                         b.d = reflect(b.d, ns);
                     } else {
                         let tint = self.scene.materials[meta as usize].albedo;
-                        b.beta *= self.colour(tint, lambda);
+                        b.beta *= self.colour(tint, &up);
                         b.o = p - ng * eps;
                         b.d = refr;
                     }
@@ -304,7 +313,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                     b.mis_pdf = 0.0;
                 } else {
                     let mut m = self.scene.materials[meta as usize];
-                    m.albedo = self.colour(m.albedo, lambda);
+                    m.albedo = self.colour(m.albedo, &up);
                     let wo = -b.d;
                     let n = if ns.dot(wo) > 0.0 { ns } else { ng };
                     let po = p + ng * eps;
@@ -317,7 +326,7 @@ impl<E: EnvLight + ?Sized, F: FilmColour + ?Sized> Ctx<'_, E, F> {
                             if tr != Vec3::ZERO {
                                 let pb = bsdf_pdf(&m, n, wo, edir);
                                 let w = epdf * epdf / (epdf * epdf + pb * pb);
-                                l += b.beta * f * tr * self.colour(erad, lambda) * (w / epdf);
+                                l += b.beta * f * tr * self.colour(erad, &up) * (w / epdf);
                             }
                         }
                     }

@@ -301,6 +301,25 @@ fn bad_input_is_an_error() {
 /// The f32 table read against the film module's own f64 `lookup` (an independent
 /// implementation of the same interpolation), and the rim sum against it exactly.
 #[test]
+fn spectral_film_at_three_wavelengths_reads_like_one_at_a_time() {
+    let lut = FilmLut::build(1.33, 1.0).unwrap();
+    let lambda = Vec3::new(391.5, 524.8, 658.2);
+    for i in 0..=40 {
+        let c = i as f32 / 40.0;
+        for d in [0.0, 3.0, 250.0, 1400.0] {
+            let (r, t) = lut.spectral3(0, c, d, lambda);
+            for k in 0..3 {
+                let (rk, tk) = lut.spectral(0, c, d, lambda[k]);
+                assert!(
+                    (r[k] - rk).abs() < 1e-6 && (t[k] - tk).abs() < 1e-6,
+                    "cos {c} d {d}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn film_table_reads_like_the_film_module() {
     let lut = FilmLut::build(1.33, 1.0).unwrap();
     let mut worst = 0.0f32;
