@@ -20,10 +20,15 @@ use glam::DVec3;
 /// Two unit icosphere:3 bubbles 2.2 apart (a gap of 0.2), flying at each other at
 /// `speed` each.
 fn thrown_pair(speed: f64, collision_safe: bool) -> Simulation {
+    thrown_pair_at(0.2, speed, collision_safe)
+}
+
+/// [`thrown_pair`] with a gap of `gap`.
+fn thrown_pair_at(gap: f64, speed: f64, collision_safe: bool) -> Simulation {
     let s = icosphere(3);
     let n = s.positions.len() as u32;
     let mut pos = s.positions.clone();
-    pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.2));
+    pos.extend(s.positions.iter().map(|p| *p + DVec3::X * (2.0 + gap)));
     let mut tris = s.triangles.clone();
     tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
     let comp = (0..2 * n).map(|i| (i >= n) as u32).collect();
@@ -88,6 +93,30 @@ fn thrown_bubbles_never_interpenetrate() {
         t,
         on.time()
     );
+}
+
+/// Bubbles starting a sliver apart (a tenth of an edge: their facing faces are
+/// close pairs, tested on every step by themselves) and pressed together never
+/// cross, by the exact test after every step; without the check they do. About a
+/// minute in a debug build: with `BUBBLE_SLOW_TESTS=1`.
+#[test]
+fn bubbles_a_sliver_apart_pressed_together_never_cross() {
+    if !std::env::var("BUBBLE_SLOW_TESTS").is_ok_and(|v| v == "1") {
+        eprintln!("skipped: set BUBBLE_SLOW_TESTS=1 to run it");
+        return;
+    }
+    let steps = 60;
+    let hit = first_intersection(&mut thrown_pair_at(0.008, 1.0, false), steps);
+    assert!(hit.is_some(), "without collision_safe they must meet");
+    let mut on = thrown_pair_at(0.008, 1.0, true);
+    let mut clamped = 0;
+    for k in 1..=steps {
+        let r = on.step().unwrap_or_else(|e| panic!("step {k}: {e}"));
+        clamped += r.contact_clamped;
+        let hits = find_intersections(on.positions(), on.triangles());
+        assert!(hits.is_empty(), "step {k}: {} faces meet", hits.len());
+    }
+    assert!(clamped > 0, "no step was ever held back");
 }
 
 /// A lone bubble relaxing from a stretch: nothing comes near, so the contact check
@@ -481,4 +510,46 @@ fn diagnose_small_clearances() {
         "lowest 5%: partner shares 0/1/2 vertices: {:?}, same labels {same_label}",
         &kinds[..3]
     );
+}
+
+/// Step by step, the contact check's work and the time step with it on against
+/// off (diagnostic; prints; `BUBBLE_DIAG_FOAM` picks the foam, `hgf` for HGF's).
+#[test]
+#[ignore]
+fn diagnose_contact_steps() {
+    let name = std::env::var("BUBBLE_DIAG_FOAM").unwrap_or("cluster:20".into());
+    let foam = || {
+        if name == "hgf" {
+            hgf_foam()
+        } else {
+            parse_foam_builtin(&name).unwrap().unwrap()
+        }
+    };
+    let sim = |on: bool| {
+        let (soup, labels) = foam().split();
+        let comp = soup.vertex_components();
+        let params = SimParams {
+            collision_safe: on,
+            ..SimParams::default()
+        };
+        Simulation::with_labels(soup, comp, labels, params).unwrap()
+    };
+    let (mut on, mut off) = (sim(true), sim(false));
+    for k in 0..60 {
+        let r = on.step().unwrap();
+        let q = off.step().unwrap();
+        eprintln!(
+            "step {k}: dt on {:.3e} off {:.3e}; refreshes {} ({} whole) retries {} clamped {} \
+             contact {:.2} ms, step {:.2} ms (off {:.2} ms)",
+            r.dt,
+            q.dt,
+            r.contact_refreshes,
+            r.contact_measures,
+            r.contact_retries,
+            r.contact_clamped,
+            r.contact_ms,
+            r.step_ms,
+            q.step_ms
+        );
+    }
 }

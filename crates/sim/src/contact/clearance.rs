@@ -25,6 +25,27 @@
 //! in: any positions will do, one per vertex, which is what lets a step re-measure
 //! at its start, and re-measure only around the vertices that need it.
 //!
+//! **Close pairs.** A relaxing foam's sheets come within a fraction of an edge of
+//! their walls near Plateau borders, and the ½ min rule hands every vertex of those
+//! faces the same sliver: on `cluster:20` that left two refreshes, one shortened
+//! retry and two clamped vertices a step. Pairs nearer than [`CLOSE`] caps at the
+//! reference are therefore left out of both faces' clearances, which puts every
+//! allowance at `SAFETY · CLOSE · cap` or more, and each step tests them one by
+//! one: the step moves vertex `i` by `dᵢ = xnᵢ − xᵢ`, a point of a face by the
+//! barycentric mix of its corners' `dᵢ`, so against any common drift `m` it moves
+//! at most `D_t(m) = max_{i∈t} |dᵢ − m|`, and the gap between any point of `t` and
+//! any of `u` shrinks by at most `s (D_t(m) + D_u(m))` by the fraction `s` of the
+//! step (the motion is linear). With `e_x(t, u)` their clearance at the step's
+//! start (the same [`pair_clearance_sq`], so shared vertices are covered as above),
+//! they meet at no state of the step while `D_t(m) + D_u(m) < e_x`. The test takes
+//! the lesser of `m = 0` and `m` = the mean of the six steps (two films drifting
+//! together cancel), against `2 (SAFETY e_x − ε)`; `e_x` is bounded from below by
+//! the reference's figure less both faces' farthest corner from its reference (a
+//! distance between point sets moves by at most what its points do) and measured
+//! only when that bound is not enough. Every pair is then close and tested, or
+//! uncovered, or covered by the allowances; a refresh re-measures the close pairs
+//! of its faces with them.
+//!
 //! **Local refresh.** A foam's few tiny faces have tiny allowances and leave them
 //! every other step; measuring the whole mesh for them would cost more than the
 //! step. [`Clearance::refresh`] moves the reference of just the vertices outside
@@ -58,6 +79,37 @@ pub const SAFETY: f64 = 0.49;
 pub const ABS_EPS: f64 = 1e-12;
 /// A refresh touching more than this share of the vertices measures everything.
 const LOCAL_SHARE: f64 = 0.05;
+/// Pairs of faces nearer than this many caps at the reference are close: tested
+/// pair by pair on every step instead of through the allowances, so that no
+/// vertex's allowance falls below `SAFETY · CLOSE · cap`.
+pub const CLOSE: f64 = 0.3;
+
+/// A pair of faces nearer than [`CLOSE`] caps at the reference.
+#[derive(Clone, Copy, Debug)]
+struct ClosePair {
+    faces: [u32; 2],
+    tris: [[u32; 3]; 2],
+    /// Their clearance ([`pair_clearance_sq`], not squared) at the reference.
+    e: f64,
+}
+
+impl ClosePair {
+    fn new(triangles: &[[u32; 3]], f: u32, u: u32, e_sq: f64) -> Self {
+        let faces = [f.min(u), f.max(u)];
+        Self {
+            faces,
+            tris: faces.map(|f| triangles[f as usize]),
+            e: e_sq.sqrt(),
+        }
+    }
+}
+
+/// Sorts by faces and keeps one entry a pair (found from both sides, or again):
+/// the least figure, as either side's measurement is a valid one.
+fn sort_close(close: &mut Vec<ClosePair>) {
+    close.sort_unstable_by(|a, b| a.faces.cmp(&b.faces).then(a.e.total_cmp(&b.e)));
+    close.dedup_by_key(|p| p.faces);
+}
 
 /// Reference positions and the squared allowance of each vertex around them.
 #[derive(Clone, Debug, Default)]
@@ -69,6 +121,9 @@ pub struct Clearance {
     /// Faces with a pair the clearances leave out (meeting at the reference, or
     /// duplicates), sorted: the bound promises nothing for them.
     uncovered: Vec<u32>,
+    /// Pairs nearer than [`CLOSE`] caps at the reference, sorted by faces: left out
+    /// of both faces' clearances and tested by themselves on every step.
+    close: Vec<ClosePair>,
     cap: f64,
     eps: f64,
     /// Over the face boxes at `built`, the reference of the last full measurement.
@@ -81,8 +136,12 @@ pub struct Clearance {
     faces: Vec<u32>,
 }
 
-/// A re-measured face's clearance and coverage, and the pairs it found.
-type Measured = ((f64, bool), Vec<(u32, f64)>);
+/// A measured face's clearance, coverage and close partners.
+type Found = (f64, bool, Vec<(u32, f64)>);
+
+/// A re-measured face's clearance and coverage, the pairs it found, and its close
+/// partners.
+type Measured = ((f64, bool), Vec<(u32, f64)>, Vec<(u32, f64)>);
 
 /// The cap of a mesh: [`CAP`] mean edges.
 fn cap_of(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
@@ -99,10 +158,21 @@ fn cap_of(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
     CAP * sum / (3.0 * triangles.len() as f64)
 }
 
+/// How far [`face_clearance`] looks: `cap` (and `widen` more for boxes that moved
+/// since the BVH was built), and below which squared distance `tau2` a pair is close.
+#[derive(Clone, Copy)]
+struct Reach {
+    widen: f64,
+    cap: f64,
+    tau2: f64,
+}
+
 /// The clearance of face `f` at `positions` (distance to the nearest other face in
 /// the sense of [`pair_clearance_sq`], at most `cap`), and whether some pair of it
 /// is left uncovered; `visit(u, e²)` is called for every other face `u` measured
-/// closer than `cap` (with `e² = 0` for an uncovered pair). Duplicate faces (all
+/// closer than `cap` (with `e² = 0` for an uncovered pair). Partners closer than
+/// `√tau2` go to `close` as `(u, e²)` instead and are left out of the clearance (the
+/// step tests them pair by pair: see the module notes). Duplicate faces (all
 /// three vertices shared) and pairs at distance 0 are left out of the clearance: a
 /// pair that already meets at the reference (given so) cannot be undone by any
 /// allowance, and a zero would freeze both faces; both faces are marked uncovered
@@ -112,9 +182,9 @@ fn face_clearance(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
     bvh: &Bvh,
-    widen: f64,
-    cap: f64,
+    Reach { widen, cap, tau2 }: Reach,
     f: usize,
+    close: &mut Vec<(u32, f64)>,
     mut visit: Option<&mut dyn FnMut(u32, f64)>,
 ) -> (f64, bool) {
     let t = triangles[f];
@@ -131,12 +201,14 @@ fn face_clearance(
         let tu = triangles[ui];
         // Without a visitor only the least distance matters: prune by it. Pruning
         // can skip a pair at distance 0 only where the box distance is positive,
-        // and then the pair does not meet.
+        // and then the pair does not meet; it never skips a close pair (`best`
+        // only falls to figures of at least `tau2`).
         let bound = if visit.is_some() { cap2 } else { best };
         if box_distance_sq(bx, triangle_box(positions, tu)) >= bound {
             return;
         }
         match pair_clearance_sq(positions, t, tu) {
+            Some(e) if e > 0.0 && e < tau2 => close.push((u, e)),
             Some(e) if e > 0.0 => {
                 if e < cap2 {
                     best = best.min(e);
@@ -169,7 +241,22 @@ pub fn face_clearances(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f64> 
     (0..triangles.len())
         .into_par_iter()
         .with_min_len(64)
-        .map(|f| face_clearance(positions, triangles, &bvh, 0.0, cap, f, None).0)
+        .map(|f| {
+            face_clearance(
+                positions,
+                triangles,
+                &bvh,
+                Reach {
+                    widen: 0.0,
+                    cap,
+                    tau2: 0.0,
+                },
+                f,
+                &mut Vec::new(),
+                None,
+            )
+            .0
+        })
         .collect()
 }
 
@@ -183,11 +270,41 @@ impl Clearance {
             .collect();
         let bvh = Bvh::build(&boxes);
         let cap = cap_of(positions, triangles);
-        let (face, uncovered): (Vec<f64>, Vec<bool>) = (0..triangles.len())
+        let tau = CLOSE * cap;
+        let measured: Vec<Found> = (0..triangles.len())
             .into_par_iter()
             .with_min_len(64)
-            .map(|f| face_clearance(positions, triangles, &bvh, 0.0, cap, f, None))
-            .unzip();
+            .map(|f| {
+                let mut close = Vec::new();
+                let (c, u) = face_clearance(
+                    positions,
+                    triangles,
+                    &bvh,
+                    Reach {
+                        widen: 0.0,
+                        cap,
+                        tau2: tau * tau,
+                    },
+                    f,
+                    &mut close,
+                    None,
+                );
+                (c, u, close)
+            })
+            .collect();
+        let mut close = Vec::new();
+        let mut face = Vec::with_capacity(measured.len());
+        let mut uncovered = Vec::with_capacity(measured.len());
+        for (f, (c, u, partners)) in measured.into_iter().enumerate() {
+            face.push(c);
+            uncovered.push(u);
+            close.extend(
+                partners
+                    .into_iter()
+                    .map(|(u, e)| ClosePair::new(triangles, f as u32, u, e)),
+            );
+        }
+        sort_close(&mut close);
         let uncovered = uncovered
             .iter()
             .enumerate()
@@ -221,6 +338,7 @@ impl Clearance {
             allowance_sq: vec![f64::INFINITY; n],
             face,
             uncovered,
+            close,
             cap,
             eps: ABS_EPS * (hi - lo).length(),
             bvh,
@@ -289,32 +407,48 @@ impl Clearance {
         around.dedup();
         // The refreshed faces, measured in full; their partners lowered.
         let widen = 2.0 * self.drift;
+        let tau = CLOSE * self.cap;
         let measured: Vec<Measured> = around
             .par_iter()
             .with_min_len(16)
             .map(|&f| {
                 let mut lowered = Vec::new();
+                let mut close = Vec::new();
                 let mut push = |u: u32, e: f64| lowered.push((u, e));
                 let c = face_clearance(
                     &self.reference,
                     triangles,
                     &self.bvh,
-                    widen,
-                    self.cap,
+                    Reach {
+                        widen,
+                        cap: self.cap,
+                        tau2: tau * tau,
+                    },
                     f as usize,
+                    &mut close,
                     Some(&mut push),
                 );
-                (c, lowered)
+                (c, lowered, close)
             })
             .collect();
+        // A close pair with a re-measured face is found again from that face (as
+        // close, or as a partner lowered below).
+        let kept = |f: u32| around.binary_search(&f).is_err();
+        self.close.retain(|p| kept(p.faces[0]) && kept(p.faces[1]));
         let mut newly_uncovered: Vec<u32> = Vec::new();
-        for (&f, ((c, uncovered), _)) in around.iter().zip(&measured) {
+        for (&f, ((c, uncovered), _, close)) in around.iter().zip(&measured) {
             self.face[f as usize] = *c;
             if *uncovered {
                 newly_uncovered.push(f);
             }
+            self.close.extend(
+                close
+                    .iter()
+                    .map(|&(u, e)| ClosePair::new(triangles, f, u, e)),
+            );
         }
-        let lowered = measured.into_iter().flat_map(|(_, l)| l);
+        sort_close(&mut self.close);
+        let lowered = measured.into_iter().flat_map(|(_, l, _)| l);
         let mut touched: Vec<u32> = Vec::new();
         for (u, e) in lowered {
             if e == 0.0 {
@@ -376,11 +510,17 @@ impl Clearance {
     }
 
     /// Pulls every vertex of `xn` that is outside its allowance back along its
-    /// step from `x` to [`CLAMP_TO`] of it; every such vertex must have its
-    /// reference at `x` (after [`Clearance::refresh`] found nothing more to do,
-    /// which also leaves every vertex of `x` inside).
-    /// Returns how many moved.
+    /// step from `x` to [`CLAMP_TO`] of it, then the corners of close pairs the
+    /// step would bring too near ([`Clearance::clamp_close`]); every vertex outside
+    /// its allowance must have its reference at `x` (after [`Clearance::refresh`]
+    /// found nothing more to do, which also leaves every vertex of `x` inside).
+    /// Pulling back along the step keeps a vertex inside its allowance (its ball
+    /// holds both ends, and is convex). Returns how many moves were made.
     pub fn clamp(&self, x: &[DVec3], xn: &mut [DVec3]) -> usize {
+        self.clamp_allowances(x, xn) + self.clamp_close(x, xn)
+    }
+
+    fn clamp_allowances(&self, x: &[DVec3], xn: &mut [DVec3]) -> usize {
         xn.par_iter_mut()
             .zip(x.par_iter())
             .zip(self.reference.par_iter())
@@ -406,17 +546,133 @@ impl Clearance {
 }
 
 impl Clearance {
+    /// Close pairs kept.
+    pub fn close_pairs(&self) -> usize {
+        self.close.len()
+    }
+
+    /// How far the step from `x` to `xn` takes close pair `p` toward meeting: the
+    /// relative motion of its faces over the budget of its clearance at `x` (see
+    /// the module notes); below 1 the pair meets at no state of the step.
+    fn close_excess(&self, p: &ClosePair, x: &[DVec3], xn: &[DVec3]) -> f64 {
+        let d = |i: u32| xn[i as usize] - x[i as usize];
+        let ds = p.tris.map(|t| t.map(d));
+        let side =
+            |t: &[DVec3; 3], m: DVec3| t.iter().map(|v| (*v - m).length()).fold(0.0, f64::max);
+        let still = side(&ds[0], DVec3::ZERO) + side(&ds[1], DVec3::ZERO);
+        if still == 0.0 {
+            return 0.0;
+        }
+        if !still.is_finite() {
+            return f64::INFINITY;
+        }
+        let budget = |e: f64| 2.0 * (SAFETY * e - self.eps);
+        // A corner `r` from its reference moves every point of its face at most
+        // `r`: the clearance at `x` is at least the reference's less both faces'
+        // farthest corners.
+        let far = |t: [u32; 3]| {
+            t.iter()
+                .map(|&i| x[i as usize].distance(self.reference[i as usize]))
+                .fold(0.0, f64::max)
+        };
+        let lower = budget(p.e - far(p.tris[0]) - far(p.tris[1]));
+        if still < lower {
+            return still / lower;
+        }
+        let mean = ds.iter().flatten().copied().sum::<DVec3>() / 6.0;
+        let motion = still.min(side(&ds[0], mean) + side(&ds[1], mean));
+        if motion < lower {
+            return motion / lower;
+        }
+        match pair_clearance_sq(x, p.tris[0], p.tris[1]) {
+            Some(e) if e > 0.0 && budget(e.sqrt()) > 0.0 => motion / budget(e.sqrt()),
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The largest [`Clearance::close_excess`] of the step from `x` to `xn` (0 with
+    /// no close pairs), and the pairs whose excess is 1 or more.
+    pub fn close_excesses(&self, x: &[DVec3], xn: &[DVec3]) -> (f64, Vec<usize>) {
+        let excess: Vec<f64> = self
+            .close
+            .par_iter()
+            .with_min_len(512)
+            .map(|p| self.close_excess(p, x, xn))
+            .collect();
+        let worst = excess.iter().copied().fold(0.0, f64::max);
+        let failing = (0..excess.len()).filter(|&k| excess[k] >= 1.0).collect();
+        (worst, failing)
+    }
+
+    /// The close pairs the step from `x` to `xn` does not keep apart by their test.
+    fn failing_close(&self, x: &[DVec3], xn: &[DVec3]) -> Vec<usize> {
+        self.close_excesses(x, xn).1
+    }
+
+    /// Pulls the corners of every failing close pair back along their step until
+    /// each moves at most [`CLAMP_TO`] of its share of the pair's clearance at `x`:
+    /// then the pair passes with `m = 0`, and stays passing as later pulls only
+    /// shorten steps, so rounds end once every pair that fails has been pulled.
+    /// Returns the vertices moved.
+    fn clamp_close(&self, x: &[DVec3], xn: &mut [DVec3]) -> usize {
+        let mut moved = Vec::new();
+        // Each round pulls every pair failing in it for good; the bound on rounds
+        // only guards against arithmetic that is not finite.
+        for _ in 0..=self.close.len() {
+            let failing = self.failing_close(x, xn);
+            if failing.is_empty() {
+                break;
+            }
+            for k in failing {
+                let p = &self.close[k];
+                let e = pair_clearance_sq(x, p.tris[0], p.tris[1])
+                    .filter(|&e| e > 0.0)
+                    .map_or(0.0, f64::sqrt);
+                let b = CLAMP_TO * (SAFETY * e - self.eps).max(0.0);
+                for &i in p.tris.iter().flatten() {
+                    let i = i as usize;
+                    let step = xn[i] - x[i];
+                    let len = step.length();
+                    if len.is_nan() || len > b {
+                        xn[i] = if len.is_finite() {
+                            x[i] + step * (b / len)
+                        } else {
+                            x[i]
+                        };
+                        moved.push(i);
+                    }
+                }
+            }
+        }
+        moved.sort_unstable();
+        moved.dedup();
+        moved.len()
+    }
+
     /// Whether some pair of faces meets at `xn` that did not at `x` (the exact test
     /// of [`triangles_intersect`]), as a test of the whole mesh would say, looking
     /// only at the pairs the bound leaves open: those with a face that has a vertex
-    /// outside its allowance for `xn`, or that is uncovered. Every other pair has all
-    /// six corners inside their balls and a positive clearance at the reference, so
-    /// it meets at no state of the step, its end included.
+    /// outside its allowance for `xn`, or that is uncovered (against every face
+    /// near), and the close pairs the step fails (by themselves). Every other pair
+    /// is a close pair that passes, or has all six corners inside their balls and a
+    /// positive clearance at the reference, so it meets at no state of the step, its
+    /// end included.
     ///
     /// The broad phase is the BVH of the last whole measurement: a face's box at
     /// `xn` lies within `w = max |xnᵢ − builtᵢ|` of its box there, so queries are
     /// widened by `w`.
     pub fn meets_anew(&self, x: &[DVec3], triangles: &[[u32; 3]], xn: &[DVec3]) -> bool {
+        self.meets_anew_with(x, triangles, xn, &self.failing_close(x, xn))
+    }
+
+    /// [`Clearance::meets_anew`] with the failing close pairs known.
+    pub(crate) fn meets_anew_with(
+        &self,
+        x: &[DVec3],
+        triangles: &[[u32; 3]],
+        xn: &[DVec3],
+        failing: &[usize],
+    ) -> bool {
         let outside: Vec<bool> = xn
             .par_iter()
             .zip(self.reference.par_iter())
@@ -439,6 +695,18 @@ impl Clearance {
         open.extend_from_slice(&self.uncovered);
         open.sort_unstable();
         open.dedup();
+        // A failing close pair of faces that are otherwise inside is open alone:
+        // their other pairs are close ones that pass, or covered by the bound.
+        let finite = |t: [u32; 3]| t.iter().all(|&i| xn[i as usize].is_finite());
+        let pair_meets = |t: [u32; 3], u: [u32; 3]| {
+            finite(t) && finite(u) && triangles_intersect(xn, t, u) && !triangles_intersect(x, t, u)
+        };
+        if failing.par_iter().any(|&k| {
+            let p = &self.close[k];
+            pair_meets(p.tris[0], p.tris[1])
+        }) {
+            return true;
+        }
         if open.is_empty() {
             return false;
         }
@@ -448,7 +716,6 @@ impl Clearance {
             .with_min_len(4096)
             .map(|(p, b)| p.distance(*b))
             .reduce(|| 0.0, f64::max);
-        let finite = |t: [u32; 3]| t.iter().all(|&i| xn[i as usize].is_finite());
         let r = DVec3::splat(w);
         open.par_iter().with_min_len(8).any(|&f| {
             let t = triangles[f as usize];
@@ -463,7 +730,7 @@ impl Clearance {
                 {
                     return;
                 }
-                found = triangles_intersect(xn, t, tu) && !triangles_intersect(x, t, tu);
+                found = pair_meets(t, tu);
             });
             found
         })
@@ -504,17 +771,20 @@ mod tests {
 
     /// The bound in action: random moves inside the allowances never make two
     /// faces of two nearly touching spheres meet, and moves of four times the allowance
-    /// toward each other do (so the allowance is not vacuously small either).
+    /// toward each other do (so the allowance is not vacuously small either). The
+    /// gap is just over the close threshold, so the allowances alone decide
+    /// (`steps_the_close_pairs_pass_never_intersect` has spheres nearer).
     #[test]
     fn moves_inside_the_allowance_never_intersect() {
         let s = icosphere(2);
         let n = s.positions.len() as u32;
         let mut pos = s.positions.clone();
-        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.05));
+        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.1));
         let mut tris = s.triangles.clone();
         tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
         assert!(find_intersections(&pos, &tris).is_empty());
         let cl = Clearance::measure(&pos, &tris);
+        assert_eq!(cl.close_pairs(), 0);
         let mut rng = crate::contact::distance::tests::Rng(3);
         for _ in 0..20 {
             let moved: Vec<DVec3> = pos
@@ -579,5 +849,116 @@ mod tests {
         // Both answers came up, and often with vertices outside their allowance.
         assert!(met > 5 && met < 55, "{met} of 60 met");
         assert!(open > met + 5, "{open} outside, {met} met");
+    }
+
+    /// Two spheres `gap` apart along x.
+    fn two_spheres(gap: f64) -> (Vec<DVec3>, Vec<[u32; 3]>, usize) {
+        let s = icosphere(2);
+        let n = s.positions.len() as u32;
+        let mut pos = s.positions.clone();
+        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * (2.0 + gap)));
+        let mut tris = s.triangles.clone();
+        tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
+        (pos, tris, n as usize)
+    }
+
+    /// Two spheres a sliver apart: the pairs across the gap are close, so no
+    /// allowance falls below its floor, and random steps (a common drift, motion
+    /// toward each other, noise) that the allowances and the close-pair test both
+    /// pass meet nowhere along the way (the exact test at states through the step),
+    /// while many that they reject do meet at their end (the test has teeth).
+    #[test]
+    fn steps_the_close_pairs_pass_never_intersect() {
+        let probe = two_spheres(0.0);
+        let cap = cap_of(&probe.0, &probe.1);
+        let gap = 0.2 * CLOSE * cap;
+        let (pos, tris, n) = two_spheres(gap);
+        assert!(find_intersections(&pos, &tris).is_empty());
+        let cl = Clearance::measure(&pos, &tris);
+        assert!(cl.close_pairs() > 0);
+        let floor = SAFETY * CLOSE * cl.cap - cl.eps;
+        let least = cl
+            .allowance_sq
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        assert!(least >= floor * (1.0 - 1e-9), "{least} below {floor}");
+        let mut rng = crate::contact::distance::tests::Rng(29);
+        let (mut passed, mut met, mut pressed) = (0, 0, 0);
+        for case in 0..300 {
+            let drift = rng.vec(0.5 * floor);
+            let press = 2.0 * gap * rng.next();
+            let noise = gap * rng.next();
+            let moved: Vec<DVec3> = pos
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let toward = if i < n { DVec3::X } else { -DVec3::X };
+                    *p + drift + toward * (0.5 * press) + rng.vec(noise)
+                })
+                .collect();
+            let passes = cl.worst_ratio_sq_of_step(&pos, &moved) < 1.0
+                && cl.close_excesses(&pos, &moved).0 < 1.0;
+            if passes {
+                passed += 1;
+                for k in 1..=8 {
+                    let s = k as f64 / 8.0;
+                    let at: Vec<DVec3> =
+                        pos.iter().zip(&moved).map(|(a, b)| a.lerp(*b, s)).collect();
+                    assert!(
+                        find_intersections(&at, &tris).is_empty(),
+                        "case {case}: passed, but faces meet at {s} of the step"
+                    );
+                }
+            } else if !find_intersections(&moved, &tris).is_empty() {
+                met += 1;
+            }
+            pressed += (press > gap) as usize;
+        }
+        assert!(
+            passed > 30 && met > 30,
+            "{passed} passed, {met} met, {pressed} pressed"
+        );
+    }
+
+    /// A clamp leaves every step it touched passing the bound: random steps pressing
+    /// two nearly touching spheres together, clamped where the exact test finds
+    /// faces meeting, pass both tests afterwards and meet nowhere along the way.
+    #[test]
+    fn a_clamped_step_passes_the_bound() {
+        let probe = two_spheres(0.0);
+        let gap = 0.2 * CLOSE * cap_of(&probe.0, &probe.1);
+        let (pos, tris, n) = two_spheres(gap);
+        let mut rng = crate::contact::distance::tests::Rng(31);
+        let mut clamped = 0;
+        for case in 0..40 {
+            let mut cl = Clearance::measure(&pos, &tris);
+            let press = 4.0 * gap * (0.5 + rng.next());
+            let mut moved: Vec<DVec3> = pos
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let toward = if i < n { DVec3::X } else { -DVec3::X };
+                    *p + toward * (0.5 * press) + rng.vec(0.3 * gap)
+                })
+                .collect();
+            if !cl.meets_anew(&pos, &tris, &moved) {
+                continue;
+            }
+            while cl.refresh(&pos, &tris, &moved) {}
+            clamped += (cl.clamp(&pos, &mut moved) > 0) as usize;
+            assert!(cl.worst_ratio_sq_of_step(&pos, &moved) < 1.0, "case {case}");
+            assert!(cl.close_excesses(&pos, &moved).0 < 1.0, "case {case}");
+            for k in 1..=8 {
+                let s = k as f64 / 8.0;
+                let at: Vec<DVec3> = pos.iter().zip(&moved).map(|(a, b)| a.lerp(*b, s)).collect();
+                assert!(
+                    find_intersections(&at, &tris).is_empty(),
+                    "case {case} at {s}"
+                );
+            }
+        }
+        assert!(clamped > 10, "{clamped} clamped");
     }
 }

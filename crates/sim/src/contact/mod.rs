@@ -6,15 +6,16 @@
 //! allowance around reference positions within which no two faces can meet, a step
 //! whose end state keeps every vertex inside costs one O(V) pass, and only a step
 //! that leaves it pays for new clearances (a BVH broad phase, [`bvh`], and exact
-//! f64 distances, [`distance`]) measured at the step's start. A step that still
-//! leaves them is shortened ([`crate::dynamics::Simulation::step`] documents how).
-//! The bound is conservative: a long step (an implicit integrator at many times
-//! the stable step) can leave the allowances with nothing near. Such a step, once
-//! it cannot be shortened (or when shortening it to the least factor would not
-//! bring it inside: films pressed together), has its end state tested exactly
-//! ([`Clearance::meets_anew`], which looks only at the faces the bound leaves open)
-//! and is committed when no faces meet there that did not meet at its start; only
-//! otherwise are the offending vertices clamped.
+//! f64 distances, [`distance`]) measured at the step's start, around the vertices
+//! that left. The few pairs of faces that nearly touch (a foam's sheets next to
+//! their walls) are kept out of the allowances and tested on every step by
+//! themselves, against their relative motion. A step that still fails may be
+//! shortened ([`crate::dynamics::Simulation::step`] documents how; by default it
+//! is not). The bound is conservative: a long step (an implicit integrator at many
+//! times the stable step) can leave the allowances with nothing near. Such a step
+//! has its end state tested exactly ([`Clearance::meets_anew`], which looks only at
+//! the pairs the bound leaves open) and is committed when no faces meet there that
+//! did not meet at its start; only otherwise are the offending vertices clamped.
 //! [`close_pairs`] is the query merge detection needs.
 
 pub mod bvh;
@@ -111,7 +112,8 @@ impl ContactGuard {
 
     /// Decides the step from `x` to `xn`. Where the kept allowances reject it, the
     /// offending vertices' references move to `x` and are measured again
-    /// ([`Clearance::refresh`]). A step they still reject by a factor below
+    /// ([`Clearance::refresh`]); close pairs are tested on the step itself
+    /// ([`Clearance::close_excesses`]). A step they still reject by a factor below
     /// `shorten_below` is returned [`Verdict::Unsafe`], for the caller to shorten;
     /// one beyond it (all of them with 0: shortening would not bring it inside) is
     /// tested exactly and, if faces would meet, made safe by pulling the offending
@@ -153,14 +155,17 @@ impl ContactGuard {
             self.measures += (c.drift == 0.0) as u64;
             ratio = c.worst_ratio_sq_of_step(x, xn);
         }
+        // Close pairs are measured at `x` on every step: a refresh cannot help them.
+        let (close, failing) = c.close_excesses(x, xn);
+        let ratio = ratio.sqrt().max(close);
         if ratio < 1.0 {
             return Verdict::Safe;
         }
-        if ratio.sqrt() < shorten_below {
-            return Verdict::Unsafe(ratio.sqrt());
+        if ratio < shorten_below {
+            return Verdict::Unsafe(ratio);
         }
         self.exact_checks += 1;
-        if !c.meets_anew(x, triangles, xn) {
+        if !c.meets_anew_with(x, triangles, xn, &failing) {
             return Verdict::Safe;
         }
         // Every vertex still outside must be at its reference for the clamp.

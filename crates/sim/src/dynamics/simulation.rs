@@ -45,9 +45,14 @@ const AUTO_GROWTH: f64 = 1.25;
 const AUTO_CEILING_MARGIN: f64 = 0.8;
 /// Growth per committed step of [`AUTO_CEILING_MARGIN`]'s ceiling.
 const AUTO_CEILING_RELAX: f64 = 1.01;
-/// `Dt::Auto` attempts shortened for contact before the step's offending vertices
-/// are clamped instead (see [`Simulation::step`]).
-const CONTACT_RETRIES: u32 = 1;
+/// `Dt::Auto` attempts a step beyond the contact allowances may make before it goes
+/// back to its first length and has its offending vertices clamped (see
+/// [`Simulation::step`]), the first attempt included: 0 clamps at once. It was 1,
+/// which only computed every such step twice: the first attempt handed it back,
+/// and the second, clamping, went back to the first's length (a shortened attempt
+/// needs 2). On `cluster:20` that was about one whole step in vain every step (96
+/// in 100) for the same committed states.
+const CONTACT_RETRIES: u32 = 0;
 /// Least factor one contact retry shortens the step by.
 const CONTACT_MIN_FACTOR: f64 = 0.25;
 /// The excess over the contact allowances below which an attempt is handed back to
@@ -888,21 +893,23 @@ impl Simulation {
     /// [`AUTO_RETRIES`] times; only then is the blow-up reported.
     ///
     /// With `collision_safe`, the step's end state (after the volume correction) must
-    /// keep every vertex inside its contact allowance (`crate::contact::clearance`);
-    /// if the allowances kept from an earlier step reject it, they are measured
-    /// anew at the step's start and asked again. A step they still reject is
-    /// shortened like a blow-up: `Dt::Auto` retries with the step scaled by
-    /// `0.9 / excess` (at least ×[`CONTACT_MIN_FACTOR`]) up to [`CONTACT_RETRIES`]
-    /// times; after that it goes back to the step it first tried (so films pressed
-    /// together do not drive the step to zero), and that step, or at once a fixed
-    /// `dt`, has its end state tested
-    /// exactly and committed if no faces meet there that did not at the start (the
-    /// bound is conservative: a long step can leave it with nothing near); else the
-    /// vertices that would leave their allowance are pulled back along their own
-    /// step to 0.9 of it (an inelastic stop where two films close in: the time step
-    /// stays, no face can cross). A pulled-back step is committed without a second volume
-    /// solve, so that step's volumes are the solve's, off by what the few clamped
-    /// vertices would have moved; the next step restores them.
+    /// keep every vertex inside its contact allowance and every close pair apart
+    /// (`crate::contact::clearance`); if the allowances kept from an earlier step
+    /// reject it, they are measured anew around the vertices that left them and
+    /// asked again. A step still rejected may be shortened like a blow-up (`Dt::Auto`
+    /// retries with the step scaled by `0.9 / excess`, at least
+    /// ×[`CONTACT_MIN_FACTOR`], while fewer than [`CONTACT_RETRIES`] attempts were
+    /// made, none by default); after that it goes back to the step it first tried
+    /// (so films pressed together do not drive the step to zero), and that step, or
+    /// at once a fixed `dt`, has its end state tested exactly and committed if no
+    /// faces meet there that did not at the start (the bound is conservative: a
+    /// long step can leave it with nothing near); else the vertices that would
+    /// leave their allowance, or bring a close pair too near, are pulled back along
+    /// their own step (an inelastic stop where two films close in: the time step
+    /// stays, no face can cross). A foam solves its region volumes again after
+    /// that, held to the same test; a plain mesh commits the pulled-back step with
+    /// the solve's volumes, off by what the few clamped vertices would have moved,
+    /// and the next step restores them.
     pub fn step(&mut self) -> Result<StepReport, SimError> {
         let start = Instant::now();
         let limit = self.next_dt();
@@ -929,7 +936,8 @@ impl Simulation {
         let contact_s = self.contact.seconds;
         let measures = self.contact.measures;
         loop {
-            let clamp = !auto || contact_retries >= CONTACT_RETRIES;
+            // No shortened attempts left (the form keeps a constant 0 readable).
+            let clamp = !auto || CONTACT_RETRIES.saturating_sub(contact_retries) == 0;
             if clamp {
                 if let Some(d) = dt_free.take() {
                     dt = d;
