@@ -59,18 +59,8 @@
 //! normals alone found about a third of what these find). Each end's gap must exceed
 //! `16 u Σₖ|nₖ pₖ|` (`u` the unit roundoff; the error of a 3-term dot product is
 //! below `γ₃` times that sum) plus `ε`, so rounding in the projections cannot
-//! fake a separation. Such a pair passes.
-//!
-//! Faces sharing one vertex `v` always touch there; what must not happen is a
-//! meeting elsewhere. Every other point of `t` is `v + α (p₁ − v) + β (p₂ − v)`
-//! with `α, β ≥ 0` not both 0, so if `n · (pᵢ − v) < 0` for `t`'s other corners
-//! and `> 0` for `u`'s, the plane through `v` orthogonal to `n` has `t` on one
-//! side and `u` on the other, `v` alone on it. `pᵢ − v` is again linear in `s`,
-//! so holding both inequalities at both ends holds them at every `s`
-//! ([`swept_apart_at`]; axes: the sum and difference of the unit normals and the
-//! line between the mean other corners; the margin doubles, as the differences
-//! round once more). Pairs sharing an edge keep the test above: a fixed plane
-//! cannot hold an edge that turns.
+//! fake a separation. Such a pair passes. Pairs sharing a vertex have no such
+//! plane (the shared corner is on both sides) and keep the test above.
 //!
 //! **What rests on the end state.** A step that still fails (a vertex outside
 //! its allowance after the check's refresh rounds, an uncovered face, or
@@ -625,8 +615,7 @@ impl Clearance {
     /// The largest [`Clearance::close_excess`] of the step from `x` to `xn` (0 with
     /// no close pairs), and the pairs whose excess is 1 or more. A pair of faces
     /// with no common vertex that a fixed plane keeps apart through the whole step
-    /// ([`swept_apart`]), or with one that a plane through it keeps apart
-    /// elsewhere ([`swept_apart_at`]), counts as 0 whatever its excess.
+    /// ([`swept_apart`]) counts as 0 whatever its excess.
     pub fn close_excesses(&self, x: &[DVec3], xn: &[DVec3]) -> (f64, Vec<usize>) {
         let excess: Vec<f64> = self
             .close
@@ -635,15 +624,8 @@ impl Clearance {
             .map(|p| {
                 let e = self.close_excess(p, x, xn);
                 let [t, u] = p.tris;
-                let apart = || {
-                    let mut shared = t.iter().filter(|i| u.contains(i));
-                    match (shared.next(), shared.next()) {
-                        (None, _) => swept_apart(x, xn, t, u, self.eps),
-                        (Some(&v), None) => swept_apart_at(x, xn, t, u, v, self.eps),
-                        _ => false,
-                    }
-                };
-                if e >= 1.0 && apart() {
+                let disjoint = !t.iter().any(|i| u.contains(i));
+                if e >= 1.0 && disjoint && swept_apart(x, xn, t, u, self.eps) {
                     0.0
                 } else {
                     e
@@ -790,62 +772,6 @@ impl Clearance {
 
 /// Where [`Clearance::clamp`] puts a vertex: this fraction of its allowance.
 pub const CLAMP_TO: f64 = 0.9;
-
-/// Whether faces `t` and `u`, whose one common vertex is `v`, meet only at `v`
-/// at every state of the step from `x` to `xn`: a fixed `n` with `n · (pᵢ − v) <
-/// 0` at both ends for `t`'s other two corners and `> 0` for `u`'s (or the
-/// reverse) keeps them so (the module notes prove it). The axes tried are the
-/// sum and difference of the faces' unit normals and the line between their
-/// other corners' means, each at both ends.
-fn swept_apart_at(x: &[DVec3], xn: &[DVec3], t: [u32; 3], u: [u32; 3], v: u32, eps: f64) -> bool {
-    let others = |f: [u32; 3]| {
-        let k = f.iter().position(|&i| i == v).unwrap_or(0);
-        [f[(k + 1) % 3], f[(k + 2) % 3]]
-    };
-    let (ot, ou) = (others(t), others(u));
-    let ends = [x, xn].map(|p| {
-        let c = p[v as usize];
-        [ot, ou].map(|f| f.map(|i| p[i as usize] - c))
-    });
-    let finite = [x, xn]
-        .iter()
-        .all(|p| t.iter().chain(&u).all(|&i| p[i as usize].is_finite()));
-    if !finite {
-        return false;
-    }
-    let unit = |a: DVec3, b: DVec3| a.cross(b).normalize_or_zero();
-    let axes = ends.iter().flat_map(|[a, b]| {
-        let (nt, nu) = (unit(a[0], a[1]), unit(b[0], b[1]));
-        [nt - nu, nt + nu, b[0] + b[1] - a[0] - a[1]]
-    });
-    // The relative corners carry the rounding of one subtraction: bound it by the
-    // magnitudes of the positions themselves.
-    let scale_of = |n: DVec3| {
-        [x, xn]
-            .iter()
-            .flat_map(|p| {
-                t.iter()
-                    .chain(&u)
-                    .map(|&i| n.abs().dot(p[i as usize].abs()))
-            })
-            .fold(0.0, f64::max)
-    };
-    axes.into_iter().any(|n| {
-        let len = n.length();
-        if !(len > 0.0 && len.is_finite()) {
-            return false;
-        }
-        let n = n / len;
-        let margin = 32.0 * f64::EPSILON * scale_of(n) + eps;
-        let gap = |[a, b]: &[[DVec3; 2]; 2]| {
-            let lo = |c: &[DVec3; 2]| n.dot(c[0]).min(n.dot(c[1]));
-            let hi = |c: &[DVec3; 2]| n.dot(c[0]).max(n.dot(c[1]));
-            [lo(b).min(-hi(a)), lo(a).min(-hi(b))]
-        };
-        let (g0, g1) = (gap(&ends[0]), gap(&ends[1]));
-        (0..2).any(|k| g0[k] > margin && g1[k] > margin)
-    })
-}
 
 /// Whether a plane of fixed direction separates faces `t` and `u` (no common
 /// vertex) at every state of the step from `x` to `xn` (the module notes prove
@@ -1051,38 +977,6 @@ mod tests {
         }
         assert!(
             passed > 1000 && met > 300 && tunnelled > 100,
-            "{passed} passed, {met} met, {tunnelled} met only inside the step"
-        );
-    }
-
-    /// [`swept_apart_at`] against the exact test, as above, on pairs sharing vertex 0
-    /// (meeting elsewhere is what counts).
-    #[test]
-    fn the_shared_vertex_sweep_passes_no_pair_that_meets() {
-        let mut rng = crate::contact::distance::tests::Rng(43);
-        let (mut passed, mut met, mut tunnelled) = (0, 0, 0);
-        for case in 0..4000 {
-            let x: Vec<DVec3> = (0..5).map(|_| rng.vec(0.5)).collect();
-            let xn: Vec<DVec3> = x.iter().map(|p| *p + rng.vec(0.4)).collect();
-            let (t, u) = ([0, 1, 2], [3, 0, 4]);
-            let meets: Vec<bool> = (0..=64)
-                .map(|k| {
-                    let s = k as f64 / 64.0;
-                    let at: Vec<DVec3> = x.iter().zip(&xn).map(|(a, b)| a.lerp(*b, s)).collect();
-                    triangles_intersect(&at, t, u)
-                })
-                .collect();
-            let somewhere = meets.iter().any(|&m| m);
-            if swept_apart_at(&x, &xn, t, u, 0, 1e-12) {
-                passed += 1;
-                assert!(!somewhere, "case {case}: passed, but the faces meet");
-            } else if somewhere {
-                met += 1;
-                tunnelled += (!meets[0] && !meets[64]) as usize;
-            }
-        }
-        assert!(
-            passed > 400 && met > 300 && tunnelled > 30,
             "{passed} passed, {met} met, {tunnelled} met only inside the step"
         );
     }

@@ -10,8 +10,8 @@
 //! that left. The few pairs of faces that nearly touch (a foam's sheets next to
 //! their walls) are kept out of the allowances and tested on every step by
 //! themselves, against their relative motion, and where that fails and they share
-//! at most one vertex, against a fixed separating plane through the whole step
-//! (exact, see [`clearance`]'s "Sweeping close pairs"). A step that still fails may be
+//! no vertex, against a fixed separating plane through the whole step (exact,
+//! see [`clearance`]'s "Sweeping close pairs"). A step that still fails may be
 //! shortened ([`crate::dynamics::Simulation::step`] documents how; by default it
 //! is not). The bound is conservative: a long step (an implicit integrator at many
 //! times the stable step) can leave the allowances with nothing near. Such a step
