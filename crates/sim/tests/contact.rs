@@ -390,7 +390,6 @@ fn contact_cost_figures() {
         let (mut t_on, mut t_off) = (0.0, 0.0);
         let (mut refreshes, mut measures, mut retries, mut clamped, mut contact_ms) =
             (0, 0, 0, 0, 0.0);
-        let mut exact = 0;
         let (time_on, time_off) = (on.time(), off.time());
         let steps = 100;
         for _ in 0..steps {
@@ -401,7 +400,6 @@ fn contact_cost_figures() {
             measures += r.contact_measures;
             retries += r.contact_retries;
             clamped += r.contact_clamped;
-            exact += r.contact_exact_checks;
             contact_ms += r.contact_ms;
             let t = std::time::Instant::now();
             off.step().unwrap();
@@ -412,7 +410,7 @@ fn contact_cost_figures() {
             "{name}: {} faces, on {:.3} ms, off {:.3} ms per step (+{:.1}%), \
              per simulated second on {:.1} s, off {:.1} s (+{:.1}%); contact check \
              {:.3} ms/step; {refreshes} refreshes ({measures} whole), {retries} retries, \
-             {clamped} vertices clamped, {exact} exact end-state tests in {steps} steps",
+             {clamped} vertices clamped in {steps} steps",
             on.triangles().len(),
             1e3 * t_on / steps as f64,
             1e3 * t_off / steps as f64,

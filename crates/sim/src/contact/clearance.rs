@@ -46,28 +46,6 @@
 //! uncovered, or covered by the allowances; a refresh re-measures the close pairs
 //! of its faces with them.
 //!
-//! **Sweeping close pairs.** A pair that fails that test may still be kept apart
-//! by a plane. For faces `t`, `u` with no common vertex and a fixed direction
-//! `n`, each corner's projection `n · ((1 − s) xᵢ + s xnᵢ)` is linear in `s`, so
-//! `H(s) = max_{i∈t}` of them is convex and `L(s) = min_{j∈u}` concave: `H(s) ≤
-//! (1 − s) H(0) + s H(1) < (1 − s) L(0) + s L(1) ≤ L(s)` whenever `H < L` at both
-//! ends, and then the plane `n · p = (H(s) + L(s))/2` has all of `t` on one side
-//! and all of `u` on the other at every `s` of the step (or the same with `t` and
-//! `u` swapped). Any fixed `n` will do; [`swept_apart`] tries both faces' normals,
-//! the line between their centroids and the cross products of an edge of each, at
-//! both ends (at a foam's Plateau borders, where the faces meet at an angle, the
-//! normals alone found about a third of what these find). Each end's gap must exceed
-//! `16 u Σₖ|nₖ pₖ|` (`u` the unit roundoff; the error of a 3-term dot product is
-//! below `γ₃` times that sum) plus `ε`, so rounding in the projections cannot
-//! fake a separation. Such a pair passes. Pairs sharing a vertex have no such
-//! plane (the shared corner is on both sides) and keep the test above.
-//!
-//! **What rests on the end state.** A step that still fails (a vertex outside
-//! its allowance after the check's refresh rounds, an uncovered face, or
-//! a close pair failing both tests) is committed when [`Clearance::meets_anew`]
-//! finds no pair meeting at its end that did not at its start. For those pairs a
-//! meeting inside the step that has undone itself by its end is not ruled out.
-//!
 //! **Local refresh.** A foam's few tiny faces have tiny allowances and leave them
 //! every other step; measuring the whole mesh for them would cost more than the
 //! step. [`Clearance::refresh`] moves the reference of just the vertices outside
@@ -613,24 +591,13 @@ impl Clearance {
     }
 
     /// The largest [`Clearance::close_excess`] of the step from `x` to `xn` (0 with
-    /// no close pairs), and the pairs whose excess is 1 or more. A pair of faces
-    /// with no common vertex that a fixed plane keeps apart through the whole step
-    /// ([`swept_apart`]) counts as 0 whatever its excess.
+    /// no close pairs), and the pairs whose excess is 1 or more.
     pub fn close_excesses(&self, x: &[DVec3], xn: &[DVec3]) -> (f64, Vec<usize>) {
         let excess: Vec<f64> = self
             .close
             .par_iter()
             .with_min_len(512)
-            .map(|p| {
-                let e = self.close_excess(p, x, xn);
-                let [t, u] = p.tris;
-                let disjoint = !t.iter().any(|i| u.contains(i));
-                if e >= 1.0 && disjoint && swept_apart(x, xn, t, u, self.eps) {
-                    0.0
-                } else {
-                    e
-                }
-            })
+            .map(|p| self.close_excess(p, x, xn))
             .collect();
         let worst = excess.iter().copied().fold(0.0, f64::max);
         let failing = (0..excess.len()).filter(|&k| excess[k] >= 1.0).collect();
@@ -773,55 +740,6 @@ impl Clearance {
 /// Where [`Clearance::clamp`] puts a vertex: this fraction of its allowance.
 pub const CLAMP_TO: f64 = 0.9;
 
-/// Whether a plane of fixed direction separates faces `t` and `u` (no common
-/// vertex) at every state of the step from `x` to `xn` (the module notes prove
-/// it): the axes tried are both faces' normals, the line between their
-/// centroids and the nine cross products of an edge of each (the separating
-/// axis theorem's candidates), each at both ends of the step. The gap must beat the rounding of
-/// the projections and `eps`.
-fn swept_apart(x: &[DVec3], xn: &[DVec3], t: [u32; 3], u: [u32; 3], eps: f64) -> bool {
-    let ends = [x, xn].map(|p| [t, u].map(|f| f.map(|i| p[i as usize])));
-    if ends.iter().flatten().flatten().any(|p| !p.is_finite()) {
-        return false;
-    }
-    let normal = |c: &[DVec3; 3]| (c[1] - c[0]).cross(c[2] - c[0]);
-    let centroid = |c: &[DVec3; 3]| (c[0] + c[1] + c[2]) / 3.0;
-    let edges = |c: &[DVec3; 3]| [c[1] - c[0], c[2] - c[1], c[0] - c[2]];
-    let axes = ends.iter().flat_map(|[a, b]| {
-        let (ea, eb) = (edges(a), edges(b));
-        [normal(a), normal(b), centroid(b) - centroid(a)]
-            .into_iter()
-            .chain((0..9).map(move |k| ea[k / 3].cross(eb[k % 3])))
-    });
-    axes.into_iter().any(|n| {
-        let len = n.length();
-        if !(len > 0.0 && len.is_finite()) {
-            return false;
-        }
-        let n = n / len;
-        // |fl(n·p) − n·p| ≤ γ₃ Σ|nₖ pₖ| (γ₃ ≈ 3u); 16u leaves room for that and more.
-        let scale = ends
-            .iter()
-            .flatten()
-            .flatten()
-            .map(|p| n.abs().dot(p.abs()))
-            .fold(0.0, f64::max);
-        let margin = 16.0 * f64::EPSILON * scale + eps;
-        let gap = |[a, b]: &[[DVec3; 3]; 2]| {
-            let lo = |c: &[DVec3; 3]| c.iter().map(|p| n.dot(*p)).fold(f64::INFINITY, f64::min);
-            let hi = |c: &[DVec3; 3]| {
-                c.iter()
-                    .map(|p| n.dot(*p))
-                    .fold(f64::NEG_INFINITY, f64::max)
-            };
-            // t below u, and u below t.
-            [lo(b) - hi(a), lo(a) - hi(b)]
-        };
-        let (g0, g1) = (gap(&ends[0]), gap(&ends[1]));
-        (0..2).any(|k| g0[k] > margin && g1[k] > margin)
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -931,54 +849,6 @@ mod tests {
         // Both answers came up, and often with vertices outside their allowance.
         assert!(met > 5 && met < 55, "{met} of 60 met");
         assert!(open > met + 5, "{open} outside, {met} met");
-    }
-
-    /// The sweep test against the exact one: random pairs of triangles with random
-    /// linear motions that [`swept_apart`] passes meet at none of 65 states along
-    /// the step, while a fair share passes and many of the rest meet somewhere
-    /// (the test has teeth), including some that are apart at both ends.
-    #[test]
-    fn the_sweep_test_passes_no_pair_that_meets() {
-        let mut rng = crate::contact::distance::tests::Rng(41);
-        let (mut passed, mut met, mut tunnelled) = (0, 0, 0);
-        for case in 0..4000 {
-            let centre = rng.vec(0.8);
-            let x: Vec<DVec3> = (0..6)
-                .map(|k| {
-                    if k < 3 {
-                        rng.vec(0.5)
-                    } else {
-                        centre + rng.vec(0.5)
-                    }
-                })
-                .collect();
-            let drift = rng.vec(1.0);
-            let xn: Vec<DVec3> = x
-                .iter()
-                .enumerate()
-                .map(|(k, p)| *p + rng.vec(0.3) + if k < 3 { drift } else { -drift })
-                .collect();
-            let (t, u) = ([0, 1, 2], [3, 4, 5]);
-            let meets: Vec<bool> = (0..=64)
-                .map(|k| {
-                    let s = k as f64 / 64.0;
-                    let at: Vec<DVec3> = x.iter().zip(&xn).map(|(a, b)| a.lerp(*b, s)).collect();
-                    triangles_intersect(&at, t, u)
-                })
-                .collect();
-            let somewhere = meets.iter().any(|&m| m);
-            if swept_apart(&x, &xn, t, u, 1e-12) {
-                passed += 1;
-                assert!(!somewhere, "case {case}: passed, but the faces meet");
-            } else if somewhere {
-                met += 1;
-                tunnelled += (!meets[0] && !meets[64]) as usize;
-            }
-        }
-        assert!(
-            passed > 1000 && met > 300 && tunnelled > 100,
-            "{passed} passed, {met} met, {tunnelled} met only inside the step"
-        );
     }
 
     /// Two spheres `gap` apart along x.

@@ -9,17 +9,13 @@
 //! f64 distances, [`distance`]) measured at the step's start, around the vertices
 //! that left. The few pairs of faces that nearly touch (a foam's sheets next to
 //! their walls) are kept out of the allowances and tested on every step by
-//! themselves, against their relative motion, and where that fails and they share
-//! no vertex, against a fixed separating plane through the whole step (exact,
-//! see [`clearance`]'s "Sweeping close pairs"). A step that still fails may be
+//! themselves, against their relative motion. A step that still fails may be
 //! shortened ([`crate::dynamics::Simulation::step`] documents how; by default it
 //! is not). The bound is conservative: a long step (an implicit integrator at many
 //! times the stable step) can leave the allowances with nothing near. Such a step
 //! has its end state tested exactly ([`Clearance::meets_anew`], which looks only at
 //! the pairs the bound leaves open) and is committed when no faces meet there that
 //! did not meet at its start; only otherwise are the offending vertices clamped.
-//! For the pairs such a step leaves open, a meeting within the step that is undone
-//! by its end is therefore not ruled out.
 //! [`close_pairs`] is the query merge detection needs.
 
 pub mod bvh;

@@ -43,8 +43,6 @@ pub struct StepReport {
     pub contact_retries: u32,
     /// Vertices pulled back along their step to stay clear of contact.
     pub contact_clamped: u32,
-    /// Attempts whose end state was tested exactly (beyond the bound).
-    pub contact_exact_checks: u32,
     /// Wall-clock milliseconds of the contact checks within `step` (all attempts).
     pub contact_ms: f64,
 }

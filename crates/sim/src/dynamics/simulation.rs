@@ -935,7 +935,6 @@ impl Simulation {
         let refreshes = self.contact.refreshes;
         let contact_s = self.contact.seconds;
         let measures = self.contact.measures;
-        let exact = self.contact.exact_checks;
         loop {
             // No shortened attempts left (the form keeps a constant 0 readable).
             let clamp = !auto || CONTACT_RETRIES.saturating_sub(contact_retries) == 0;
@@ -959,7 +958,6 @@ impl Simulation {
                     report.contact_retries = contact_retries;
                     report.contact_ms = (self.contact.seconds - contact_s) * 1e3;
                     report.contact_measures = (self.contact.measures - measures) as u32;
-                    report.contact_exact_checks = (self.contact.exact_checks - exact) as u32;
                     if auto {
                         self.auto_scale = (dt / limit * AUTO_GROWTH).min(1.0);
                         if contact_retries > 0 {
