@@ -459,8 +459,9 @@ fn hgf_sample(steps: usize) {
         crossings.len(),
     );
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
-    // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2 (1.25° with
-    // the collision-safe step, whose clamped vertices stop where films close in):
+    // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2 (1.23° at
+    // t = 2.87 with the collision-safe step and its close-pair test, whose clamped
+    // vertices stop where films close in):
     // NOT the 1° (see `hgf_sample_1000_steps_with_remeshing`).
     assert!(
         end.border_angle_mean_dev_deg < 1.35,
