@@ -776,12 +776,7 @@ mod tests {
     /// (`steps_the_close_pairs_pass_never_intersect` has spheres nearer).
     #[test]
     fn moves_inside_the_allowance_never_intersect() {
-        let s = icosphere(2);
-        let n = s.positions.len() as u32;
-        let mut pos = s.positions.clone();
-        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.1));
-        let mut tris = s.triangles.clone();
-        tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
+        let (pos, tris, n) = two_spheres(0.1);
         assert!(find_intersections(&pos, &tris).is_empty());
         let cl = Clearance::measure(&pos, &tris);
         assert_eq!(cl.close_pairs(), 0);
@@ -801,7 +796,7 @@ mod tests {
             .zip(&cl.allowance_sq)
             .enumerate()
             .map(|(i, (p, a))| {
-                let dir = if i < n as usize { DVec3::X } else { -DVec3::X };
+                let dir = if i < n { DVec3::X } else { -DVec3::X };
                 *p + dir * (4.0 * a.sqrt())
             })
             .collect();
@@ -815,12 +810,7 @@ mod tests {
     /// pair says (a pair meeting at the end that did not at the start).
     #[test]
     fn the_local_exact_test_agrees_with_the_whole_mesh() {
-        let s = icosphere(2);
-        let n = s.positions.len() as u32;
-        let mut pos = s.positions.clone();
-        pos.extend(s.positions.iter().map(|p| *p + DVec3::X * 2.03));
-        let mut tris = s.triangles.clone();
-        tris.extend(s.triangles.iter().map(|t| t.map(|i| i + n)));
+        let (pos, tris, n) = two_spheres(0.03);
         let cl = Clearance::measure(&pos, &tris);
         let before = find_intersections(&pos, &tris);
         assert!(before.is_empty());
@@ -837,7 +827,7 @@ mod tests {
                     if rng.next() > share {
                         return *p;
                     }
-                    let toward = if i < n as usize { DVec3::X } else { -DVec3::X };
+                    let toward = if i < n { DVec3::X } else { -DVec3::X };
                     *p + (toward + rng.vec(0.7)) * (scale * a.sqrt())
                 })
                 .collect();
