@@ -138,19 +138,7 @@ fn film_is_reflection_plus_transmission_from_the_lut() {
     let img = render(&ctx, &r, &cam, &PreviewSettings::default());
     let (cx, cy) = (W / 2, H / 2);
     let cos = pixel_dir(&cam, cx, cy).dot(Vec3::Z).abs() as f64;
-    let film = lut.lookup(cos, d as f64);
-    let m = crate::colour::ap1_to_rec709();
-    let film = crate::film::FilmRgb {
-        r: crate::colour::spaces::apply(m, film.r),
-        t: film.t,
-    };
-    let w = crate::colour::AP1_LUMINANCE; // the LUT's alpha: Y of the working space
-    let yt = w[0] * film.t[0] + w[1] * film.t[1] + w[2] * film.t[2];
-    let want = Vec3::new(
-        (film.r[0] + yt) as f32,
-        (film.r[1] + yt) as f32,
-        (film.r[2] + yt) as f32,
-    ) * sky;
+    let want = film_pixel(&lut, cos, d as f64, sky);
     let got = pixel(&img, cx, cy);
     assert!(
         (want - got).abs().max_element() < 0.015,
@@ -177,7 +165,7 @@ fn film_pixel(lut: &FilmLut, cos: f64, d_nm: f64, sky: f32) -> Vec3 {
     let film = lut.lookup(cos, d_nm);
     let r =
         crate::colour::spaces::apply(crate::colour::ap1_to_rec709(), film.r).map(|v| v.max(0.0));
-    let w = crate::colour::AP1_LUMINANCE;
+    let w = crate::colour::AP1_LUMINANCE; // the table's alpha: Y of the working space
     let yt = w[0] * film.t[0] + w[1] * film.t[1] + w[2] * film.t[2];
     Vec3::new((r[0] + yt) as f32, (r[1] + yt) as f32, (r[2] + yt) as f32) * sky
 }
