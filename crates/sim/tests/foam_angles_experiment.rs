@@ -338,42 +338,30 @@ fn hgf_sample_angles() {
             c_far += 1;
         }
     }
-    // What limits the automatic step: Gershgorin's row bound of M⁻¹L per vertex.
+    // What limits the automatic step: Gershgorin's row bound of M⁻¹L per vertex,
+    // beside each vertex's shortest edge and smallest corner angle.
     let nv = pos.len();
-    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
     let mut min_edge = vec![f64::INFINITY; nv];
     let mut min_angle = vec![180.0f64; nv];
     for t in tris {
-        let p3 = t.map(|v| pos[v as usize]);
-        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
         for k in 0..3 {
             let (i, j, l) = (
                 t[k] as usize,
                 t[(k + 1) % 3] as usize,
                 t[(k + 2) % 3] as usize,
             );
-            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
-            let cot = u.dot(w) / u.cross(w).length();
-            let wij = 0.5 * cot;
-            diag[i] -= wij;
-            diag[j] -= wij;
-            abs[i] += wij.abs();
-            abs[j] += wij.abs();
-            mass[t[k] as usize] += a2 / 6.0;
             let e = pos[i].distance(pos[j]);
             min_edge[i] = min_edge[i].min(e);
             min_edge[j] = min_edge[j].min(e);
-            let ang = u.angle_between(w).to_degrees();
+            let ang = (pos[i] - pos[l])
+                .angle_between(pos[j] - pos[l])
+                .to_degrees();
             for v in t {
                 min_angle[*v as usize] = min_angle[*v as usize].min(ang);
             }
         }
     }
-    let mut lam: Vec<(f64, usize)> = (0..nv)
-        .filter(|&i| mass[i] > 0.0)
-        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
-        .collect();
-    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let lam = gershgorin_rows(pos, tris);
     let border_count = |v: usize| {
         m.iter()
             .filter(|(&(a, b), o)| o.len() >= 3 && (a as usize == v || b as usize == v))
