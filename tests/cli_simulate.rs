@@ -189,17 +189,34 @@ fn scene_file_with_two_bubbles() {
     let scene = dir.path().join("two.toml");
     fs::write(
         &scene,
-        "[simulation]\nsteps = 20\nremesh_every = 5\n\n[[bubble]]\nmesh = \"icosphere:3\"\ntranslate = [-1.5, 0, 0]\n\n[[bubble]]\nmesh = \"cube:6\"\nscale = 0.7\ntranslate = [1.5, 0, 0]\n",
+        "[simulation]\nsteps = 20\nremesh_every = 5\n\n[[bubble]]\nmesh = \"icosphere:3\"\ntranslate = [-1.5, 0, 0]\n\n[[bubble]]\nmesh = \"cube:6\"\nscale = 0.7\ntranslate = [1.5, 0, 0]\nior = 1.45\n",
     )
     .unwrap();
     let stats = dir.path().join("s.jsonl");
+    let export = dir.path().join("frames");
     let o = run(&[
         "simulate",
         scene.to_str().unwrap(),
         "--stats",
         stats.to_str().unwrap(),
+        "--export",
+        export.to_str().unwrap(),
+        "--export-every",
+        "20",
+        "--export-format",
+        "glb",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // The exported film keeps each bubble's own refractive index: the icosphere
+    // (left) the default 1.33, the cube (right) its 1.45.
+    let (soup, ior) =
+        bubble_sim::io::load_mesh_with_attribute(&export.join("frame_00020.glb"), "film_ior")
+            .unwrap();
+    for (p, n) in soup.positions.iter().zip(&ior) {
+        let want = if p.x < 0.0 { 1.33_f32 } else { 1.45_f32 };
+        assert_eq!(*n as f32, want, "vertex at {p}");
+    }
+    assert!(soup.positions.iter().any(|p| p.x > 0.0) && soup.positions.iter().any(|p| p.x < 0.0));
     let lines = read_stats(&stats);
     assert_eq!(lines.len(), 20);
     assert!(lines

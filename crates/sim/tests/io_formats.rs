@@ -532,3 +532,94 @@ fn obj_frame_sequence_round_trips() {
         assert_eq!(load_mesh(path).unwrap(), frames[f], "frame {f}");
     }
 }
+
+/// The `f32` values of the custom attribute `name` of each triangle primitive, with
+/// the primitive's `extras`, read with the gltf crate's importer (which validates).
+fn primitive_fields(path: &Path, name: &str) -> Vec<(Vec<f32>, String)> {
+    let (doc, buffers, _) = gltf::import(path).unwrap();
+    let mut out = Vec::new();
+    for mesh in doc.meshes() {
+        for prim in mesh.primitives() {
+            let (_, acc) = prim
+                .attributes()
+                .find(|(s, _)| s.to_string() == name)
+                .unwrap_or_else(|| panic!("no {name}"));
+            let values = gltf::accessor::Iter::<f32>::new(acc, |b| Some(&buffers[b.index()]))
+                .unwrap()
+                .collect();
+            let extras = prim
+                .extras()
+                .as_ref()
+                .map_or(String::new(), |e| e.get().to_string());
+            out.push((values, extras));
+        }
+    }
+    out
+}
+
+/// Two tetrahedra on two films of index 1.33 and 1.45: the plain layout holds each
+/// vertex's film index beside its thickness; the foam layout (one primitive per
+/// region pair) holds the same per sheet and still reads back as the foam; a vertex
+/// on a film without an index is a one-line error that leaves no file.
+#[test]
+fn film_glb_holds_each_vertexs_film_index_in_both_layouts() {
+    use bubble_sim::foam::FaceLabels;
+    use bubble_sim::io::{load_labelled_gltf, save_film_glb, FilmFields};
+    let dir = tempfile::tempdir().unwrap();
+    // Outward faces, so each is region k against the air (0).
+    let tet = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let corners = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
+    let soup = TriangleSoup::new(
+        corners
+            .iter()
+            .chain(&corners.map(|p| p + DVec3::new(3.0, 0.0, 0.0)))
+            .copied()
+            .collect(),
+        tet.iter()
+            .copied()
+            .chain(tet.map(|t| t.map(|v| v + 4)))
+            .collect(),
+    );
+    let thickness: Vec<f32> = (1..=8).map(|k| 100.0 * k as f32).collect();
+    let film = FilmFields {
+        thickness_nm: &thickness,
+        film_of_vertex: &[0, 0, 0, 0, 1, 1, 1, 1],
+        ior: &[1.33, 1.45],
+    };
+    let (a, b) = (1.33_f64 as f32, 1.45_f64 as f32);
+
+    let plain = dir.path().join("plain.glb");
+    save_film_glb(&plain, &soup, None, None, &film).unwrap();
+    let ior = primitive_fields(&plain, "_FILM_IOR");
+    assert_eq!(ior.len(), 1);
+    assert_eq!(ior[0].0, [a, a, a, a, b, b, b, b]);
+    assert_eq!(primitive_fields(&plain, "_THICKNESS")[0].0, thickness);
+
+    let labels = FaceLabels {
+        labels: [vec![[1, 0]; 4], vec![[2, 0]; 4]].concat(),
+        regions: 3,
+    };
+    let foam = dir.path().join("foam.glb");
+    save_film_glb(&foam, &soup, Some(&labels), None, &film).unwrap();
+    let sheets = primitive_fields(&foam, "_FILM_IOR");
+    assert_eq!(sheets.len(), 2);
+    assert_eq!(sheets[0].0, [a; 4]);
+    assert_eq!(sheets[1].0, [b; 4]);
+    assert!(
+        sheets[1].1.contains("\"bubble_regions\":[2,0]"),
+        "{}",
+        sheets[1].1
+    );
+    let back = load_labelled_gltf(&foam).unwrap().expect("labelled");
+    assert_eq!(back.labels, labels.labels);
+
+    let bad = dir.path().join("bad.glb");
+    let stray = FilmFields {
+        film_of_vertex: &[0, 0, 0, 0, 2, 2, 2, 2],
+        ..film
+    };
+    let e = save_film_glb(&bad, &soup, None, None, &stray).unwrap_err();
+    assert!(matches!(e, MeshIoError::InvalidOutput { .. }));
+    assert!(!e.to_string().contains('\n'), "{e}");
+    assert!(!bad.exists());
+}

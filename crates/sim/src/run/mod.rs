@@ -934,11 +934,12 @@ impl SimRun {
     }
 
     /// Writes the current state as `DIR/frame_NNNNN.{obj,glb}` (N = steps done), with
-    /// vertex normals, and in .glb the film thickness as a `_THICKNESS` attribute. A
-    /// foam is written with its labels instead: an OBJ with `frame_NNNNN_flabel.txt`
-    /// (HGF's format), or a labelled glTF (`io::save_labelled_glb`: per-sheet
-    /// normals and the thickness as `_THICKNESS`). Once every bubble has popped there
-    /// is no mesh to write: returns false, writes nothing.
+    /// vertex normals, and in .glb the film ([`crate::io::save_film_glb`]: thickness
+    /// as `_THICKNESS`, the refractive index of each vertex's bubble as `_FILM_IOR`).
+    /// A foam is written with its labels instead: an OBJ with `frame_NNNNN_flabel.txt`
+    /// (HGF's format), or a labelled glTF (per-sheet normals, the same film fields).
+    /// Once every bubble has popped there is no mesh to write: returns false, writes
+    /// nothing.
     pub fn export(&mut self, dir: &Path, format: &str) -> Result<bool, RunError> {
         let path = dir.join(format!("frame_{:05}.{format}", self.steps_done()));
         self.export_to(&path)
@@ -974,27 +975,30 @@ impl SimRun {
         };
         let path = path.to_path_buf();
         let format = ext.as_str();
-        if let Some(labels) = sim.face_labels().filter(|l| !l.is_single_bubble()) {
+        let labels = sim.face_labels().filter(|l| !l.is_single_bubble());
+        if format == "glb" {
+            // A foam gets one primitive per region pair with per-sheet normals.
+            let normals = labels.is_none().then(|| {
+                crate::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology())
+            });
+            let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
+            let film = crate::io::FilmFields {
+                thickness_nm: &h,
+                film_of_vertex: sim.component_of_vertex(),
+                ior: &self.ior,
+            };
+            crate::io::save_film_glb(&path, &self.soup(), labels, normals.as_deref(), &film)?;
+            return Ok(true);
+        }
+        if let Some(labels) = labels {
+            // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
             let foam = LabelledSoup::from_parts(self.soup(), labels.clone());
-            if format == "glb" {
-                // One primitive per region pair, the pair in its `extras`.
-                let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
-                crate::io::save_labelled_glb(&path, &foam, &[("thickness", &h)])?;
-            } else {
-                // HGF's pair: the OBJ and `frame_NNNNN_flabel.txt` beside it.
-                crate::io::save_labelled_obj(&path, &foam)?;
-            }
+            crate::io::save_labelled_obj(&path, &foam)?;
             return Ok(true);
         }
         let normals =
             crate::geometry::vertex_normals(sim.positions(), sim.triangles(), sim.topology());
-        let soup = self.soup();
-        if format == "glb" {
-            let h: Vec<f32> = self.thickness_nm.iter().map(|&h| h as f32).collect();
-            crate::io::save_glb(&path, &soup, Some(&normals), &[("thickness", &h)])?;
-        } else {
-            crate::io::save_mesh(&path, &soup, Some(&normals))?;
-        }
+        crate::io::save_mesh(&path, &self.soup(), Some(&normals))?;
         Ok(true)
     }
 }
