@@ -18,8 +18,10 @@ use super::trace::{TraceCmd, TraceWorker};
 use super::viewport::{self, Rgba, Viewport};
 use super::worker::{Command, Recipe, SimWorker};
 use super::Options;
+use bubble_render::film::FilmLuts;
 use bubble_scene::scene::Scene;
 use bubble_scene::world;
+use std::sync::Arc;
 
 /// eframe storage keys: what a session leaves for the next one.
 const SETTINGS_KEY: &str = "bubble-settings";
@@ -181,9 +183,19 @@ impl BubbleApp {
         }
     }
 
-    fn rebuild_lut(&mut self) {
-        if let Err(e) = self.view.set_films(&self.scene) {
-            self.diag.error = Some(e);
+    /// The films' colour tables (built only when their indices changed) for the
+    /// raster preview; returned to be sent on to the path tracer.
+    fn rebuild_lut(&mut self) -> Option<Arc<FilmLuts>> {
+        let res = self
+            .scene
+            .film_luts()
+            .and_then(|luts| self.view.set_films(&self.scene, &luts).map(|()| luts));
+        match res {
+            Ok(luts) => Some(luts),
+            Err(e) => {
+                self.diag.error = Some(e);
+                None
+            }
         }
     }
 
@@ -200,9 +212,9 @@ impl BubbleApp {
     /// raster preview's table, and the path tracer's tables and the geometry it shades
     /// with them.
     fn films_changed(&mut self) {
-        self.rebuild_lut();
-        if let Some(t) = &self.trace {
-            t.send(TraceCmd::Films(self.scene.film_iors()));
+        let luts = self.rebuild_lut();
+        if let (Some(t), Some(luts)) = (&self.trace, luts) {
+            t.send(TraceCmd::Films(luts));
             self.view.retrace_geometry();
         }
     }
@@ -414,7 +426,10 @@ impl BubbleApp {
             return;
         }
         let t = TraceWorker::spawn(self.wake());
-        t.send(TraceCmd::Films(self.scene.film_iors()));
+        match self.scene.film_luts() {
+            Ok(luts) => t.send(TraceCmd::Films(luts)),
+            Err(e) => self.diag.error = Some(e),
+        }
         t.send(TraceCmd::Environment(self.scene.env.clone()));
         self.trace = Some(t);
         self.view.retrace_geometry();

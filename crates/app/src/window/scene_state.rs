@@ -8,6 +8,7 @@
 use super::pick;
 use super::worker::Snapshot;
 use bubble_render::env::{EnvSpec, Environment};
+use bubble_render::film::FilmLuts;
 use bubble_render::sim_geometry::{split_films, FilmParts};
 use bubble_render::tracer::{GroundPlane, PropMesh, SceneGeometry};
 use bubble_scene::scene::Scene;
@@ -31,6 +32,9 @@ pub(super) struct SceneMirror {
     /// The panel's film index once it was moved: every film then takes it, until a
     /// scene is loaded again.
     ior_override: Option<f64>,
+    /// The colour tables last built, for the film indices they were built for: one
+    /// set, shared by the raster preview and the path tracer's thread.
+    luts: Option<(Vec<f64>, Arc<FilmLuts>)>,
     /// The scene's opaque props (placed) and ground plane...
     props: Arc<Vec<PropMesh>>,
     /// ...and the tubes of the films' wires, where the simulation has them now.
@@ -62,6 +66,7 @@ impl SceneMirror {
             films: Arc::new(FilmParts::default()),
             bubble_ior: Vec::new(),
             ior_override: None,
+            luts: None,
             props: Arc::new(Vec::new()),
             wire_props: Arc::new(Vec::new()),
             ground: None,
@@ -170,6 +175,21 @@ impl SceneMirror {
             Some(n) => vec![n],
             None => self.bubble_ior.clone(),
         }
+    }
+
+    /// The colour tables for [`Self::film_iors`], built only when those changed since
+    /// the last call: the raster preview and the path tracer are both handed this one
+    /// set (building it is the slow part of a scene load or an IOR change).
+    pub(super) fn film_luts(&mut self) -> Result<Arc<FilmLuts>, String> {
+        let iors = self.film_iors();
+        if let Some((built, luts)) = &self.luts {
+            if *built == iors {
+                return Ok(luts.clone());
+            }
+        }
+        let luts = Arc::new(FilmLuts::build(&iors, 1.0).map_err(|e| format!("film tables: {e}"))?);
+        self.luts = Some((iors, luts.clone()));
+        Ok(luts)
     }
 
     /// The film index of each vertex, for the raster preview's choice of table.

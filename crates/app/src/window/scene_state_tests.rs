@@ -186,3 +186,25 @@ fn each_bubble_is_traced_with_its_own_film_table_as_bubble_render_does() {
     assert_eq!(window.film_iors(), [1.33, 1.45]);
     assert_same_meshes(&window, &render);
 }
+
+/// The colour tables are built once per set of film indices and that one set is what
+/// both the raster preview and the path tracer are handed; a new set only when the
+/// indices change (the panel moved, a scene loaded).
+#[test]
+fn the_film_tables_are_built_once_per_set_of_indices() {
+    let mut m = SceneMirror::new(Scene::from_mesh("icosphere:1"));
+    m.set_bubble_ior(&[1.33, 1.45]);
+    let first = m.film_luts().unwrap();
+    assert_eq!(first.film_iors(), [1.33, 1.45]);
+    assert!(
+        Arc::ptr_eq(&first, &m.film_luts().unwrap()),
+        "built again for the same indices"
+    );
+    m.override_ior(1.5);
+    let moved = m.film_luts().unwrap();
+    assert_eq!(moved.film_iors(), [1.5]);
+    m.set_bubble_ior(&[1.33, 1.45]);
+    let again = m.film_luts().unwrap();
+    assert!(!Arc::ptr_eq(&moved, &again));
+    assert_eq!(again.film_iors(), [1.33, 1.45]);
+}

@@ -28,10 +28,10 @@ pub enum TraceCmd {
         settings: RenderSettings,
     },
     Environment(Arc<Environment>),
-    /// The films' refractive indices (in air): one colour table is built per distinct
-    /// one, and each bubble is shaded with the table of its own index
-    /// ([`bubble_render::film::FilmLuts`], as `bubble render` does).
-    Films(Vec<f64>),
+    /// The films' colour tables (in air), one per distinct refractive index: each
+    /// bubble is shaded with the table of its own index, as `bubble render` does. The
+    /// window builds them once and hands the same set to the raster preview.
+    Films(Arc<FilmLuts>),
 }
 
 pub struct TraceFrame {
@@ -87,8 +87,8 @@ struct State {
     /// Where the CPU tracer runs (the global pool if it could not be built).
     pool: Option<rayon::ThreadPool>,
     env: Option<Arc<Environment>>,
-    /// The films' indices, from which the thin-film tables are built.
-    film_iors: Vec<f64>,
+    /// The thin-film tables; `None`: the default film's, built when first needed.
+    films: Option<Arc<FilmLuts>>,
     scene: Option<Arc<SceneGeometry>>,
     geometry_loaded: bool,
     view: Option<(Camera, RenderSettings)>,
@@ -101,9 +101,7 @@ fn run(cmds: Receiver<TraceCmd>, out: SyncSender<TraceFrame>, wake: Box<dyn Fn()
         renderer: None,
         pool: None,
         env: None,
-        // The default film, as FilmLuts builds it for none: told of that one
-        // film, the thread keeps its samples.
-        film_iors: vec![1.33],
+        films: None,
         scene: None,
         geometry_loaded: false,
         view: None,
@@ -212,9 +210,9 @@ fn apply(st: &mut State, c: TraceCmd) {
             }
             st.view = Some((camera, settings));
         }
-        TraceCmd::Films(iors) if iors == st.film_iors => {}
-        TraceCmd::Films(iors) => {
-            st.film_iors = iors;
+        TraceCmd::Films(luts) if luts.film_iors() == film_iors(st) => {}
+        TraceCmd::Films(luts) => {
+            st.films = Some(luts);
             st.renderer = None;
             st.geometry_loaded = false;
             st.error = None;
@@ -230,11 +228,24 @@ fn apply(st: &mut State, c: TraceCmd) {
     }
 }
 
+/// The indices of the tables the thread traces with: the default film's (what
+/// [`FilmLuts::build`] gives for none) until told of others, so being told of that
+/// one film again keeps the samples.
+fn film_iors(st: &State) -> Vec<f32> {
+    st.films.as_ref().map_or(vec![1.33], |l| l.film_iors())
+}
+
 fn ensure_renderer(st: &mut State) -> Result<(), String> {
     if st.renderer.is_some() {
         return Ok(());
     }
-    let films = FilmLuts::build(&st.film_iors, 1.0).map_err(|e| format!("film tables: {e}"))?;
+    let films = match &st.films {
+        Some(luts) => luts.clone(),
+        None => {
+            let luts = FilmLuts::build(&[], 1.0).map_err(|e| format!("film tables: {e}"))?;
+            st.films.insert(Arc::new(luts)).clone()
+        }
+    };
     let r = open_tracer(Backend::Auto, &mut st.ctx, st.env.as_deref(), films)
         .map_err(|e| e.to_string())?;
     if r.kind() == Backend::Cpu && st.pool.is_none() {

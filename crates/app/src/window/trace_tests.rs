@@ -6,9 +6,14 @@
 
 use super::trace::{TraceCmd, TraceFrame, TraceWorker};
 use bubble_render::env::Environment;
+use bubble_render::film::FilmLuts;
 use bubble_render::tracer::{BubbleMesh, Camera, FilmModel, RenderSettings, SceneGeometry};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+fn tables(iors: &[f64]) -> Arc<FilmLuts> {
+    Arc::new(FilmLuts::build(iors, 1.0).unwrap())
+}
 
 /// Frames until one reaches `spp` samples.
 fn until_spp(t: &TraceWorker, spp: u32) -> TraceFrame {
@@ -77,14 +82,14 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
     assert_eq!((water.image.width, water.image.height), (24, 24));
     assert_eq!(water.spp, 8);
     // The same index again: nothing restarts.
-    t.send(TraceCmd::Films(vec![1.33]));
+    t.send(TraceCmd::Films(tables(&[1.33])));
     std::thread::sleep(Duration::from_millis(300));
     assert!(
         t.latest().is_none(),
         "an unchanged index restarted the samples"
     );
     // A denser film reflects more: the samples restart and the picture changes.
-    t.send(TraceCmd::Films(vec![1.8]));
+    t.send(TraceCmd::Films(tables(&[1.8])));
     let dense = until_spp(&t, 8);
     let changed = water
         .image
@@ -102,7 +107,7 @@ fn the_trace_thread_accumulates_and_follows_the_film_index() {
             .zip(&b.image.pixels)
             .all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() <= 1e-4 * (1.0 + q[k].abs())))
     };
-    t.send(TraceCmd::Films(vec![1.33, 1.8]));
+    t.send(TraceCmd::Films(tables(&[1.33, 1.8])));
     t.send(sphere(1.8));
     assert!(
         same(&until_spp(&t, 8), &dense),

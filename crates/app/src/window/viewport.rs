@@ -137,8 +137,8 @@ pub(super) struct Viewport {
     raster: Option<Raster>,
     /// Draws images into egui's frame; `None` without a wgpu renderer (headless tests).
     pub(super) blit: Option<ViewportBlit>,
-    /// The film indices the raster preview's colour tables were built for.
-    lut_iors: Option<Vec<f64>>,
+    /// The colour tables the raster preview has (the scene mirror's shared set).
+    luts: Option<Arc<FilmLuts>>,
     /// Whether eframe draws on a software rasteriser (lavapipe, llvmpipe).
     software: bool,
     /// The camera of the last frame, and until when the view counts as moving.
@@ -184,7 +184,7 @@ impl Viewport {
             rect: None,
             raster,
             blit,
-            lut_iors: None,
+            luts: None,
             software,
             last_camera: None,
             moving_until: Instant::now(),
@@ -220,17 +220,19 @@ impl Viewport {
         res
     }
 
-    /// Builds the raster preview's film colour tables for the scene's film indices (the
-    /// path tracer's, unless built for them already) and tells it each vertex's film,
+    /// Hands the raster preview the scene's film colour tables (unless it has this set
+    /// already; the path tracer is sent the same one) and tells it each vertex's film,
     /// so the preview too shows each bubble in its own film's colours.
-    pub(super) fn set_films(&mut self, mesh: &SceneMirror) -> Result<(), String> {
-        let iors = mesh.film_iors();
-        if self.lut_iors.as_ref() != Some(&iors) {
-            let luts = FilmLuts::build(&iors, 1.0).map_err(|e| format!("film tables: {e}"))?;
+    pub(super) fn set_films(
+        &mut self,
+        mesh: &SceneMirror,
+        luts: &Arc<FilmLuts>,
+    ) -> Result<(), String> {
+        if !self.luts.as_ref().is_some_and(|l| Arc::ptr_eq(l, luts)) {
             if let Some(r) = &mut self.raster {
-                r.renderer_mut().set_films(&luts);
+                r.renderer_mut().set_films(luts);
             }
-            self.lut_iors = Some(iors);
+            self.luts = Some(luts.clone());
         }
         match &mut self.raster {
             Some(r) => r

@@ -10,6 +10,7 @@ use crate::env::Environment;
 use crate::film::FilmLuts;
 use crate::gpu::GpuContext;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Whether the context's adapter is a CPU pretending to be a GPU (wgpu's `DeviceType::Cpu`).
 pub fn is_software_adapter(ctx: &GpuContext) -> bool {
@@ -47,17 +48,18 @@ pub type Tracer = Progressive<Box<dyn SampleBackend + Send>>;
 /// here if it is `None` (without an adapter the error says how to install Mesa's Vulkan
 /// driver) and kept for the caller's next tracer; `Auto` takes the CPU tracer when the
 /// adapter is a software one ([`is_software_adapter`]). `Cpu` touches no device. Without
-/// `env` the sky is a uniform grey of radiance 0.5. `films` is one table
-/// ([`crate::film::FilmLut`]) or one per distinct film ([`FilmLuts`]); each bubble gets
-/// the film nearest its `ior`. [`Progressive::kind`] and [`Progressive::adapter`] say
-/// what was chosen.
+/// `env` the sky is a uniform grey of radiance 0.5. `films` holds one table per
+/// distinct film ([`FilmLuts`]), owned or shared (`Arc`: the CPU tracer reads it in
+/// place, so a caller that also draws a raster preview builds the tables once); each
+/// bubble gets the film nearest its `ior`. [`Progressive::kind`] and
+/// [`Progressive::adapter`] say what was chosen.
 pub fn open_tracer(
     backend: Backend,
     ctx: &mut Option<GpuContext>,
     env: Option<&Environment>,
-    films: impl Into<FilmLuts>,
+    films: impl Into<Arc<FilmLuts>>,
 ) -> Result<Tracer, TracerError> {
-    let films = films.into();
+    let films: Arc<FilmLuts> = films.into();
     let grey = 0.5;
     if backend != Backend::Cpu && ctx.is_none() {
         *ctx = Some(GpuContext::new()?);

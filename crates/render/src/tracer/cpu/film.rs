@@ -7,6 +7,7 @@ use crate::colour::{film_pair_to_gamut, AP1_LUMINANCE};
 use crate::film::cie::{observer, CIE_COUNT};
 use crate::film::{film_rgb_rgb3, FilmLut, FilmLuts, FilmStack, LUT_MAX_THICKNESS_NM, LUT_MIN_COS};
 use glam::{Vec3, Vec4};
+use std::sync::Arc;
 
 /// Film reflectance and transmittance as the tracer needs it, for each of the films it
 /// holds (`film` indexes [`FilmColour::film_iors`]).
@@ -104,6 +105,23 @@ impl FilmColour for FilmLut {
     }
     fn spectral3(&self, _: u32, c: f32, t: f32, l: Vec3) -> (Vec3, Vec3) {
         spectral3(&self.stack(), c, t, l)
+    }
+}
+
+/// Shared tables: the window builds its films' tables once for the raster preview and
+/// the path tracer's thread.
+impl<F: FilmColour + Send + ?Sized> FilmColour for Arc<F> {
+    fn film_iors(&self) -> Vec<f32> {
+        (**self).film_iors()
+    }
+    fn rgb(&self, film: u32, m: FilmModel, c: f32, t: f32) -> (Vec3, Vec3) {
+        (**self).rgb(film, m, c, t)
+    }
+    fn spectral(&self, film: u32, c: f32, t: f32, l: f32) -> (f32, f32) {
+        (**self).spectral(film, c, t, l)
+    }
+    fn spectral3(&self, film: u32, c: f32, t: f32, l: Vec3) -> (Vec3, Vec3) {
+        (**self).spectral3(film, c, t, l)
     }
 }
 
