@@ -1,13 +1,15 @@
 //! What the window writes: the viewport as a PNG (the panel's button and F12), the
-//! simulated mesh as OBJ or GLB, and an image sequence rendered in the background by
-//! `bubble render` (this executable) with its progress. Files land beside the scene file,
-//! named for the scene, the time and the step.
+//! simulated mesh as OBJ or GLB (with its film, as `bubble simulate` exports it), and
+//! an image sequence rendered in the background by `bubble render` (this executable)
+//! with its progress. Files land beside the scene file, named for the scene, the time
+//! and the step.
 
 use super::diagnostics::Diagnostics;
 use super::png;
 use super::scene_state::SceneMirror;
 use super::settings::Settings;
 use super::viewport::Rgba;
+use bubble_sim::io::{FilmFields, MeshIoError};
 use bubble_sim::TriangleSoup;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
@@ -57,7 +59,7 @@ impl Exports {
         }
     }
 
-    /// Saves the simulated mesh as GLB (with its film thickness) or OBJ.
+    /// Saves the simulated mesh as GLB (with its film) or OBJ.
     pub(super) fn mesh(
         &self,
         glb: bool,
@@ -66,20 +68,8 @@ impl Exports {
         step: u64,
         diag: &mut Diagnostics,
     ) {
-        let soup = TriangleSoup::new(
-            mesh.positions
-                .iter()
-                .map(|p| p.as_dvec3())
-                .collect::<Vec<DVec3>>(),
-            mesh.triangles.to_vec(),
-        );
         let path = export_name(s, step, if glb { "glb" } else { "obj" });
-        let res = if glb {
-            bubble_sim::io::save_glb(&path, &soup, None, &[("thickness", &mesh.thickness)])
-        } else {
-            bubble_sim::io::save_obj(&path, &soup, None)
-        };
-        match res {
+        match write_mesh(&path, mesh) {
             Ok(()) => diag.status = format!("saved {}", path.display()),
             Err(e) => diag.error = Some(e.to_string()),
         }
@@ -180,6 +170,30 @@ impl Exports {
             self.sequence = None;
         }
     }
+}
+
+/// Writes what the window shows to `path` (.glb or .obj): a GLB carries the film as
+/// `bubble simulate --export-format glb` writes it ([`bubble_sim::io::save_film_glb`]:
+/// each vertex's thickness and its bubble's refractive index, the panel's for every
+/// film once it was moved), opening holes included.
+pub(super) fn write_mesh(path: &Path, mesh: &SceneMirror) -> Result<(), MeshIoError> {
+    let soup = TriangleSoup::new(
+        mesh.positions
+            .iter()
+            .map(|p| p.as_dvec3())
+            .collect::<Vec<DVec3>>(),
+        mesh.triangles.to_vec(),
+    );
+    if bubble_sim::io::extension_lower(path) != "glb" {
+        return bubble_sim::io::save_obj(path, &soup, None);
+    }
+    let ior = mesh.shaded_ior_by_film();
+    let film = FilmFields {
+        thickness_nm: &mesh.thickness,
+        film_of_vertex: &mesh.films.of_vertex,
+        ior: &ior,
+    };
+    bubble_sim::io::save_film_glb(path, &soup, None, None, &film)
 }
 
 /// Where exports go: beside the scene file, else the working directory.

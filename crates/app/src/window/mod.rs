@@ -92,6 +92,8 @@ pub fn run(opts: Options) -> Result<()> {
 #[cfg(test)]
 mod app_tests;
 #[cfg(test)]
+mod exports_tests;
+#[cfg(test)]
 mod panel_cache_tests;
 #[cfg(test)]
 mod panel_tests;

@@ -192,6 +192,16 @@ impl SceneMirror {
         Ok(luts)
     }
 
+    /// The film index the window shades each film with (by film, as
+    /// [`FilmParts::of_vertex`] numbers them): its own, or the panel's once moved.
+    pub(super) fn shaded_ior_by_film(&self) -> Vec<f64> {
+        self.films
+            .ior
+            .iter()
+            .map(|&n| self.ior_override.unwrap_or(n as f64))
+            .collect()
+    }
+
     /// The film index of each vertex, for the raster preview's choice of table.
     pub(super) fn vertex_film_ior(&self) -> Vec<f32> {
         match self.ior_override {
