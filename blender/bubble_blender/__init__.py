@@ -3,7 +3,8 @@
 Picks a Bubble scene (.toml), which it simulates with the `bubble` binary, or a folder
 of frames that `bubble simulate --export DIR --export-format glb` wrote, and imports the
 sequence as one animated object whose mesh follows the frame number, with the film
-thickness as the `_THICKNESS` attribute driving a Principled BSDF's thin film, so Cycles
+thickness as the `_THICKNESS` attribute driving a Principled BSDF's thin film and each
+bubble's faces on a film material of its own refractive index (`_FILM_IOR`), so Cycles
 renders the simulated colours. A foam's Plateau borders and a film's wires come in as
 their own animated objects."""
 

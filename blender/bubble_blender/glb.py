@@ -1,8 +1,9 @@
 """Reads the binary glTF frames `bubble simulate --export-format glb` writes, without
 Blender's glTF importer: the layout is Bubble's own (float32 POSITION, uint32 indices,
-float32 `_THICKNESS`, and for a foam one primitive per region pair with the pair in
-`extras.bubble_regions`), and reading it directly keeps the thickness and the region
-labels exactly, fast, in every Blender version."""
+float32 `_THICKNESS` and `_FILM_IOR` per vertex, and for a foam one primitive per
+region pair with the pair in `extras.bubble_regions`), and reading it directly keeps
+the thickness, each bubble's film index and the region labels exactly, fast, in every
+Blender version."""
 
 import json
 import struct
@@ -57,13 +58,15 @@ def _accessor(doc, binary, index):
 
 def read(path):
     """The frame as a dict: `positions` [(x, y, z)], `faces` [(a, b, c)], `thickness`
-    [nm per vertex] (empty when absent) and `regions` [(a, b) per face] (None for a
-    single film). Primitives are concatenated (a foam's border vertices appear once
-    per sheet, each with its sheet's normal, as the file stores them)."""
+    [nm per vertex] and `film_ior` [the refractive index of each vertex's bubble]
+    (each empty when absent: files written before Bubble exported it) and `regions`
+    [(a, b) per face] (None for a single film). Primitives are concatenated (a foam's
+    border vertices appear once per sheet, each with its sheet's normal, as the file
+    stores them)."""
     with open(path, "rb") as f:
         data = f.read()
     doc, binary = _chunks(data, path)
-    positions, faces, thickness, regions = [], [], [], []
+    positions, faces, thickness, film_ior, regions = [], [], [], [], []
     labelled = False
     for mesh in doc.get("meshes", []):
         for prim in mesh.get("primitives", []):
@@ -75,6 +78,8 @@ def read(path):
             positions.extend(pts)
             if "_THICKNESS" in attrs:
                 thickness.extend(_accessor(doc, binary, attrs["_THICKNESS"]))
+            if "_FILM_IOR" in attrs:
+                film_ior.extend(_accessor(doc, binary, attrs["_FILM_IOR"]))
             if "indices" in prim:
                 idx = _accessor(doc, binary, prim["indices"])
             else:
@@ -87,11 +92,13 @@ def read(path):
             regions.extend([tuple(pair) if pair is not None else (1, 0)] * len(tris))
     if not faces:
         raise GlbError(f"{path}: no triangles")
-    if thickness and len(thickness) != len(positions):
-        raise GlbError(f"{path}: _THICKNESS has {len(thickness)} values for {len(positions)} vertices")
+    for name, values in (("_THICKNESS", thickness), ("_FILM_IOR", film_ior)):
+        if values and len(values) != len(positions):
+            raise GlbError(f"{path}: {name} has {len(values)} values for {len(positions)} vertices")
     return {
         "positions": positions,
         "faces": faces,
         "thickness": thickness,
+        "film_ior": film_ior,
         "regions": regions if labelled else None,
     }

@@ -3,7 +3,8 @@
 The film is Cycles' own thin-film model: a Principled BSDF that transmits everything
 (Transmission 1, IOR 1.0: a free-standing film bends no light) with its Thin Film
 Thickness read per vertex from the `_THICKNESS` attribute (nm, what Bubble simulated)
-and Thin Film IOR the scene's film IOR (1.33 for soapy water)."""
+and Thin Film IOR its bubble's film IOR (1.33 for soapy water): one film material per
+refractive index, so each bubble keeps its own."""
 
 import bpy
 
@@ -17,7 +18,7 @@ def _principled(name):
 
 
 def film(ior=1.33):
-    mat, bsdf = _principled("Bubble film")
+    mat, bsdf = _principled(f"Bubble film IOR {ior:.4g}")
     bsdf.inputs["Base Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     bsdf.inputs["Roughness"].default_value = 0.0
     bsdf.inputs["IOR"].default_value = 1.0

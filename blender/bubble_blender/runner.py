@@ -26,9 +26,10 @@ def find_binary(preferred=""):
 
 
 def scene_settings(scene):
-    """(steps, steps between exported frames, film IOR) of a scene file, as the CLI's
-    defaults fill them: frames every `[render] steps_per_frame` steps, so the imported
-    sequence shows what `bubble render` would."""
+    """(steps, steps between exported frames, first bubble's film IOR) of a scene file,
+    as the CLI's defaults fill them: frames every `[render] steps_per_frame` steps, so
+    the imported sequence shows what `bubble render` would. The frames carry each
+    bubble's own IOR (`_FILM_IOR`); this one is only for frames that lack it."""
     try:
         doc = tomllib.loads(Path(scene).read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:

@@ -36,12 +36,39 @@ def find_frames(folder):
     return parts
 
 
-def _mesh(name, frame):
+def face_film_ior(frame, fallback):
+    """The film refractive index of each face: its first vertex's bubble's (all three
+    vertices of a face are on one film), to four decimals so that the float32 the
+    file stores maps to the index the scene gave; `fallback` for every face of a file
+    without `_FILM_IOR`."""
+    iors = frame["film_ior"]
+    if not iors:
+        return [float(fallback)] * len(frame["faces"])
+    return [round(float(iors[f[0]]), 4) for f in frame["faces"]]
+
+
+def _film_slots(mesh, frame, fallback, film_material):
+    """One material slot per film index of the frame, each face on its film's:
+    `film_material(ior)` gives the (shared) material of an index."""
+    face_ior = face_film_ior(frame, fallback)
+    distinct = sorted(set(face_ior))
+    for n in distinct:
+        mesh.materials.append(film_material(n))
+    slot = {n: i for i, n in enumerate(distinct)}
+    mesh.polygons.foreach_set("material_index", [slot[n] for n in face_ior])
+
+
+def _mesh(name, frame, film=None):
+    """A frame's mesh; `film` = (fallback index, film_material) gives a film's faces
+    their film materials."""
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata(frame["positions"], [], frame["faces"])
-    if frame["thickness"]:
-        attr = mesh.attributes.new("_THICKNESS", "FLOAT", "POINT")
-        attr.data.foreach_set("value", frame["thickness"])
+    if film is not None:
+        _film_slots(mesh, frame, *film)
+    for attr_name, key in (("_THICKNESS", "thickness"), ("_FILM_IOR", "film_ior")):
+        if frame[key]:
+            attr = mesh.attributes.new(attr_name, "FLOAT", "POINT")
+            attr.data.foreach_set("value", frame[key])
     if frame["regions"] is not None:
         attr = mesh.attributes.new("bubble_regions", "INT32_2D", "FACE")
         attr.data.foreach_set("value", [x for pair in frame["regions"] for x in pair])
@@ -54,9 +81,12 @@ def _mesh(name, frame):
 
 
 def _object(context, name, meshes, mat, start):
+    """The object showing `meshes` by frame; `mat` (None: the meshes have theirs) is
+    every mesh's material."""
     obj = bpy.data.objects.new(name, meshes[0])
     for mesh in meshes:
-        mesh.materials.append(mat)
+        if mat is not None:
+            mesh.materials.append(mat)
     obj[FRAMES_KEY] = [m.name for m in meshes]
     obj[START_KEY] = start
     context.collection.objects.link(obj)
@@ -66,14 +96,23 @@ def _object(context, name, meshes, mat, start):
 def import_sequence(context, folder, film_ior=1.33, name="Bubble", progress=None):
     """Imports every frame of `folder`; returns the created objects (the film first,
     then borders and wires when the export has them). Blender frame `start + i` shows
-    the i-th exported frame; the scene's frame range is set to cover them."""
+    the i-th exported frame; the scene's frame range is set to cover them. Each
+    bubble's faces get the film material of its own refractive index (`_FILM_IOR`,
+    one material per index shared by all frames; `film_ior` for files without it)."""
     parts = find_frames(folder)
     start = context.scene.frame_start
     total = sum(len(v) for v in parts.values())
     done = 0
     objects = []
+    films = {}
+
+    def film_material(n):
+        if n not in films:
+            films[n] = material.film(n)
+        return films[n]
+
     materials = {
-        "": lambda: material.film(film_ior),
+        "": lambda: None,
         "borders": material.water,
         "wires": material.wire,
     }
@@ -87,7 +126,8 @@ def import_sequence(context, folder, film_ior=1.33, name="Bubble", progress=None
                 frame = glb.read(path)
             except (OSError, glb.GlbError) as e:
                 raise SequenceError(str(e)) from e
-            meshes.append(_mesh(f"{labels[part]} step {step:05}", frame))
+            film = (film_ior, film_material) if part == "" else None
+            meshes.append(_mesh(f"{labels[part]} step {step:05}", frame, film))
             done += 1
             if progress:
                 progress(done, total)

@@ -152,6 +152,38 @@ def test_imports_a_scene_by_simulating_it(tmp_path):
     assert abs(mat.node_tree.nodes["Principled BSDF"].inputs["Thin Film IOR"].default_value - 1.4) < 1e-6
 
 
+def test_each_bubble_gets_its_own_thin_film_ior(tmp_path):
+    """Two bubbles of film index 1.33 and 1.45: one film material each, every face on
+    its own bubble's (the left sphere's 1.33, the right's 1.45), in every frame."""
+    scene_file = tmp_path / "two.toml"
+    scene_file.write_text(
+        '[simulation]\nsteps = 4\n\n[render]\nsteps_per_frame = 2\n\n'
+        '[[bubble]]\nmesh = "icosphere:2"\ntranslate = [-1.5, 0, 0]\nior = 1.33\n\n'
+        '[[bubble]]\nmesh = "icosphere:1"\ntranslate = [1.5, 0, 0]\nior = 1.45\n'
+    )
+    os.environ.setdefault("BUBBLE_BIN", cli())
+    assert bpy.ops.import_scene.bubble_simulation(filepath=str(scene_file)) == {"FINISHED"}
+    obj = bpy.data.objects["two"]
+    assert len(obj[sequence.FRAMES_KEY]) == 2
+    for name in obj[sequence.FRAMES_KEY]:
+        mesh = bpy.data.meshes[name]
+        iors = [m.node_tree.nodes["Principled BSDF"].inputs["Thin Film IOR"].default_value for m in mesh.materials]
+        assert iors == pytest.approx([1.33, 1.45], abs=1e-6)
+        slots = np.zeros(len(mesh.polygons), dtype=np.int32)
+        mesh.polygons.foreach_get("material_index", slots)
+        centres = np.zeros(3 * len(mesh.polygons))
+        mesh.polygons.foreach_get("center", centres)
+        left = centres[0::3] < 0
+        assert left.any() and (~left).any()
+        assert (slots[left] == 0).all() and (slots[~left] == 1).all()
+        n = np.zeros(len(mesh.vertices))
+        mesh.attributes["_FILM_IOR"].data.foreach_get("value", n)
+        assert set(np.round(n, 4)) == {1.33, 1.45}
+    # The frames share the two materials.
+    first, last = (bpy.data.meshes[n] for n in obj[sequence.FRAMES_KEY])
+    assert [m.name for m in first.materials] == [m.name for m in last.materials]
+
+
 def test_a_missing_folder_is_an_error_not_a_crash(tmp_path):
     with pytest.raises(RuntimeError, match="no frame_NNNNN.glb"):
         bpy.ops.import_scene.bubble_simulation(filepath=str(tmp_path))
