@@ -119,6 +119,7 @@ fn a_remeshed_run_is_one_layer_with_a_sample_per_export() {
     let counts = sample_sizes(&text, "int[] faceVertexCounts");
     let indices = sample_sizes(&text, "int[] faceVertexIndices");
     let thickness = sample_sizes(&text, "float[] primvars:thickness");
+    let film_ior = sample_sizes(&text, "float[] primvars:film_ior");
     let normals = sample_sizes(&text, "normal3f[] normals");
     let steps = sample_sizes(&text, "custom int bubble:step");
     assert_eq!(points.len(), 3);
@@ -127,6 +128,7 @@ fn a_remeshed_run_is_one_layer_with_a_sample_per_export() {
         assert_eq!(points[k], (code, v));
         assert_eq!(normals[k], (code, v));
         assert_eq!(thickness[k], (code, v));
+        assert_eq!(film_ior[k], (code, v));
         assert_eq!(counts[k], (code, f));
         assert_eq!(indices[k], (code, 3 * f));
         assert_eq!(steps[k].0, code);
@@ -192,4 +194,58 @@ fn a_foam_layer_has_region_pairs_and_per_sheet_normals() {
         assert_eq!(last["regions"].as_u64(), Some(faces as u64));
         assert_eq!(last["normals"].as_u64(), Some(3 * faces as u64));
     }
+}
+
+/// The numbers of sample `code` of `attribute` (tuples flattened).
+fn sample_values(text: &str, attribute: &str, code: u32) -> Vec<f64> {
+    let block = text
+        .split(&format!("{attribute}.timeSamples = {{\n"))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no {attribute} samples"));
+    let line = block
+        .lines()
+        .find(|l| l.trim_start().starts_with(&format!("{code}: ")))
+        .unwrap_or_else(|| panic!("no sample {code} of {attribute}"));
+    line.trim()
+        .split_once(": ")
+        .unwrap()
+        .1
+        .split(['[', ']', '(', ')', ','])
+        .filter_map(|x| x.trim().parse().ok())
+        .collect()
+}
+
+#[test]
+fn each_bubble_keeps_its_film_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("two.toml");
+    std::fs::write(
+        &scene,
+        "[simulation]\nsteps = 2\n\n[[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [-1.5, 0, 0]\n\n\
+         [[bubble]]\nmesh = \"icosphere:1\"\ntranslate = [1.5, 0, 0]\nior = 1.45\n",
+    )
+    .unwrap();
+    let out = dir.path().join("seq");
+    let o = run(&[
+        "simulate",
+        scene.to_str().unwrap(),
+        "--export",
+        out.to_str().unwrap(),
+        "--export-every",
+        "2",
+        "--export-format",
+        "usd",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("sequence.usda")).unwrap();
+    let points = sample_values(&text, "point3f[] points", 1);
+    let ior = sample_values(&text, "float[] primvars:film_ior", 1);
+    assert_eq!(points.len(), 3 * ior.len());
+    let (mut left, mut right) = (0, 0);
+    for (p, &n) in points.chunks(3).zip(&ior) {
+        let want = if p[0] < 0.0 { 1.33 } else { 1.45 };
+        assert_eq!(n as f32, want as f32, "vertex at {p:?}");
+        *if p[0] < 0.0 { &mut left } else { &mut right } += 1;
+    }
+    assert!(left > 0 && right > 0, "{left} and {right} vertices");
 }

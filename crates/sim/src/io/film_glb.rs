@@ -36,25 +36,35 @@ pub struct FilmFields<'a> {
 }
 
 impl FilmFields<'_> {
-    /// The refractive index of each vertex's film; a vertex naming a film past the end
-    /// of `ior` is an error (the file would otherwise claim a film nobody set).
+    /// The refractive index of each vertex's film ([`vertex_film_ior`]).
     pub fn vertex_ior(&self, path: &Path) -> Result<Vec<f32>, MeshIoError> {
-        self.film_of_vertex
-            .iter()
-            .enumerate()
-            .map(|(v, &f)| {
-                self.ior.get(f as usize).map(|&n| n as f32).ok_or_else(|| {
-                    MeshIoError::InvalidOutput {
-                        path: path.to_path_buf(),
-                        detail: format!(
-                            "vertex {v} is on film {f} of {} with a refractive index",
-                            self.ior.len()
-                        ),
-                    }
-                })
-            })
-            .collect()
+        vertex_film_ior(path, self.film_of_vertex, self.ior)
     }
+}
+
+/// The refractive index of each vertex's film, for the file at `path`: a vertex
+/// naming a film past the end of `ior` is an error (the file would otherwise claim
+/// an index nobody set).
+pub fn vertex_film_ior(
+    path: &Path,
+    film_of_vertex: &[u32],
+    ior: &[f64],
+) -> Result<Vec<f32>, MeshIoError> {
+    film_of_vertex
+        .iter()
+        .enumerate()
+        .map(|(v, &f)| {
+            ior.get(f as usize)
+                .map(|&n| n as f32)
+                .ok_or_else(|| MeshIoError::InvalidOutput {
+                    path: path.to_path_buf(),
+                    detail: format!(
+                        "vertex {v} is on film {f} of {} with a refractive index",
+                        ior.len()
+                    ),
+                })
+        })
+        .collect()
 }
 
 /// Writes `soup` with its film as binary glTF: with `labels` (a foam) one primitive

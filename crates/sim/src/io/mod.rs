@@ -25,7 +25,7 @@ use std::path::Path;
 use glam::DVec3;
 
 pub use error::MeshIoError;
-pub use film_glb::{save_film_glb, FilmFields, FILM_IOR_FIELD, THICKNESS_FIELD};
+pub use film_glb::{save_film_glb, vertex_film_ior, FilmFields, FILM_IOR_FIELD, THICKNESS_FIELD};
 pub use hgf::{label_path, load_labelled_obj, save_labelled_obj};
 
 use crate::TriangleSoup;

@@ -12,7 +12,9 @@
 //!   and `bubble:step`;
 //! - `/bubble/film` is the mesh; its film thickness is `primvars:thickness` (nm,
 //!   vertex interpolation), the name the Blender add-on and the glTF `_THICKNESS`
-//!   attribute share;
+//!   attribute share, and the refractive index of each vertex's bubble
+//!   `primvars:film_ior` (vertex interpolation, as glTF's `_FILM_IOR`: each bubble
+//!   its own);
 //! - a single film has area-weighted vertex normals; a foam has face-varying normals,
 //!   one per sheet at each Plateau-border vertex (a vertex normal would smear the
 //!   crease), and `primvars:bubble:regions`, the region pair `[a, b]` of every face
@@ -42,6 +44,8 @@ pub struct UsdFrame<'a> {
     pub triangles: &'a [[u32; 3]],
     /// Per vertex, nanometres.
     pub thickness_nm: &'a [f64],
+    /// Per vertex, the refractive index of its bubble's film.
+    pub film_ior: &'a [f32],
     /// Per face, for a foam (the sequence was created with `foam = true`).
     pub labels: Option<&'a [[u32; 2]]>,
     /// Simulated seconds.
@@ -58,19 +62,21 @@ enum Part {
     Points,
     Normals,
     Thickness,
+    FilmIor,
     Regions,
     Time,
     Step,
 }
 
 impl Part {
-    const ALL: [Part; 9] = [
+    const ALL: [Part; 10] = [
         Part::Extent,
         Part::Counts,
         Part::Indices,
         Part::Points,
         Part::Normals,
         Part::Thickness,
+        Part::FilmIor,
         Part::Regions,
         Part::Time,
         Part::Step,
@@ -95,6 +101,10 @@ impl Part {
             Part::Thickness => (
                 "float[] primvars:thickness (\n            interpolation = \"vertex\"\n            doc = \"soap-film thickness in nanometres\"\n        )",
                 "float[] primvars:thickness",
+            ),
+            Part::FilmIor => (
+                "float[] primvars:film_ior (\n            interpolation = \"vertex\"\n            doc = \"refractive index of the film of the vertex's bubble\"\n        )",
+                "float[] primvars:film_ior",
             ),
             Part::Regions => (
                 "int2[] primvars:bubble:regions (\n            interpolation = \"uniform\"\n            doc = \"per face: the regions [a, b] on its sides, normal from a into b; 0 is the air\"\n        )",
@@ -154,6 +164,11 @@ impl UsdSequence {
         })
     }
 
+    /// The layer [`finish`](Self::finish) writes.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Samples written so far.
     pub fn frames(&self) -> u32 {
         self.frames
@@ -170,6 +185,12 @@ impl UsdSequence {
             return Err(invalid(format!(
                 "{} thickness values for {n} vertices",
                 frame.thickness_nm.len()
+            )));
+        }
+        if frame.film_ior.len() != n {
+            return Err(invalid(format!(
+                "{} film indices for {n} vertices",
+                frame.film_ior.len()
             )));
         }
         if let Some(t) = frame.triangles.iter().flatten().find(|&&v| v as usize >= n) {
@@ -229,6 +250,9 @@ impl UsdSequence {
                 Part::Normals => list(line, &normals, |s, p| vec3(s, *p)),
                 Part::Thickness => list(line, frame.thickness_nm, |s, h| {
                     let _ = write!(s, "{}", *h as f32);
+                }),
+                Part::FilmIor => list(line, frame.film_ior, |s, n| {
+                    let _ = write!(s, "{n}");
                 }),
                 Part::Regions => list(line, labels.unwrap_or(&[]), |s, l| {
                     let _ = write!(s, "({}, {})", l[0], l[1]);
@@ -360,6 +384,9 @@ mod tests {
     use super::*;
     use crate::foam::shapes::{double_bubble, double_edge};
 
+    /// Every test film's index, sliced to its vertices.
+    static WATER: [f32; 1 << 14] = [1.33; 1 << 14];
+
     fn frame_of<'a>(
         soup: &'a crate::TriangleSoup,
         h: &'a [f64],
@@ -370,6 +397,7 @@ mod tests {
             positions: &soup.positions,
             triangles: &soup.triangles,
             thickness_nm: h,
+            film_ior: &WATER[..soup.positions.len()],
             labels,
             time: step as f64 * 0.01,
             step,
@@ -407,6 +435,10 @@ mod tests {
         );
         assert!(text.contains("interpolation = \"vertex\""));
         assert!(!text.contains("bubble:regions"));
+        // The film index per vertex, as written.
+        let ior = text.split("film_ior.timeSamples").nth(1).unwrap();
+        let first = ior.lines().nth(1).unwrap();
+        assert_eq!(first.matches("1.33").count(), a.positions.len(), "{first}");
         // Unit normals pointing outward on a sphere about the origin.
         let normals = text.split("normals.timeSamples").nth(1).unwrap();
         let first = normals.lines().nth(1).unwrap();

@@ -918,10 +918,13 @@ impl SimRun {
             .face_labels()
             .filter(|l| !l.is_single_bubble())
             .map(|l| l.labels.as_slice());
+        let film_ior =
+            crate::io::vertex_film_ior(seq.path(), sim.component_of_vertex(), &self.ior)?;
         seq.push(&crate::io::usd::UsdFrame {
             positions: sim.positions(),
             triangles: sim.triangles(),
             thickness_nm: &self.thickness_nm,
+            film_ior: &film_ior,
             labels,
             time: sim.time(),
             step: sim.step_count(),
