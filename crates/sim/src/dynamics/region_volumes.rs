@@ -128,7 +128,16 @@ struct TermLayout {
     /// loop then adds each term once instead of into up to four matrix entries.
     face_entries: Vec<u32>,
     face_offsets: Vec<u32>,
+    /// Per face, for [`measure_sheets`]: [`BORDER_FACE`], or bit `k` the `reversed`
+    /// bit of corner `k`'s sheet code. The pass then reads one byte per face in
+    /// order instead of `vertex_pair` at three vertices scattered over the mesh,
+    /// reads that stalled it (HGF's sample numbers its vertices in no spatial
+    /// order).
+    face_bits: Vec<u8>,
 }
+
+/// [`TermLayout::face_bits`] of a face with a border vertex.
+const BORDER_FACE: u8 = 1 << 3;
 
 /// Border vertices per parallel block of [`border_terms`].
 const TERM_BLOCK: usize = 512;
@@ -186,6 +195,19 @@ impl TermLayout {
             }
             l.face_offsets.push(l.face_entries.len() as u32);
         }
+        l.face_bits = mesh
+            .triangles
+            .iter()
+            .zip(&topo.is_border_face)
+            .map(|(t, &border)| {
+                if border {
+                    return BORDER_FACE;
+                }
+                (0..3).fold(0, |bits, k| {
+                    bits | ((topo.vertex_pair[t[k] as usize] & 1) as u8) << k
+                })
+            })
+            .collect();
         l
     }
 
@@ -199,6 +221,7 @@ impl TermLayout {
             + self.face_offsets.capacity())
             * 4
             + self.blocks.capacity() * 8
+            + self.face_bits.capacity()
     }
 }
 
@@ -264,7 +287,15 @@ impl Foam {
         // The exact volumes at x: the face pass with no moves, then the border faces
         // (all terms zero, so they do not move either).
         let zero = vec![DVec3::ZERO; x.len()];
-        measure_sheets(mesh, &foam.topo, None, x, &zero, &mut foam.scratch);
+        measure_sheets(
+            mesh,
+            &foam.topo,
+            &foam.layout,
+            None,
+            x,
+            &zero,
+            &mut foam.scratch,
+        );
         foam.scratch.t.fill(0.0);
         foam.evaluate(mesh, x, &zero, false);
         for &r in &foam.topo.closed {
@@ -491,7 +522,15 @@ impl Foam {
         for (&v, &d) in self.topo.mixed.iter().zip(&self.scratch.mixed_dirs) {
             dirs[v as usize] = d;
         }
-        match measure_sheets(mesh, &self.topo, Some(x), xn, dirs, &mut self.scratch) {
+        match measure_sheets(
+            mesh,
+            &self.topo,
+            &self.layout,
+            Some(x),
+            xn,
+            dirs,
+            &mut self.scratch,
+        ) {
             usize::MAX => Ok(()),
             bad => Err(FoamFailure::BadFace(bad)),
         }
@@ -738,6 +777,7 @@ fn vertex_move(topo: &RegionTopology, dirs: &[DVec3], s: Terms, t: &[f64], v: us
 fn measure_sheets(
     mesh: &MeshView,
     topo: &RegionTopology,
+    layout: &TermLayout,
     x: Option<&[DVec3]>,
     xn: &[DVec3],
     dirs: &[DVec3],
@@ -774,15 +814,20 @@ fn measure_sheets(
                 let code = topo.face_pair[f];
                 let k = (code >> 1) as usize * SHEET_STRIDE;
                 acc[k + 4] += 0.5 * n_new.length();
-                if topo.is_border_face[f] {
+                let bits = layout.face_bits[f];
+                if bits == BORDER_FACE {
                     continue;
                 }
                 let sign = if code & 1 == 0 { 1.0 } else { -1.0 };
-                // The moves, each along its vertex's sheet direction (out of lo); the
-                // face's own winding only signs its term.
-                let [da, db, dd] = t.map(|v| {
-                    let v = v as usize;
-                    sheet_dir(dirs, topo.vertex_pair[v], v)
+                // The moves, each along its vertex's sheet direction (out of lo, as
+                // `sheet_dir`); the face's own winding only signs its term.
+                let [da, db, dd] = [0, 1, 2].map(|c| {
+                    let d = dirs[t[c] as usize];
+                    if bits >> c & 1 == 0 {
+                        d
+                    } else {
+                        -d
+                    }
                 });
                 let bc = b.cross(d);
                 let dbc = db.cross(d) + b.cross(dd);

@@ -28,8 +28,9 @@ pub struct StepReport {
     /// Final `|r| / |b|` of the implicit solve (0 for semi-implicit).
     pub cg_residual: f64,
     /// Wall-clock milliseconds of the volume correction within `step`, the commit
-    /// aside: a foam's region solve (its face passes, solves and moves), a plain
-    /// mesh's face pass and Newton on its cubic.
+    /// aside: a foam's region solve (its face passes, solves and moves, with the
+    /// re-solves after a contact clamp but not the contact checks, which are
+    /// `contact_ms`), a plain mesh's face pass and Newton on its cubic.
     pub volume_ms: f64,
     /// Wall-clock milliseconds spent in `step`.
     pub step_ms: f64,

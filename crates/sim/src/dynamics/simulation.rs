@@ -1334,6 +1334,9 @@ impl Simulation {
         };
         let s = &mut self.scratch;
         let start = Instant::now();
+        // The contact checks between the solves have their own figure
+        // (`StepReport::contact_ms`): `volume_ms` is the solves alone.
+        let contact_s = self.contact.seconds;
         let mut correction = foam
             .correct(
                 &view,
@@ -1382,7 +1385,8 @@ impl Simulation {
                 Verdict::Unsafe(ratio) => return Err(Failure::Contact { ratio }),
             }
         }
-        report.volume_ms = start.elapsed().as_secs_f64() * 1e3;
+        report.volume_ms =
+            (start.elapsed().as_secs_f64() - (self.contact.seconds - contact_s)).max(0.0) * 1e3;
         passes::commit_positions(dt, &mut self.positions, &mut self.velocities, &s.xn);
         foam.swap_measured();
         let (volumes, areas, _) = foam.component_totals(self.num_components);
