@@ -21,6 +21,11 @@ fn hgf() -> LabelledSoup {
     .expect("the shipped sample loads")
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 fn foam_sim(foam: LabelledSoup, params: SimParams) -> Simulation {
     let comp = foam.soup.vertex_components();
     let (soup, labels) = foam.split();
@@ -52,16 +57,24 @@ fn bench_foam(c: &mut Criterion) {
         let label = if on { "on" } else { "off" };
         for (name, mut s) in cases {
             let faces = s.triangles().len();
-            // The solve's share, from the step's own timers, over a few steps.
-            let (mut step_ms, mut volume_ms) = (0.0, 0.0);
-            for _ in 0..20 {
+            // The solve's share, from the step's own timers: medians over 40 steps,
+            // so neither the contact guard's first whole-mesh measure nor another
+            // process's burst on a shared machine makes the figure.
+            let (mut step_ms, mut volume_ms, mut contact_ms) = (vec![], vec![], vec![]);
+            for _ in 0..40 {
                 let r = s.step().expect("stable");
-                step_ms += r.step_ms;
-                volume_ms += r.volume_ms;
+                step_ms.push(r.step_ms);
+                volume_ms.push(r.volume_ms);
+                contact_ms.push(r.contact_ms);
             }
+            let (step_ms, volume_ms) = (median(step_ms), median(volume_ms));
             eprintln!(
-                "{name}_{label}: {faces} faces, volume correction {:.1}% of the step",
-                100.0 * volume_ms / step_ms
+                "{name}_{label}: {faces} faces, medians: step {step_ms:.3} ms ({:.1} ns/face), \
+                 volume correction {volume_ms:.3} ms ({:.1}% of the step), contact check \
+                 {:.3} ms",
+                1e6 * step_ms / faces as f64,
+                100.0 * volume_ms / step_ms,
+                median(contact_ms)
             );
             let (t0, mut steps, mut contact_ms) = (s.time(), 0u64, 0.0);
             group.bench_function(format!("{name}_{faces}_faces_contact_{label}"), |b| {
