@@ -342,6 +342,7 @@ fn a_foam_wall_bursts_on_schedule_and_bad_walls_are_refused() {
     let e = &lines[1]["events"].as_array().unwrap()[..];
     assert_eq!(e.len(), 1, "{e:?}");
     assert_eq!(e[0]["event"], "coalesce");
+    assert_eq!(e[0]["reason"], "scheduled");
     assert_eq!(e[0]["regions"], serde_json::json!([1, 2]));
     assert_eq!(e[0]["step"], 2);
     assert!(e[0]["liquid_removed"].as_f64().unwrap() > 0.0);

@@ -161,6 +161,7 @@ fn double_inner_burst_coalesces_with_the_summed_volume() {
     let json = rec.to_json();
     let ev = &json["events"][0];
     assert_eq!(ev["event"], "coalesce");
+    assert_eq!(ev["reason"], "user");
     assert_eq!(ev["regions"], serde_json::json!([1, 2]));
     assert_eq!(rec.regions.len(), 1);
     assert!((rec.regions[0].volume / (t[1] + t[2]) - 1.0).abs() < 1e-6);
@@ -323,6 +324,7 @@ fn the_threshold_bursts_the_thinnest_wall_and_its_film_opens_as_a_hole() {
         (e.kind, &e.regions[..]),
         (TopologyKind::Coalesce, &[1, 2][..])
     );
+    assert_eq!(e.reason.as_str(), "threshold");
     // The films' liquid after = before − what left with the wall (the flow conserves
     // the rest; no border is left to take any).
     let liquid1 = run.thickness_stats().unwrap().liquid_volume;

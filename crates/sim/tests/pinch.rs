@@ -106,6 +106,7 @@ fn pulled_rings_pinch_into_two_discs(n: u32, pull: f64, relax_steps: usize) {
             );
             assert!(gap > CRITICAL, "pinched at h/R {gap} below the limit");
             assert_eq!(e.regions, [0, 1]);
+            assert_eq!(e.reason.as_str(), "neck");
             pinched = Some(rec.report.dt);
             break;
         }

@@ -16,7 +16,7 @@ use super::bursting::is_due;
 use super::config::ScheduledWallBurst;
 use super::error::{Context, RunError};
 use super::hole::Hole;
-use super::topology_events::{TopologyEvent, TopologyKind};
+use super::topology_events::{TopologyEvent, TopologyKind, TopologyReason};
 use super::{BurstReason, SimRun};
 use crate::foam::burst::{burst_inner, burst_outer, Burst};
 use crate::foam::FaceLabels;
@@ -113,8 +113,8 @@ impl SimRun {
     ///
     /// Returns the event (also queued for the next stats line), or `None` when the two
     /// regions share no wall now (one burst or coalesced already). Regions out of
-    /// range, `a == b` and plain meshes are errors. `reason` is why it burst; the
-    /// topology event has no field for it yet, so only pops report it.
+    /// range, `a == b` and plain meshes are errors. `reason` is why it burst, the
+    /// event's reason.
     pub fn pop_wall(
         &mut self,
         a: u32,
@@ -152,7 +152,7 @@ impl SimRun {
             )
         };
         let burst = burst.map_err(|err| RunError::FoamBurst { what: what(), err })?;
-        let event = self.install_burst(burst, kind, regions, &what)?;
+        let event = self.install_burst(burst, kind, reason, regions, &what)?;
         Ok(Some(event))
     }
 
@@ -236,6 +236,7 @@ impl SimRun {
         &mut self,
         burst: Burst,
         kind: TopologyKind,
+        reason: BurstReason,
         regions: Vec<u32>,
         what: &dyn Fn() -> String,
     ) -> Result<TopologyEvent, RunError> {
@@ -340,6 +341,7 @@ impl SimRun {
         self.topology_version += 1;
         let event = TopologyEvent {
             kind,
+            reason: TopologyReason::Burst(reason),
             regions,
             step,
             time,

@@ -14,7 +14,7 @@
 //! (bubble `k` is region `k + 1`): [`labels_for_merging`] decides that at the start.
 
 use super::error::Context;
-use super::{RunError, SimRun, TopologyEvent, TopologyKind};
+use super::{RunError, SimRun, TopologyEvent, TopologyKind, TopologyReason};
 use crate::foam::merge::{components_near, merge_films};
 use crate::foam::FaceLabels;
 use crate::mesh::{Channel, TransferRule, VertexAttributes};
@@ -184,6 +184,11 @@ impl SimRun {
         }
         self.push_topology_event(TopologyEvent {
             kind: TopologyKind::Merge,
+            reason: if report.zipped {
+                TopologyReason::Zip
+            } else {
+                TopologyReason::Contact
+            },
             regions,
             step,
             time,

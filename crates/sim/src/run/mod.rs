@@ -41,7 +41,7 @@ pub use error::RunError;
 pub use hole::HoleFilm;
 pub use record::{BubbleStat, RegionStat, StepOutcome, StepRecord};
 pub use remesher::{remesh_foam_simulation, remesh_simulation, t1_foam_simulation};
-pub use topology_events::{TopologyEvent, TopologyKind};
+pub use topology_events::{TopologyEvent, TopologyKind, TopologyReason};
 pub use wires::NUDGE_PER_STEP;
 
 use crate::dynamics::{SimParams, Simulation, StepReport};
@@ -500,6 +500,7 @@ impl SimRun {
         for t1 in std::mem::take(&mut self.remesh.t1_events) {
             self.push_topology_event(TopologyEvent {
                 kind: TopologyKind::T1,
+                reason: TopologyReason::ShortBorder,
                 regions: t1.regions,
                 step: report.step,
                 time: report.time,

@@ -15,7 +15,7 @@
 //! figures for the catenoid).
 
 use super::error::{Context, RunError};
-use super::{SimRun, TopologyEvent, TopologyKind};
+use super::{SimRun, TopologyEvent, TopologyKind, TopologyReason};
 use crate::geometry::component_volumes;
 use crate::pinch::{cut_at_level, find_neck, rim_distances, Origin};
 use crate::TriangleSoup;
@@ -284,6 +284,7 @@ impl SimRun {
         }
         self.push_topology_event(TopologyEvent {
             kind: TopologyKind::Pinch,
+            reason: TopologyReason::Neck,
             regions: vec![c, far],
             step,
             time,

@@ -81,6 +81,7 @@ fn a_short_border_swaps_in_the_run_with_an_event_and_volumes_kept() {
         .map(|r| r.as_u64().unwrap())
         .collect();
     assert_eq!(regions[..3], [1, 2, 3], "{t1:?}");
+    assert_eq!(t1[0]["reason"], "short_border");
     assert_eq!(run.simulation().unwrap().target_volumes(), &targets[..]);
     // Regions 4 and 5 now share a film; no edge has more than three faces.
     let foam = foam_of(&run);

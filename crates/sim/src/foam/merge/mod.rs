@@ -80,6 +80,9 @@ pub struct MergeReport {
     /// Every new wall's regions, the same way: one, or two where a bubble met a
     /// foam across a border between two of its bubbles.
     pub walls: Vec<[u32; 2]>,
+    /// Whether this merge zipped the sheets beside a wall (the `zip` regions of
+    /// [`merge_films`]) rather than joined separate pieces.
+    pub zipped: bool,
     pub faces_removed: usize,
     pub faces_added: usize,
     /// Old to new vertex ids. New ids whose `new_to_old` entry is at least the old
@@ -219,7 +222,11 @@ pub fn merge_films(
             d,
         ) {
             if plan.walls == [pair] || plan.walls == [[pair[1], pair[0]]] {
-                return Some(commit(plan, positions, triangles, labels, attrs));
+                let report = commit(plan, positions, triangles, labels, attrs);
+                return Some(MergeReport {
+                    zipped: true,
+                    ..report
+                });
             }
         }
     }
@@ -559,6 +566,7 @@ fn commit(
     MergeReport {
         regions: plan.walls[0],
         walls: plan.walls.clone(),
+        zipped: false,
         faces_removed,
         faces_added: s.faces.len(),
         vertices: map,
