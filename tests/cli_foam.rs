@@ -175,3 +175,119 @@ fn remesh_keeps_a_foam_labelled_and_valid() {
     let o = run(&["check", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+fn triple_collide() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/scenes/triple_collide.toml")
+        .display()
+        .to_string()
+}
+
+/// The merge events of a stats run, in order, as (step, regions, reason).
+fn merges(lines: &[serde_json::Value]) -> Vec<(u64, Vec<u64>, String)> {
+    lines
+        .iter()
+        .flat_map(|l| l["events"].as_array().unwrap().clone())
+        .filter(|e| e["event"] == "merge")
+        .map(|e| {
+            let regions = e["regions"].as_array().unwrap();
+            (
+                e["step"].as_u64().unwrap(),
+                regions.iter().map(|r| r.as_u64().unwrap()).collect(),
+                e["reason"].as_str().unwrap().to_owned(),
+            )
+        })
+        .collect()
+}
+
+/// The shipped three-bubble throw (issue 15): the two bubbles on the X axis merge
+/// first (a contact, then the zipping of their sheets), the third joins both lobes
+/// across their border in one merge, and from then on the foam has the triple
+/// bubble's two corners where four borders meet.
+#[test]
+fn triple_collide_scene_merges_two_bubbles_and_then_the_third() {
+    let o = run(&[
+        "simulate",
+        &triple_collide(),
+        "--steps",
+        "125",
+        "--stats",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = stats(&o);
+    assert_eq!(lines.len(), 125);
+    let m = merges(&lines);
+    eprintln!("merges {m:?}");
+    let (first, rest) = m.split_first().expect("a merge");
+    assert_eq!((&first.1[..], &first.2[..]), (&[1, 2][..], "contact"));
+    let (third, zips) = rest.split_last().expect("the third bubble's merge");
+    assert!(zips.iter().all(|z| z.1 == [1, 2] && z.2 == "zip"), "{m:?}");
+    assert_eq!((&third.1[..], &third.2[..]), (&[1, 2, 3][..], "contact"));
+    for l in &lines {
+        let step = l["step"].as_u64().unwrap();
+        assert_eq!(l["regions"].as_array().unwrap().len(), 3);
+        assert!(l["volume_error"].as_f64().unwrap() < 1e-6, "{l}");
+        let corners = l["border_vertices"].as_u64().unwrap();
+        assert_eq!(corners, if step < third.0 { 0 } else { 2 }, "step {step}");
+    }
+    let bubbles = |l: &serde_json::Value| l["bubbles"].as_array().unwrap().len();
+    assert_eq!(bubbles(&lines[0]), 3);
+    assert_eq!(bubbles(&lines[124]), 1, "one foam at the end");
+}
+
+/// ...and the scene's full run ends as the triple bubble: three walls meeting at
+/// 120° along the border (the stats' border angle figures).
+#[test]
+fn triple_collide_scene_relaxes_to_the_triple_bubble() {
+    if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
+        eprintln!("skipped: set BUBBLE_SLOW_TESTS=1");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let o = run(&[
+        "simulate",
+        &triple_collide(),
+        "--export",
+        out.to_str().unwrap(),
+        "--export-every",
+        "1000",
+        "--stats",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = stats(&o);
+    let last = lines.last().unwrap();
+    let (mean, max) = (
+        last["border_angle_mean_dev_deg"].as_f64().unwrap(),
+        last["border_angle_max_dev_deg"].as_f64().unwrap(),
+    );
+    eprintln!(
+        "triple_collide: {} steps, t = {:.2}: border angles off 120° mean {mean:.2}° max {max:.2}°",
+        lines.len(),
+        last["time"].as_f64().unwrap()
+    );
+    assert_eq!(last["border_vertices"], 2);
+    assert!(mean < 2.5 && max < 9.0, "{last}");
+    // The walls: every pair of the three bubbles shares one.
+    let mut labels: Vec<PathBuf> = fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with("_flabel.txt"))
+        .collect();
+    labels.sort();
+    let frame = labels.pop().expect("a labelled export");
+    let text = fs::read_to_string(frame).unwrap();
+    let pairs: std::collections::BTreeSet<(u32, u32)> = text
+        .lines()
+        .skip(2)
+        .map(|l| {
+            let v: Vec<u32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            (v[0].min(v[1]), v[0].max(v[1]))
+        })
+        .collect();
+    for wall in [(1, 2), (1, 3), (2, 3)] {
+        assert!(pairs.contains(&wall), "no wall {wall:?}: {pairs:?}");
+    }
+}
