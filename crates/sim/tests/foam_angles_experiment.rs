@@ -15,7 +15,9 @@
 //!   the step back in that window (mean and least step, the automatic limit against
 //!   the median vertex's, contact retries and clamps), where the remaining deviation
 //!   sits (next to the four-film edges or not), and the vertices whose Gershgorin
-//!   rows set the automatic step, with their worst faces.
+//!   rows set the automatic step, with their worst faces; every 100 steps also the
+//!   four-film edges' lengths and the four largest rows. `EXP_SAVE=PATH` writes the
+//!   end state (OBJ and labels).
 //!
 //! `EXP_REFINE=0.4 EXP_STEPS=3001 EXP_FROZEN=10000 cargo test -p bubble-sim --test
 //! foam_angles_experiment double -- --ignored --nocapture`
@@ -270,6 +272,8 @@ fn hgf_sample_angles() {
                 1.0 / lam[lam.len() / 2].0.sqrt()
             );
             (dt_sum, dt_min, retries, clamped) = (0.0, f64::INFINITY, 0, 0);
+            eprintln!("  4-face edges: {}", four_face_edges(&run));
+            eprintln!("  top rows: {}", top_rows(&run, &lam, 4));
         }
     }
     // Then `EXP_THEN_STEPS` more steps at damping `EXP_THEN_DAMP`, remeshing as before:
@@ -301,6 +305,12 @@ fn hgf_sample_angles() {
     }
     let crossings = find_intersections(run.positions(), run.triangles());
     eprintln!("{name}: {} crossings", crossings.len());
+    // `EXP_SAVE=PATH`: the end state as an OBJ with its labels, for looking into
+    // the remesher's choices without rerunning the dynamics.
+    if let Ok(path) = std::env::var("EXP_SAVE") {
+        let foam = run.simulation().unwrap().to_labelled_soup().unwrap();
+        bubble_sim::io::save_labelled_obj(std::path::Path::new(&path), &foam).unwrap();
+    }
     // Where the deviation is: the 3-face edges with an end on a 4+-face edge (next to
     // HGF's irregular junctions) against the rest.
     let (pos, tris) = (run.positions(), run.triangles());
@@ -455,4 +465,72 @@ fn gershgorin_rows(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<(f64, usize)> {
         .collect();
     lam.sort_by(|a, b| b.0.total_cmp(&a.0));
     lam
+}
+
+/// The edges of four or more faces (HGF's four-film edges) with their lengths in
+/// target edges and their ends' counts of border (3+ face) edges.
+fn four_face_edges(run: &SimRun) -> String {
+    let (pos, tris) = (run.positions(), run.triangles());
+    let mut m: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *m.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let borders = |v: u32| {
+        m.iter()
+            .filter(|(&(a, b), &n)| n >= 3 && (a == v || b == v))
+            .count()
+    };
+    let te = run.target_edge();
+    m.iter()
+        .filter(|(_, &n)| n >= 4)
+        .map(|(&(a, b), &n)| {
+            format!(
+                "{a}-{b} x{n} {:.4} L [{} {}]",
+                pos[a as usize].distance(pos[b as usize]) / te,
+                borders(a),
+                borders(b)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The `k` largest Gershgorin rows: vertex, row, its count of border (3+ face) edges
+/// and its faces' largest and smallest angles (degrees).
+fn top_rows(run: &SimRun, lam: &[(f64, usize)], k: usize) -> String {
+    let (pos, tris) = (run.positions(), run.triangles());
+    let mut m: std::collections::HashMap<(u32, u32), usize> = Default::default();
+    for t in tris {
+        for j in 0..3 {
+            let (a, b) = (t[j], t[(j + 1) % 3]);
+            *m.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    lam.iter()
+        .take(k)
+        .map(|&(l, v)| {
+            let vu = v as u32;
+            let borders = m
+                .iter()
+                .filter(|(&(a, b), &n)| n >= 3 && (a == vu || b == vu))
+                .map(|(_, &n)| n)
+                .collect::<Vec<_>>();
+            let (mut hi, mut lo) = (0.0f64, 180.0f64);
+            for t in tris.iter().filter(|t| t.contains(&vu)) {
+                let p3 = t.map(|u| pos[u as usize]);
+                for j in 0..3 {
+                    let a = (p3[(j + 1) % 3] - p3[j])
+                        .angle_between(p3[(j + 2) % 3] - p3[j])
+                        .to_degrees();
+                    hi = hi.max(a);
+                    lo = lo.min(a);
+                }
+            }
+            format!("v{v} {l:.2e} borders {borders:?} angles {lo:.2}..{hi:.1}")
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }

@@ -461,7 +461,8 @@ fn hgf_sample(steps: usize) {
     assert!(crossings.is_empty(), "{} crossings", crossings.len());
     // Measured 1.20° after 1000 steps at refinement 0.7 and damping 2 (1.23° at
     // t = 2.87 with the collision-safe step and its close-pair test, whose clamped
-    // vertices stop where films close in):
+    // vertices stop where films close in; 1.30° at t = 2.95 since the four-film
+    // chain's vertices slide, within the 1.2–1.5° the mean swings between remeshes):
     // NOT the 1° (see `hgf_sample_1000_steps_with_remeshing`).
     assert!(
         end.border_angle_mean_dev_deg < 1.35,
@@ -504,6 +505,21 @@ fn hgf_sample(steps: usize) {
 /// every 50 steps 1.63°. The remesh itself costs little (1.225° at step 999, 1.245°
 /// after the remesh at 1000); between remeshes a few edges ring (max 25° → 80° → 28°
 /// over 20 steps, the mean 1.23–1.55°).
+///
+/// Since the remesher slides the inner vertices of the four-film chain along it
+/// (`foam/remesh/smooth.rs`; four of the five four-film edges form one chain, whose
+/// edge at a junction had shrunk 0.45 L → 0.19 L in 1000 steps at 0.55), the same
+/// 1000 steps at 0.55 reach t = 2.65 at 1.34° instead of t = 1.73 at 1.63° on the
+/// code just before (the 0.55 figures above are from older code), and at 0.7 this
+/// test measures 1.30° at t = 2.95. Still not 1°: what sets the step now are strips of film between
+/// nearly touching borders (an outer film 0.007 L wide between two borders, caps of
+/// 175–179° whose rows reach 1e5–4e5). Such a strip is stiff for real, not only badly
+/// meshed: moving its two borders apart out of its plane by `z` adds `ℓz²/2w` of area
+/// for a strip `w` wide and `ℓ` long, so its row grows like `1/(w·s)` for edges `s`,
+/// whatever its triangulation; only a topology change (the film's collapse) removes
+/// it. Also tried, not kept: collapsing the chain to the border target and widening
+/// the sliver guard to strips measured across (`sizing.rs`): 0.55 gave t = 2.30,
+/// 1.28°, and 0.7 t = 3.68 but 1.39° at step 1000 (1.20° at step 900).
 #[test]
 fn hgf_sample_1000_steps_with_remeshing() {
     hgf_sample(1000);

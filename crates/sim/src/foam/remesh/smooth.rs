@@ -1,7 +1,8 @@
 //! Tangential relaxation (LosTopos `MeshSmoother`, Botsch & Kobbelt's tangential
 //! Laplacian): a sheet vertex moves toward the area-weighted centroid of its
 //! neighbours (weighted for the sizing field, see `sizing.rs`), projected on its
-//! tangent plane; a border vertex moves only along its
+//! tangent plane; a border vertex (and an inner vertex of a chain of four-film
+//! edges, see [`SmoothTopology::slides`]) moves only along its
 //! border, toward the midpoint of its two border neighbours, projected on the
 //! direction between them, then back onto the circle through the three (the border's
 //! osculating circle, so that sliding neither shortens the border nor cuts into the
@@ -21,6 +22,18 @@ pub const BORDER_KINK_DEG: f64 = 45.0;
 /// once per outer iteration and shared by its passes.
 pub(super) struct SmoothTopology {
     pub kind: Vec<VertexKind>,
+    /// Vertices that slide along their border: [`VertexKind::Border`] ones, and the
+    /// inner vertices of a chain of four-film edges (exactly two incident edges of
+    /// four or more faces and no other border or rim edge), which [`VertexKind`]
+    /// calls corners. Why the latter: the dynamics drifts every border vertex along
+    /// its border, and on HGF's six-bubble sample, four of whose five four-film edges
+    /// form a chain, nothing evened the chain's out: at border refinement 0.55
+    /// (damping 2) its edge at a junction shrank from 0.45 L to 0.19 L in 1,000
+    /// steps, with the chain's caps among the rows that set the automatic step
+    /// (Gershgorin's bound); sliding keeps the four at 0.28–0.32 L, and the same
+    /// 1,000 steps reached t = 2.65 instead of 1.73 (border angles 1.34° instead of
+    /// 1.63°, `tests/foam_angles_experiment.rs`).
+    pub slides: Vec<bool>,
     /// The face count of each vertex's border edges (0 off the borders).
     pub border_degree: Vec<u32>,
     /// The two border neighbours of each border vertex (empty otherwise).
@@ -67,6 +80,10 @@ impl Remesher<'_, '_> {
         }
         SmoothTopology {
             kind: count.iter().map(|c| classify(c[0], c[1], c[2])).collect(),
+            slides: count
+                .iter()
+                .map(|c| c[0] == 2 && c[1] == 0 && (c[2] == 0 || c[2] == 2))
+                .collect(),
             border_degree,
             border_nb,
             start,
@@ -104,8 +121,7 @@ impl Remesher<'_, '_> {
             let p = self.w.pos[vi];
             let kind = topo.kind[vi];
             let delta = match kind {
-                VertexKind::Corner | VertexKind::Rim => continue,
-                VertexKind::Border => {
+                _ if topo.slides[vi] => {
                     let [q0, q1] = topo.border_nb[vi].map(|u| self.w.pos[u as usize]);
                     // A kink in the border (where it turns by more than
                     // BORDER_KINK_DEG) is a feature of its own and stays.
@@ -139,6 +155,7 @@ impl Remesher<'_, '_> {
                     let n = normal[vi].normalize_or_zero();
                     (d - n * n.dot(d)) * step
                 }
+                VertexKind::Border | VertexKind::Corner | VertexKind::Rim => continue,
             };
             if delta.length_squared() <= 1e-30 * self.target * self.target {
                 continue;

@@ -646,3 +646,76 @@ fn bad_border_sizing_parameters_are_errors() {
         assert_eq!(foam, before);
     }
 }
+
+/// The edges of four or more faces with their lengths, and the junctions among their
+/// ends (vertices with three or more border edges) with their positions.
+fn four_film_edges(foam: &LabelledSoup) -> (Vec<f64>, Vec<DVec3>) {
+    let w = Work::new(
+        foam.soup.positions.clone(),
+        foam.soup.triangles.clone(),
+        foam.labels.clone(),
+    );
+    let edges = w.edges();
+    let mut borders = vec![0usize; w.pos.len()];
+    for e in edges.iter().filter(|e| e.degree >= 3) {
+        borders[e.a as usize] += 1;
+        borders[e.b as usize] += 1;
+    }
+    let mut lengths = Vec::new();
+    let mut junctions = Vec::new();
+    for e in edges.iter().filter(|e| e.degree >= 4) {
+        lengths.push(w.pos[e.a as usize].distance(w.pos[e.b as usize]));
+        for v in [e.a, e.b] {
+            if borders[v as usize] >= 3 {
+                junctions.push(w.pos[v as usize]);
+            }
+        }
+    }
+    junctions.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap());
+    junctions.dedup();
+    (lengths, junctions)
+}
+
+/// HGF's sample has a chain of four four-film edges (0.11–0.45 of the mean edge)
+/// whose inner vertices the dynamics drifts along it; the remesher slides them along
+/// the chain like border vertices (`smooth.rs`), so its edges come out even, while
+/// the junctions at its ends, and the isolated four-film edge, stay where they are.
+#[test]
+fn four_film_chain_evens_out_between_fixed_junctions() {
+    let input = hgf_sample();
+    let (l0, j0) = four_film_edges(&input);
+    let params = FoamRemeshParams {
+        border_refinement: 0.55,
+        ..Default::default()
+    };
+    let mut foam = input.clone();
+    let r = remesh_foam(&mut foam, &mut VertexAttributes::new(), &params).unwrap();
+    foam.validate().unwrap();
+    let (l1, j1) = four_film_edges(&foam);
+    let mean = features(&input).mean_edge;
+    let spread = |l: &[f64]| {
+        // The chain is every four-film edge but the longest (the isolated one).
+        let mut s = l.to_vec();
+        s.sort_by(f64::total_cmp);
+        s.pop();
+        (s[0] / mean, s[s.len() - 1] / mean)
+    };
+    let ((lo0, hi0), (lo1, hi1)) = (spread(&l0), spread(&l1));
+    println!(
+        "four-film chain edges {lo0:.3}..{hi0:.3} → {lo1:.3}..{hi1:.3} mean edges; junctions {} → {}; max |ΔV|/V {:.1e}",
+        j0.len(),
+        j1.len(),
+        r.max_region_volume_change
+    );
+    assert_eq!(l0.len(), 5);
+    assert_eq!(l1.len(), 5);
+    assert!(hi0 / lo0 > 3.5, "{lo0} {hi0}");
+    assert!(hi1 / lo1 < 1.25, "{lo1} {hi1}");
+    // Sliding keeps the chain's length (its vertices stay on the circles through
+    // their neighbours) and the junctions exactly.
+    let sum = |l: &[f64]| l.iter().sum::<f64>();
+    assert!((sum(&l1) / sum(&l0) - 1.0).abs() < 0.05);
+    assert_eq!(j0.len(), 4);
+    assert_eq!(j1, j0);
+    assert!(r.max_region_volume_change < 5e-3);
+}
