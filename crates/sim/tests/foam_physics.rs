@@ -511,7 +511,13 @@ fn hgf_sample(steps: usize) {
 /// edge at a junction had shrunk 0.45 L → 0.19 L in 1000 steps at 0.55), the same
 /// 1000 steps at 0.55 reach t = 2.65 at 1.34° instead of t = 1.73 at 1.63° on the
 /// code just before (the 0.55 figures above are from older code), and at 0.7 this
-/// test measures 1.30° at t = 2.95. Still not 1°: what sets the step now are strips of film between
+/// test measures 1.30° at t = 2.95. Run on at 0.55 (2000 steps) the mean first
+/// goes under 1° at step 1400 (0.998°, t = 3.97), then 0.88° at 1700 (t = 4.90),
+/// 0.86° at 1800, 1.02° at 1900, 0.98° at 2000 (t = 5.74; 0.93° on the ordinary
+/// border edges, 3.3° on the 8 next to a four-film edge), with no crossings. By
+/// then the step is set by the one four-film edge between two junctions, which
+/// nothing lengthens: 0.67 L at the start, 0.25 L at step 1000, 0.0012 L at step
+/// 2000 (Gershgorin row 7.9e5, the step down to 1.1e-3). Still not 1°: what sets the step now are strips of film between
 /// nearly touching borders (an outer film 0.007 L wide between two borders, caps of
 /// 175–179° whose rows reach 1e5–4e5). Such a strip is stiff for real, not only badly
 /// meshed: moving its two borders apart out of its plane by `z` adds `ℓz²/2w` of area
