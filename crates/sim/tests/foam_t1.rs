@@ -3,8 +3,10 @@
 //!
 //! The fast test runs the lattice's first 30 steps; the issue's `lattice:3,3,3` for 2,000
 //! steps runs with `BUBBLE_SLOW_TESTS=1` (`LATTICE_STEPS` overrides the count) and
-//! prints its figures (`LATTICE_EVENTS=1` also each T1 event's regions):
-//! `BUBBLE_SLOW_TESTS=1 cargo test -p bubble-sim --test foam_t1 -- --nocapture`.
+//! prints its figures and where the angles' deviation sits (`LATTICE_EVENTS=1` also
+//! each T1 event's regions; `LATTICE_DUMP=DIR` writes the foam at every 100th step;
+//! `LATTICE_REFINE=F` sets the border refinement):
+//! `BUBBLE_SLOW_TESTS=1 cargo test --release -p bubble-sim --test foam_t1 -- --nocapture`.
 
 mod common;
 
@@ -27,6 +29,11 @@ struct Figures {
     secs: f64,
     worst_volume: f64,
     metrics: FoamMetrics,
+    /// The simulated time reached.
+    time: f64,
+    /// The end state and the remeshing target edge.
+    foam: LabelledSoup,
+    target_edge: f64,
 }
 
 fn foam_of(run: &SimRun) -> LabelledSoup {
@@ -48,6 +55,10 @@ fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
         },
         remesh: RemeshConfig {
             every: 10,
+            border_refinement: std::env::var("LATTICE_REFINE")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(RemeshConfig::default().border_refinement),
             t1_threshold: std::env::var("T1_OFF")
                 .is_err()
                 .then_some(DEFAULT_T1_THRESHOLD),
@@ -90,6 +101,10 @@ fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
             if first_crossing.is_none() && !pairs.is_empty() {
                 first_crossing = Some((k, pairs.len()));
             }
+            if let Ok(dir) = std::env::var("LATTICE_DUMP") {
+                let path = std::path::Path::new(&dir).join(format!("step{k:05}.obj"));
+                bubble_sim::io::save_labelled_obj(&path, &foam).unwrap();
+            }
             let m = rec.foam.as_ref();
             eprintln!(
                 "step {k}: t {:.3}, dt {:.2e}, {} faces, {t1} T1, {} crossing pairs, min angle {:.2}°, \
@@ -115,6 +130,9 @@ fn coarsen(foam: LabelledSoup, steps: usize, check: usize) -> Figures {
         secs: start.elapsed().as_secs_f64(),
         worst_volume,
         metrics: FoamMetrics::measure(&foam.soup.positions, &foam.soup.triangles),
+        time: run.time(),
+        foam,
+        target_edge: run.target_edge(),
     }
 }
 
@@ -153,21 +171,23 @@ fn the_lattice_starts_coarsening_through_t1s_clean() {
     assert_eq!(f.metrics.border_edges_4plus, 0);
 }
 
-/// The issue's check, less its angles: 2,000 steps with no crossing, every volume
-/// held and no 4+-face edge left. The issue's "every border within 2° of 120° at the
-/// end" is NOT met and not asserted (the run prints the figures). Measured (test
-/// profile, 2 shared cores under load 9–15) with the collision-safe step and T1 on:
-/// 2,000 steps in 692 s, 462 T1 events, no crossing at any 100th step, volumes within
-/// 9.9e-11, no 4+-face edge, t = 1.79 (automatic step 3.4e-3 at the end), border
-/// angles 6.07° mean / 110° max off 120°, corners 18.4° mean off 109.47°. Most of
-/// the events (about 45 in 300 steps) are one site flipping each pass: the films
-/// 8|13 and 7|17 across the lattice point of cells 4, 5, 7, 8, 13, 14, 16, 17
-/// alternately collapse and are swapped back in, both under the film-collapse size
-/// (a quarter of a target edge), finer than this mesh resolves. Before the film
-/// collapse (same profile, load 15): 18 T1 events, all by step 30, then shrunken
-/// swap films stayed as slivers (min angle 0.00°) and the step fell to 3.6e-7,
-/// t = 0.887 after 2,000 steps, 8.04° / 120° off 120°, 0 crossings. Before the
-/// collision-safe step: first crossing at step 200.
+/// The issue's check: 2,000 steps with no crossing, every volume held, no 4+-face
+/// edge left, and (in the issue's configuration: no `LATTICE_STEPS`, `T1_OFF`,
+/// `DAMPING` or `LATTICE_REFINE` override) the border angles as measured with a small
+/// margin. The issue's "every border within 2° of 120°" is NOT met: measured (release,
+/// 2 shared cores under load ~10, 812 s) with the T1 hysteresis and the fallback
+/// collapse: 198 T1 events, no crossing at any 100th step, volumes within 1.0e-10,
+/// t = 21.1 (automatic step 1.9e-2 at the end, 1.5e-2 at the worst vertex), border
+/// angles 3.29° mean / 19.95° max off 120° (3.3–3.9° mean over the last 700 steps),
+/// corners 6.59° mean / 43.0° max off 109.47°. The rest is the mesh, not a bad site:
+/// per border edge, 82% of the summed deviation is in edges 2–10° off, none over 20°,
+/// the worst spread over the foam; the outer borders (on the curved outer films,
+/// where flat faces meet off the films' tangents by about h/(2R)) average 5.90°, the
+/// inner 4.12°. Before (same test): films made by a swap collapsed back at the next
+/// pass and their borders swapped again (217–462 events), and borders no swap could
+/// take shrank to 1e-4 target edges: the step fell to 1e-4 and 2,000 steps reached
+/// t = 1.79 only, at 6.07° mean / 110° max. `LATTICE_REFINE=0.5` (border refinement)
+/// has 24k faces and a 20× shorter step: not run to the end.
 #[test]
 fn the_lattice_coarsens_for_2000_steps() {
     if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
@@ -180,7 +200,188 @@ fn the_lattice_coarsens_for_2000_steps() {
         .unwrap_or(2000);
     let f = coarsen(lattice(3, 3, 3, 1, LATTICE_EDGE), steps, 100);
     report("lattice:3,3,3,1", &f);
+    diagnose(&f.foam, f.target_edge);
     assert!(f.t1 > 0, "no T1 event");
     assert_eq!(f.first_crossing, None, "films crossed");
     assert_eq!(f.metrics.border_edges_4plus, 0);
+    let overridden = ["LATTICE_STEPS", "T1_OFF", "DAMPING", "LATTICE_REFINE"]
+        .iter()
+        .any(|v| std::env::var(v).is_ok());
+    if !overridden {
+        // Measured: t = 21.1, 3.29° mean (3.3–3.9° over the last 700 steps), 19.95° max.
+        assert!(f.time > 15.0, "t = {}: the step collapsed", f.time);
+        let m = &f.metrics;
+        assert!(m.border_angle_mean_dev_deg < 4.0, "{m:?}");
+        assert!(m.border_angle_max_dev_deg < 30.0, "{m:?}");
+    }
+}
+
+/// Where the border angles' deviation sits (printed by the slow test): a histogram of the
+/// per-angle deviations with each bin's share of the mean, the worst border edges with
+/// their cells and the length of their border, and the vertices that bound the
+/// automatic step (Gershgorin's row bound of `M⁻¹L`).
+fn diagnose(foam: &LabelledSoup, te: f64) {
+    use std::collections::BTreeMap;
+    let (pos, tris) = (&foam.soup.positions, &foam.soup.triangles);
+    let mut edges: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
+    for (f, t) in tris.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            edges.entry((a.min(b), a.max(b))).or_default().push(f);
+        }
+    }
+    let mut adj: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for (&(a, b), fs) in &edges {
+        if fs.len() == 3 {
+            adj.entry(a).or_default().push(b);
+            adj.entry(b).or_default().push(a);
+        }
+    }
+    // The length of the border (chain of 3-face edges between corners) through a–b.
+    let border_len = |a: u32, b: u32| {
+        let mut len = pos[a as usize].distance(pos[b as usize]);
+        for (start, from) in [(a, b), (b, a)] {
+            let (mut prev, mut cur) = (from, start);
+            let mut n = 0;
+            while adj[&cur].len() == 2 && n < 10_000 {
+                let next = if adj[&cur][0] == prev {
+                    adj[&cur][1]
+                } else {
+                    adj[&cur][0]
+                };
+                len += pos[cur as usize].distance(pos[next as usize]);
+                prev = cur;
+                cur = next;
+                n += 1;
+            }
+        }
+        len
+    };
+    let mut devs: Vec<(f64, u32, u32)> = Vec::new();
+    for (&(a, b), fs) in &edges {
+        if fs.len() != 3 {
+            continue;
+        }
+        let sub: Vec<[u32; 3]> = fs.iter().map(|&f| tris[f]).collect();
+        let m = FoamMetrics::measure(pos, &sub);
+        if m.border_angles == 3 {
+            devs.push((m.border_angle_max_dev_deg, a, b));
+        }
+    }
+    devs.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let total: f64 = devs.iter().map(|d| d.0).sum();
+    let bins = [0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0, f64::INFINITY];
+    eprintln!(
+        "diag: {} border edges, target edge {te:.4}; per-edge worst angle off 120°:",
+        devs.len()
+    );
+    for w in bins.windows(2) {
+        let inside: Vec<f64> = devs
+            .iter()
+            .map(|d| d.0)
+            .filter(|&d| d >= w[0] && d < w[1])
+            .collect();
+        eprintln!(
+            "  [{:>4}°, {:>4}°): {:>5} edges, {:5.1}% of the summed deviation",
+            w[0],
+            w[1],
+            inside.len(),
+            100.0 * inside.iter().sum::<f64>() / total.max(1e-300)
+        );
+    }
+    let cells = |a: u32, b: u32| {
+        let mut r: Vec<u32> = edges[&(a, b)]
+            .iter()
+            .flat_map(|&f| foam.labels[f])
+            .collect();
+        r.sort_unstable();
+        r.dedup();
+        r
+    };
+    // The outer borders (one cell is the outside, 0) sit on the curved outer films,
+    // where flat faces meet at a border off the films' tangents by about h/(2R).
+    let (mut outer, mut inner) = (Vec::new(), Vec::new());
+    for &(d, a, b) in &devs {
+        if cells(a, b)[0] == 0 {
+            outer.push(d);
+        } else {
+            inner.push(d);
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    eprintln!(
+        "diag: per-edge worst angle mean: outer borders {} at {:.2}°, inner {} at {:.2}°",
+        outer.len(),
+        mean(&outer),
+        inner.len(),
+        mean(&inner)
+    );
+    for &(d, a, b) in devs.iter().take(12) {
+        eprintln!(
+            "  edge {a}-{b}: {d:.2}° off, cells {:?}, length {:.3} L, its border {:.3} L, at {:.3?}",
+            cells(a, b),
+            pos[a as usize].distance(pos[b as usize]) / te,
+            border_len(a, b) / te,
+            (pos[a as usize] + pos[b as usize]) * 0.5
+        );
+    }
+    // Gershgorin rows as `Dt::Auto` bounds them (σ = 1: step ∝ 1/√λ).
+    let nv = pos.len();
+    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    let mut min_angle = vec![180.0f64; nv];
+    for t in tris {
+        let p3 = t.map(|v| pos[v as usize]);
+        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
+        for k in 0..3 {
+            let (i, j, l) = (
+                t[k] as usize,
+                t[(k + 1) % 3] as usize,
+                t[(k + 2) % 3] as usize,
+            );
+            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
+            let wij = 0.5 * u.dot(w) / u.cross(w).length();
+            diag[i] -= wij;
+            diag[j] -= wij;
+            abs[i] += wij.abs();
+            abs[j] += wij.abs();
+            mass[t[k] as usize] += a2 / 6.0;
+            let ang = u.angle_between(w).to_degrees();
+            for &v in t {
+                min_angle[v as usize] = min_angle[v as usize].min(ang);
+            }
+        }
+    }
+    let mut lam: Vec<(f64, usize)> = (0..nv)
+        .filter(|&i| mass[i] > 0.0)
+        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
+        .collect();
+    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
+    eprintln!(
+        "diag: step limit 1/√λ: worst {:.2e}, 10th {:.2e}, median {:.2e}",
+        1.0 / lam[0].0.sqrt(),
+        1.0 / lam[9.min(lam.len() - 1)].0.sqrt(),
+        1.0 / lam[lam.len() / 2].0.sqrt()
+    );
+    for &(l, v) in lam.iter().take(6) {
+        let mut r: Vec<u32> = tris
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.contains(&(v as u32)))
+            .flat_map(|(f, _)| foam.labels[f])
+            .collect();
+        r.sort_unstable();
+        r.dedup();
+        let shortest = edges
+            .keys()
+            .filter(|&&(a, b)| a as usize == v || b as usize == v)
+            .map(|&(a, b)| pos[a as usize].distance(pos[b as usize]))
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "  v{v}: 1/√λ {:.2e}, shortest edge {:.3} L, smallest angle {:.2}°, border edges {}, cells {r:?}",
+            1.0 / l.sqrt(),
+            shortest / te,
+            min_angle[v],
+            adj.get(&(v as u32)).map_or(0, |a| a.len()),
+        );
+    }
 }

@@ -8,7 +8,7 @@ use crate::dynamics::Simulation;
 use crate::foam::intersect::find_intersections;
 use crate::foam::remesh::{
     remesh_foam_arrays, t1_transitions_arrays, FoamRemeshParams, FoamRemeshReport, T1Event,
-    T1Params, T1Report,
+    T1Memory, T1Params, T1Report,
 };
 use crate::geometry::quality::MeshQuality;
 use crate::mesh::{restoring_scales, Channel, TransferRule, VertexAttributes};
@@ -25,6 +25,8 @@ pub(super) struct Remesher {
     pub(super) t1: Option<T1Params>,
     /// T1 operations since the run last took them (for its topology events).
     pub(super) t1_events: Vec<T1Event>,
+    /// What the T1 passes made, from one pass to the next.
+    pub(super) t1_memory: T1Memory,
 }
 
 impl Remesher {
@@ -51,6 +53,7 @@ impl Remesher {
             border_refinement: crate::foam::remesh::DEFAULT_BORDER_REFINEMENT,
             t1: None,
             t1_events: Vec::new(),
+            t1_memory: T1Memory::default(),
         })
     }
 
@@ -72,7 +75,13 @@ impl Remesher {
             let mut swapped = false;
             if let Some(t1_params) = &self.t1 {
                 let target = self.params.target_edge.unwrap_or(report.target_edge);
-                let t1 = t1_foam_simulation(sim, target, t1_params, Some(thickness))?;
+                let t1 = t1_foam_simulation(
+                    sim,
+                    target,
+                    t1_params,
+                    &mut self.t1_memory,
+                    Some(thickness),
+                )?;
                 swapped = !t1.events.is_empty();
                 self.t1_events.extend(t1.events);
             }
@@ -270,11 +279,13 @@ fn creates_intersections(sim: &Simulation, soup: &TriangleSoup) -> bool {
 /// its remeshing: short borders swap, invalid junctions split. Velocity, component and
 /// thickness are carried as in [`remesh_foam_simulation`]; when anything changed the
 /// simulation is rebuilt and its region volumes projected back onto their targets
-/// (which the T1 leaves as they were), keeping `∫h dA` as the pass left it.
+/// (which the T1 leaves as they were), keeping `∫h dA` as the pass left it. `memory`
+/// carries what earlier passes of the run made (see [`T1Memory`]).
 pub fn t1_foam_simulation(
     sim: &mut Simulation,
     target_edge: f64,
     params: &T1Params,
+    memory: &mut T1Memory,
     mut thickness: Option<&mut Vec<f64>>,
 ) -> Result<T1Report, RunError> {
     let (mut labels, mut soup, mut velocities, mut component) = foam_edit_input(sim)?;
@@ -287,6 +298,7 @@ pub fn t1_foam_simulation(
         &mut attrs,
         target_edge,
         params,
+        memory,
     )
     .map_err(RunError::FoamRemesher)?;
     drop(attrs);

@@ -29,8 +29,8 @@ mod tests;
 mod work;
 
 pub use t1::{
-    t1_transitions, t1_transitions_arrays, T1Event, T1Kind, T1Params, T1Report,
-    DEFAULT_T1_THRESHOLD,
+    t1_transitions, t1_transitions_arrays, t1_transitions_remembering, T1Event, T1Kind, T1Memory,
+    T1Params, T1Report, DEFAULT_T1_THRESHOLD,
 };
 
 use std::time::Instant;

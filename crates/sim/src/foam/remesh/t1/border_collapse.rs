@@ -31,12 +31,14 @@ use crate::mesh::VertexAttributes;
 
 /// The regions of the swap: the ring around the vanished border, then the two caps
 /// that now share a film.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Swap {
     pub ring: [u32; 3],
     pub caps: [u32; 2],
     pub faces_removed: usize,
     pub faces_added: usize,
+    /// The longest side of the new film.
+    pub film_side: f64,
 }
 
 /// Replaces the border `curve` (its vertices from corner to corner, ≥ 2) by a
@@ -278,11 +280,15 @@ pub(super) fn collapse_border(
         journal.undo(w);
         return None;
     }
+    let film_side = (0..3)
+        .map(|k| w.pos[q_of[k] as usize].distance(w.pos[q_of[(k + 1) % 3] as usize]))
+        .fold(0.0, f64::max);
     Some(Swap {
         ring,
         caps: [d, e],
         faces_removed: removed,
         faces_added: added,
+        film_side,
     })
 }
 

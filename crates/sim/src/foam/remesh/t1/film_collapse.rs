@@ -22,18 +22,20 @@
 use glam::DVec3;
 
 use super::super::work::Work;
-use super::local::{crosses, locally_closed, Journal};
+use super::local::{crosses, locally_closed, pair, Journal};
 use crate::mesh::VertexAttributes;
 
 /// The live faces of `w` (below `before`: not made by this pass) that are a whole
-/// film: all three edges Plateau borders (three faces), each shorter than `short`.
-pub(super) fn small_films(w: &Work, short: f64, before: usize) -> Vec<u32> {
+/// film: all three edges Plateau borders (three faces), each shorter than
+/// `short(film)` for the face's (sorted) regions.
+pub(super) fn small_films(w: &Work, before: usize, short: impl Fn([u32; 2]) -> f64) -> Vec<u32> {
     let mut out = Vec::new();
     for f in 0..before.min(w.tris.len()) {
         if !w.face_live[f] {
             continue;
         }
         let t = w.tris[f];
+        let short = short(pair(w.labels[f]));
         let small = (0..3).all(|k| {
             let (a, b) = (t[k], t[(k + 1) % 3]);
             w.pos[a as usize].distance(w.pos[b as usize]) < short && w.edge_faces(a, b).len() == 3
@@ -57,6 +59,20 @@ pub(super) fn collapse_film(
         return None;
     }
     let s = w.tris[f as usize];
+    collapse_to_centroid(w, attrs, &s, 3)
+}
+
+/// Collapses the vertices `s` (a film's corners, a border's vertices) to their
+/// centroid: the faces with two or more of them go, the others follow their vertex.
+/// Refused (`None`, nothing changed) when an edge at the merged vertex would carry
+/// more than `max_faces` faces, two faces would coincide, a region would not close
+/// or a new face would cross another one.
+pub(super) fn collapse_to_centroid(
+    w: &mut Work,
+    attrs: &mut VertexAttributes,
+    s: &[u32],
+    max_faces: u32,
+) -> Option<(u32, Journal)> {
     let in_s = |v: u32| s.contains(&v);
     let mut touching: Vec<u32> = s
         .iter()
@@ -67,17 +83,21 @@ pub(super) fn collapse_film(
     let (gone, kept): (Vec<u32>, Vec<u32>) = touching
         .into_iter()
         .partition(|&g| w.tris[g as usize].iter().filter(|&&u| in_s(u)).count() >= 2);
-    let x_pos = s.iter().map(|&v| w.pos[v as usize]).sum::<DVec3>() / 3.0;
+    let x_pos = s.iter().map(|&v| w.pos[v as usize]).sum::<DVec3>() / s.len() as f64;
     let comp = w.component[s[0] as usize];
     let mut journal = Journal::default();
-    // The attributes of the merged vertex: the mean of the three corners.
-    let m = w.add_vertex(x_pos, comp);
-    attrs.push_blend(s[0], s[1], (0.5, 0.5), (0.5, 0.5));
-    journal.verts_added.push(m);
-    w.vert_live[m as usize] = false;
-    let x = w.add_vertex(x_pos, comp);
-    attrs.push_blend(m, s[2], (2.0 / 3.0, 1.0 / 3.0), (2.0 / 3.0, 1.0 / 3.0));
-    journal.verts_added.push(x);
+    // The attributes of the merged vertex: the running mean of the vertices.
+    let mut x = s[0];
+    for (k, &v) in s.iter().enumerate().skip(1) {
+        if k > 1 {
+            w.vert_live[x as usize] = false;
+        }
+        let wk = 1.0 / (k + 1) as f64;
+        let y = w.add_vertex(x_pos, comp);
+        attrs.push_blend(x, v, (1.0 - wk, wk), (1.0 - wk, wk));
+        journal.verts_added.push(y);
+        x = y;
+    }
     let faces_removed = gone.len();
     for &g in &gone {
         journal.kill(w, g);
@@ -88,7 +108,7 @@ pub(super) fn collapse_film(
         journal.kill(w, g);
         journal.add(w, t, l);
     }
-    for v in s {
+    for &v in s {
         journal.kill_vertex(w, v);
     }
     let around: Vec<u32> = w.neighbors(x).iter().map(|e| e.0).collect();
@@ -105,7 +125,7 @@ pub(super) fn collapse_film(
     let duplicate = sets.windows(2).any(|p| p[0] == p[1]);
     let fine = !duplicate
         && faces_removed > 0
-        && w.neighbors(x).iter().all(|e| e.1 <= 3)
+        && w.neighbors(x).iter().all(|e| e.1 <= max_faces)
         && locally_closed(w, &[x])
         && locally_closed(w, &around)
         && !crosses(w, &journal.added);

@@ -128,15 +128,23 @@ struct Candidate {
     release: f64,
 }
 
-/// Resolves the invalid junction at `x` by the best pop (see the module notes).
-/// Returns the region pulled off and the faces removed / added, or `None` when no
-/// pop stays closed and crossing-free (then nothing changed).
+/// A pop done: the region pulled off, the faces removed and added, and the two
+/// vertices `x` became (the new border or film edge between them).
+pub(super) struct Popped {
+    pub region: u32,
+    pub removed: usize,
+    pub added: usize,
+    pub verts: [u32; 2],
+}
+
+/// Resolves the invalid junction at `x` by the best pop (see the module notes), or
+/// `None` when no pop stays closed and crossing-free (then nothing changed).
 pub(super) fn resolve(
     w: &mut Work,
     attrs: &mut VertexAttributes,
     x: u32,
     delta: f64,
-) -> Option<(u32, usize, usize)> {
+) -> Option<Popped> {
     let around: Vec<u32> = w.neighbors(x).iter().map(|e| e.0).collect();
     let nearest = around
         .iter()
@@ -177,6 +185,11 @@ pub(super) fn resolve(
     }
     let c = best?;
     let mut j = Journal::default();
-    pop_vertex(w, attrs, x, c.region, c.dir, delta, &mut j);
-    Some((c.region, j.killed.len(), j.added.len()))
+    let verts = pop_vertex(w, attrs, x, c.region, c.dir, delta, &mut j);
+    Some(Popped {
+        region: c.region,
+        removed: j.killed.len(),
+        added: j.added.len(),
+        verts,
+    })
 }

@@ -322,3 +322,120 @@ fn a_film_that_shrank_back_collapses_into_the_old_border() {
     });
     assert!(ring_border, "the ring's border is back");
 }
+
+/// The hysteresis: the film a swap made, remembered, survives shrinking to 0.7 of its
+/// size although it is under the film-collapse size, where a pass without the memory
+/// collapses it; shrunk to 0.3 it collapses with the memory too, and the border that
+/// replaces it is remembered in turn.
+#[test]
+fn a_remembered_film_collapses_only_once_it_has_shrunk() {
+    let mut foam = short_border_foam(1.0);
+    let mut memory = T1Memory::default();
+    let params = T1Params { threshold: 2.5 };
+    let swap = t1_transitions_remembering(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        0.1,
+        &params,
+        &mut memory,
+    )
+    .unwrap();
+    assert!(swap.events.iter().any(|e| e.kind == T1Kind::BorderSwap));
+    // The film between the caps: its one face's corners.
+    let corners = |foam: &LabelledSoup| {
+        let film: Vec<usize> = (0..foam.labels.len())
+            .filter(|&f| local::pair(foam.labels[f]) == [4, 5])
+            .collect();
+        assert_eq!(film.len(), 1, "the swap makes a one-face film");
+        foam.soup.triangles[film[0]]
+    };
+    let side = |foam: &LabelledSoup| {
+        let p = corners(foam).map(|v| foam.soup.positions[v as usize]);
+        (0..3)
+            .map(|k| p[k].distance(p[(k + 1) % 3]))
+            .fold(0.0, f64::max)
+    };
+    let born = side(&foam);
+    assert_eq!(memory.films, vec![([4, 5], born)]);
+    let shrink = |foam: &mut LabelledSoup, factor: f64| {
+        let t = corners(foam);
+        let c = t
+            .iter()
+            .map(|&v| foam.soup.positions[v as usize])
+            .sum::<DVec3>()
+            / 3.0;
+        for v in t {
+            let q = &mut foam.soup.positions[v as usize];
+            *q = c + (*q - c) * factor;
+        }
+    };
+    // A target edge that puts the film-collapse size (a quarter of it) at 2× the
+    // film's sides when made, so only the memory keeps the film.
+    let target = 8.0 * born;
+    let small = T1Params { threshold: 0.25 };
+    shrink(&mut foam, 0.7);
+    assert_clean(&foam, "shrunk to 0.7");
+    let collapses = |r: &T1Report| {
+        r.events
+            .iter()
+            .filter(|e| e.kind == T1Kind::FilmCollapse)
+            .count()
+    };
+    let mut forgetful = foam.clone();
+    let r = t1_transitions(&mut forgetful, &mut VertexAttributes::new(), target, &small).unwrap();
+    assert_eq!(collapses(&r), 1, "without the memory: {r:?}");
+    let r = t1_transitions_remembering(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        target,
+        &small,
+        &mut memory,
+    )
+    .unwrap();
+    assert_eq!(collapses(&r), 0, "with the memory: {r:?}");
+    assert!(
+        (side(&foam) / born - 0.7).abs() < 1e-9,
+        "the film is as it was"
+    );
+    assert_eq!(memory.films.len(), 1, "and still remembered");
+    shrink(&mut foam, 0.3 / 0.7);
+    let r = t1_transitions_remembering(
+        &mut foam,
+        &mut VertexAttributes::new(),
+        target,
+        &small,
+        &mut memory,
+    )
+    .unwrap();
+    assert_eq!(collapses(&r), 1, "shrunk to 0.3: {r:?}");
+    assert_clean(&foam, "after the collapse");
+    assert!(memory.films.is_empty(), "{memory:?}");
+    assert_eq!(memory.borders.len(), 1, "{memory:?}");
+}
+
+/// The fallback of a refused swap: the short axis border collapsed to a point and
+/// popped leaves a clean foam (Plateau junctions only, no crossing, every region
+/// closed) and one fewer border of the ring 1, 2, 3 at that place.
+#[test]
+fn a_vanishing_border_collapses_and_pops_clean() {
+    let mut foam = short_border_foam(1.0);
+    let mut w = Work::new(
+        foam.soup.positions.clone(),
+        foam.soup.triangles.clone(),
+        foam.labels.clone(),
+    );
+    let curve = border_curves(&w)
+        .into_iter()
+        .find(|c| ring_of(&w, c[0], c[1]) == Some([1, 2, 3]) && curve_length(&w, c) < 0.25)
+        .expect("the axis border");
+    let mut attrs = VertexAttributes::new();
+    let (event, _) = collapse_and_pop(&mut w, &mut attrs, &curve, 0.05).expect("collapse and pop");
+    assert_eq!(event.kind, T1Kind::BorderCollapse);
+    let mut rest = event.regions[1..].to_vec();
+    rest.sort_unstable();
+    assert_eq!(rest.len(), 4, "{event:?}");
+    assert!(curve.iter().all(|&v| !w.vert_live[v as usize]));
+    let (f, _, _) = compact(w, foam.regions);
+    foam = f;
+    assert_clean(&foam, "after the collapse and pop");
+}
