@@ -160,7 +160,7 @@ fn report(name: &str, f: &Figures) {
 }
 
 /// The first 30 steps of the lattice: the burst of T1s that opens its
-/// four-cell edges (measured: 19 events, 11 by step 10; 6 s of CPU), with no
+/// four-cell edges (measured: 21 events, 12.5 s in the test profile under load), with no
 /// crossing at the checks and every volume held at every step.
 #[test]
 fn the_lattice_starts_coarsening_through_t1s_clean() {
