@@ -186,8 +186,8 @@ fn the_lattice_starts_coarsening_through_t1s_clean() {
 /// inner 4.12°. Before (same test): films made by a swap collapsed back at the next
 /// pass and their borders swapped again (217–462 events), and borders no swap could
 /// take shrank to 1e-4 target edges: the step fell to 1e-4 and 2,000 steps reached
-/// t = 1.79 only, at 6.07° mean / 110° max. `LATTICE_REFINE=0.5` (border refinement)
-/// has 24k faces and a 20× shorter step: not run to the end.
+/// t = 1.79 only, at 6.07° mean / 110° max. Finer faces at the borders stall the
+/// step on slivers: `LATTICE_REFINE=0.7` (15.4k faces) reached t = 0.34 in 700 steps.
 #[test]
 fn the_lattice_coarsens_for_2000_steps() {
     if std::env::var("BUBBLE_SLOW_TESTS").map_or(true, |v| v != "1") {
