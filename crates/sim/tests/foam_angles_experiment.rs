@@ -30,7 +30,7 @@ use bubble_sim::foam::measure::FoamMetrics;
 use bubble_sim::foam::shapes::{double_bubble, double_edge};
 use bubble_sim::foam::LabelledSoup;
 use bubble_sim::run::SimRun;
-use common::{fit_sphere, run_of, stretched, wall_areas};
+use common::{fit_sphere, gershgorin_rows, run_of, stretched, wall_areas};
 use glam::DVec3;
 
 fn env(name: &str, default: f64) -> f64 {
@@ -434,37 +434,6 @@ fn hgf_sample_angles() {
         (s_near + s_far) / (c_near + c_far) as f64,
         top / sorted.len() as f64
     );
-}
-
-/// Gershgorin's row bounds of `M⁻¹L` per vertex, largest first (what `Dt::Auto`
-/// takes the largest of: its step is `1/√λ` at σ = 1).
-fn gershgorin_rows(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<(f64, usize)> {
-    let nv = pos.len();
-    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
-    for t in tris {
-        let p3 = t.map(|v| pos[v as usize]);
-        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
-        for k in 0..3 {
-            let (i, j, l) = (
-                t[k] as usize,
-                t[(k + 1) % 3] as usize,
-                t[(k + 2) % 3] as usize,
-            );
-            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
-            let wij = 0.5 * u.dot(w) / u.cross(w).length();
-            diag[i] -= wij;
-            diag[j] -= wij;
-            abs[i] += wij.abs();
-            abs[j] += wij.abs();
-            mass[t[k] as usize] += a2 / 6.0;
-        }
-    }
-    let mut lam: Vec<(f64, usize)> = (0..nv)
-        .filter(|&i| mass[i] > 0.0)
-        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
-        .collect();
-    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
-    lam
 }
 
 /// The edges of four or more faces (HGF's four-film edges) with their lengths in

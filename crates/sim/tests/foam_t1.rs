@@ -19,7 +19,7 @@ use bubble_sim::foam::remesh::DEFAULT_T1_THRESHOLD;
 use bubble_sim::foam::shapes::{lattice, LATTICE_EDGE};
 use bubble_sim::foam::LabelledSoup;
 use bubble_sim::run::{RemeshConfig, RunConfig, SimRun};
-use common::foam_input;
+use common::{foam_input, gershgorin_rows};
 
 struct Figures {
     t1: usize,
@@ -326,36 +326,17 @@ fn diagnose(foam: &LabelledSoup, te: f64) {
         );
     }
     // Gershgorin rows as `Dt::Auto` bounds them (σ = 1: step ∝ 1/√λ).
-    let nv = pos.len();
-    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
-    let mut min_angle = vec![180.0f64; nv];
+    let lam = gershgorin_rows(pos, tris);
+    let mut min_angle = vec![180.0f64; pos.len()];
     for t in tris {
-        let p3 = t.map(|v| pos[v as usize]);
-        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
         for k in 0..3 {
-            let (i, j, l) = (
-                t[k] as usize,
-                t[(k + 1) % 3] as usize,
-                t[(k + 2) % 3] as usize,
-            );
-            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
-            let wij = 0.5 * u.dot(w) / u.cross(w).length();
-            diag[i] -= wij;
-            diag[j] -= wij;
-            abs[i] += wij.abs();
-            abs[j] += wij.abs();
-            mass[t[k] as usize] += a2 / 6.0;
-            let ang = u.angle_between(w).to_degrees();
+            let [i, j, l] = [0, 1, 2].map(|o| pos[t[(k + o) % 3] as usize]);
+            let ang = (i - l).angle_between(j - l).to_degrees();
             for &v in t {
                 min_angle[v as usize] = min_angle[v as usize].min(ang);
             }
         }
     }
-    let mut lam: Vec<(f64, usize)> = (0..nv)
-        .filter(|&i| mass[i] > 0.0)
-        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
-        .collect();
-    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
     eprintln!(
         "diag: step limit 1/√λ: worst {:.2e}, 10th {:.2e}, median {:.2e}",
         1.0 / lam[0].0.sqrt(),

@@ -139,3 +139,34 @@ pub fn stretched(mut foam: LabelledSoup) -> LabelledSoup {
     }
     foam
 }
+
+/// Gershgorin's row bounds of `M⁻¹L` per vertex, largest first (what `Dt::Auto`
+/// takes the largest of: its step is `1/√λ` at σ = 1).
+pub fn gershgorin_rows(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<(f64, usize)> {
+    let nv = pos.len();
+    let (mut diag, mut abs, mut mass) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    for t in tris {
+        let p3 = t.map(|v| pos[v as usize]);
+        let a2 = (p3[1] - p3[0]).cross(p3[2] - p3[0]).length();
+        for k in 0..3 {
+            let (i, j, l) = (
+                t[k] as usize,
+                t[(k + 1) % 3] as usize,
+                t[(k + 2) % 3] as usize,
+            );
+            let (u, w) = (pos[i] - pos[l], pos[j] - pos[l]);
+            let wij = 0.5 * u.dot(w) / u.cross(w).length();
+            diag[i] -= wij;
+            diag[j] -= wij;
+            abs[i] += wij.abs();
+            abs[j] += wij.abs();
+            mass[t[k] as usize] += a2 / 6.0;
+        }
+    }
+    let mut lam: Vec<(f64, usize)> = (0..nv)
+        .filter(|&i| mass[i] > 0.0)
+        .map(|i| ((diag[i].abs() + abs[i]) / mass[i], i))
+        .collect();
+    lam.sort_by(|a, b| b.0.total_cmp(&a.0));
+    lam
+}

@@ -375,6 +375,10 @@ fn a_remembered_film_collapses_only_once_it_has_shrunk() {
     let small = T1Params { threshold: 0.25 };
     shrink(&mut foam, 0.7);
     assert_clean(&foam, "shrunk to 0.7");
+    let remembering = |foam: &mut LabelledSoup, memory: &mut T1Memory| {
+        t1_transitions_remembering(foam, &mut VertexAttributes::new(), target, &small, memory)
+            .unwrap()
+    };
     let collapses = |r: &T1Report| {
         r.events
             .iter()
@@ -384,14 +388,7 @@ fn a_remembered_film_collapses_only_once_it_has_shrunk() {
     let mut forgetful = foam.clone();
     let r = t1_transitions(&mut forgetful, &mut VertexAttributes::new(), target, &small).unwrap();
     assert_eq!(collapses(&r), 1, "without the memory: {r:?}");
-    let r = t1_transitions_remembering(
-        &mut foam,
-        &mut VertexAttributes::new(),
-        target,
-        &small,
-        &mut memory,
-    )
-    .unwrap();
+    let r = remembering(&mut foam, &mut memory);
     assert_eq!(collapses(&r), 0, "with the memory: {r:?}");
     assert!(
         (side(&foam) / born - 0.7).abs() < 1e-9,
@@ -399,14 +396,7 @@ fn a_remembered_film_collapses_only_once_it_has_shrunk() {
     );
     assert_eq!(memory.films.len(), 1, "and still remembered");
     shrink(&mut foam, 0.3 / 0.7);
-    let r = t1_transitions_remembering(
-        &mut foam,
-        &mut VertexAttributes::new(),
-        target,
-        &small,
-        &mut memory,
-    )
-    .unwrap();
+    let r = remembering(&mut foam, &mut memory);
     assert_eq!(collapses(&r), 1, "shrunk to 0.3: {r:?}");
     assert_clean(&foam, "after the collapse");
     assert!(memory.films.is_empty(), "{memory:?}");
