@@ -193,7 +193,13 @@ pub(super) fn write_mesh(path: &Path, mesh: &SceneMirror) -> Result<(), MeshIoEr
         film_of_vertex: &mesh.films.of_vertex,
         ior: &ior,
     };
-    bubble_sim::io::save_film_glb(path, &soup, None, None, &film)
+    // A foam's sheets by region pair, as `bubble simulate` writes them, while every
+    // face has its pair (an opening hole's faces have none: one plain mesh then).
+    let labels = mesh
+        .labels
+        .as_deref()
+        .filter(|l| l.labels.len() == soup.triangles.len());
+    bubble_sim::io::save_film_glb(path, &soup, labels, None, &film)
 }
 
 /// Where exports go: beside the scene file, else the working directory.

@@ -1,7 +1,8 @@
 //! The window's mesh export (`exports::write_mesh`) against `bubble simulate
 //! --export-format glb` (`SimRun::export_to`, what the CLI calls per frame): the same
 //! two bubbles of film index 1.33 and 1.45, read back with the gltf crate, carry each
-//! its own index in both files (not the first bubble's for all).
+//! its own index in both files (not the first bubble's for all); and a double bubble
+//! comes out of both as the same labelled foam.
 
 use super::exports::write_mesh;
 use super::scene_state::SceneMirror;
@@ -48,22 +49,23 @@ fn film_ior_by_side(path: &Path) -> (Vec<f32>, Vec<f32>, usize) {
     (left, right, thickness)
 }
 
-#[test]
-fn the_window_exports_each_bubbles_film_index_as_bubble_simulate_does() {
-    let scene = Scene {
-        file: parse_scene_text(TWO, "two.toml").unwrap(),
+fn scene_of(text: &str, name: &str) -> Scene {
+    Scene {
+        file: parse_scene_text(text, name).unwrap(),
         base_dir: ".".into(),
-        name: "two.toml".into(),
-    };
-    let dir = tempfile::tempdir().unwrap();
+        name: name.into(),
+    }
+}
 
-    // The CLI's frame.
+/// The scene's first frame as the CLI exports it (`cli.glb`) and as the window's
+/// "Mesh .glb" does from the simulation thread's first snapshot with a topology
+/// (`window.glb`), with the window's mirror for further exports.
+fn export_both(scene: Scene, dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, SceneMirror) {
     let mut run = build_run(&scene).unwrap();
     run.step().unwrap();
-    let cli = dir.path().join("cli.glb");
+    let cli = dir.join("cli.glb");
     assert!(run.export_to(&cli).unwrap());
 
-    // The window's: its mirror of the simulation thread's snapshots.
     let bubbles = bubble_scene::world::load_bubbles(&scene).unwrap();
     let mut window = SceneMirror::new(scene.clone());
     window.set_bubble_ior(&bubbles.ior);
@@ -81,8 +83,36 @@ fn the_window_exports_each_bubbles_film_index_as_bubble_simulate_does() {
         assert!(start.elapsed() < Duration::from_secs(30), "no snapshot");
         std::thread::sleep(Duration::from_millis(5));
     }
-    let win = dir.path().join("window.glb");
+    let win = dir.join("window.glb");
     write_mesh(&win, &window).unwrap();
+    (cli, win, window)
+}
+
+#[test]
+fn the_window_exports_a_foam_with_its_region_labels_as_bubble_simulate_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_of(
+        "[simulation]\nremesh_every = 0\ndt = 0.002\n[[cluster]]\nmesh = \"double:1,1\"\n",
+        "double.toml",
+    );
+    let (cli, win, _) = export_both(scene, dir.path());
+    let read = |p: &Path| {
+        bubble_sim::io::load_labelled_gltf(p)
+            .unwrap()
+            .unwrap_or_else(|| panic!("{}: no region labels", p.display()))
+    };
+    let (a, b) = (read(&cli), read(&win));
+    assert_eq!(a.regions, 3);
+    assert_eq!(b.labels, a.labels);
+    assert_eq!(b.soup.triangles.len(), a.soup.triangles.len());
+    // The shared wall is there.
+    assert!(b.labels.iter().any(|&l| l == [1, 2] || l == [2, 1]));
+}
+
+#[test]
+fn the_window_exports_each_bubbles_film_index_as_bubble_simulate_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cli, win, mut window) = export_both(scene_of(TWO, "two.toml"), dir.path());
 
     for path in [&cli, &win] {
         let (left, right, thickness) = film_ior_by_side(path);

@@ -12,6 +12,7 @@ use bubble_render::film::FilmLuts;
 use bubble_render::sim_geometry::{split_films, FilmParts};
 use bubble_render::tracer::{GroundPlane, PropMesh, SceneGeometry};
 use bubble_scene::scene::Scene;
+use bubble_sim::foam::FaceLabels;
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -26,6 +27,9 @@ pub(super) struct SceneMirror {
     pub(super) bubble_ids: Vec<usize>,
     /// Which film each vertex belongs to and each film's refractive index.
     pub(super) films: Arc<FilmParts>,
+    /// A foam's region labels of the simulated faces (the first faces; opening holes'
+    /// come after them and have none), for the mesh export.
+    pub(super) labels: Option<Arc<FaceLabels>>,
     /// The film index of each loaded bubble (by component, as the scene gives them): the
     /// films the colour tables are built for, as `bubble render` builds them.
     bubble_ior: Vec<f64>,
@@ -64,6 +68,7 @@ impl SceneMirror {
             component: Arc::new(Vec::new()),
             bubble_ids: Vec::new(),
             films: Arc::new(FilmParts::default()),
+            labels: None,
             bubble_ior: Vec::new(),
             ior_override: None,
             luts: None,
@@ -93,6 +98,9 @@ impl SceneMirror {
         }
         if let Some(f) = snap.films {
             self.films = f;
+        }
+        if let Some(l) = snap.labels {
+            self.labels = l;
         }
         let new_thickness = snap.thickness_nm.is_some();
         if let Some(t) = snap.thickness_nm {

@@ -22,6 +22,7 @@ fn snapshot(positions: Vec<Vec3>) -> Snapshot {
         thickness_nm: None,
         component: None,
         films: None,
+        labels: None,
         bubble_ids: vec![0],
         events: Vec::new(),
         step: 1,

@@ -12,6 +12,7 @@ use bubble_render::sim_geometry::{FilmParts, FlatFilms};
 use bubble_render::tracer::PropMesh;
 use bubble_scene::scene::Scene;
 use bubble_sim::dynamics::{SimParams, StepReport};
+use bubble_sim::foam::FaceLabels;
 use bubble_sim::run::{BurstEvent, BurstReason, RunInput, SimRun};
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
@@ -83,6 +84,10 @@ pub struct Snapshot {
     /// bubbles', then each opening hole's), with every topology change: what shades each
     /// bubble with its own film.
     pub films: Option<Arc<FilmParts>>,
+    /// A foam's region labels of the simulated faces (the first ones; opening holes
+    /// have none), with every topology change: `Some(None)` when the run is not a foam,
+    /// so exports write it as `bubble simulate` does.
+    pub labels: Option<Option<Arc<FaceLabels>>>,
     /// Scene index of each live bubble, by component.
     pub bubble_ids: Vec<usize>,
     /// Pops since the previous snapshot.
@@ -177,6 +182,7 @@ fn merge(older: Snapshot, newer: Snapshot) -> Snapshot {
         triangles: newer.triangles.or(older.triangles),
         component: newer.component.or(older.component),
         films: newer.films.or(older.films),
+        labels: newer.labels.or(older.labels),
         thickness_nm: newer.thickness_nm.or(older.thickness_nm),
         wires: newer.wires.or(older.wires),
         events,
@@ -461,6 +467,11 @@ impl Worker {
         let triangles = topology.then(|| Arc::new(films.triangles()));
         let component = topology.then(|| Arc::new(films.component()));
         let film_parts = topology.then(|| Arc::new(films.films()));
+        let labels = topology.then(|| {
+            run.face_labels()
+                .filter(|l| !l.is_single_bubble())
+                .map(|l| Arc::new(l.clone()))
+        });
         let thickness_nm = (topology || self.thickness_pending).then(|| films.thickness_nm());
         let wires_key = (
             run.wires_version,
@@ -489,6 +500,7 @@ impl Worker {
             thickness_nm,
             component,
             films: film_parts,
+            labels,
             bubble_ids: run.bubble_ids().to_vec(),
             events: self.events.clone(),
             step: run.steps_done(),
