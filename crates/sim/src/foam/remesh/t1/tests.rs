@@ -58,6 +58,19 @@ fn short_border_foam(d: f64) -> LabelledSoup {
     foam_of_balls(&packing, 0.08)
 }
 
+/// Scales face `t`'s corners about its centroid by `factor`.
+fn shrink_face(foam: &mut LabelledSoup, t: [u32; 3], factor: f64) {
+    let c = t
+        .iter()
+        .map(|&v| foam.soup.positions[v as usize])
+        .sum::<DVec3>()
+        / 3.0;
+    for v in t {
+        let q = &mut foam.soup.positions[v as usize];
+        *q = c + (*q - c) * factor;
+    }
+}
+
 #[test]
 fn a_short_border_swaps_for_a_film_between_its_caps() {
     let mut foam = short_border_foam(1.0);
@@ -278,15 +291,7 @@ fn a_film_that_shrank_back_collapses_into_the_old_border() {
         .collect();
     assert_eq!(film.len(), 1, "the swap makes a one-face film");
     let t = foam.soup.triangles[film[0]];
-    let c = t
-        .iter()
-        .map(|&v| foam.soup.positions[v as usize])
-        .sum::<DVec3>()
-        / 3.0;
-    for v in t {
-        let p = &mut foam.soup.positions[v as usize];
-        *p = c + (*p - c) * 0.05;
-    }
+    shrink_face(&mut foam, t, 0.05);
     assert_clean(&foam, "shrunk");
     let report = t1_transitions(&mut foam, &mut VertexAttributes::new(), 0.1, &params).unwrap();
     let collapses: Vec<&T1Event> = report
@@ -359,15 +364,7 @@ fn a_remembered_film_collapses_only_once_it_has_shrunk() {
     assert_eq!(memory.films, vec![([4, 5], born)]);
     let shrink = |foam: &mut LabelledSoup, factor: f64| {
         let t = corners(foam);
-        let c = t
-            .iter()
-            .map(|&v| foam.soup.positions[v as usize])
-            .sum::<DVec3>()
-            / 3.0;
-        for v in t {
-            let q = &mut foam.soup.positions[v as usize];
-            *q = c + (*q - c) * factor;
-        }
+        shrink_face(foam, t, factor);
     };
     // A target edge that puts the film-collapse size (a quarter of it) at 2× the
     // film's sides when made, so only the memory keeps the film.
