@@ -184,17 +184,20 @@ pub fn ap1_to_rec709_vec3(c: Vec3) -> Vec3 {
     apply_f32(M.get_or_init(|| to_f32(ap1_to_rec709())), c)
 }
 
+/// Asserts that two matrices agree element by element within `tol` (tests of the
+/// colour spaces and of the AgX matrices built from them).
+#[cfg(test)]
+pub(crate) fn assert_close(a: &M3, b: &M3, tol: f64) {
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!((a[i][j] - b[i][j]).abs() < tol, "{a:?} vs {b:?}");
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn close(a: &M3, b: &M3, tol: f64) {
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((a[i][j] - b[i][j]).abs() < tol, "{a:?} vs {b:?}");
-            }
-        }
-    }
 
     #[test]
     fn ap1_to_xyz_matches_aces_s_2014_004() {
@@ -204,7 +207,7 @@ mod tests {
             [0.272_228_716_8, 0.674_081_765_8, 0.053_689_517_4],
             [-0.005_574_649_5, 0.004_060_733_5, 1.010_339_100_3],
         ];
-        close(&rgb_to_xyz(&AP1), &want, 1e-9);
+        assert_close(&rgb_to_xyz(&AP1), &want, 1e-9);
         assert_eq!(
             rgb_to_xyz(&AP1)[1].map(|v| (v * 1e9).round()),
             AP1_LUMINANCE.map(|v| (v * 1e9).round())
@@ -219,8 +222,8 @@ mod tests {
             [0.070_193_722, 0.916_353_879, 0.013_452_398],
             [0.020_615_593, 0.109_569_773, 0.869_814_634],
         ];
-        close(rec709_to_ap1(), &want, 2e-6);
-        close(
+        assert_close(rec709_to_ap1(), &want, 2e-6);
+        assert_close(
             &mul(rec709_to_ap1(), ap1_to_rec709()),
             &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             1e-12,
@@ -238,6 +241,6 @@ mod tests {
             [0.2126, 0.7152, 0.0722],
             [0.0193, 0.1192, 0.9505],
         ];
-        close(&rgb_to_xyz(&REC709), &want, 1e-4);
+        assert_close(&rgb_to_xyz(&REC709), &want, 1e-4);
     }
 }

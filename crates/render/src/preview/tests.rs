@@ -10,6 +10,19 @@ use glam::Vec3;
 const W: u32 = 96;
 const H: u32 = 64;
 
+/// A preview renderer drawing into the tests' RGBA8 target.
+fn renderer(ctx: &GpuContext) -> PreviewRenderer {
+    PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap()
+}
+
+/// The test adapter and a renderer on it; `None` where there is no adapter (which
+/// `GpuContext::for_tests` allows only outside CI).
+fn preview() -> Option<(GpuContext, PreviewRenderer)> {
+    let ctx = GpuContext::for_tests()?;
+    let r = renderer(&ctx);
+    Some((ctx, r))
+}
+
 fn render(
     ctx: &GpuContext,
     r: &PreviewRenderer,
@@ -62,11 +75,9 @@ fn gradient_env() -> Environment {
 
 #[test]
 fn background_matches_the_cpu_environment_and_ignores_camera_translation() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let env = gradient_env();
     r.set_environment(&env);
     let cam = Camera {
@@ -122,11 +133,9 @@ fn square(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 
 #[test]
 fn film_is_reflection_plus_transmission_from_the_lut() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let sky = 0.5;
     r.set_environment(&Environment::uniform(Vec3::splat(sky)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
@@ -176,11 +185,9 @@ fn film_pixel(lut: &FilmLut, cos: f64, d_nm: f64, sky: f32) -> Vec3 {
 /// off it (a quarter of the view in, where the table's geometric rows matter).
 #[test]
 fn each_film_shows_the_table_of_its_own_index() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let sky = 0.9;
     r.set_environment(&Environment::uniform(Vec3::splat(sky)));
     r.set_films(&crate::film::FilmLuts::build(&[1.33, 1.45], 1.0).unwrap());
@@ -234,11 +241,9 @@ fn each_film_shows_the_table_of_its_own_index() {
 /// cos θ ≈ 0.32 there).
 #[test]
 fn an_oblique_film_shows_the_table_at_its_angle() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let sky = 0.9;
     r.set_environment(&Environment::uniform(Vec3::splat(sky)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
@@ -276,11 +281,9 @@ fn an_oblique_film_shows_the_table_at_its_angle() {
 
 #[test]
 fn exposure_scales_by_powers_of_two() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::new(0.2, 0.1, 0.05)));
     let s = PreviewSettings {
         exposure: 1.0,
@@ -296,11 +299,9 @@ fn exposure_scales_by_powers_of_two() {
 
 #[test]
 fn position_updates_keep_buffers_and_topology_changes_rebuild() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::splat(0.5)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
     r.set_film(&lut);
@@ -344,11 +345,9 @@ fn position_updates_keep_buffers_and_topology_changes_rebuild() {
 
 #[test]
 fn wireframe_draws_the_edges() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&Environment::uniform(Vec3::splat(0.1)));
     // The square's diagonal runs through the image centre.
     let (p, t) = square(0.0);
@@ -383,14 +382,12 @@ fn cached_background_follows_view_exposure_and_environment() {
         return;
     };
     let fresh = |env: &Environment, cam: &Camera, s: &PreviewSettings| {
-        let mut r =
-            PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+        let mut r = renderer(&ctx);
         r.set_environment(env);
         render(&ctx, &r, cam, s)
     };
     let env = gradient_env();
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let mut r = renderer(&ctx);
     r.set_environment(&env);
     let a = Camera {
         position: Vec3::new(1.0, 0.5, 3.0),
@@ -448,11 +445,9 @@ fn cached_background_follows_view_exposure_and_environment() {
 /// per-pixel shading on a dense mesh: the same colours to within a few 8-bit levels.
 #[test]
 fn per_vertex_shading_matches_per_pixel_on_a_dense_bubble() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     r.set_environment(&gradient_env());
     r.set_film(&FilmLut::build(1.33, 1.0).unwrap());
     let s = bubble_sim::shapes::icosphere(5);
@@ -514,11 +509,9 @@ fn hit_z(cam: &Camera, x: u32, y: u32, z: f32) -> Vec3 {
 
 #[test]
 fn props_and_ground_are_albedo_times_a_uniform_sky_and_hide_the_film_behind_them() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let sky = 0.5;
     r.set_environment(&Environment::uniform(Vec3::splat(sky)));
     let lut = FilmLut::build(1.33, 1.0).unwrap();
@@ -635,8 +628,7 @@ fn opaque_surfaces_are_lit_by_their_own_hemisphere() {
     close(uniform.0, Vec3::new(0.3, 0.2, 0.1), 1e-6, "1×1 image");
 
     // A ground seen from above is lit by the sky half, not by the half below it.
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
+    let mut r = renderer(&ctx);
     r.set_environment(&env);
     let albedo = Vec3::new(0.9, 0.5, 0.7);
     r.set_props(
@@ -663,11 +655,9 @@ fn opaque_surfaces_are_lit_by_their_own_hemisphere() {
 
 #[test]
 fn bad_props_are_errors_naming_the_prop() {
-    let Some(ctx) = GpuContext::for_tests() else {
+    let Some((_ctx, mut r)) = preview() else {
         return;
     };
-    let mut r =
-        PreviewRenderer::new(&ctx.device, &ctx.queue, wgpu::TextureFormat::Rgba8Unorm).unwrap();
     let (p, t) = square_at(0.0, 1.0);
     let good = crate::tracer::PropMesh {
         positions: p.clone(),

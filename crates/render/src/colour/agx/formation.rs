@@ -210,12 +210,7 @@ mod tests {
             [0.137318972929847, 0.761241990602591, 0.101439036467562],
             [0.11189821299995, 0.0767994186031903, 0.811302368396859],
         ];
-        let got = inset_matrix();
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((got[i][j] - want[i][j]).abs() < 1e-12, "{got:?}");
-            }
-        }
+        crate::colour::spaces::assert_close(inset_matrix(), &want, 1e-12);
     }
 
     #[test]
