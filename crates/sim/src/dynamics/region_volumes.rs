@@ -819,16 +819,11 @@ fn measure_sheets(
                     continue;
                 }
                 let sign = if code & 1 == 0 { 1.0 } else { -1.0 };
-                // The moves, each along its vertex's sheet direction (out of lo, as
-                // `sheet_dir`); the face's own winding only signs its term.
-                let [da, db, dd] = [0, 1, 2].map(|c| {
-                    let d = dirs[t[c] as usize];
-                    if bits >> c & 1 == 0 {
-                        d
-                    } else {
-                        -d
-                    }
-                });
+                // The moves, each along its vertex's sheet direction (out of lo, the
+                // code's reversed bit read from `face_bits`); the face's own winding
+                // only signs its term.
+                let [da, db, dd] =
+                    [0, 1, 2].map(|c| sheet_dir(dirs, u32::from(bits >> c), t[c] as usize));
                 let bc = b.cross(d);
                 let dbc = db.cross(d) + b.cross(dd);
                 let dbdc = db.cross(dd);
